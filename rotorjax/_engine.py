@@ -1,0 +1,505 @@
+"""The stroboscopic integration engine: every rotor of a batch, cycle by cycle.
+
+One forcing cycle is ``2 pi`` in ``tau``. The engine integrates a vector field
+``f(tau, state, params)`` for a batch of (parameters, initial state) with an adaptive
+explicit Runge-Kutta method taken from diffrax (its Butcher tableaux, its PID controller
+semantics), landing exactly on every ``tau = 2 pi k`` (and on ``samples_per_cycle`` equally
+spaced points inside each cycle when asked). The loop is a scan over cycles around an adaptive
+inner loop, so per-cycle work (QR re-orthonormalisation of tangent vectors, section output)
+happens once per cycle, and the lockstep waste of a vmapped batch is bounded per cycle.
+
+Failures are values: a lane that exhausts its step budget, produces a non-finite state or
+leaves the ``bound`` is frozen and flagged in ``status``; the other lanes finish.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Callable
+from typing import Any
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float, Int
+
+from ._models import VectorField, get_model
+from ._params import Params
+
+TWO_PI = 2.0 * math.pi
+
+
+class Status(enum.IntEnum):
+    """Per-lane outcome of an integration."""
+
+    ok = 0
+    max_steps = 1
+    nonfinite = 2
+    unbounded = 3
+
+
+STATUS_LABELS = {s.value: s.name for s in Status}
+
+SOLVERS = {
+    "tsit5": diffrax.Tsit5,
+    "dopri5": diffrax.Dopri5,
+    "dopri8": diffrax.Dopri8,
+}
+
+BACKENDS = ("fused", "diffeqsolve")
+
+
+def require_x64() -> None:
+    """Refuse to run the numerics in float32."""
+    if not jax.config.jax_enable_x64:
+        raise RuntimeError(
+            "rotorjax needs float64: call jax.config.update('jax_enable_x64', True) "
+            "(or set JAX_ENABLE_X64=1) before using it"
+        )
+
+
+class Integrator(eqx.Module):
+    """Integrator(solver="tsit5", rtol=1e-8, atol=1e-10, max_steps_per_cycle=20000,
+    bound=1e3, backend="fused", chunk_size=None)
+
+    Settings of the engine.
+
+    - ``solver``: ``"tsit5"`` (default), ``"dopri5"`` or ``"dopri8"``: diffrax's tableaux.
+    - ``rtol``, ``atol``: tolerances of diffrax's ``PIDController`` semantics (RMS norm of
+      ``err / (atol + rtol max(|y0|, |y1|))``); the defaults resolve chaotic orbits.
+    - ``max_steps_per_cycle``: step budget (accepted + rejected) of one forcing cycle; a lane
+      that needs more is flagged ``max_steps``.
+    - ``bound``: a lane whose state leaves ``max |y| <= bound`` is flagged ``unbounded``.
+    - ``backend``: ``"fused"`` drives the tableau in a lean per-cycle loop (fast);
+      ``"diffeqsolve"`` calls ``diffrax.diffeqsolve`` once per cycle (the reference path).
+    - ``chunk_size``: lanes per compiled call (``None``: all, up to 8192).
+    - ``safety``, ``factormin``, ``factormax``: the controller's constants (diffrax defaults).
+    """
+
+    solver: str = eqx.field(default="tsit5", static=True)
+    rtol: float = eqx.field(default=1e-8, static=True)
+    atol: float = eqx.field(default=1e-10, static=True)
+    max_steps_per_cycle: int = eqx.field(default=20000, static=True)
+    bound: float = eqx.field(default=1e3, static=True)
+    backend: str = eqx.field(default="fused", static=True)
+    chunk_size: int | None = eqx.field(default=None, static=True)
+    safety: float = eqx.field(default=0.9, static=True)
+    factormin: float = eqx.field(default=0.2, static=True)
+    factormax: float = eqx.field(default=10.0, static=True)
+
+    def __check_init__(self):
+        if self.solver not in SOLVERS:
+            raise ValueError(f"unknown solver {self.solver!r}: choose one of {', '.join(SOLVERS)}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"unknown backend {self.backend!r}: choose one of {BACKENDS}")
+        for name in ("rtol", "atol", "bound"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+        if not (isinstance(self.max_steps_per_cycle, int) and self.max_steps_per_cycle > 0):
+            raise ValueError(
+                f"max_steps_per_cycle must be a positive integer, got {self.max_steps_per_cycle!r}"
+            )
+        if self.chunk_size is not None and not (
+            isinstance(self.chunk_size, int) and self.chunk_size > 0
+        ):
+            raise ValueError(f"chunk_size must be a positive integer, got {self.chunk_size!r}")
+
+
+class Trajectory(eqx.Module):
+    """The result of :func:`simulate`, for a batch of shape ``batch``.
+
+    - ``section``: ``(*batch, K, n)``, the state at ``tau = 2 pi (T + k)``, ``k = 0..K-1``,
+      after ``T`` transient cycles: the stroboscopic Poincare section of the seed paper;
+    - ``samples``: ``(*batch, K, S, n)`` the state at ``S`` equally spaced points of each
+      recorded cycle (``samples[..., k, 0, :] == section[..., k, :]``), or ``None``;
+    - ``final_state``: ``(*batch, n)`` at ``tau = 2 pi (T + K)``;
+    - ``status``: ``(*batch,)`` a :class:`Status` code per lane;
+    - ``num_steps``, ``num_rejected``: ``(*batch,)`` accepted and rejected steps per lane.
+
+    Points after a lane failed are NaN; its ``status`` says why.
+    """
+
+    section: Float[Array, "*batch K n"]
+    samples: Float[Array, "*batch K S n"] | None
+    final_state: Float[Array, "*batch n"]
+    status: Int[Array, "*batch"]
+    num_steps: Int[Array, "*batch"]
+    num_rejected: Int[Array, "*batch"]
+    transient_cycles: int = eqx.field(static=True)
+    samples_per_cycle: int = eqx.field(static=True)
+
+    @property
+    def tau(self) -> np.ndarray:
+        """The ``tau`` of each section point."""
+        k = np.arange(self.section.shape[-2])
+        return TWO_PI * (self.transient_cycles + k)
+
+    @property
+    def sample_tau(self) -> np.ndarray:
+        """The ``tau`` of each sample, ``(K, S)``."""
+        s = max(self.samples_per_cycle, 1)
+        return self.tau[:, None] + TWO_PI * np.arange(s)[None, :] / s
+
+    @property
+    def ok(self) -> Array:
+        """Boolean mask of the lanes that finished without failure."""
+        return self.status == Status.ok
+
+
+# ---------------------------------------------------------------------------------------------
+# One lane: adaptive stepping between fixed landing points.
+# ---------------------------------------------------------------------------------------------
+
+
+class _Lane(eqx.Module):
+    t: Array
+    y: Array
+    f: Array  # the vector field at (t, y) (first-same-as-last)
+    h: Array  # proposed next step
+    n_acc: Array
+    n_rej: Array
+    status: Array
+
+
+class _Tableau(eqx.Module):
+    """A diffrax Butcher tableau as plain numbers, so the stages unroll at trace time."""
+
+    c: tuple = eqx.field(static=True)
+    a: tuple = eqx.field(static=True)
+    b: tuple = eqx.field(static=True)
+    e: tuple = eqx.field(static=True)
+    fsal: bool = eqx.field(static=True)
+    order: int = eqx.field(static=True)
+
+
+def _tableau(name: str) -> _Tableau:
+    solver = SOLVERS[name]()
+    tab = solver.tableau
+    order = solver.error_order(diffrax.ODETerm(lambda t, y, a: y))
+    return _Tableau(
+        c=tuple(float(x) for x in tab.c),
+        a=tuple(tuple(float(x) for x in row) for row in tab.a_lower),
+        b=tuple(float(x) for x in tab.b_sol),
+        e=tuple(float(x) for x in tab.b_error),
+        fsal=bool(tab.fsal),
+        order=int(order),
+    )
+
+
+def _combo(y, h, coeffs, ks):
+    acc = None
+    for c, k in zip(coeffs, ks, strict=False):
+        if c != 0.0:
+            acc = c * k if acc is None else acc + c * k
+    return y if acc is None else y + h * acc
+
+
+def _rk_step(field, args, tab: _Tableau, t, y, f0, h):
+    """One explicit Runge-Kutta step: the solution, its error estimate and f at the end."""
+    ks = [f0]
+    for ci, ai in zip(tab.c, tab.a, strict=True):
+        ks.append(field(t + ci * h, _combo(y, h, ai, ks), args))
+    y1 = _combo(y, h, tab.b, ks)
+    err = _combo(jnp.zeros_like(y), h, tab.e, ks)
+    f1 = ks[-1] if tab.fsal else field(t + h, y1, args)
+    return y1, err, f1
+
+
+def _rms(x):
+    return jnp.sqrt(jnp.mean(x * x))
+
+
+def _initial_step(field, args, t0, y0, f0, order, cfg: Integrator):
+    """Hairer's starting step, as diffrax's ``PIDController`` chooses it."""
+    scale = cfg.atol + jnp.abs(y0) * cfg.rtol
+    d0 = _rms(y0 / scale)
+    d1 = _rms(f0 / scale)
+    small = (d0 < 1e-5) | (d1 < 1e-5)
+    h0 = jnp.where(small, 1e-6, 0.01 * d0 / jnp.where(small, 1.0, d1))
+    f1 = field(t0 + h0, y0 + h0 * f0, args)
+    d2 = _rms((f1 - f0) / scale) / h0
+    max_d = jnp.maximum(d1, d2)
+    h1 = jnp.where(max_d <= 1e-15, jnp.maximum(1e-6, h0 * 1e-3),
+                   (0.01 / jnp.maximum(max_d, 1e-300)) ** (1.0 / order))
+    return jnp.minimum(100 * h0, h1)
+
+
+def _init_lane(field, args, t0, y0, cfg: Integrator) -> _Lane:
+    tab = _tableau(cfg.solver)
+    y0 = jnp.asarray(y0, float)
+    f0 = field(t0, y0, args)
+    finite = jnp.all(jnp.isfinite(y0)) & jnp.all(jnp.isfinite(f0))
+    h = _initial_step(field, args, t0, y0, f0, tab.order, cfg)
+    zero = jnp.zeros((), jnp.int64 if jax.config.jax_enable_x64 else jnp.int32)
+    status = jnp.where(finite, Status.ok, Status.nonfinite).astype(zero.dtype)
+    status = jnp.where(jnp.max(jnp.abs(y0)) > cfg.bound, Status.unbounded, status)
+    return _Lane(t=jnp.asarray(t0, float), y=y0, f=f0, h=jnp.where(finite, h, 1.0),
+                 n_acc=zero, n_rej=zero, status=status.astype(zero.dtype))
+
+
+def _advance_fused(field, args, lane: _Lane, t_end, budget, cfg: Integrator):
+    """Step adaptively from ``lane.t`` to exactly ``t_end`` (while the lane is ok)."""
+    tab = _tableau(cfg.solver)
+    expo = -1.0 / tab.order
+
+    def cond(carry):
+        lane, budget = carry
+        return (lane.t < t_end) & (lane.status == Status.ok)
+
+    def body(carry):
+        lane, budget = carry
+        clipped = lane.t + lane.h >= t_end
+        h = jnp.where(clipped, t_end - lane.t, lane.h)
+        y1, err, f1 = _rk_step(field, args, tab, lane.t, lane.y, lane.f, h)
+        scale = cfg.atol + cfg.rtol * jnp.maximum(jnp.abs(lane.y), jnp.abs(y1))
+        e = _rms(err / scale)
+        finite = jnp.all(jnp.isfinite(y1)) & jnp.isfinite(e)
+        accept = finite & (e < 1.0)
+        factor = cfg.safety * jnp.where(finite, e, 1.0) ** expo
+        factor = jnp.where(accept, jnp.clip(factor, 1.0, cfg.factormax),
+                           jnp.clip(factor, cfg.factormin, cfg.safety))
+        factor = jnp.where(finite, factor, cfg.factormin)
+        h_next = h * factor
+        h_next = jnp.where(accept & clipped, jnp.maximum(h_next, lane.h), h_next)
+        t_new = jnp.where(clipped, t_end, lane.t + h)
+        budget = budget - 1
+        status = lane.status
+        status = jnp.where(accept & (jnp.max(jnp.abs(y1)) > cfg.bound), Status.unbounded, status)
+        tiny = 1e-14 * jnp.maximum(1.0, jnp.abs(lane.t))
+        status = jnp.where(~finite & (h_next < tiny), Status.nonfinite, status)
+        status = jnp.where((status == Status.ok) & (budget <= 0) & ~(accept & clipped),
+                           Status.max_steps, status)
+        new = _Lane(
+            t=jnp.where(accept, t_new, lane.t),
+            y=jnp.where(accept, y1, lane.y),
+            f=jnp.where(accept, f1, lane.f),
+            h=h_next,
+            n_acc=lane.n_acc + accept,
+            n_rej=lane.n_rej + (~accept),
+            status=status.astype(lane.status.dtype),
+        )
+        return new, budget
+
+    return jax.lax.while_loop(cond, body, (lane, budget))
+
+
+def _advance_diffeqsolve(field, args, lane: _Lane, t_end, budget, cfg: Integrator):
+    """Reference path: ``diffrax.diffeqsolve`` from ``lane.t`` to ``t_end``."""
+    solver = SOLVERS[cfg.solver]()
+    controller = diffrax.PIDController(rtol=cfg.rtol, atol=cfg.atol, safety=cfg.safety,
+                                       factormin=cfg.factormin, factormax=cfg.factormax)
+    ok = lane.status == Status.ok
+    # A frozen lane integrates over a zero-length interval (diffrax handles t0 == t1).
+    t1 = jnp.where(ok, t_end, lane.t)
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(lambda t, y, a: field(t, y, a)), solver, t0=lane.t, t1=t1, dt0=None,
+        y0=lane.y, args=args, stepsize_controller=controller,
+        saveat=diffrax.SaveAt(t1=True), max_steps=cfg.max_steps_per_cycle, throw=False,
+    )
+    y1 = sol.ys[-1]
+    n_acc = sol.stats["num_accepted_steps"]
+    n_rej = sol.stats["num_rejected_steps"]
+    status = jnp.where(sol.result == diffrax.RESULTS.successful, Status.ok,
+                       jnp.where(sol.result == diffrax.RESULTS.max_steps_reached,
+                                 Status.max_steps, Status.nonfinite))
+    status = jnp.where(jnp.all(jnp.isfinite(y1)), status, Status.nonfinite)
+    status = jnp.where((status == Status.ok) & (jnp.max(jnp.abs(y1)) > cfg.bound),
+                       Status.unbounded, status)
+    status = jnp.where(ok, status, lane.status).astype(lane.status.dtype)
+    good = status == Status.ok
+    new = _Lane(
+        t=jnp.where(good, t_end, lane.t),
+        y=jnp.where(good, y1, lane.y),
+        f=lane.f,
+        h=lane.h,
+        n_acc=lane.n_acc + jnp.where(ok, n_acc, 0),
+        n_rej=lane.n_rej + jnp.where(ok, n_rej, 0),
+        status=status,
+    )
+    return new, budget - n_acc - n_rej
+
+
+#: Per-cycle hook: ``observe(k, y_end, state) -> (y_end, state, output)``, called at the end
+#: of cycle ``k`` (a traced integer), e.g. to re-orthonormalise tangent vectors.
+Observer = Callable[[Array, Array, Any], tuple[Array, Any, Any]]
+
+
+def run_cycles(field, args, lane: _Lane, k0: int, n_cycles: int, samples_per_cycle: int,
+               cfg: Integrator, observe: Observer | None = None, obs_state=None,
+               save: bool = True, project: Callable | None = None):
+    """run_cycles(field, args, lane, k0, n_cycles, samples_per_cycle, cfg, observe=None,
+    obs_state=None, save=True, project=None)
+
+    Integrate one lane over cycles ``k0 .. k0 + n_cycles - 1``. Returns
+    ``(lane, obs_state, outputs)``; when ``save``, ``outputs = (samples, observed)`` stacked
+    over cycles, with ``samples`` of shape ``(n_cycles, max(S, 1), m)``: ``project(state)``
+    (default: the whole state) at the start of each cycle and at the ``S`` equally spaced
+    points inside it; ``observed`` is what ``observe`` returned at the end of each cycle.
+    """
+    project = (lambda y: y) if project is None else project
+    advance = _advance_fused if cfg.backend == "fused" else _advance_diffeqsolve
+    sub = max(samples_per_cycle, 1)
+    nan = jnp.full_like(project(lane.y), jnp.nan)
+
+    def one_cycle(carry, i):
+        lane, obs = carry
+        k = k0 + i
+
+        def one_interval(inner, j):
+            lane, budget = inner
+            start = jnp.where(lane.status == Status.ok, project(lane.y), nan)
+            t_end = TWO_PI * ((k * sub + j + 1) / sub)
+            lane, budget = advance(field, args, lane, t_end, budget, cfg)
+            return (lane, budget), start
+
+        budget0 = jnp.asarray(cfg.max_steps_per_cycle)
+        (lane, _), starts = jax.lax.scan(one_interval, (lane, budget0), jnp.arange(sub))
+        out = None
+        if observe is not None:
+            y, obs, out = observe(k, lane.y, obs)
+            lane = eqx.tree_at(lambda s: s.y, lane, y)
+            lane = eqx.tree_at(lambda s: s.f, lane, field(lane.t, y, args))
+        return (lane, obs), ((starts, out) if save else None)
+
+    (lane, obs_state), outputs = jax.lax.scan(one_cycle, (lane, obs_state), jnp.arange(n_cycles))
+    return lane, obs_state, outputs
+
+
+# ---------------------------------------------------------------------------------------------
+# The batched entry point.
+# ---------------------------------------------------------------------------------------------
+
+
+def _simulate_lane(field, args, y0, transient, record, samples_per_cycle, cfg):
+    lane = _init_lane(field, args, 0.0, y0, cfg)
+    lane, _, _ = run_cycles(field, args, lane, 0, transient, 0, cfg, save=False)
+    lane, _, (samples, _) = run_cycles(field, args, lane, transient, record,
+                                       samples_per_cycle, cfg)
+    final = jnp.where(lane.status == Status.ok, lane.y, jnp.nan)
+    return samples, final, lane.status, lane.n_acc, lane.n_rej
+
+
+@eqx.filter_jit
+def _simulate_chunk(field, params, y0, transient, record, samples_per_cycle, cfg):
+    lane_fn = lambda p, y: _simulate_lane(field, p, y, transient, record, samples_per_cycle, cfg)
+    return jax.vmap(lane_fn)(params, y0)
+
+
+def _flatten_batch(params: Params, y0, n_state: int):
+    """Broadcast params and initial states together and flatten to lanes."""
+    y0 = jnp.asarray(y0, float)
+    if y0.ndim == 0 or y0.shape[-1] != n_state:
+        raise ValueError(f"y0 must have a last axis of length {n_state} (the state), "
+                         f"got shape {tuple(y0.shape)}")
+    try:
+        batch = jnp.broadcast_shapes(params.batch_shape, y0.shape[:-1])
+    except ValueError as err:
+        raise ValueError(f"params (batch shape {params.batch_shape}) and y0 (batch shape "
+                         f"{y0.shape[:-1]}) do not broadcast together") from err
+    n = int(np.prod(batch)) if batch else 1
+    flat_p = jax.tree_util.tree_map(lambda x: x.reshape(n), params.broadcast(batch))
+    flat_y = jnp.broadcast_to(y0, (*batch, n_state)).reshape(n, n_state)
+    return batch, flat_p, flat_y
+
+
+def _state_size(field, params: Params, y0) -> int:
+    from ._models import MODELS
+
+    y0 = jnp.asarray(y0, float)
+    builtin = any(field is f for f in MODELS.values())
+    n = 4 if builtin or y0.ndim == 0 else y0.shape[-1]
+    if y0.ndim == 0 or y0.shape[-1] != n:
+        raise ValueError(f"y0 must have a last axis of length {n} (the state), "
+                         f"got shape {tuple(y0.shape)}")
+    p0 = jax.tree_util.tree_map(lambda x: jnp.asarray(x, float).reshape(-1)[0],
+                                params.broadcast())
+    try:
+        out = jax.eval_shape(field, jnp.zeros(()), jnp.zeros(n), p0)
+    except Exception as err:  # a user field that cannot be traced
+        raise ValueError(f"the vector field could not be evaluated on a state of size {n}: "
+                         f"{err}") from err
+    if getattr(out, "shape", None) != (n,):
+        raise ValueError(f"the vector field must return a state of shape ({n},), "
+                         f"got {getattr(out, 'shape', out)}")
+    return n
+
+
+def map_chunks(fn, flat_inputs, n: int, chunk_size: int | None, progress=None):
+    """Apply a compiled lane-batched ``fn`` to ``n`` lanes in equal chunks.
+
+    The last chunk is padded (with copies of lane 0) to the chunk size, so ``fn`` compiles
+    once. ``progress(k)`` is called with the number of lanes finished after each chunk.
+    Returns the outputs concatenated over lanes, as numpy-backed JAX arrays.
+    """
+    size = min(n, chunk_size or 8192)
+    outs = []
+    for start in range(0, n, size):
+        stop = min(start + size, n)
+        idx = np.arange(start, start + size)
+        idx = np.where(idx < stop, idx, 0)
+        chunk = jax.tree_util.tree_map(lambda x, idx=idx: x[idx], flat_inputs)
+        out = fn(*chunk)
+        count = stop - start
+        out = jax.tree_util.tree_map(lambda x, count=count: np.asarray(x)[:count], out)
+        outs.append(out)
+        if progress is not None:
+            progress(stop - start)
+    return jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, axis=0), *outs)
+
+
+def _check_cycles(transient_cycles, record_cycles, samples_per_cycle):
+    for name, v, lo in (("transient_cycles", transient_cycles, 0),
+                        ("record_cycles", record_cycles, 1),
+                        ("samples_per_cycle", samples_per_cycle, 0)):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
+            raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+
+
+def simulate(model: str | VectorField, params: Params, y0=None, *, transient_cycles: int = 0,
+             record_cycles: int = 100, samples_per_cycle: int = 0,
+             integrator: Integrator | None = None, progress=None) -> Trajectory:
+    """simulate(model, params, y0=None, *, transient_cycles=0, record_cycles=100,
+    samples_per_cycle=0, integrator=Integrator(), progress=None)
+
+    Integrate a batch of rotors and return their stroboscopic sections.
+
+    - ``model``: a model name (``"coupled"``, ``"exact"``, ``"uncoupled"``, ``"high_speed"``)
+      or any vector field ``f(tau, state, params)``;
+    - ``params``: :class:`Params` whose fields broadcast to the batch shape;
+    - ``y0``: initial states ``(..., n)`` broadcasting against the params (default: rest);
+    - ``transient_cycles``: cycles integrated and discarded; ``record_cycles``: cycles
+      recorded; ``samples_per_cycle``: also record that many equally spaced states per cycle;
+    - ``progress``: optional ``callable(lanes_done)`` called after each chunk.
+
+    Returns a :class:`Trajectory` whose leading axes are the broadcast batch shape.
+    Implements the numerical experiment of section 4 of the seed paper.
+    """
+    require_x64()
+    cfg = Integrator() if integrator is None else integrator
+    field = get_model(model)
+    _check_cycles(transient_cycles, record_cycles, samples_per_cycle)
+    if y0 is None:
+        y0 = jnp.zeros(4)
+    n_state = _state_size(field, params, y0)
+    batch, flat_p, flat_y = _flatten_batch(params, y0, n_state)
+    n = flat_y.shape[0]
+    fn = lambda p, y: _simulate_chunk(field, p, y, int(transient_cycles), int(record_cycles),
+                                      int(samples_per_cycle), cfg)
+    samples, final, status, n_acc, n_rej = map_chunks(fn, (flat_p, flat_y), n, cfg.chunk_size,
+                                                      progress)
+    section = samples[:, :, 0, :]
+    return Trajectory(
+        section=jnp.asarray(section.reshape(*batch, *section.shape[1:])),
+        samples=(jnp.asarray(samples.reshape(*batch, *samples.shape[1:]))
+                 if samples_per_cycle else None),
+        final_state=jnp.asarray(final.reshape(*batch, n_state)),
+        status=jnp.asarray(status.reshape(batch)),
+        num_steps=jnp.asarray(n_acc.reshape(batch)),
+        num_rejected=jnp.asarray(n_rej.reshape(batch)),
+        transient_cycles=int(transient_cycles),
+        samples_per_cycle=int(samples_per_cycle),
+    )

@@ -1,0 +1,225 @@
+"""Lyapunov exponents from the tangent dynamics of the same vector field (jax.linearize).
+
+The tangent vectors ``Q`` obey ``Q' = J(tau, y) Q`` with ``J Q`` computed by forward-mode
+differentiation of the model itself: no Jacobian is written by hand. State and tangents are
+integrated together by the engine; once per forcing cycle ``Q`` is re-orthonormalised by a QR
+decomposition and ``log |R_ii|`` accumulated (Benettin et al. 1980; Shimada and Nagashima
+1979), the method of ref. [12] of the seed paper behind its Fig. 8.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from ._engine import (
+    TWO_PI,
+    Integrator,
+    Status,
+    Trajectory,
+    _check_cycles,
+    _flatten_batch,
+    _init_lane,
+    _state_size,
+    map_chunks,
+    require_x64,
+    run_cycles,
+)
+from ._models import MODELS, VectorField, get_model
+from ._params import Params
+
+
+class LyapunovResult(eqx.Module):
+    """The result of :func:`lyapunov`, for a batch of shape ``batch``.
+
+    - ``exponents``: ``(*batch, k)`` the ``k`` largest exponents in units of ``1/tau``,
+      averaged over the recorded cycles, largest first;
+    - ``running``: ``(*batch, K, k)`` the running estimate after each recorded cycle (the
+      convergence curve of the seed paper's Fig. 8), or ``None``;
+    - ``transient``: ``(*batch, k)`` the finite-time exponents over the transient (NaN when
+      there was none);
+    - ``transient_max``: ``(*batch,)`` the largest finite-time exponent over any window of
+      ``window`` transient cycles: a chaotic transient shows as a positive value;
+    - ``contraction``: ``(*batch,)`` the orbit-averaged phase-space contraction rate (the
+      divergence of the vector field, ``-2 (he + hi)`` for the built-in models);
+    - ``sum_residual``: ``(*batch,)`` ``sum(exponents) - contraction`` (NaN unless ``k``
+      equals the state size), the check of the sum rule;
+    - ``trajectory``: the :class:`Trajectory` of the base state, integrated alongside.
+    """
+
+    exponents: Float[Array, "*batch k"]
+    running: Float[Array, "*batch K k"] | None
+    transient: Float[Array, "*batch k"]
+    transient_max: Float[Array, "*batch"]
+    contraction: Float[Array, "*batch"]
+    sum_residual: Float[Array, "*batch"]
+    trajectory: Trajectory
+
+    @property
+    def largest(self) -> Array:
+        """The largest exponent, ``(*batch,)``."""
+        return self.exponents[..., 0]
+
+
+def tangent_field(field: VectorField, n: int, k: int, divergence: bool):
+    """tangent_field(field, n, k, divergence)
+
+    The vector field of the state, ``k`` tangent vectors and (when ``divergence``) the
+    integral of the divergence ``tr J``, on the flat state ``[y (n), Q (n*k), (int div)]``.
+    ``J Q`` comes from ``jax.linearize`` of ``field``; ``tr J`` from its action on the unit
+    vectors.
+    """
+
+    def g(t, Y, args):
+        y = Y[:n]
+        Q = Y[n:n + n * k].reshape(n, k)
+        fy, jvp = jax.linearize(lambda z: field(t, z, args), y)
+        JQ = jax.vmap(jvp, in_axes=1, out_axes=1)(Q)
+        parts = [fy, JQ.reshape(-1)]
+        if divergence:
+            J = jax.vmap(jvp, in_axes=1, out_axes=1)(jnp.eye(n, dtype=y.dtype))
+            parts.append(jnp.trace(J)[None])
+        return jnp.concatenate(parts)
+
+    return g
+
+
+def _qr_observer(n: int, k: int, transient: int, window: int):
+    """Per-cycle QR re-orthonormalisation, accumulating ``log |R_ii|``."""
+
+    def observe(cycle, Y, acc):
+        Q = Y[n:n + n * k].reshape(n, k)
+        q, r = jnp.linalg.qr(Q)
+        d = jnp.diagonal(r)
+        s = jnp.where(d < 0, -1.0, 1.0)
+        q = q * s[None, :]
+        logs = jnp.log(jnp.abs(d))
+        tr_sum, win_sum, win_max = acc
+        in_transient = cycle < transient
+        tr_sum = tr_sum + jnp.where(in_transient, logs, 0.0)
+        win_sum = jnp.where(in_transient, win_sum + logs[0], win_sum)
+        closes = in_transient & ((cycle + 1) % window == 0)
+        win_max = jnp.where(closes, jnp.maximum(win_max, win_sum / (TWO_PI * window)), win_max)
+        win_sum = jnp.where(closes, 0.0, win_sum)
+        Y = Y.at[n:n + n * k].set(q.reshape(-1))
+        return Y, (tr_sum, win_sum, win_max), (logs, Y[:n])
+
+    return observe
+
+
+def _lyapunov_lane(g, args, y0, n, k, divergence, transient, record, window, samples_per_cycle,
+                   cfg: Integrator):
+    Q0 = jnp.eye(n, k, dtype=float)
+    parts = [jnp.asarray(y0, float), Q0.reshape(-1)]
+    if divergence:
+        parts.append(jnp.zeros(1))
+    Y0 = jnp.concatenate(parts)
+    lane = _init_lane(g, args, 0.0, Y0, cfg)
+    observe = _qr_observer(n, k, transient, window)
+    acc0 = (jnp.zeros(k), jnp.zeros(()), jnp.full((), -jnp.inf))
+    project = lambda Y: Y[:n]
+    lane, acc, _ = run_cycles(g, args, lane, 0, transient, 0, cfg, observe, acc0, save=False)
+    div_start = lane.y[-1] if divergence else jnp.zeros(())
+    section0 = lane.y[:n]
+    lane, acc, (samples, (logs, ends)) = run_cycles(g, args, lane, transient, record,
+                                                    samples_per_cycle, cfg, observe, acc,
+                                                    project=project)
+    div = (lane.y[-1] - div_start) / (TWO_PI * record) if divergence else jnp.nan
+    ok = lane.status == Status.ok
+    final = jnp.where(ok, lane.y[:n], jnp.nan)
+    section = jnp.concatenate([section0[None], ends[:-1]], axis=0)
+    section = jnp.where(jnp.isnan(samples[:, 0, :]), jnp.nan, section)
+    return (logs, acc, div, section, samples, final, lane.status, lane.n_acc, lane.n_rej)
+
+
+@eqx.filter_jit
+def _lyapunov_chunk(g, params, y0, n, k, divergence, transient, record, window,
+                    samples_per_cycle, cfg):
+    fn = lambda p, y: _lyapunov_lane(g, p, y, n, k, divergence, transient, record, window,
+                                     samples_per_cycle, cfg)
+    return jax.vmap(fn)(params, y0)
+
+
+def _builtin(field) -> bool:
+    return any(field is f for f in MODELS.values())
+
+
+def lyapunov(model: str | VectorField, params: Params, y0=None, *, transient_cycles: int = 0,
+             record_cycles: int = 1000, num_exponents: int | None = None, window: int = 50,
+             samples_per_cycle: int = 0, keep_running: bool = True,
+             integrator: Integrator | None = None, progress=None) -> LyapunovResult:
+    """lyapunov(model, params, y0=None, *, transient_cycles=0, record_cycles=1000,
+    num_exponents=None, window=50, samples_per_cycle=0, keep_running=True,
+    integrator=Integrator(), progress=None)
+
+    Lyapunov exponents of a batch of rotors by the Benettin / Shimada-Nagashima method.
+
+    - ``num_exponents``: how many (default: all, i.e. the state size; ``1`` is the cheaper
+      largest-exponent option);
+    - ``window``: length in cycles of the finite-time windows over the transient;
+    - ``keep_running``: keep the per-cycle running estimate (memory ``K * k`` per rotor).
+
+    The other arguments are those of :func:`rotorjax.simulate`. Exponents are in units of
+    ``1/tau`` (per radian of the forcing phase). The sum rule ``sum(lambda) = <div f>`` holds
+    for the full spectrum; for models (18)-(22) ``div f = -2 (he + hi)`` (Fig. 8 of the seed
+    paper).
+    """
+    require_x64()
+    cfg = Integrator() if integrator is None else integrator
+    field = get_model(model)
+    _check_cycles(transient_cycles, record_cycles, samples_per_cycle)
+    if not (isinstance(window, int) and window >= 1):
+        raise ValueError(f"window must be a positive integer, got {window!r}")
+    if y0 is None:
+        y0 = jnp.zeros(4)
+    n = _state_size(field, params, y0)
+    k = n if num_exponents is None else num_exponents
+    if not (isinstance(k, int) and 1 <= k <= n):
+        raise ValueError(f"num_exponents must be an integer in 1..{n}, got {num_exponents!r}")
+    full = k == n
+    divergence = full and not _builtin(field)
+    g = tangent_field(field, n, k, divergence)
+    batch, flat_p, flat_y = _flatten_batch(params, y0, n)
+    fn = lambda p, y: _lyapunov_chunk(g, p, y, n, k, divergence, int(transient_cycles),
+                                      int(record_cycles), window, int(samples_per_cycle), cfg)
+    (logs, (tr_sum, _, tr_max), div, section, samples, final, status, n_acc, n_rej) = (
+        map_chunks(fn, (flat_p, flat_y), flat_y.shape[0], cfg.chunk_size, progress))
+    K = int(record_cycles)
+    cum = np.cumsum(logs, axis=1)
+    exps = cum[:, -1, :] / (TWO_PI * K)
+    running = cum / (TWO_PI * np.arange(1, K + 1))[None, :, None] if keep_running else None
+    transient = (tr_sum / (TWO_PI * transient_cycles) if transient_cycles
+                 else np.full_like(tr_sum, np.nan))
+    tr_max = np.where(np.isfinite(tr_max), tr_max, np.nan)
+    if divergence:
+        contraction = np.asarray(div)
+    elif _builtin(field):
+        contraction = np.asarray(flat_p.contraction_rate())
+    else:
+        contraction = np.full(exps.shape[0], np.nan)
+    residual = exps.sum(axis=1) - contraction if full else np.full(exps.shape[0], np.nan)
+    bad = status != Status.ok
+    exps = np.where(bad[:, None], np.nan, exps)
+    shape = lambda x, *tail: jnp.asarray(np.reshape(x, (*batch, *tail)))
+    traj = Trajectory(
+        section=shape(section, K, n),
+        samples=shape(samples, *samples.shape[1:]) if samples_per_cycle else None,
+        final_state=shape(final, n),
+        status=shape(status),
+        num_steps=shape(n_acc),
+        num_rejected=shape(n_rej),
+        transient_cycles=int(transient_cycles),
+        samples_per_cycle=int(samples_per_cycle),
+    )
+    return LyapunovResult(
+        exponents=shape(exps, k),
+        running=shape(running, K, k) if keep_running else None,
+        transient=shape(transient, k),
+        transient_max=shape(tr_max),
+        contraction=shape(contraction),
+        sum_residual=shape(np.where(bad, np.nan, residual)),
+        trajectory=traj,
+    )

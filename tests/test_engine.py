@@ -1,0 +1,123 @@
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import rotorjax as rj
+
+
+def whirl_radius(r, he, B1):
+    """Radii of the synchronous circular whirl: a^2 [(1/r^2 + a^2 - 1)^2 + he^2] = B1^2."""
+    k = 1 / r**2 - 1
+    roots = np.roots([1, 2 * k, k**2 + he**2, -(B1**2)])  # cubic in s = a^2
+    s = np.sort(roots[(abs(roots.imag) < 1e-12) & (roots.real > 0)].real)
+    return np.sqrt(s)
+
+
+def whirl_state(a, r, he, B1):
+    phi = np.arctan2(he * a, a * (1 / r**2 + a**2 - 1))
+    return np.array([a * np.cos(phi), a * np.sin(phi), -a * np.sin(phi), a * np.cos(phi)])
+
+
+@pytest.mark.parametrize("r,he,hi,B1", [(0.8, 0.05, 0.0, 0.1), (2.0, 0.1, 0.05, 0.05),
+                                        (1.2, 0.03, 0.02, 0.3)])
+def test_circular_whirl_is_an_exact_solution(r, he, hi, B1):
+    (a,) = whirl_radius(r, he, B1)[-1:]
+    y0 = whirl_state(a, r, he, B1)
+    p = rj.Params(r, he, hi, 0.0, B1)
+    traj = rj.simulate("coupled", p, y0, record_cycles=10, samples_per_cycle=8,
+                       integrator=rj.Integrator(rtol=1e-11, atol=1e-13))
+    tau = traj.sample_tau
+    expected = whirl_state(a, r, he, B1)
+    phi = np.arctan2(expected[1], expected[0])
+    u = a * np.cos(tau - phi)
+    v = a * np.sin(tau - phi)
+    s = np.asarray(traj.samples)
+    np.testing.assert_allclose(s[..., 0], u, atol=1e-8)
+    np.testing.assert_allclose(s[..., 2], v, atol=1e-8)
+    # internal damping drops out: the radius does not depend on hi
+    assert np.allclose(np.hypot(s[..., 0], s[..., 2]), a, atol=1e-8)
+
+
+def test_batch_equals_loop_and_keeps_grid_shape():
+    B1 = np.array([0.05, 0.12, 0.179])
+    y0 = np.array([[0.0, 0.0, 0.0, 0.0], [0.3, 0.0, -0.3, 0.0]])
+    p = rj.Params(3.5, 0.05, 0.0, 0.045, B1[None, :])
+    batch = rj.simulate("coupled", p, y0[:, None, :], transient_cycles=3, record_cycles=4)
+    assert batch.section.shape == (2, 3, 4, 4)
+    assert batch.status.shape == (2, 3)
+    for i in range(2):
+        for j in range(3):
+            one = rj.simulate("coupled", rj.Params(3.5, 0.05, 0.0, 0.045, B1[j]), y0[i],
+                              transient_cycles=3, record_cycles=4)
+            np.testing.assert_allclose(batch.section[i, j], one.section, rtol=0, atol=1e-12)
+            assert int(batch.num_steps[i, j]) == int(one.num_steps)
+
+
+def _blowup(t, y, p):
+    """The coupled model plus an anti-restoring cubic that blows up when mu > 1."""
+    return rj.coupled(t, y, p) + jnp.array([0.0, 4 * (p.mu - 1) * y[0] ** 3, 0.0, 0.0])
+
+
+def test_failing_lanes_are_flagged_and_do_not_poison_the_batch():
+    mu = np.array([1.0, 3.0, 1.0, 1.0])
+    y0 = np.array([[0.1, 0, 0, 0], [0.5, 0, 0, 0], [np.nan, 0, 0, 0], [0.2, 0, 0.1, 0]])
+    p = rj.Params(1.5, 0.05, 0.0, 0.01, 0.1, mu=mu)
+    traj = rj.simulate(_blowup, p, y0, record_cycles=5, integrator=rj.Integrator(bound=50.0))
+    status = np.asarray(traj.status)
+    assert status[0] == rj.Status.ok and status[3] == rj.Status.ok
+    assert status[1] in (rj.Status.unbounded, rj.Status.max_steps)
+    assert status[2] == rj.Status.nonfinite
+    assert np.all(np.isnan(np.asarray(traj.final_state)[1:3]))
+    for i in (0, 3):
+        one = rj.simulate(_blowup, rj.Params(1.5, 0.05, 0.0, 0.01, 0.1, mu=1.0), y0[i],
+                          record_cycles=5, integrator=rj.Integrator(bound=50.0))
+        np.testing.assert_allclose(traj.section[i], one.section, atol=1e-12)
+
+
+def test_step_budget_is_flagged():
+    p = rj.Params(3.5, 0.05, 0.0, 0.045, 0.179)
+    traj = rj.simulate("coupled", p, record_cycles=3,
+                       integrator=rj.Integrator(max_steps_per_cycle=10))
+    assert int(traj.status) == rj.Status.max_steps
+    assert np.isnan(np.asarray(traj.section)[-1]).all()
+
+
+def test_chunks_give_the_same_result():
+    p = rj.Params(3.5, 0.05, 0.0, np.linspace(0.02, 0.08, 7), 0.179)
+    a = rj.simulate("coupled", p, record_cycles=3)
+    b = rj.simulate("coupled", p, record_cycles=3, integrator=rj.Integrator(chunk_size=3))
+    np.testing.assert_array_equal(np.asarray(a.section), np.asarray(b.section))
+
+
+def test_backends_agree_on_a_periodic_orbit():
+    p = rj.Params(3.5, 0.0, 0.05, 0.045, 0.179)
+    a = rj.simulate("coupled", p, transient_cycles=50, record_cycles=5)
+    b = rj.simulate("coupled", p, transient_cycles=50, record_cycles=5,
+                    integrator=rj.Integrator(backend="diffeqsolve"))
+    np.testing.assert_allclose(a.section, b.section, atol=1e-6)
+
+
+def test_input_errors():
+    p = rj.Params(3.5, 0.05, 0.0, 0.045, 0.179)
+    with pytest.raises(ValueError, match="last axis of length 4"):
+        rj.simulate("coupled", p, np.zeros(3))
+    with pytest.raises(ValueError, match="record_cycles"):
+        rj.simulate("coupled", p, record_cycles=0)
+    with pytest.raises(ValueError, match="do not broadcast"):
+        rj.simulate("coupled", rj.Params(r=np.ones(3)), np.zeros((2, 4)))
+    with pytest.raises(ValueError, match="unknown solver"):
+        rj.Integrator(solver="rk4")
+    with pytest.raises(ValueError, match="rtol"):
+        rj.Integrator(rtol=-1.0)
+    with pytest.raises(ValueError, match="must return a state"):
+        rj.simulate(lambda t, y, q: y[:2], p)
+
+
+def test_refuses_float32():
+    jax.config.update("jax_enable_x64", False)
+    try:
+        with pytest.raises(RuntimeError, match="float64"):
+            rj.simulate("coupled", rj.Params(3.5), record_cycles=1)
+    finally:
+        jax.config.update("jax_enable_x64", True)
