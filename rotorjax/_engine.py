@@ -223,8 +223,11 @@ def _initial_step(field, args, t0, y0, f0, order, cfg: Integrator):
     f1 = field(t0 + h0, y0 + h0 * f0, args)
     d2 = _rms((f1 - f0) / scale) / h0
     max_d = jnp.maximum(d1, d2)
-    h1 = jnp.where(max_d <= 1e-15, jnp.maximum(1e-6, h0 * 1e-3),
-                   (0.01 / jnp.maximum(max_d, 1e-300)) ** (1.0 / order))
+    h1 = jnp.where(
+        max_d <= 1e-15,
+        jnp.maximum(1e-6, h0 * 1e-3),
+        (0.01 / jnp.maximum(max_d, 1e-300)) ** (1.0 / order),
+    )
     return jnp.minimum(100 * h0, h1)
 
 
@@ -237,8 +240,15 @@ def _init_lane(field, args, t0, y0, cfg: Integrator) -> _Lane:
     zero = jnp.zeros((), jnp.int64 if jax.config.jax_enable_x64 else jnp.int32)
     status = jnp.where(finite, Status.ok, Status.nonfinite).astype(zero.dtype)
     status = jnp.where(jnp.max(jnp.abs(y0)) > cfg.bound, Status.unbounded, status)
-    return _Lane(t=jnp.asarray(t0, float), y=y0, f=f0, h=jnp.where(finite, h, 1.0),
-                 n_acc=zero, n_rej=zero, status=status.astype(zero.dtype))
+    return _Lane(
+        t=jnp.asarray(t0, float),
+        y=y0,
+        f=f0,
+        h=jnp.where(finite, h, 1.0),
+        n_acc=zero,
+        n_rej=zero,
+        status=status.astype(zero.dtype),
+    )
 
 
 def _advance_fused(field, args, lane: _Lane, t_end, budget, cfg: Integrator):
@@ -260,8 +270,11 @@ def _advance_fused(field, args, lane: _Lane, t_end, budget, cfg: Integrator):
         finite = jnp.all(jnp.isfinite(y1)) & jnp.isfinite(e)
         accept = finite & (e < 1.0)
         factor = cfg.safety * jnp.where(finite, e, 1.0) ** expo
-        factor = jnp.where(accept, jnp.clip(factor, 1.0, cfg.factormax),
-                           jnp.clip(factor, cfg.factormin, cfg.safety))
+        factor = jnp.where(
+            accept,
+            jnp.clip(factor, 1.0, cfg.factormax),
+            jnp.clip(factor, cfg.factormin, cfg.safety),
+        )
         factor = jnp.where(finite, factor, cfg.factormin)
         h_next = h * factor
         h_next = jnp.where(accept & clipped, jnp.maximum(h_next, lane.h), h_next)
@@ -271,8 +284,9 @@ def _advance_fused(field, args, lane: _Lane, t_end, budget, cfg: Integrator):
         status = jnp.where(accept & (jnp.max(jnp.abs(y1)) > cfg.bound), Status.unbounded, status)
         tiny = 1e-14 * jnp.maximum(1.0, jnp.abs(lane.t))
         status = jnp.where(~finite & (h_next < tiny), Status.nonfinite, status)
-        status = jnp.where((status == Status.ok) & (budget <= 0) & ~(accept & clipped),
-                           Status.max_steps, status)
+        status = jnp.where(
+            (status == Status.ok) & (budget <= 0) & ~(accept & clipped), Status.max_steps, status
+        )
         new = _Lane(
             t=jnp.where(accept, t_new, lane.t),
             y=jnp.where(accept, y1, lane.y),
@@ -290,25 +304,43 @@ def _advance_fused(field, args, lane: _Lane, t_end, budget, cfg: Integrator):
 def _advance_diffeqsolve(field, args, lane: _Lane, t_end, budget, cfg: Integrator):
     """Reference path: ``diffrax.diffeqsolve`` from ``lane.t`` to ``t_end``."""
     solver = SOLVERS[cfg.solver]()
-    controller = diffrax.PIDController(rtol=cfg.rtol, atol=cfg.atol, safety=cfg.safety,
-                                       factormin=cfg.factormin, factormax=cfg.factormax)
+    controller = diffrax.PIDController(
+        rtol=cfg.rtol,
+        atol=cfg.atol,
+        safety=cfg.safety,
+        factormin=cfg.factormin,
+        factormax=cfg.factormax,
+    )
     ok = lane.status == Status.ok
     # A frozen lane integrates over a zero-length interval (diffrax handles t0 == t1).
     t1 = jnp.where(ok, t_end, lane.t)
     sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(lambda t, y, a: field(t, y, a)), solver, t0=lane.t, t1=t1, dt0=None,
-        y0=lane.y, args=args, stepsize_controller=controller,
-        saveat=diffrax.SaveAt(t1=True), max_steps=cfg.max_steps_per_cycle, throw=False,
+        diffrax.ODETerm(lambda t, y, a: field(t, y, a)),
+        solver,
+        t0=lane.t,
+        t1=t1,
+        dt0=None,
+        y0=lane.y,
+        args=args,
+        stepsize_controller=controller,
+        saveat=diffrax.SaveAt(t1=True),
+        max_steps=cfg.max_steps_per_cycle,
+        throw=False,
     )
     y1 = sol.ys[-1]
     n_acc = sol.stats["num_accepted_steps"]
     n_rej = sol.stats["num_rejected_steps"]
-    status = jnp.where(sol.result == diffrax.RESULTS.successful, Status.ok,
-                       jnp.where(sol.result == diffrax.RESULTS.max_steps_reached,
-                                 Status.max_steps, Status.nonfinite))
+    status = jnp.where(
+        sol.result == diffrax.RESULTS.successful,
+        Status.ok,
+        jnp.where(
+            sol.result == diffrax.RESULTS.max_steps_reached, Status.max_steps, Status.nonfinite
+        ),
+    )
     status = jnp.where(jnp.all(jnp.isfinite(y1)), status, Status.nonfinite)
-    status = jnp.where((status == Status.ok) & (jnp.max(jnp.abs(y1)) > cfg.bound),
-                       Status.unbounded, status)
+    status = jnp.where(
+        (status == Status.ok) & (jnp.max(jnp.abs(y1)) > cfg.bound), Status.unbounded, status
+    )
     status = jnp.where(ok, status, lane.status).astype(lane.status.dtype)
     good = status == Status.ok
     new = _Lane(
@@ -328,9 +360,19 @@ def _advance_diffeqsolve(field, args, lane: _Lane, t_end, budget, cfg: Integrato
 Observer = Callable[[Array, Array, Any], tuple[Array, Any, Any]]
 
 
-def run_cycles(field, args, lane: _Lane, k0: int, n_cycles: int, samples_per_cycle: int,
-               cfg: Integrator, observe: Observer | None = None, obs_state=None,
-               save: bool = True, project: Callable | None = None):
+def run_cycles(
+    field,
+    args,
+    lane: _Lane,
+    k0: int,
+    n_cycles: int,
+    samples_per_cycle: int,
+    cfg: Integrator,
+    observe: Observer | None = None,
+    obs_state=None,
+    save: bool = True,
+    project: Callable | None = None,
+):
     """run_cycles(field, args, lane, k0, n_cycles, samples_per_cycle, cfg, observe=None,
     obs_state=None, save=True, project=None)
 
@@ -377,8 +419,7 @@ def run_cycles(field, args, lane: _Lane, k0: int, n_cycles: int, samples_per_cyc
 def _simulate_lane(field, args, y0, transient, record, samples_per_cycle, cfg):
     lane = _init_lane(field, args, 0.0, y0, cfg)
     lane, _, _ = run_cycles(field, args, lane, 0, transient, 0, cfg, save=False)
-    lane, _, (samples, _) = run_cycles(field, args, lane, transient, record,
-                                       samples_per_cycle, cfg)
+    lane, _, (samples, _) = run_cycles(field, args, lane, transient, record, samples_per_cycle, cfg)
     final = jnp.where(lane.status == Status.ok, lane.y, jnp.nan)
     return samples, final, lane.status, lane.n_acc, lane.n_rej
 
@@ -393,13 +434,16 @@ def _flatten_batch(params: Params, y0, n_state: int):
     """Broadcast params and initial states together and flatten to lanes."""
     y0 = jnp.asarray(y0, float)
     if y0.ndim == 0 or y0.shape[-1] != n_state:
-        raise ValueError(f"y0 must have a last axis of length {n_state} (the state), "
-                         f"got shape {tuple(y0.shape)}")
+        raise ValueError(
+            f"y0 must have a last axis of length {n_state} (the state), got shape {tuple(y0.shape)}"
+        )
     try:
         batch = jnp.broadcast_shapes(params.batch_shape, y0.shape[:-1])
     except ValueError as err:
-        raise ValueError(f"params (batch shape {params.batch_shape}) and y0 (batch shape "
-                         f"{y0.shape[:-1]}) do not broadcast together") from err
+        raise ValueError(
+            f"params (batch shape {params.batch_shape}) and y0 (batch shape "
+            f"{y0.shape[:-1]}) do not broadcast together"
+        ) from err
     n = int(np.prod(batch)) if batch else 1
     flat_p = jax.tree_util.tree_map(lambda x: x.reshape(n), params.broadcast(batch))
     flat_y = jnp.broadcast_to(y0, (*batch, n_state)).reshape(n, n_state)
@@ -413,18 +457,21 @@ def _state_size(field, params: Params, y0) -> int:
     builtin = any(field is f for f in MODELS.values())
     n = 4 if builtin or y0.ndim == 0 else y0.shape[-1]
     if y0.ndim == 0 or y0.shape[-1] != n:
-        raise ValueError(f"y0 must have a last axis of length {n} (the state), "
-                         f"got shape {tuple(y0.shape)}")
-    p0 = jax.tree_util.tree_map(lambda x: jnp.asarray(x, float).reshape(-1)[0],
-                                params.broadcast())
+        raise ValueError(
+            f"y0 must have a last axis of length {n} (the state), got shape {tuple(y0.shape)}"
+        )
+    p0 = jax.tree_util.tree_map(lambda x: jnp.asarray(x, float).reshape(-1)[0], params.broadcast())
     try:
         out = jax.eval_shape(field, jnp.zeros(()), jnp.zeros(n), p0)
     except Exception as err:  # a user field that cannot be traced
-        raise ValueError(f"the vector field could not be evaluated on a state of size {n}: "
-                         f"{err}") from err
+        raise ValueError(
+            f"the vector field could not be evaluated on a state of size {n}: {err}"
+        ) from err
     if getattr(out, "shape", None) != (n,):
-        raise ValueError(f"the vector field must return a state of shape ({n},), "
-                         f"got {getattr(out, 'shape', out)}")
+        raise ValueError(
+            f"the vector field must return a state of shape ({n},), "
+            f"got {getattr(out, 'shape', out)}"
+        )
     return n
 
 
@@ -452,16 +499,26 @@ def map_chunks(fn, flat_inputs, n: int, chunk_size: int | None, progress=None):
 
 
 def _check_cycles(transient_cycles, record_cycles, samples_per_cycle):
-    for name, v, lo in (("transient_cycles", transient_cycles, 0),
-                        ("record_cycles", record_cycles, 1),
-                        ("samples_per_cycle", samples_per_cycle, 0)):
+    for name, v, lo in (
+        ("transient_cycles", transient_cycles, 0),
+        ("record_cycles", record_cycles, 1),
+        ("samples_per_cycle", samples_per_cycle, 0),
+    ):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
             raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
 
 
-def simulate(model: str | VectorField, params: Params, y0=None, *, transient_cycles: int = 0,
-             record_cycles: int = 100, samples_per_cycle: int = 0,
-             integrator: Integrator | None = None, progress=None) -> Trajectory:
+def simulate(
+    model: str | VectorField,
+    params: Params,
+    y0=None,
+    *,
+    transient_cycles: int = 0,
+    record_cycles: int = 100,
+    samples_per_cycle: int = 0,
+    integrator: Integrator | None = None,
+    progress=None,
+) -> Trajectory:
     """simulate(model, params, y0=None, *, transient_cycles=0, record_cycles=100,
     samples_per_cycle=0, integrator=Integrator(), progress=None)
 
@@ -487,15 +544,18 @@ def simulate(model: str | VectorField, params: Params, y0=None, *, transient_cyc
     n_state = _state_size(field, params, y0)
     batch, flat_p, flat_y = _flatten_batch(params, y0, n_state)
     n = flat_y.shape[0]
-    fn = lambda p, y: _simulate_chunk(field, p, y, int(transient_cycles), int(record_cycles),
-                                      int(samples_per_cycle), cfg)
-    samples, final, status, n_acc, n_rej = map_chunks(fn, (flat_p, flat_y), n, cfg.chunk_size,
-                                                      progress)
+    fn = lambda p, y: _simulate_chunk(
+        field, p, y, int(transient_cycles), int(record_cycles), int(samples_per_cycle), cfg
+    )
+    samples, final, status, n_acc, n_rej = map_chunks(
+        fn, (flat_p, flat_y), n, cfg.chunk_size, progress
+    )
     section = samples[:, :, 0, :]
     return Trajectory(
         section=jnp.asarray(section.reshape(*batch, *section.shape[1:])),
-        samples=(jnp.asarray(samples.reshape(*batch, *samples.shape[1:]))
-                 if samples_per_cycle else None),
+        samples=(
+            jnp.asarray(samples.reshape(*batch, *samples.shape[1:])) if samples_per_cycle else None
+        ),
         final_state=jnp.asarray(final.reshape(*batch, n_state)),
         status=jnp.asarray(status.reshape(batch)),
         num_steps=jnp.asarray(n_acc.reshape(batch)),

@@ -75,7 +75,7 @@ def tangent_field(field: VectorField, n: int, k: int, divergence: bool):
 
     def g(t, Y, args):
         y = Y[:n]
-        Q = Y[n:n + n * k].reshape(n, k)
+        Q = Y[n : n + n * k].reshape(n, k)
         fy, jvp = jax.linearize(lambda z: field(t, z, args), y)
         JQ = jax.vmap(jvp, in_axes=1, out_axes=1)(Q)
         parts = [fy, JQ.reshape(-1)]
@@ -91,7 +91,7 @@ def _qr_observer(n: int, k: int, transient: int, window: int):
     """Per-cycle QR re-orthonormalisation, accumulating ``log |R_ii|``."""
 
     def observe(cycle, Y, acc):
-        Q = Y[n:n + n * k].reshape(n, k)
+        Q = Y[n : n + n * k].reshape(n, k)
         q, r = jnp.linalg.qr(Q)
         d = jnp.diagonal(r)
         s = jnp.where(d < 0, -1.0, 1.0)
@@ -104,14 +104,15 @@ def _qr_observer(n: int, k: int, transient: int, window: int):
         closes = in_transient & ((cycle + 1) % window == 0)
         win_max = jnp.where(closes, jnp.maximum(win_max, win_sum / (TWO_PI * window)), win_max)
         win_sum = jnp.where(closes, 0.0, win_sum)
-        Y = Y.at[n:n + n * k].set(q.reshape(-1))
+        Y = Y.at[n : n + n * k].set(q.reshape(-1))
         return Y, (tr_sum, win_sum, win_max), (logs, Y[:n])
 
     return observe
 
 
-def _lyapunov_lane(g, args, y0, n, k, divergence, transient, record, window, samples_per_cycle,
-                   cfg: Integrator):
+def _lyapunov_lane(
+    g, args, y0, n, k, divergence, transient, record, window, samples_per_cycle, cfg: Integrator
+):
     Q0 = jnp.eye(n, k, dtype=float)
     parts = [jnp.asarray(y0, float), Q0.reshape(-1)]
     if divergence:
@@ -124,9 +125,9 @@ def _lyapunov_lane(g, args, y0, n, k, divergence, transient, record, window, sam
     lane, acc, _ = run_cycles(g, args, lane, 0, transient, 0, cfg, observe, acc0, save=False)
     div_start = lane.y[-1] if divergence else jnp.zeros(())
     section0 = lane.y[:n]
-    lane, acc, (samples, (logs, ends)) = run_cycles(g, args, lane, transient, record,
-                                                    samples_per_cycle, cfg, observe, acc,
-                                                    project=project)
+    lane, acc, (samples, (logs, ends)) = run_cycles(
+        g, args, lane, transient, record, samples_per_cycle, cfg, observe, acc, project=project
+    )
     div = (lane.y[-1] - div_start) / (TWO_PI * record) if divergence else jnp.nan
     ok = lane.status == Status.ok
     final = jnp.where(ok, lane.y[:n], jnp.nan)
@@ -136,10 +137,12 @@ def _lyapunov_lane(g, args, y0, n, k, divergence, transient, record, window, sam
 
 
 @eqx.filter_jit
-def _lyapunov_chunk(g, params, y0, n, k, divergence, transient, record, window,
-                    samples_per_cycle, cfg):
-    fn = lambda p, y: _lyapunov_lane(g, p, y, n, k, divergence, transient, record, window,
-                                     samples_per_cycle, cfg)
+def _lyapunov_chunk(
+    g, params, y0, n, k, divergence, transient, record, window, samples_per_cycle, cfg
+):
+    fn = lambda p, y: _lyapunov_lane(
+        g, p, y, n, k, divergence, transient, record, window, samples_per_cycle, cfg
+    )
     return jax.vmap(fn)(params, y0)
 
 
@@ -147,10 +150,20 @@ def _builtin(field) -> bool:
     return any(field is f for f in MODELS.values())
 
 
-def lyapunov(model: str | VectorField, params: Params, y0=None, *, transient_cycles: int = 0,
-             record_cycles: int = 1000, num_exponents: int | None = None, window: int = 50,
-             samples_per_cycle: int = 0, keep_running: bool = True,
-             integrator: Integrator | None = None, progress=None) -> LyapunovResult:
+def lyapunov(
+    model: str | VectorField,
+    params: Params,
+    y0=None,
+    *,
+    transient_cycles: int = 0,
+    record_cycles: int = 1000,
+    num_exponents: int | None = None,
+    window: int = 50,
+    samples_per_cycle: int = 0,
+    keep_running: bool = True,
+    integrator: Integrator | None = None,
+    progress=None,
+) -> LyapunovResult:
     """lyapunov(model, params, y0=None, *, transient_cycles=0, record_cycles=1000,
     num_exponents=None, window=50, samples_per_cycle=0, keep_running=True,
     integrator=Integrator(), progress=None)
@@ -183,16 +196,29 @@ def lyapunov(model: str | VectorField, params: Params, y0=None, *, transient_cyc
     divergence = full and not _builtin(field)
     g = tangent_field(field, n, k, divergence)
     batch, flat_p, flat_y = _flatten_batch(params, y0, n)
-    fn = lambda p, y: _lyapunov_chunk(g, p, y, n, k, divergence, int(transient_cycles),
-                                      int(record_cycles), window, int(samples_per_cycle), cfg)
-    (logs, (tr_sum, _, tr_max), div, section, samples, final, status, n_acc, n_rej) = (
-        map_chunks(fn, (flat_p, flat_y), flat_y.shape[0], cfg.chunk_size, progress))
+    fn = lambda p, y: _lyapunov_chunk(
+        g,
+        p,
+        y,
+        n,
+        k,
+        divergence,
+        int(transient_cycles),
+        int(record_cycles),
+        window,
+        int(samples_per_cycle),
+        cfg,
+    )
+    (logs, (tr_sum, _, tr_max), div, section, samples, final, status, n_acc, n_rej) = map_chunks(
+        fn, (flat_p, flat_y), flat_y.shape[0], cfg.chunk_size, progress
+    )
     K = int(record_cycles)
     cum = np.cumsum(logs, axis=1)
     exps = cum[:, -1, :] / (TWO_PI * K)
     running = cum / (TWO_PI * np.arange(1, K + 1))[None, :, None] if keep_running else None
-    transient = (tr_sum / (TWO_PI * transient_cycles) if transient_cycles
-                 else np.full_like(tr_sum, np.nan))
+    transient = (
+        tr_sum / (TWO_PI * transient_cycles) if transient_cycles else np.full_like(tr_sum, np.nan)
+    )
     tr_max = np.where(np.isfinite(tr_max), tr_max, np.nan)
     if divergence:
         contraction = np.asarray(div)

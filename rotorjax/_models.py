@@ -113,8 +113,10 @@ def get_model(model: str | VectorField) -> VectorField:
         return model
     if isinstance(model, str) and model in MODELS:
         return MODELS[model]
-    raise ValueError(f"unknown model {model!r}: choose one of {', '.join(MODELS)} "
-                     "or pass a callable f(tau, state, params)")
+    raise ValueError(
+        f"unknown model {model!r}: choose one of {', '.join(MODELS)} "
+        "or pass a callable f(tau, state, params)"
+    )
 
 
 def model_name(model: str | VectorField) -> str:

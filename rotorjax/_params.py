@@ -75,8 +75,9 @@ class Params(eqx.Module):
         _check("r", r, positive=True)
         _check("zeta_e", zeta_e, nonnegative=True)
         _check("zeta_i", zeta_i, nonnegative=True)
-        return cls(r=r, he=2 * np.asarray(zeta_e) / r, hi=2 * np.asarray(zeta_i) / r,
-                   B0=B0, B1=B1, mu=mu)
+        return cls(
+            r=r, he=2 * np.asarray(zeta_e) / r, hi=2 * np.asarray(zeta_i) / r, B0=B0, B1=B1, mu=mu
+        )
 
     @property
     def zeta_e(self):
@@ -96,8 +97,12 @@ class Params(eqx.Module):
     def broadcast(self, shape: tuple[int, ...] | None = None) -> Params:
         """Every field as a float64 array of the common (or the given) batch shape."""
         shape = self.batch_shape if shape is None else shape
-        return Params(**{n: jnp.broadcast_to(jnp.asarray(getattr(self, n), float), shape)
-                         for n in PARAM_NAMES})
+        return Params(
+            **{
+                n: jnp.broadcast_to(jnp.asarray(getattr(self, n), float), shape)
+                for n in PARAM_NAMES
+            }
+        )
 
     def as_dict(self) -> dict[str, Array]:
         """The fields as a plain ``{name: value}`` dictionary."""

@@ -74,16 +74,24 @@ class PhysicalRotor(eqx.Module):
         r = self.speed_ratio(omega)
         s = np.sqrt(self.mu) / r
         omega = np.asarray(omega)
-        return Params(r=r, he=2 * np.asarray(self.zeta_e) / r, hi=2 * np.asarray(self.zeta_i) / r,
-                      B0=s * self.g / (omega**2 * self.L), B1=s * np.asarray(self.e) / self.L,
-                      mu=self.mu)
+        return Params(
+            r=r,
+            he=2 * np.asarray(self.zeta_e) / r,
+            hi=2 * np.asarray(self.zeta_i) / r,
+            B0=s * self.g / (omega**2 * self.L),
+            B1=s * np.asarray(self.e) / self.L,
+            mu=self.mu,
+        )
 
     def scales(self, omega) -> Scales:
         """The factors between the scaled state and the disk-centre motion at ``omega``."""
         r = self.speed_ratio(omega)
         u_per_x = np.sqrt(self.mu) / (r * self.L)
-        return Scales(u_per_x=u_per_x, uprime_per_xdot=u_per_x / np.asarray(omega),
-                      tau_per_t=np.asarray(omega))
+        return Scales(
+            u_per_x=u_per_x,
+            uprime_per_xdot=u_per_x / np.asarray(omega),
+            tau_per_t=np.asarray(omega),
+        )
 
 
 class Scales(eqx.Module):
@@ -121,5 +129,11 @@ def fixed_rotor_path(r, reference: Params) -> Params:
     """
     _check("r", r, positive=True)
     q = np.asarray(reference.r) / np.asarray(r)
-    return Params(r=np.asarray(r, float), he=reference.he * q, hi=reference.hi * q,
-                  B0=reference.B0 * q**3, B1=reference.B1 * q, mu=reference.mu)
+    return Params(
+        r=np.asarray(r, float),
+        he=reference.he * q,
+        hi=reference.hi * q,
+        B0=reference.B0 * q**3,
+        B1=reference.B1 * q,
+        mu=reference.mu,
+    )

@@ -31,8 +31,9 @@ def environment_attrs() -> dict[str, str]:
     }
 
 
-def write_run(path: str, traj: Trajectory, params: Params, *, model: str,
-              extra: dict | None = None) -> None:
+def write_run(
+    path: str, traj: Trajectory, params: Params, *, model: str, extra: dict | None = None
+) -> None:
     """write_run(path, traj, params, *, model, extra=None)
 
     Write one :class:`Trajectory` (any batch shape) and its parameters to ``path``. The file
@@ -73,8 +74,9 @@ def read_run(path: str) -> tuple[Trajectory, Params, dict]:
         if f.attrs.get("format") != FORMAT:
             raise ValueError(f"{path}: not a rotorjax run file")
         if int(f.attrs["format_version"]) > FORMAT_VERSION:
-            raise ValueError(f"{path}: written by a newer rotorjax (format "
-                             f"{f.attrs['format_version']})")
+            raise ValueError(
+                f"{path}: written by a newer rotorjax (format {f.attrs['format_version']})"
+            )
         params = Params(**{k: np.asarray(f["params"][k]) for k in f["params"]})
         traj = Trajectory(
             section=np.asarray(f["section"]),

@@ -14,9 +14,27 @@ def run_cli(capsys, *argv):
 
 
 def test_simulate_json_case26(capsys):
-    code, out, _ = run_cli(capsys, "simulate", "--model", "coupled", "--r", "3.5", "--he",
-                           "0.05", "--hi", "0", "--B0", "0.045", "--B1", "0.179",
-                           "--transient", "20", "--cycles", "30", "--json")
+    code, out, _ = run_cli(
+        capsys,
+        "simulate",
+        "--model",
+        "coupled",
+        "--r",
+        "3.5",
+        "--he",
+        "0.05",
+        "--hi",
+        "0",
+        "--B0",
+        "0.045",
+        "--B1",
+        "0.179",
+        "--transient",
+        "20",
+        "--cycles",
+        "30",
+        "--json",
+    )
     assert code == 0
     obj = json.loads(out)
     assert obj["params"]["B1"] == 0.179 and obj["status"] == "ok"
@@ -26,8 +44,23 @@ def test_simulate_json_case26(capsys):
 
 def test_zeta_alternative_and_out_file(capsys, tmp_path):
     path = tmp_path / "run.h5"
-    code, out, _ = run_cli(capsys, "simulate", "--r", "2.0", "--zeta-e", "0.05", "--B1", "0.1",
-                           "--transient", "2", "--cycles", "3", "--out", str(path), "--json")
+    code, out, _ = run_cli(
+        capsys,
+        "simulate",
+        "--r",
+        "2.0",
+        "--zeta-e",
+        "0.05",
+        "--B1",
+        "0.1",
+        "--transient",
+        "2",
+        "--cycles",
+        "3",
+        "--out",
+        str(path),
+        "--json",
+    )
     assert code == 0
     assert json.loads(out)["params"]["he"] == pytest.approx(0.05)
     from rotorjax._storage import read_run
@@ -36,14 +69,17 @@ def test_zeta_alternative_and_out_file(capsys, tmp_path):
     assert traj.section.shape == (3, 4) and attrs["model"] == "coupled"
 
 
-@pytest.mark.parametrize("argv,needle", [
-    (["simulate", "--model", "nope"], "--model"),
-    (["simulate", "--he", "-0.1"], "--he"),
-    (["simulate", "--zeta-i", "-0.1"], "--zeta-i"),
-    (["simulate", "--he", "0.1", "--zeta-e", "0.1"], "--zeta-e"),
-    (["simulate", "--r", "0"], "--r"),
-    (["simulate", "--cycles", "0"], "--cycles"),
-])
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (["simulate", "--model", "nope"], "--model"),
+        (["simulate", "--he", "-0.1"], "--he"),
+        (["simulate", "--zeta-i", "-0.1"], "--zeta-i"),
+        (["simulate", "--he", "0.1", "--zeta-e", "0.1"], "--zeta-e"),
+        (["simulate", "--r", "0"], "--r"),
+        (["simulate", "--cycles", "0"], "--cycles"),
+    ],
+)
 def test_bad_arguments_one_line(capsys, argv, needle):
     code, out, err = run_cli(capsys, *argv)
     assert code == 2
@@ -52,25 +88,57 @@ def test_bad_arguments_one_line(capsys, argv, needle):
 
 
 def test_malformed_y0_exits_nonzero():
-    proc = subprocess.run([sys.executable, "-m", "rotorjax", "simulate", "--y0", "1,2,x"],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "rotorjax", "simulate", "--y0", "1,2,x"],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode != 0
     assert "--y0" in proc.stderr and "Traceback" not in proc.stderr
 
 
 def test_convert_paper_rig(capsys):
-    code, out, _ = run_cli(capsys, "convert", "--L", "0.3", "--d", "1.2e-3", "--m", "0.4",
-                           "--E", "206e9", "--T0", "170", "--e", "0.5e-3", "--omega", "115.2",
-                           "--json")
+    code, out, _ = run_cli(
+        capsys,
+        "convert",
+        "--L",
+        "0.3",
+        "--d",
+        "1.2e-3",
+        "--m",
+        "0.4",
+        "--E",
+        "206e9",
+        "--T0",
+        "170",
+        "--e",
+        "0.5e-3",
+        "--omega",
+        "115.2",
+        "--json",
+    )
     assert code == 0
     obj = json.loads(out)
-    assert set(obj) >= {"omega0", "r", "mu", "B0", "B1", "he", "hi", "u_per_x",
-                        "uprime_per_xdot"}
+    assert set(obj) >= {"omega0", "r", "mu", "B0", "B1", "he", "hi", "u_per_x", "uprime_per_xdot"}
     assert obj["r"] == pytest.approx(2.16, abs=0.01)
     assert obj["u_per_x"] == pytest.approx(40.4, rel=0.005)
 
 
 def test_convert_bad_value(capsys):
-    code, _, err = run_cli(capsys, "convert", "--L", "-0.3", "--d", "1.2e-3", "--m", "0.4",
-                           "--E", "206e9", "--T0", "170", "--omega", "115.2")
+    code, _, err = run_cli(
+        capsys,
+        "convert",
+        "--L",
+        "-0.3",
+        "--d",
+        "1.2e-3",
+        "--m",
+        "0.4",
+        "--E",
+        "206e9",
+        "--T0",
+        "170",
+        "--omega",
+        "115.2",
+    )
     assert code == 2 and "'L'" in err

@@ -19,14 +19,21 @@ def whirl_state(a, r, he, B1):
     return np.array([a * np.cos(phi), a * np.sin(phi), -a * np.sin(phi), a * np.cos(phi)])
 
 
-@pytest.mark.parametrize("r,he,hi,B1", [(0.8, 0.05, 0.0, 0.1), (2.0, 0.1, 0.05, 0.05),
-                                        (1.2, 0.03, 0.02, 0.3)])
+@pytest.mark.parametrize(
+    "r,he,hi,B1", [(0.8, 0.05, 0.0, 0.1), (2.0, 0.1, 0.05, 0.05), (1.2, 0.03, 0.02, 0.3)]
+)
 def test_circular_whirl_is_an_exact_solution(r, he, hi, B1):
     (a,) = whirl_radius(r, he, B1)[-1:]
     y0 = whirl_state(a, r, he, B1)
     p = rj.Params(r, he, hi, 0.0, B1)
-    traj = rj.simulate("coupled", p, y0, record_cycles=10, samples_per_cycle=8,
-                       integrator=rj.Integrator(rtol=1e-11, atol=1e-13))
+    traj = rj.simulate(
+        "coupled",
+        p,
+        y0,
+        record_cycles=10,
+        samples_per_cycle=8,
+        integrator=rj.Integrator(rtol=1e-11, atol=1e-13),
+    )
     tau = traj.sample_tau
     expected = whirl_state(a, r, he, B1)
     phi = np.arctan2(expected[1], expected[0])
@@ -48,8 +55,13 @@ def test_batch_equals_loop_and_keeps_grid_shape():
     assert batch.status.shape == (2, 3)
     for i in range(2):
         for j in range(3):
-            one = rj.simulate("coupled", rj.Params(3.5, 0.05, 0.0, 0.045, B1[j]), y0[i],
-                              transient_cycles=3, record_cycles=4)
+            one = rj.simulate(
+                "coupled",
+                rj.Params(3.5, 0.05, 0.0, 0.045, B1[j]),
+                y0[i],
+                transient_cycles=3,
+                record_cycles=4,
+            )
             np.testing.assert_allclose(batch.section[i, j], one.section, rtol=0, atol=1e-12)
             assert int(batch.num_steps[i, j]) == int(one.num_steps)
 
@@ -70,15 +82,21 @@ def test_failing_lanes_are_flagged_and_do_not_poison_the_batch():
     assert status[2] == rj.Status.nonfinite
     assert np.all(np.isnan(np.asarray(traj.final_state)[1:3]))
     for i in (0, 3):
-        one = rj.simulate(_blowup, rj.Params(1.5, 0.05, 0.0, 0.01, 0.1, mu=1.0), y0[i],
-                          record_cycles=5, integrator=rj.Integrator(bound=50.0))
+        one = rj.simulate(
+            _blowup,
+            rj.Params(1.5, 0.05, 0.0, 0.01, 0.1, mu=1.0),
+            y0[i],
+            record_cycles=5,
+            integrator=rj.Integrator(bound=50.0),
+        )
         np.testing.assert_allclose(traj.section[i], one.section, atol=1e-12)
 
 
 def test_step_budget_is_flagged():
     p = rj.Params(3.5, 0.05, 0.0, 0.045, 0.179)
-    traj = rj.simulate("coupled", p, record_cycles=3,
-                       integrator=rj.Integrator(max_steps_per_cycle=10))
+    traj = rj.simulate(
+        "coupled", p, record_cycles=3, integrator=rj.Integrator(max_steps_per_cycle=10)
+    )
     assert int(traj.status) == rj.Status.max_steps
     assert np.isnan(np.asarray(traj.section)[-1]).all()
 
@@ -93,8 +111,13 @@ def test_chunks_give_the_same_result():
 def test_backends_agree_on_a_periodic_orbit():
     p = rj.Params(3.5, 0.0, 0.05, 0.045, 0.179)
     a = rj.simulate("coupled", p, transient_cycles=50, record_cycles=5)
-    b = rj.simulate("coupled", p, transient_cycles=50, record_cycles=5,
-                    integrator=rj.Integrator(backend="diffeqsolve"))
+    b = rj.simulate(
+        "coupled",
+        p,
+        transient_cycles=50,
+        record_cycles=5,
+        integrator=rj.Integrator(backend="diffeqsolve"),
+    )
     np.testing.assert_allclose(a.section, b.section, atol=1e-6)
 
 

@@ -16,9 +16,15 @@ CASES = [
 
 def _scipy(model, params, y0, cycles):
     f = rj.get_model(model)
-    sol = solve_ivp(lambda t, y: np.asarray(f(t, jnp.asarray(y), params)),
-                    (0.0, 2 * np.pi * cycles), np.asarray(y0, float), method="DOP853",
-                    rtol=1e-11, atol=1e-13, t_eval=2 * np.pi * np.arange(cycles + 1))
+    sol = solve_ivp(
+        lambda t, y: np.asarray(f(t, jnp.asarray(y), params)),
+        (0.0, 2 * np.pi * cycles),
+        np.asarray(y0, float),
+        method="DOP853",
+        rtol=1e-11,
+        atol=1e-13,
+        t_eval=2 * np.pi * np.arange(cycles + 1),
+    )
     return sol.y.T
 
 
@@ -27,8 +33,13 @@ def _scipy(model, params, y0, cycles):
 def test_against_scipy_dop853(model, params, y0, backend):
     cycles = 4
     ref = _scipy(model, params, y0, cycles)
-    traj = rj.simulate(model, params, jnp.asarray(y0), record_cycles=cycles,
-                       integrator=rj.Integrator(rtol=1e-10, atol=1e-12, backend=backend))
+    traj = rj.simulate(
+        model,
+        params,
+        jnp.asarray(y0),
+        record_cycles=cycles,
+        integrator=rj.Integrator(rtol=1e-10, atol=1e-12, backend=backend),
+    )
     assert int(traj.status) == rj.Status.ok
     got = np.concatenate([np.asarray(traj.section), np.asarray(traj.final_state)[None]])
     np.testing.assert_allclose(got, ref, atol=1e-7, rtol=0)
@@ -37,8 +48,12 @@ def test_against_scipy_dop853(model, params, y0, backend):
 @pytest.mark.parametrize("solver", ["tsit5", "dopri5", "dopri8"])
 def test_solvers_agree(solver, case26):
     ref = _scipy("coupled", case26, [0, 0, 0, 0], 3)
-    traj = rj.simulate("coupled", case26, record_cycles=3,
-                       integrator=rj.Integrator(solver=solver, rtol=1e-10, atol=1e-12))
+    traj = rj.simulate(
+        "coupled",
+        case26,
+        record_cycles=3,
+        integrator=rj.Integrator(solver=solver, rtol=1e-10, atol=1e-12),
+    )
     np.testing.assert_allclose(np.asarray(traj.final_state), ref[-1], atol=1e-7)
 
 

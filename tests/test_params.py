@@ -6,15 +6,18 @@ import pytest
 import rotorjax as rj
 
 
-@pytest.mark.parametrize("field,value,msg", [
-    ("r", 0.0, "'r' must be > 0"),
-    ("r", -1.0, "'r' must be > 0"),
-    ("he", -0.01, "'he' must be >= 0"),
-    ("hi", -0.01, "'hi' must be >= 0"),
-    ("mu", 0.0, "'mu' must be > 0"),
-    ("B0", float("nan"), "'B0' must be finite"),
-    ("B1", float("inf"), "'B1' must be finite"),
-])
+@pytest.mark.parametrize(
+    "field,value,msg",
+    [
+        ("r", 0.0, "'r' must be > 0"),
+        ("r", -1.0, "'r' must be > 0"),
+        ("he", -0.01, "'he' must be >= 0"),
+        ("hi", -0.01, "'hi' must be >= 0"),
+        ("mu", 0.0, "'mu' must be > 0"),
+        ("B0", float("nan"), "'B0' must be finite"),
+        ("B1", float("inf"), "'B1' must be finite"),
+    ],
+)
 def test_invalid_parameters_name_the_field(field, value, msg):
     kw = dict(r=3.5, he=0.05, hi=0.0, B0=0.045, B1=0.179)
     kw[field] = value

@@ -33,10 +33,12 @@ def vector(name: str, size: int):
             values = [float(p) for p in parts]
         except ValueError:
             raise argparse.ArgumentTypeError(
-                f"{name} must be {size} comma-separated numbers, got {text!r}") from None
+                f"{name} must be {size} comma-separated numbers, got {text!r}"
+            ) from None
         if len(values) != size or not all(math.isfinite(v) for v in values):
             raise argparse.ArgumentTypeError(
-                f"{name} must be {size} comma-separated finite numbers, got {text!r}")
+                f"{name} must be {size} comma-separated finite numbers, got {text!r}"
+            )
         return values
 
     return parse
@@ -58,20 +60,31 @@ def nonneg_int(name: str):
 def add_params(parser: argparse.ArgumentParser) -> None:
     """The dimensionless rotor parameters, damping as he/hi or as zeta-e/zeta-i."""
     g = parser.add_argument_group("rotor parameters (dimensionless, eq. 17)")
-    g.add_argument("--model", default="coupled",
-                   help="coupled (eq. 18, default), exact (eq. 11), uncoupled (19-20), "
-                        "high_speed (21-22)")
+    g.add_argument(
+        "--model",
+        default="coupled",
+        help="coupled (eq. 18, default), exact (eq. 11), uncoupled (19-20), high_speed (21-22)",
+    )
     g.add_argument("--r", type=finite_float("--r"), default=3.5, help="speed ratio omega/omega0")
     g.add_argument("--he", type=finite_float("--he"), default=None, help="external damping")
     g.add_argument("--hi", type=finite_float("--hi"), default=None, help="internal damping")
-    g.add_argument("--zeta-e", type=finite_float("--zeta-e"), default=None,
-                   help="external damping as a fraction of critical (he = 2 zeta_e / r)")
-    g.add_argument("--zeta-i", type=finite_float("--zeta-i"), default=None,
-                   help="internal damping as a fraction of critical (hi = 2 zeta_i / r)")
+    g.add_argument(
+        "--zeta-e",
+        type=finite_float("--zeta-e"),
+        default=None,
+        help="external damping as a fraction of critical (he = 2 zeta_e / r)",
+    )
+    g.add_argument(
+        "--zeta-i",
+        type=finite_float("--zeta-i"),
+        default=None,
+        help="internal damping as a fraction of critical (hi = 2 zeta_i / r)",
+    )
     g.add_argument("--B0", type=finite_float("--B0"), default=0.0, help="weight term")
     g.add_argument("--B1", type=finite_float("--B1"), default=0.0, help="unbalance term")
-    g.add_argument("--mu", type=finite_float("--mu"), default=None,
-                   help="EA/(2 T0), used by the exact model")
+    g.add_argument(
+        "--mu", type=finite_float("--mu"), default=None, help="EA/(2 T0), used by the exact model"
+    )
 
 
 def params_from_args(args):
@@ -79,14 +92,17 @@ def params_from_args(args):
     from .._params import DEFAULT_MU, Params
 
     if args.model not in MODELS:
-        raise CLIError(f"--model: unknown model {args.model!r}, choose one of "
-                       f"{', '.join(MODELS)}")
+        raise CLIError(f"--model: unknown model {args.model!r}, choose one of {', '.join(MODELS)}")
     if args.he is not None and args.zeta_e is not None:
         raise CLIError("give either --he or --zeta-e, not both")
     if args.hi is not None and args.zeta_i is not None:
         raise CLIError("give either --hi or --zeta-i, not both")
-    for flag, value in (("--he", args.he), ("--hi", args.hi), ("--zeta-e", args.zeta_e),
-                        ("--zeta-i", args.zeta_i)):
+    for flag, value in (
+        ("--he", args.he),
+        ("--hi", args.hi),
+        ("--zeta-e", args.zeta_e),
+        ("--zeta-i", args.zeta_i),
+    ):
         if value is not None and value < 0:
             raise CLIError(f"{flag} must be >= 0, got {value}")
     if args.r <= 0:
@@ -99,13 +115,22 @@ def params_from_args(args):
     return Params(r=args.r, he=he, hi=hi, B0=args.B0, B1=args.B1, mu=mu)
 
 
-def add_integration(parser: argparse.ArgumentParser, transient: int = 2000,
-                    cycles: int = 2000) -> None:
+def add_integration(
+    parser: argparse.ArgumentParser, transient: int = 2000, cycles: int = 2000
+) -> None:
     g = parser.add_argument_group("integration")
-    g.add_argument("--transient", type=nonneg_int("--transient"), default=transient,
-                   help=f"transient cycles, not stored (default {transient})")
-    g.add_argument("--cycles", type=nonneg_int("--cycles"), default=cycles,
-                   help=f"recorded cycles (default {cycles})")
+    g.add_argument(
+        "--transient",
+        type=nonneg_int("--transient"),
+        default=transient,
+        help=f"transient cycles, not stored (default {transient})",
+    )
+    g.add_argument(
+        "--cycles",
+        type=nonneg_int("--cycles"),
+        default=cycles,
+        help=f"recorded cycles (default {cycles})",
+    )
     g.add_argument("--solver", default="tsit5", choices=["tsit5", "dopri5", "dopri8"])
     g.add_argument("--rtol", type=finite_float("--rtol"), default=1e-8)
     g.add_argument("--atol", type=finite_float("--atol"), default=1e-10)

@@ -20,15 +20,26 @@ SECTION_JSON_LIMIT = 200
 
 
 def register(sub) -> None:
-    p = sub.add_parser("simulate", help="integrate one rotor and report its Poincare section",
-                       description="Integrate one rotor (eq. 18 by default) from y0 and report "
-                                   "its stroboscopic section after the transient.")
+    p = sub.add_parser(
+        "simulate",
+        help="integrate one rotor and report its Poincare section",
+        description="Integrate one rotor (eq. 18 by default) from y0 and report "
+        "its stroboscopic section after the transient.",
+    )
     add_params(p)
-    p.add_argument("--y0", type=vector("--y0", 4), default=[0.0, 0.0, 0.0, 0.0],
-                   help="initial state u,u',v,v' (default: rest)")
+    p.add_argument(
+        "--y0",
+        type=vector("--y0", 4),
+        default=[0.0, 0.0, 0.0, 0.0],
+        help="initial state u,u',v,v' (default: rest)",
+    )
     add_integration(p)
-    p.add_argument("--samples-per-cycle", type=int, default=None,
-                   help="also record N states per cycle (default: 64 when plotting)")
+    p.add_argument(
+        "--samples-per-cycle",
+        type=int,
+        default=None,
+        help="also record N states per cycle (default: 64 when plotting)",
+    )
     p.add_argument("--out", default=None, help="write the run to this HDF5 file")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run)
@@ -43,8 +54,15 @@ def run(args) -> int:
     if spc is not None and spc < 0:
         raise CLIError(f"--samples-per-cycle must be >= 0, got {spc}")
     spc = spc or 0
-    traj = rj.simulate(args.model, params, np.asarray(args.y0), transient_cycles=args.transient,
-                       record_cycles=args.cycles, samples_per_cycle=spc, integrator=integrator)
+    traj = rj.simulate(
+        args.model,
+        params,
+        np.asarray(args.y0),
+        transient_cycles=args.transient,
+        record_cycles=args.cycles,
+        samples_per_cycle=spc,
+        integrator=integrator,
+    )
     result = {
         "model": args.model,
         "params": {k: float(v) for k, v in params.as_dict().items()},
@@ -71,12 +89,18 @@ def run(args) -> int:
 
 def _summary(result, section, out) -> None:
     p = result["params"]
-    print(f"model {result['model']}: r={p['r']:g} he={p['he']:g} hi={p['hi']:g} "
-          f"B0={p['B0']:g} B1={p['B1']:g}" + (f" mu={p['mu']:g}" if result['model'] == 'exact'
-                                               else ""), file=out)
-    print(f"status {result['status']}, {result['num_steps']} steps "
-          f"({result['num_rejected']} rejected), {result['transient_cycles']} transient + "
-          f"{result['record_cycles']} recorded cycles", file=out)
+    print(
+        f"model {result['model']}: r={p['r']:g} he={p['he']:g} hi={p['hi']:g} "
+        f"B0={p['B0']:g} B1={p['B1']:g}"
+        + (f" mu={p['mu']:g}" if result["model"] == "exact" else ""),
+        file=out,
+    )
+    print(
+        f"status {result['status']}, {result['num_steps']} steps "
+        f"({result['num_rejected']} rejected), {result['transient_cycles']} transient + "
+        f"{result['record_cycles']} recorded cycles",
+        file=out,
+    )
     fs = ", ".join(f"{x:.6g}" for x in result["final_state"])
     print(f"final state (u, u', v, v') = ({fs})", file=out)
     if np.all(np.isfinite(section)):
