@@ -17,9 +17,10 @@ File schema (``format = "rotorjax-atlas"``, ``format_version = 1``)::
                       /coords/<axis> (labels "he=0.05,hi=0"); /coords/ic (names), /coords/y0
     /params/<p>       r, he, hi, B0, B1, mu on the grid (shape without ic): the dimensionless
                       values; physical grids add /grid/<key> (L, d, m, E, T0, e, omega, ...)
-    /results/<field>  (num_lanes, ...) per lane: motion, period, margin, lyapunov (k),
-                      lyapunov_transient_max, sum_residual, spread, dimension, section (K, 4),
-                      final_state (4), status, num_steps, spectrum_peaks (P, 3) if computed
+    /results/<field>  (num_lanes, ...) per lane: motion, period, period_residual, margin,
+                      lyapunov (k), lyapunov_transient_max, sum_residual, spread, dimension,
+                      section (K, 4), final_state (4), status, num_steps, spectrum_peaks
+                      (P, 3) if computed
     /done             (num_chunks,) uint8: 1 once the chunk's results are on disk
 
 Crash safety: the file is created complete in layout (every dataset contiguous and filled,
@@ -54,6 +55,7 @@ FORMAT_VERSION = 1
 RESULT_FIELDS = (
     ("motion", "i8", 0, ()),
     ("period", "i8", 0, ()),
+    ("period_residual", "f8", np.nan, ()),
     ("margin", "f8", np.nan, ()),
     ("lyapunov", "f8", np.nan, ("exponent",)),
     ("lyapunov_transient_max", "f8", np.nan, ()),

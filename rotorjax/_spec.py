@@ -233,7 +233,7 @@ def parse_integration(table: dict | None, where: str = "integration") -> Integra
 
 class AnalysisSettings(eqx.Module):
     """AnalysisSettings(lyapunov="largest", max_period=32, section_points_kept=64,
-    spectrum=False, samples_per_cycle=32, classifier=())
+    spectrum=False, samples_per_cycle=32, num_peaks=5, classifier=())
 
     The ``[analysis]`` table: the keyword arguments of ``rotorjax.analyse`` (the optional
     ``[analysis.classifier]`` sub-table gives ``ClassifierSettings`` fields).
@@ -244,6 +244,7 @@ class AnalysisSettings(eqx.Module):
     section_points_kept: int = eqx.field(default=64, static=True)
     spectrum: bool = eqx.field(default=False, static=True)
     samples_per_cycle: int = eqx.field(default=32, static=True)
+    num_peaks: int = eqx.field(default=5, static=True)
     classifier: tuple[tuple[str, Any], ...] = eqx.field(default=(), static=True)
 
     def kwargs(self) -> dict:
@@ -254,6 +255,7 @@ class AnalysisSettings(eqx.Module):
             "section_points_kept": self.section_points_kept,
             "spectrum": self.spectrum,
             "samples_per_cycle": self.samples_per_cycle,
+            "num_peaks": self.num_peaks,
         }
         if self.classifier:
             from ._classify import ClassifierSettings
@@ -272,6 +274,7 @@ class AnalysisSettings(eqx.Module):
             "section_points_kept": self.section_points_kept,
             "spectrum": self.spectrum,
             "samples_per_cycle": self.samples_per_cycle,
+            "num_peaks": self.num_peaks,
         }
         if self.classifier:
             out["classifier"] = dict(self.classifier)
@@ -293,7 +296,8 @@ def parse_analysis(table: dict | None, where: str = "analysis") -> AnalysisSetti
 
     Validate an ``[analysis]`` table: ``lyapunov`` (``"none"``, ``"largest"``, ``"spectrum"``),
     ``max_period`` (>= 1), ``section_points_kept`` (>= 1), ``spectrum`` (bool),
-    ``samples_per_cycle`` (>= 1) and an optional ``classifier`` table. Errors name the key.
+    ``samples_per_cycle`` (>= 2), ``num_peaks`` (>= 1) and an optional ``classifier`` table.
+    Errors name the key.
     """
     table = _table(where, {} if table is None else table)
     allowed = (
@@ -302,6 +306,7 @@ def parse_analysis(table: dict | None, where: str = "analysis") -> AnalysisSetti
         "section_points_kept",
         "spectrum",
         "samples_per_cycle",
+        "num_peaks",
         "classifier",
     )
     _no_unknown(where, table, allowed)
@@ -311,9 +316,13 @@ def parse_analysis(table: dict | None, where: str = "analysis") -> AnalysisSetti
             got = table["lyapunov"]
             _fail(f"{where}.lyapunov", f"must be one of {LYAPUNOV_MODES}, got {got!r}")
         out["lyapunov"] = table["lyapunov"]
-    for key in ("max_period", "section_points_kept", "samples_per_cycle"):
+    for key in ("max_period", "section_points_kept", "num_peaks"):
         if key in table:
             out[key] = _integer(f"{where}.{key}", table[key], 1)
+    if "samples_per_cycle" in table:
+        out["samples_per_cycle"] = _integer(
+            f"{where}.samples_per_cycle", table["samples_per_cycle"], 2
+        )
     if "spectrum" in table:
         if not isinstance(table["spectrum"], bool):
             _fail(f"{where}.spectrum", f"must be true or false, got {table['spectrum']!r}")
