@@ -1,0 +1,238 @@
+"""The paper's single-rotor figures: layout, labels, data equal to the trajectory, PNG output."""
+
+import importlib.util
+from pathlib import Path
+
+import jax
+import matplotlib.image
+import numpy as np
+import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+import rotorjax as rj
+from rotorjax._plotting import eight_panel, lyapunov_plot, orbit_plot
+from rotorjax._spectra import rms_spectrum
+
+CASE_26 = dict(r=3.5, he=0.05, hi=0.0, B0=0.045, B1=0.179)
+CASE_28 = dict(r=2.16, he=0.0015, hi=0.002, B0=0.029, B1=0.02)
+S = 16
+K = 30
+RIG = rj.PhysicalRotor(L=0.3, d=1.2e-3, m=0.4, E=206e9, T0=170, e=0.5e-3)
+
+
+@pytest.fixture(scope="module")
+def traj26():
+    return rj.simulate(
+        "coupled", rj.Params(**CASE_26), transient_cycles=50, record_cycles=K, samples_per_cycle=S
+    )
+
+
+@pytest.fixture(scope="module")
+def traj28():
+    return rj.simulate(
+        "coupled", rj.Params(**CASE_28), transient_cycles=50, record_cycles=K, samples_per_cycle=S
+    )
+
+
+@pytest.fixture(scope="module")
+def lyap26():
+    return rj.lyapunov("coupled", rj.Params(**CASE_26), transient_cycles=20, record_cycles=40)
+
+
+def _saves_png(fig, path: Path):
+    fig.savefig(path, dpi=40)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    image = matplotlib.image.imread(path)
+    assert image.ndim == 3 and image.shape[0] > 50 and image.shape[1] > 50
+    assert np.std(image[..., :3]) > 0  # not blank
+
+
+def _lines(ax):
+    return [(np.asarray(l.get_xdata()), np.asarray(l.get_ydata())) for l in ax.get_lines()]
+
+
+def _closed(traj, c):
+    """tau and states over the first c recorded cycles, closed by section point c."""
+    samples, section = np.asarray(traj.samples), np.asarray(traj.section)
+    tau = np.append(traj.sample_tau[:c].ravel(), 2 * np.pi * (traj.transient_cycles + c))
+    y = np.vstack([samples[:c].reshape(-1, 4), section[c]])
+    return tau, y
+
+
+@pytest.mark.parametrize("case", ["traj26", "traj28"])
+def test_eight_panel_layout_and_data(request, case, tmp_path):
+    traj = request.getfixturevalue(case)
+    c = 12
+    fig = eight_panel(traj, cycles=c, title="test")
+    assert isinstance(fig, Figure)
+    axes = fig.axes
+    assert len(axes) == 8
+    assert all(not ax.child_axes for ax in axes)  # no dimensional axes without scales
+    tau, y = _closed(traj, c)
+    section = np.asarray(traj.section)
+    orders, rms_u = rms_spectrum(np.asarray(traj.samples)[..., 0].reshape(-1), S)
+    _, rms_v = rms_spectrum(np.asarray(traj.samples)[..., 2].reshape(-1), S)
+    for j, (name, i, rms) in enumerate([("u", 0, rms_u), ("v", 2, rms_v)]):
+        a, ph, sec, spec = axes[j], axes[2 + j], axes[4 + j], axes[6 + j]
+        assert (a.get_xlabel(), a.get_ylabel()) == ("τ [rad]", name)
+        ((x, yy),) = _lines(a)
+        np.testing.assert_array_equal(x, tau)
+        np.testing.assert_array_equal(yy, y[:, i])
+        assert (ph.get_xlabel(), ph.get_ylabel()) == (name, f"{name}′")
+        ((x, yy),) = _lines(ph)
+        np.testing.assert_array_equal(x, y[:, i])
+        np.testing.assert_array_equal(yy, y[:, i + 1])
+        ((x, yy),) = _lines(sec)
+        np.testing.assert_array_equal(x, section[:, i])
+        np.testing.assert_array_equal(yy, section[:, i + 1])
+        assert len(x) == K
+        assert spec.get_ylabel() == f"RMS {name}" and "order" in spec.get_xlabel()
+        ((x, yy),) = _lines(spec)
+        shown = np.asarray(orders) <= 3.0
+        np.testing.assert_allclose(x, np.asarray(orders)[shown])
+        np.testing.assert_allclose(yy, np.asarray(rms)[shown], rtol=1e-12, atol=1e-15)
+        assert spec.texts, "the strongest lines are labelled with their order"
+    titles = [ax.get_title(loc="left") for ax in axes]
+    assert [t[:3] for t in titles] == [f"({ch})" for ch in "abcdefgh"]
+    assert fig.get_suptitle() == "test"
+    _saves_png(fig, tmp_path / "eight.png")
+
+
+def test_eight_panel_dimensional_axes(traj28, tmp_path):
+    omega = 115.2
+    scales = RIG.scales(omega)
+    fig = eight_panel(traj28, cycles=5, scales=scales)
+    FigureCanvasAgg(fig).draw()
+    axes = fig.axes
+    assert len(axes) == 8
+    assert all(len(ax.child_axes) == 2 for ax in axes)
+    a = axes[0]
+    top, right = a.child_axes
+    assert top.get_xlabel() == "t [s]" and right.get_ylabel() == "x [m]"
+    np.testing.assert_allclose(top.get_xlim(), np.asarray(a.get_xlim()) / omega)
+    np.testing.assert_allclose(right.get_ylim(), np.asarray(a.get_ylim()) / scales.u_per_x)
+    ph = axes[3]  # v v'
+    top, right = ph.child_axes
+    assert top.get_xlabel() == "y [m]" and "dot{y}" in right.get_ylabel()
+    np.testing.assert_allclose(right.get_ylim(), np.asarray(ph.get_ylim()) / scales.uprime_per_xdot)
+    spec = axes[6]
+    top, right = spec.child_axes
+    assert top.get_xlabel() == "f [Hz]"
+    np.testing.assert_allclose(top.get_xlim(), np.asarray(spec.get_xlim()) * omega / (2 * np.pi))
+    # The paper's section 7 factors: u/x = 40.4 1/m, u'/xdot = 0.351 s/m.
+    assert scales.u_per_x == pytest.approx(40.4, rel=3e-3)
+    assert scales.uprime_per_xdot == pytest.approx(0.351, rel=3e-3)
+    _saves_png(fig, tmp_path / "eight_dim.png")
+
+
+def test_eight_panel_cycles_clipped_to_the_record(traj26):
+    fig = eight_panel(traj26, cycles=10 * K)
+    ((x, _),) = _lines(fig.axes[0])
+    assert len(x) == K * S  # all samples, no closing point past the record
+    np.testing.assert_array_equal(x, traj26.sample_tau.ravel())
+
+
+def test_orbit_plot_groups_and_numbers(traj26, tmp_path):
+    fig = orbit_plot(traj26, cycles=12, per_panel=3)
+    axes = fig.axes
+    assert len(axes) == 5  # four groups of three cycles, then the section
+    samples, section = np.asarray(traj26.samples), np.asarray(traj26.section)
+    for n, ax in enumerate(axes[:4]):
+        assert (ax.get_xlabel(), ax.get_ylabel()) == ("u", "v")
+        (x, y), (px, py) = _lines(ax)
+        first, last = 3 * n, 3 * n + 3
+        orbit = np.vstack([samples[first:last].reshape(-1, 4), section[last]])
+        np.testing.assert_array_equal(x, orbit[:, 0])
+        np.testing.assert_array_equal(y, orbit[:, 2])
+        np.testing.assert_array_equal(px, section[first : last + 1, 0])
+        np.testing.assert_array_equal(py, section[first : last + 1, 2])
+        assert [t.get_text() for t in ax.texts] == [str(k + 1) for k in range(first, last + 1)]
+    ((x, y),) = _lines(axes[4])
+    np.testing.assert_array_equal(x, section[:, 0])
+    np.testing.assert_array_equal(y, section[:, 2])
+    assert len(axes[4].texts) == K  # K = 30 <= number_limit: numbered
+    _saves_png(fig, tmp_path / "orbit.png")
+
+
+def test_orbit_plot_many_points_not_numbered(traj28, tmp_path):
+    scales = RIG.scales(115.2)
+    fig = orbit_plot(traj28, cycles=K, scales=scales, number_limit=10)
+    axes = fig.axes
+    assert len(axes) == 2
+    assert not axes[0].texts and not axes[1].texts
+    assert axes[1].child_axes[0].get_xlabel() == "x [m]"
+    assert axes[1].child_axes[1].get_ylabel() == "y [m]"
+    (x, _), _ = _lines(axes[0])
+    assert len(x) == K * S
+    _saves_png(fig, tmp_path / "orbit28.png")
+
+
+def test_lyapunov_plot(lyap26, tmp_path):
+    fig = lyapunov_plot(lyap26)
+    (ax,) = fig.axes
+    lines = ax.get_lines()
+    running = np.asarray(lyap26.running)
+    assert len(lines) == 1 + 4  # the zero line, then one per exponent
+    for i, line in enumerate(lines[1:]):
+        np.testing.assert_array_equal(line.get_xdata(), np.arange(1, running.shape[0] + 1))
+        np.testing.assert_array_equal(line.get_ydata(), running[:, i])
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    exps = np.asarray(lyap26.exponents)
+    assert labels == [f"λ{i + 1} = {exps[i]:+.4f}" for i in range(4)]
+    assert f"{float(lyap26.sum_residual):.1e}" in ax.get_title()
+    assert "sum-rule residual" in ax.get_title()
+    assert exps[0] > 0  # case (26) is chaotic even over this short horizon
+    _saves_png(fig, tmp_path / "lyap.png")
+
+
+def test_errors(traj26, lyap26):
+    no_samples = rj.simulate("coupled", rj.Params(**CASE_26), record_cycles=3)
+    for fn in (eight_panel, orbit_plot):
+        with pytest.raises(ValueError, match="samples"):
+            fn(no_samples)
+        with pytest.raises(ValueError, match="cycles"):
+            fn(traj26, cycles=0)
+    batch = rj.simulate(
+        "coupled",
+        rj.Params(**{**CASE_26, "r": np.array([3.5, 3.6])}),
+        record_cycles=3,
+        samples_per_cycle=4,
+    )
+    with pytest.raises(ValueError, match="batch"):
+        eight_panel(batch)
+    one = jax.tree.map(lambda a: a[1], batch)  # the documented way to pick one rotor
+    assert len(orbit_plot(one).axes) == 2
+    with pytest.raises(ValueError, match="per_panel"):
+        orbit_plot(traj26, per_panel=0)
+    with pytest.raises(ValueError, match="u_per_x"):
+        eight_panel(traj26, scales=rj.Scales(u_per_x=-1.0, uprime_per_xdot=1.0, tau_per_t=1.0))
+    with pytest.raises(ValueError, match="keep_running"):
+        lyapunov_plot(
+            rj.lyapunov("coupled", rj.Params(**CASE_26), record_cycles=3, keep_running=False)
+        )
+    with pytest.raises(ValueError, match="batch"):
+        lyapunov_plot(rj.lyapunov("coupled", batch_params(), record_cycles=3))
+
+
+def batch_params():
+    return rj.Params(**{**CASE_26, "r": np.array([3.5, 3.6])})
+
+
+@pytest.mark.slow
+def test_make_gallery_quick(tmp_path):
+    path = Path(__file__).resolve().parents[1] / "scripts" / "make_gallery.py"
+    spec = importlib.util.spec_from_file_location("make_gallery", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.main(["--out", str(tmp_path), "--quick", "--samples-per-cycle", "16"]) == 0
+    names = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert names == [
+        "case26_eight_panel.png",
+        "case26_lyapunov.png",
+        "case26_orbit.png",
+        "case28_eight_panel.png",
+        "case28_orbit.png",
+    ]
+    for name in names:
+        assert (tmp_path / name).stat().st_size < 600_000
