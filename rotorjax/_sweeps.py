@@ -1,0 +1,534 @@
+"""Bifurcation sweeps and frequency responses: one parameter (or a path) against the motion.
+
+A sweep runs a model at each value of one parameter, for several named initial-condition
+sets, and keeps the stroboscopic section points after the transient: projected on one state
+component against the swept value they form a bifurcation diagram (Fig. 6 of the seed
+paper). Along a *path* the other parameters follow the swept one: eq. (27) of the paper is
+the path of a fixed physical rotor whose speed ratio ``r`` changes (``he, hi, B1 ~ 1/r``,
+``B0 ~ 1/r^3``, :func:`rotorjax.fixed_rotor_path`); a :class:`rotorjax.PhysicalRotor` swept
+in ``omega`` is another.
+
+Two modes:
+
+- ``"independent"``: every value starts from the given initial states; all values x IC sets
+  run as one batched engine call;
+- ``"continuation-up"`` / ``"continuation-down"`` / ``"continuation-both"``: each value
+  starts from the previous value's final state (one batched call over the IC sets per
+  value), swept up, down or both, so that hysteresis and coexisting attractors show.
+
+The amplitude of the steady motion, ``max sqrt(u^2 + v^2)`` over the recorded orbit, against
+``r`` is the frequency response; with ``B0 = 0`` the coupled model (18) has the exact
+synchronous circular whirl of :func:`whirl_branches` (the backbone) to compare it with.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float, Int
+
+from ._engine import Integrator, Status, require_x64, simulate
+from ._models import VectorField, model_name
+from ._params import PARAM_NAMES, Params
+from ._physical import PhysicalRotor, fixed_rotor_path
+from ._sections import find_period
+
+MODES = ("independent", "continuation-up", "continuation-down", "continuation-both")
+PATH_LAWS = ("none", "fixed_rotor", "physical")
+
+#: Motion codes stored in a sweep (``motion`` variable); ``MOTION_LABELS`` names them.
+MOTION_LABELS = {
+    0: "failed",
+    1: "synchronous",
+    2: "periodic",
+    3: "quasi-periodic",
+    4: "chaotic",
+}
+
+
+# ---------------------------------------------------------------------------------------------
+# The backbone: the exact synchronous circular whirl of eq. (18) with B0 = 0.
+# ---------------------------------------------------------------------------------------------
+
+
+class WhirlBranches(eqx.Module):
+    """The synchronous circular whirls at each point of a batch (``(*batch, 3)`` arrays,
+    branches sorted by radius, NaN where a branch does not exist).
+
+    - ``radius``: ``a``, the roots of ``a^2 [(1/r^2 + a^2 - 1)^2 + he^2] = B1^2``;
+    - ``phase``: ``phi``, the lag of the whirl ``u = a cos(tau - phi)``, ``v = a sin(tau - phi)``;
+    - ``stable``: whether the whirl is asymptotically stable (all eigenvalues of the
+      linearisation in the frame rotating with the forcing in the open left half-plane);
+    - ``growth``: the largest real part of those eigenvalues (``1/tau``).
+    """
+
+    radius: Float[Array, "*batch 3"]
+    phase: Float[Array, "*batch 3"]
+    stable: Array
+    growth: Float[Array, "*batch 3"]
+
+    def state(self) -> np.ndarray:
+        """The state ``(u, u', v, v')`` of each whirl at ``tau = 0``, ``(*batch, 3, 4)``."""
+        a, phi = np.asarray(self.radius), np.asarray(self.phase)
+        return np.stack(
+            [a * np.cos(phi), a * np.sin(phi), -a * np.sin(phi), a * np.cos(phi)], axis=-1
+        )
+
+
+def _whirl_jacobian(p, q, c, he, h):
+    """Jacobian of eq. (18) (B0 = 0) in the frame rotating with the forcing, at the whirl.
+
+    With ``z = u + i v = w e^{i tau}``, ``w = p + i q``, eq. (18) reads
+    ``w'' + (2i + h) w' + (1/r^2 + |w|^2 - 1 + i he) w = B1``: autonomous, and the whirl is
+    its fixed point. State order ``(p, p', q, q')``; ``c = 1/r^2 + |w|^2 - 1``.
+    """
+    zero, one = np.zeros_like(p), np.ones_like(p)
+    rows = [
+        [zero, one, zero, zero],
+        [-c - 2 * p * p, -h, he - 2 * p * q, 2 * one],
+        [zero, zero, zero, one],
+        [-he - 2 * p * q, -2 * one, -c - 2 * q * q, -h],
+    ]
+    return np.moveaxis(np.array(rows), (0, 1), (-2, -1))
+
+
+def whirl_branches(r, he, B1, hi=0.0) -> WhirlBranches:
+    """whirl_branches(r, he, B1, hi=0.0) -> WhirlBranches
+
+    Every synchronous circular whirl ``u = a cos(tau - phi)``, ``v = a sin(tau - phi)`` of the
+    coupled model, eq. (18) of the seed paper, with ``B0 = 0``: substituting gives
+    ``a [(1/r^2 + a^2 - 1) + i he] = B1 e^{i phi}``, so ``a^2`` solves the cubic
+    ``s [(1/r^2 + s - 1)^2 + he^2] = B1^2`` (up to three branches; internal damping drops
+    out of the radius) and ``tan phi = he / (1/r^2 + a^2 - 1)``. Stability does depend on
+    ``hi``: it is read from the eigenvalues of the linearisation in the rotating frame.
+    ``r, he, B1, hi`` broadcast; the result has shape ``(*batch, 3)``.
+    """
+    r, he, B1, hi = np.broadcast_arrays(*(np.asarray(x, float) for x in (r, he, B1, hi)))
+    shape = r.shape
+    radius = np.full((*shape, 3), np.nan)
+    for idx in np.ndindex(shape):
+        k = 1.0 / r[idx] ** 2 - 1.0
+        roots = np.roots([1.0, 2.0 * k, k * k + he[idx] ** 2, -(B1[idx] ** 2)])
+        real = roots[np.abs(roots.imag) <= 1e-9 * max(1.0, np.max(np.abs(roots)))].real
+        s = np.sort(real[real > 0])
+        # polish each root of the cubic with two Newton steps
+        for _ in range(2):
+            g = s * ((k + s) ** 2 + he[idx] ** 2) - B1[idx] ** 2
+            dg = (k + s) ** 2 + he[idx] ** 2 + 2 * s * (k + s)
+            s = np.where(dg != 0, s - g / np.where(dg != 0, dg, 1.0), s)
+        radius[idx][: len(s)] = np.sqrt(s)
+    c = 1.0 / r[..., None] ** 2 + radius**2 - 1.0
+    phase = np.arctan2(he[..., None] * radius, radius * c)
+    p, q = radius * np.cos(phase), -radius * np.sin(phase)
+    h = (he + hi)[..., None]
+    jac = _whirl_jacobian(
+        np.nan_to_num(p),
+        np.nan_to_num(q),
+        np.nan_to_num(c),
+        np.broadcast_to(he[..., None], p.shape),
+        np.broadcast_to(h, p.shape),
+    )
+    growth = np.max(np.linalg.eigvals(jac).real, axis=-1)
+    missing = np.isnan(radius)
+    growth = np.where(missing, np.nan, growth)
+    return WhirlBranches(radius=radius, phase=phase, stable=(growth < 0) & ~missing, growth=growth)
+
+
+def backbone_folds(r, he, B1) -> np.ndarray:
+    """backbone_folds(r, he, B1) -> r values
+
+    The speed ratios in the sorted, finely spaced ``r`` where the number of circular-whirl
+    branches changes (the saddle-node folds where an up or down sweep jumps), located by
+    linear interpolation of the branch count.
+    """
+    r = np.asarray(r, float)
+    count = np.sum(np.isfinite(whirl_branches(r, he, B1).radius), axis=-1)
+    change = np.nonzero(np.diff(count))[0]
+    return 0.5 * (r[change] + r[change + 1])
+
+
+# ---------------------------------------------------------------------------------------------
+# Paths through parameter space.
+# ---------------------------------------------------------------------------------------------
+
+
+class SweepPath(eqx.Module):
+    """SweepPath(parameter, law="none", base=None, rotor=None)
+
+    How the parameters follow the swept value:
+
+    - ``law="none"``: only ``parameter`` (a field of :class:`rotorjax.Params`) changes; the
+      others are those of ``base``;
+    - ``law="fixed_rotor"``: ``parameter == "r"``; ``base`` is the reference point of the
+      fixed-rotor law of eq. (17) (:func:`rotorjax.fixed_rotor_path`; eq. (27) of the seed
+      paper with ``base = Params(3.5, 0.05, 0, 0.045, 0.179)``);
+    - ``law="physical"``: ``parameter == "omega"`` [rad/s]; ``rotor`` is a
+      :class:`rotorjax.PhysicalRotor` and the parameters are ``rotor.params(omega)``.
+    """
+
+    parameter: str = eqx.field(static=True)
+    law: str = eqx.field(default="none", static=True)
+    base: Params | None = None
+    rotor: PhysicalRotor | None = None
+
+    def __check_init__(self):
+        if self.law not in PATH_LAWS:
+            raise ValueError(f"path law {self.law!r} unknown: choose one of {PATH_LAWS}")
+        if self.law == "physical":
+            if self.parameter != "omega":
+                raise ValueError("a physical path sweeps parameter 'omega'")
+            if self.rotor is None:
+                raise ValueError("a physical path needs a rotor")
+            return
+        if self.parameter not in PARAM_NAMES:
+            raise ValueError(
+                f"swept parameter {self.parameter!r} unknown: choose one of {PARAM_NAMES}"
+            )
+        if self.base is None:
+            raise ValueError(f"path law {self.law!r} needs base parameters")
+        if self.base.batch_shape != ():
+            raise ValueError("the base parameters of a sweep must be scalars")
+        if self.law == "fixed_rotor" and self.parameter != "r":
+            raise ValueError("the fixed_rotor path sweeps parameter 'r'")
+
+    def params(self, values) -> Params:
+        """The parameters at each swept value (shape of ``values``)."""
+        values = np.asarray(values, float)
+        if self.law == "physical":
+            return self.rotor.params(values)
+        if self.law == "fixed_rotor":
+            return fixed_rotor_path(values, self.base)
+        fields = {n: np.asarray(getattr(self.base, n), float) for n in PARAM_NAMES}
+        fields[self.parameter] = values
+        return Params(**fields).broadcast(values.shape)
+
+
+# ---------------------------------------------------------------------------------------------
+# The sweep.
+# ---------------------------------------------------------------------------------------------
+
+
+class Sweep(eqx.Module):
+    """The result of :func:`bifurcation`: arrays of shape ``(D, V, I, ...)`` for ``D``
+    directions (1, or 2 for ``"continuation-both"``: up then down), ``V`` swept values and
+    ``I`` initial-condition sets.
+
+    - ``section``: ``(D, V, I, K, 4)`` the section points after the transient;
+    - ``final_state``: ``(D, V, I, 4)``; ``status``: ``(D, V, I)`` engine :class:`Status`;
+    - ``amplitude``: ``(D, V, I)`` ``max sqrt(u^2 + v^2)`` over the recorded orbit (NaN when
+      the orbit was not sampled, ``samples_per_cycle = 0``);
+    - ``period``: ``(D, V, I)`` the minimal period in forcing cycles (0: none found up to
+      ``max_period``); ``lyapunov``: ``(D, V, I)`` the largest exponent (NaN if not asked);
+    - ``motion``: ``(D, V, I)`` a code of ``MOTION_LABELS``.
+
+    ``values`` holds the swept values in increasing order for every direction (the down
+    sweep is stored reversed back); ``params`` the parameters at each value, ``(V,)``.
+    """
+
+    parameter: str = eqx.field(static=True)
+    values: Float[Array, " V"]
+    params: Params
+    ic_names: tuple[str, ...] = eqx.field(static=True)
+    initial_states: Float[Array, "I 4"]
+    directions: tuple[str, ...] = eqx.field(static=True)
+    section: Float[Array, "D V I K 4"]
+    final_state: Float[Array, "D V I 4"]
+    status: Int[Array, "D V I"]
+    amplitude: Float[Array, "D V I"]
+    period: Int[Array, "D V I"]
+    lyapunov: Float[Array, "D V I"]
+    motion: Int[Array, "D V I"]
+    mode: str = eqx.field(static=True)
+    model: str = eqx.field(static=True)
+    transient_cycles: int = eqx.field(static=True)
+
+    def projection(self, component: int | str = 0):
+        """The section points on one state component: ``(D, V, I, K)``.
+
+        ``component``: an index or one of ``"u", "u'", "v", "v'"``.
+        """
+        names = {"u": 0, "u'": 1, "up": 1, "v": 2, "v'": 3, "vp": 3}
+        if isinstance(component, str):
+            if component not in names:
+                raise ValueError(f"component {component!r} unknown: choose one of u, u', v, v'")
+            component = names[component]
+        return np.asarray(self.section)[..., component]
+
+    def motion_label(self, d: int, v: int, i: int) -> str:
+        """A readable label, e.g. ``"period-4"``, ``"chaotic"``."""
+        code = int(self.motion[d, v, i])
+        if code == 2:
+            return f"period-{int(self.period[d, v, i])}"
+        return MOTION_LABELS[code]
+
+    def to_dataset(self):
+        """The sweep as an ``xarray.Dataset`` with dims ``(direction, <parameter>, ic, k,
+        component)``: variables ``section``, ``final_state``, ``status``, ``amplitude``,
+        ``period``, ``lyapunov``, ``motion`` and the parameters along the path."""
+        import xarray as xr
+
+        p = self.parameter
+        dims3 = ("direction", p, "ic")
+        comps = ["u", "u'", "v", "v'"]
+        data = {
+            "section": (dims3 + ("k", "component"), np.asarray(self.section)),
+            "final_state": (dims3 + ("component",), np.asarray(self.final_state)),
+            "status": (dims3, np.asarray(self.status)),
+            "amplitude": (dims3, np.asarray(self.amplitude)),
+            "period": (dims3, np.asarray(self.period)),
+            "lyapunov": (dims3, np.asarray(self.lyapunov)),
+            "motion": (dims3, np.asarray(self.motion)),
+            "initial_state": (("ic", "component"), np.asarray(self.initial_states)),
+        }
+        for name in PARAM_NAMES:
+            if name != p:
+                data[name] = (
+                    (p,),
+                    np.broadcast_to(np.asarray(getattr(self.params, name)), (len(self.values),)),
+                )
+        ds = xr.Dataset(
+            data,
+            coords={
+                "direction": list(self.directions),
+                p: np.asarray(self.values),
+                "ic": list(self.ic_names),
+                "component": comps,
+            },
+        )
+        ds.attrs.update(
+            kind="sweep",
+            parameter=p,
+            mode=self.mode,
+            model=self.model,
+            transient_cycles=self.transient_cycles,
+            motion_labels=str(MOTION_LABELS),
+        )
+        return ds
+
+
+def _named_states(initial_conditions) -> tuple[tuple[str, ...], np.ndarray]:
+    if isinstance(initial_conditions, dict):
+        names = tuple(str(k) for k in initial_conditions)
+        states = np.array([np.asarray(v, float) for v in initial_conditions.values()])
+    else:
+        states = np.asarray(initial_conditions, float)
+        if states.ndim == 1:
+            states = states[None]
+        names = tuple(f"ic{i}" for i in range(len(states)))
+    if states.ndim != 2 or states.shape[-1] != 4 or len(states) == 0:
+        raise ValueError(
+            "initial_conditions must be a {name: (u, u', v, v')} dict or an (I, 4) array, "
+            f"got shape {states.shape}"
+        )
+    if not np.all(np.isfinite(states)):
+        raise ValueError("initial_conditions must be finite")
+    return names, states
+
+
+def motion_codes(period, lyap, status, chaos_threshold: float = 1e-3) -> np.ndarray:
+    """motion_codes(period, lyap, status, chaos_threshold=1e-3) -> codes (MOTION_LABELS)
+
+    A lane that failed is ``failed``; one with a period is ``synchronous`` (period 1) or
+    ``periodic``; a non-periodic one is ``chaotic`` when its largest Lyapunov exponent exceeds
+    ``chaos_threshold`` (``1/tau``) and ``quasi-periodic`` otherwise (or when it is NaN).
+    The kinds of motion of the seed paper's Figs. 4 and 6.
+    """
+    period, lyap, status = np.asarray(period), np.asarray(lyap), np.asarray(status)
+    code = np.where(lyap > chaos_threshold, 4, 3)
+    code = np.where(period == 1, 1, np.where(period > 1, 2, code))
+    return np.where(status != Status.ok, 0, code).astype(int)
+
+
+def _measure(field, params, y0, *, transient, record, samples, lyapunov, max_period, cfg):
+    """One batched engine call: section, final state, status, amplitude, period, lambda_1."""
+    if lyapunov:
+        from ._lyapunov import lyapunov as run_lyapunov
+
+        res = run_lyapunov(
+            field,
+            params,
+            y0,
+            transient_cycles=transient,
+            record_cycles=record,
+            num_exponents=1,
+            samples_per_cycle=samples,
+            keep_running=False,
+            integrator=cfg,
+        )
+        traj, lam = res.trajectory, np.asarray(res.exponents)[..., 0]
+    else:
+        traj = simulate(
+            field,
+            params,
+            y0,
+            transient_cycles=transient,
+            record_cycles=record,
+            samples_per_cycle=samples,
+            integrator=cfg,
+        )
+        lam = np.full(np.shape(traj.status), np.nan)
+    section = np.asarray(traj.section)
+    if traj.samples is not None:
+        s = np.asarray(traj.samples)
+        amp = np.max(np.hypot(s[..., 0], s[..., 2]), axis=(-2, -1))
+    else:
+        amp = np.full(section.shape[:-2], np.nan)
+    status = np.asarray(traj.status)
+    period, _ = find_period(section, max_period=max_period)
+    period = np.where(status == Status.ok, period, 0)
+    return dict(
+        section=section,
+        final_state=np.asarray(traj.final_state),
+        status=status,
+        amplitude=amp,
+        period=period,
+        lyapunov=lam,
+    )
+
+
+def bifurcation(
+    model: str | VectorField,
+    path: SweepPath,
+    values,
+    initial_conditions,
+    *,
+    mode: str = "independent",
+    transient_cycles: int = 2000,
+    record_cycles: int = 200,
+    samples_per_cycle: int = 16,
+    lyapunov: bool = True,
+    max_period: int = 16,
+    chaos_threshold: float = 1e-3,
+    integrator: Integrator | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> Sweep:
+    """bifurcation(model, path, values, initial_conditions, *, mode="independent",
+    transient_cycles=2000, record_cycles=200, samples_per_cycle=16, lyapunov=True,
+    max_period=16, chaos_threshold=1e-3, integrator=Integrator(), progress=None) -> Sweep
+
+    Sweep ``path.parameter`` over ``values`` (1-d; sorted increasing) for every named
+    initial state and keep ``record_cycles`` section points after ``transient_cycles``.
+
+    - ``initial_conditions``: ``{name: (u, u', v, v')}`` or an ``(I, 4)`` array;
+    - ``mode``: ``"independent"`` (one batched call over values x ICs) or
+      ``"continuation-up"``, ``"continuation-down"``, ``"continuation-both"`` (each value
+      starts from the previous value's final state, IC by IC; the first value from the
+      given states; a lane that failed restarts the next value from its initial state);
+    - ``samples_per_cycle``: samples per recorded cycle for the amplitude (0: none);
+    - ``lyapunov``: also compute the largest Lyapunov exponent (tells chaos from
+      quasi-periodicity); ``max_period``: longest period looked for;
+    - ``progress``: ``callable(n)`` called with the number of lanes finished.
+
+    The bifurcation diagrams of section 5 (Fig. 6) of the seed paper.
+    """
+    require_x64()
+    if mode not in MODES:
+        raise ValueError(f"mode {mode!r} unknown: choose one of {MODES}")
+    values = np.asarray(values, float)
+    if values.ndim != 1 or len(values) == 0 or not np.all(np.isfinite(values)):
+        raise ValueError("values must be a non-empty 1-d array of finite numbers")
+    if len(values) > 1 and not np.all(np.diff(values) > 0):
+        raise ValueError("values must be strictly increasing")
+    names, states = _named_states(initial_conditions)
+    cfg = Integrator() if integrator is None else integrator
+    params = path.params(values).broadcast((len(values),))
+    kw = dict(
+        transient=int(transient_cycles),
+        record=int(record_cycles),
+        samples=int(samples_per_cycle),
+        lyapunov=bool(lyapunov),
+        max_period=int(max_period),
+        cfg=cfg,
+    )
+    pcol = jax.tree_util.tree_map(lambda x: np.asarray(x)[:, None], params)
+    if mode == "independent":
+        out = _measure(model, pcol, states[None, :, :], **kw)
+        if progress is not None:
+            progress(len(values) * len(states))
+        results = [out]
+        directions = ("independent",)
+    else:
+        directions = {
+            "continuation-up": ("up",),
+            "continuation-down": ("down",),
+            "continuation-both": ("up", "down"),
+        }[mode]
+        results = []
+        y = states
+        for direction in directions:
+            order = range(len(values)) if direction == "up" else range(len(values) - 1, -1, -1)
+            per_value = {}
+            for v in order:
+                pv = jax.tree_util.tree_map(lambda x, v=v: np.asarray(x)[v], params)
+                pv = pv.broadcast((len(states),))
+                out = _measure(model, pv, y, **kw)
+                per_value[v] = out
+                good = (out["status"] == Status.ok)[:, None]
+                y = np.where(good, out["final_state"], states)
+                if progress is not None:
+                    progress(len(states))
+            results.append(
+                {k: np.stack([per_value[v][k] for v in range(len(values))]) for k in per_value[0]}
+            )
+    stacked = {k: np.stack([r[k] for r in results]) for k in results[0]}
+    motion = motion_codes(
+        stacked["period"], stacked["lyapunov"], stacked["status"], chaos_threshold
+    )
+    return Sweep(
+        parameter=path.parameter,
+        values=jnp.asarray(values),
+        params=params,
+        ic_names=names,
+        initial_states=jnp.asarray(states),
+        directions=directions,
+        section=jnp.asarray(stacked["section"]),
+        final_state=jnp.asarray(stacked["final_state"]),
+        status=jnp.asarray(stacked["status"]),
+        amplitude=jnp.asarray(stacked["amplitude"]),
+        period=jnp.asarray(stacked["period"]),
+        lyapunov=jnp.asarray(stacked["lyapunov"]),
+        motion=jnp.asarray(motion),
+        mode=mode,
+        model=model_name(model),
+        transient_cycles=int(transient_cycles),
+    )
+
+
+def frequency_response(
+    model: str | VectorField,
+    path: SweepPath,
+    values,
+    initial_state=(0.0, 0.0, 0.0, 0.0),
+    *,
+    transient_cycles: int = 300,
+    record_cycles: int = 20,
+    samples_per_cycle: int = 16,
+    integrator: Integrator | None = None,
+    progress=None,
+) -> Sweep:
+    """frequency_response(model, path, values, initial_state=(0, 0, 0, 0), *,
+    transient_cycles=300, record_cycles=20, samples_per_cycle=16, integrator=Integrator(),
+    progress=None) -> Sweep
+
+    The steady amplitude against the swept value, swept up then down with continuation
+    (``mode="continuation-both"``, one IC set named ``"start"``): the run-up / coast-down of
+    a hardening rotor, with its jumps. ``Sweep.amplitude[0]`` is the up sweep,
+    ``amplitude[1]`` the down sweep. Compare with :func:`whirl_branches` when ``B0 = 0``.
+    """
+    return bifurcation(
+        model,
+        path,
+        values,
+        {"start": np.asarray(initial_state, float)},
+        mode="continuation-both",
+        transient_cycles=transient_cycles,
+        record_cycles=record_cycles,
+        samples_per_cycle=samples_per_cycle,
+        lyapunov=False,
+        integrator=integrator,
+        progress=progress,
+    )
