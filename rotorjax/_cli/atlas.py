@@ -1,0 +1,168 @@
+"""``rotorjax atlas run|info|plot``: parameter grids as batch jobs (section 5, Fig. 4)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ._common import CLIError, dump_json
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--chunk-size must be an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"--chunk-size must be >= 1, got {text!r}")
+    return value
+
+
+def _selection(text: str) -> tuple[str, str]:
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"--select wants NAME=VALUE, got {text!r}")
+    name, value = text.split("=", 1)
+    return name.strip(), value.strip()
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "atlas",
+        help="run, inspect and plot atlases (parameter grids, Fig. 4)",
+        description="Atlases: every point of a parameter grid integrated, analysed, "
+        "classified and stored in one resumable HDF5 file.",
+    )
+    asub = p.add_subparsers(dest="atlas_command", metavar="ACTION")
+    asub.required = True
+
+    run = asub.add_parser("run", help="compute an atlas from a TOML spec")
+    run.add_argument("spec", help="the TOML specification (see scripts/specs/)")
+    run.add_argument("--out", required=True, help="the atlas HDF5 file")
+    mode = run.add_mutually_exclusive_group()
+    mode.add_argument("--resume", action="store_true", help="finish an unfinished file")
+    mode.add_argument("--force", action="store_true", help="overwrite an existing file")
+    run.add_argument(
+        "--scheduler",
+        default=None,
+        help="run on Dask: 'local' (a LocalCluster) or a scheduler address tcp://HOST:PORT",
+    )
+    run.add_argument("--chunk-size", type=_positive_int, default=None, help="rotors per chunk")
+    run.add_argument("--quiet", action="store_true", help="no progress output")
+    run.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    run.set_defaults(func=cmd_run)
+
+    info = asub.add_parser("info", help="spec summary, progress and motion counts")
+    info.add_argument("atlas", help="an atlas HDF5 file")
+    info.add_argument("--json", action="store_true", help="print one JSON object")
+    info.set_defaults(func=cmd_info)
+
+    plot = asub.add_parser("plot", help="the Fig. 4 symbol map (and the Lyapunov colour map)")
+    plot.add_argument("atlas", help="an atlas HDF5 file")
+    plot.add_argument("--x", default="B1", help="axis along x (default B1)")
+    plot.add_argument("--y", default="B0", help="axis along y (default B0)")
+    plot.add_argument(
+        "--select",
+        type=_selection,
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="fix another axis (nearest value; repeatable), e.g. --select he=0.05",
+    )
+    plot.add_argument("--out", required=True, help="the figure file (png, pdf, svg)")
+    plot.add_argument(
+        "--lyapunov",
+        action="store_true",
+        help="draw the colour map of the largest Lyapunov exponent instead of the symbols",
+    )
+    plot.add_argument("--lyapunov-out", default=None, help="also write the Lyapunov map here")
+    plot.add_argument("--title", default=None, help="figure title (default: the spec's)")
+    plot.add_argument("--dpi", type=int, default=150)
+    plot.set_defaults(func=cmd_plot)
+
+
+def cmd_run(args) -> int:
+    from .._atlas import run_atlas
+
+    if args.scheduler is not None and not (args.scheduler == "local" or "://" in args.scheduler):
+        raise CLIError(f"--scheduler must be 'local' or tcp://HOST:PORT, got {args.scheduler!r}")
+    report = run_atlas(
+        args.spec,
+        args.out,
+        resume=args.resume,
+        force=args.force,
+        chunk_size=args.chunk_size,
+        scheduler=args.scheduler,
+        quiet=args.quiet,
+    )
+    summary = {
+        "path": report.path,
+        "rotors": report.num_lanes,
+        "computed": report.computed,
+        "chunks": report.num_chunks,
+        "chunk_size": report.chunk_size,
+        "seconds": round(report.seconds, 3),
+        "complete": report.complete,
+    }
+    if args.json:
+        print(dump_json(summary))
+    elif not args.quiet:
+        print(
+            f"{report.path}: {report.computed} rotors computed in {report.seconds:.1f} s "
+            f"({report.num_lanes} in all, {report.num_chunks} chunks of {report.chunk_size})"
+        )
+    return 0
+
+
+def format_info(info: dict) -> str:
+    """The ``atlas info`` text."""
+    lines = [
+        f"{info['path']}: {info['title'] or '(untitled)'}",
+        f"  model: {info['model']}",
+        "  grid: " + " x ".join(f"{d}={n}" for d, n in info["dims"].items()),
+        f"  progress: {info['chunks_done']}/{info['num_chunks']} chunks, "
+        f"{info['rotors_done']}/{info['num_rotors']} rotors, "
+        + ("complete" if info["complete"] else "UNFINISHED (rotorjax atlas run ... --resume)"),
+        f"  written by rotorjax {info['rotorjax_version']} on {info['device']}, {info['created']}",
+        "  motion counts:",
+    ]
+    for label, count in info["motion_counts"].items():
+        lines.append(f"    {label:<40s} {count}")
+    return "\n".join(lines)
+
+
+def cmd_info(args) -> int:
+    from .._atlas import atlas_info
+
+    info = atlas_info(args.atlas)
+    print(dump_json(info) if args.json else format_info(info))
+    return 0
+
+
+def _parse_select(pairs) -> dict:
+    out = {}
+    for name, value in pairs:
+        try:
+            out[name] = float(value)
+        except ValueError:
+            out[name] = value
+    return out
+
+
+def cmd_plot(args) -> int:
+    from .._atlas import open_atlas
+    from .._atlas_plot import plot_lyapunov_map, plot_motion_map
+
+    ds = open_atlas(args.atlas)
+    select = _parse_select(args.select)
+    title = args.title if args.title is not None else ds.attrs.get("title", "")
+    draw = plot_lyapunov_map if args.lyapunov else plot_motion_map
+    fig = draw(ds, args.x, args.y, select=select, title=title)
+    fig.savefig(args.out, dpi=args.dpi)
+    written = [args.out]
+    if args.lyapunov_out:
+        plot_lyapunov_map(ds, args.x, args.y, select=select, title=title).savefig(
+            args.lyapunov_out, dpi=args.dpi
+        )
+        written.append(args.lyapunov_out)
+    print("wrote " + ", ".join(written), file=sys.stderr)
+    return 0
