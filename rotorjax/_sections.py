@@ -21,7 +21,10 @@ import numpy as np
 
 #: Relative floor of the recurrence scale of :func:`find_period`: a period-1 section has no
 #: spread, so its recurrence error is measured against this fraction of the orbit's magnitude.
-PERIOD_FLOOR = 1e-3
+PERIOD_FLOOR = 1e-2
+#: Relative floor of the length scale of :func:`section_dimension` (small: a small invariant
+#: curve must keep its shape; a synchronous section's integration noise stays far below it).
+DIMENSION_FLOOR = 1e-4
 #: Absolute floor of the recurrence scale (a section resting at the origin).
 PERIOD_ATOL = 1e-12
 
@@ -145,17 +148,17 @@ def section_dimension(
     max_points: int = 400,
     eps_range: tuple[float, float] = (0.02, 0.2),
     num_eps: int = 8,
-    floor: float = PERIOD_FLOOR,
+    floor: float = DIMENSION_FLOOR,
     chunk_size: int = 64,
 ):
     """section_dimension(section, max_points=400, eps_range=(0.02, 0.2), num_eps=8,
-    floor=PERIOD_FLOOR, chunk_size=64) -> dimension (...,)
+    floor=DIMENSION_FLOOR, chunk_size=64) -> dimension (...,)
 
     A correlation-dimension estimate of the section (Grassberger and Procaccia 1983): the
     slope of ``log C(eps)`` against ``log eps``, where ``C(eps)`` is the fraction of pairs of
     section points closer than ``eps`` (max-norm), fitted by least squares at ``num_eps``
     log-spaced ``eps`` in ``eps_range``, measured in units of the section's scale (its spread
-    plus ``floor`` times its magnitude, as in :func:`find_period`). The last ``max_points``
+    plus ``floor`` times its magnitude, cf. :func:`find_period`). The last ``max_points``
     points are used (``P (P-1) / 2`` pairs per lane; lanes are processed ``chunk_size`` at a
     time).
 

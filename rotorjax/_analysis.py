@@ -1,0 +1,210 @@
+"""One call for the analyses of a rotor or a batch: section, period, exponents, label, spectra.
+
+:func:`analyse` runs ONE integration (the tangent run of :func:`rotorjax.lyapunov`, or
+:func:`rotorjax.simulate` when no exponents are wanted) and derives everything else from it:
+the period and spread of the Poincare section, its dimension, the classification into the
+kinds of motion of the seed paper's Fig. 4, and optionally the dominant lines of the RMS
+spectra of ``u`` and ``v`` (its Figs. 5g-h, 9g-h).
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float, Int
+
+from ._classify import ClassifierSettings, classify, motion_labels
+from ._engine import Integrator, simulate
+from ._lyapunov import lyapunov as _lyapunov
+from ._models import VectorField
+from ._params import Params
+from ._sections import find_period, section_dimension, section_spread
+
+LYAPUNOV_MODES = ("largest", "spectrum", "none")
+
+
+class Analysis(eqx.Module):
+    """The result of :func:`analyse`, for a batch of shape ``batch``.
+
+    - ``motion``: ``(*batch,)`` :class:`~rotorjax._classify.Motion` codes; ``labels`` gives
+      the strings (``synchronous``, ``period-N``, ...);
+    - ``period``: ``(*batch,)`` the minimal period of the section in forcing cycles (0: none
+      up to ``max_period``); ``period_residual``: its relative recurrence error (see
+      :func:`~rotorjax._sections.find_period`);
+    - ``margin``: ``(*batch,)`` the label's distance to the nearest deciding threshold
+      (:func:`~rotorjax._classify.classify`; negative: the tests disagree);
+    - ``lyapunov``: ``(*batch, k)`` exponents in ``1/tau``, largest first (``k = 1`` for
+      ``"largest"``, 4 for ``"spectrum"``, 0 for ``"none"``);
+    - ``lyapunov_transient_max``: ``(*batch,)`` the largest finite-time exponent over the
+      windows of the transient (NaN without exponents or without a full window);
+    - ``sum_residual``: ``(*batch,)`` sum of the exponents minus the contraction rate (NaN
+      unless ``"spectrum"``);
+    - ``spread``, ``dimension``: ``(*batch,)`` of the section
+      (:func:`~rotorjax._sections.section_spread`, :func:`~rotorjax._sections.section_dimension`);
+    - ``section``: ``(*batch, P, n)`` the last ``P = min(section_points_kept, record_cycles)``
+      section points;
+    - ``final_state``, ``status``, ``num_steps``: as in :class:`~rotorjax.Trajectory`;
+    - ``spectrum_peaks``: ``(*batch, 2 * num_peaks, 3)`` rows ``[order, axis, rms]`` (axis
+      0 = ``u``, 1 = ``v``; the ``u`` lines first, each strongest first; NaN-padded), or
+      ``None``.
+    """
+
+    motion: Int[Array, "*batch"]
+    period: Int[Array, "*batch"]
+    period_residual: Float[Array, "*batch"]
+    margin: Float[Array, "*batch"]
+    lyapunov: Float[Array, "*batch k"]
+    lyapunov_transient_max: Float[Array, "*batch"]
+    sum_residual: Float[Array, "*batch"]
+    spread: Float[Array, "*batch"]
+    dimension: Float[Array, "*batch"]
+    section: Float[Array, "*batch P n"]
+    final_state: Float[Array, "*batch n"]
+    status: Int[Array, "*batch"]
+    num_steps: Int[Array, "*batch"]
+    spectrum_peaks: Float[Array, "*batch Q 3"] | None
+
+    @property
+    def labels(self) -> np.ndarray:
+        """The motion labels, an array of ``str`` of the batch shape (see ``motion_label``)."""
+        return motion_labels(np.asarray(self.motion), np.asarray(self.period))
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        """The batch shape."""
+        return tuple(self.motion.shape)
+
+
+def _peak_rows(traj, num_peaks: int):
+    from ._spectra import spectrum_peaks, trajectory_spectra
+
+    n_state = traj.samples.shape[-1]
+    comps = (0, 2) if n_state >= 3 else (0,)
+    orders, rms = trajectory_spectra(traj, components=comps)  # (*batch, C, M)
+    peaks = np.asarray(spectrum_peaks(orders, rms, num_peaks=num_peaks))  # (*batch, C, P, 2)
+    axis = np.broadcast_to(
+        np.arange(len(comps), dtype=float)[:, None, None], (*peaks.shape[:-1], 1)
+    )
+    axis = np.where(np.isnan(peaks[..., :1]), np.nan, axis)
+    rows = np.concatenate([peaks[..., :1], axis, peaks[..., 1:]], axis=-1)  # (*batch, C, P, 3)
+    return rows.reshape(*rows.shape[:-3], len(comps) * num_peaks, 3)
+
+
+def analyse(
+    model: str | VectorField,
+    params: Params,
+    y0=None,
+    *,
+    transient_cycles: int = 2000,
+    record_cycles: int = 2000,
+    lyapunov: str = "largest",
+    max_period: int = 32,
+    section_points_kept: int = 64,
+    spectrum: bool = False,
+    samples_per_cycle: int = 32,
+    num_peaks: int = 5,
+    integrator: Integrator | None = None,
+    settings: ClassifierSettings | None = None,
+    progress=None,
+) -> Analysis:
+    """analyse(model, params, y0=None, *, transient_cycles=2000, record_cycles=2000,
+    lyapunov="largest", max_period=32, section_points_kept=64, spectrum=False,
+    samples_per_cycle=32, num_peaks=5, integrator=Integrator(),
+    settings=ClassifierSettings(), progress=None) -> Analysis
+
+    Analyse one rotor or a batch (the batch shape of ``params`` and ``y0`` broadcast, kept in
+    every output) in one integration.
+
+    - ``lyapunov``: ``"largest"`` (the cheaper single tangent vector), ``"spectrum"`` (all
+      exponents, with the sum-rule residual) or ``"none"`` (no tangents: the classifier then
+      falls back on periodicity and the section's dimension, and cannot see a chaotic
+      transient);
+    - ``max_period``: the largest period searched (in forcing cycles);
+    - ``section_points_kept``: how many of the last section points to return;
+    - ``spectrum``: also record ``samples_per_cycle`` samples per cycle and list the
+      ``num_peaks`` dominant lines of the RMS spectra of ``u`` and ``v`` (state components 0
+      and 2; only 0 for a user state of fewer than 3 components);
+    - ``settings``: the classifier's thresholds (:class:`ClassifierSettings`); its
+      ``period_rtol`` is also the tolerance of the period search.
+
+    The other arguments are those of :func:`rotorjax.simulate`. The model may be a name or
+    any vector field ``f(tau, state, params)``. Sections 4 and 5 of the seed paper (Figs. 4,
+    5, 8 and 9): what its "numerical trials" read off each run.
+    """
+    s = ClassifierSettings() if settings is None else settings
+    if not isinstance(s, ClassifierSettings):
+        raise ValueError(f"settings must be a ClassifierSettings, got {type(s).__name__}")
+    if lyapunov not in LYAPUNOV_MODES:
+        raise ValueError(f"lyapunov must be one of {LYAPUNOV_MODES}, got {lyapunov!r}")
+    for name, v, lo in (
+        ("max_period", max_period, 1),
+        ("section_points_kept", section_points_kept, 1),
+        ("num_peaks", num_peaks, 1),
+    ):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
+            raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+    if not isinstance(spectrum, bool):
+        raise ValueError(f"spectrum must be True or False, got {spectrum!r}")
+    if spectrum and (
+        isinstance(samples_per_cycle, bool)
+        or not isinstance(samples_per_cycle, int | np.integer)
+        or samples_per_cycle < 2
+    ):
+        raise ValueError(
+            f"samples_per_cycle must be an integer >= 2 for spectra, got {samples_per_cycle!r}"
+        )
+    S = int(samples_per_cycle) if spectrum else 0
+    common = dict(
+        transient_cycles=transient_cycles,
+        record_cycles=record_cycles,
+        samples_per_cycle=S,
+        integrator=integrator,
+        progress=progress,
+    )
+    if lyapunov == "none":
+        traj = simulate(model, params, y0, **common)
+        batch = tuple(traj.status.shape)
+        exps = np.zeros((*batch, 0))
+        tmax = np.full(batch, np.nan)
+        sum_res = np.full(batch, np.nan)
+        l1 = tmax
+    else:
+        res = _lyapunov(
+            model,
+            params,
+            y0,
+            num_exponents=1 if lyapunov == "largest" else None,
+            keep_running=False,
+            **common,
+        )
+        traj = res.trajectory
+        exps = np.asarray(res.exponents)
+        tmax = np.asarray(res.transient_max)
+        sum_res = np.asarray(res.sum_residual)
+        l1 = exps[..., 0]
+
+    section = np.asarray(traj.section)
+    status = np.asarray(traj.status)
+    period, residual = find_period(section, int(max_period), s.period_rtol)
+    spread = section_spread(section)
+    dimension = section_dimension(section)
+    motion, margin = classify(period, residual, l1, tmax, status, dimension, s)
+    peaks = _peak_rows(traj, int(num_peaks)) if spectrum else None
+    kept = section[..., -min(int(section_points_kept), section.shape[-2]) :, :]
+    return Analysis(
+        motion=jnp.asarray(motion),
+        period=jnp.asarray(period),
+        period_residual=jnp.asarray(residual),
+        margin=jnp.asarray(margin),
+        lyapunov=jnp.asarray(exps),
+        lyapunov_transient_max=jnp.asarray(tmax),
+        sum_residual=jnp.asarray(sum_res),
+        spread=jnp.asarray(spread),
+        dimension=jnp.asarray(dimension),
+        section=jnp.asarray(kept),
+        final_state=traj.final_state,
+        status=traj.status,
+        num_steps=traj.num_steps,
+        spectrum_peaks=None if peaks is None else jnp.asarray(peaks),
+    )
