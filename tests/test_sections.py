@@ -1,0 +1,134 @@
+import numpy as np
+import pytest
+
+from rotorjax._sections import (
+    find_period,
+    recurrence_errors,
+    section_dimension,
+    section_spread,
+)
+
+GOLDEN = (np.sqrt(5) - 1) / 2
+
+
+def cycle_points(n, K, rng, noise=1e-12):
+    """A period-``n`` section: ``n`` distinct points visited in turn, plus tiny noise."""
+    sites = rng.uniform(-1, 1, (n, 4))
+    return sites[np.arange(K) % n] + noise * rng.standard_normal((K, 4))
+
+
+def circle_points(K, radius=0.3, centre=(0.1, 0.0, -0.4, 0.0)):
+    """A quasi-periodic section: an irrational rotation on a closed curve in 4-D."""
+    th = 2 * np.pi * GOLDEN * np.arange(K)
+    pts = np.stack([np.cos(th), np.sin(th), 0.5 * np.cos(th + 1), 0.5 * np.sin(th + 1)], -1)
+    return np.asarray(centre) + radius * pts
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 8, 13, 32])
+def test_find_period_recovers_the_minimal_period(n, rng):
+    x = cycle_points(n, 96, rng)
+    period, residual = find_period(x)
+    assert period == n
+    assert residual < 1e-9
+
+
+def test_period_one_with_integration_noise_is_synchronous(rng):
+    # a fixed point seen with 1e-9 noise (the integrator's error), far from the origin
+    x = np.array([0.4, -0.1, -0.2, 0.3]) + 1e-9 * rng.standard_normal((200, 4))
+    period, residual = find_period(x)
+    assert period == 1 and residual < 1e-5
+
+
+def test_batch_shape_and_nan_lanes(rng):
+    x = np.stack([cycle_points(n, 64, rng) for n in (1, 2, 3, 6)]).reshape(2, 2, 64, 4)
+    x[1, 1, 10, 2] = np.nan  # a failed lane
+    period, residual = find_period(x)
+    assert period.shape == (2, 2) and residual.shape == (2, 2)
+    np.testing.assert_array_equal(period, [[1, 2], [3, 0]])
+    assert np.isnan(residual[1, 1]) and np.all(np.isfinite(residual.ravel()[:3]))
+    assert np.isnan(section_spread(x)[1, 1]) and np.isnan(section_dimension(x)[1, 1])
+
+
+def test_max_period_bounds(rng):
+    x = cycle_points(5, 100, rng)
+    assert find_period(x, max_period=4)[0] == 0
+    assert find_period(x, max_period=5)[0] == 5
+    # the residual reported without a period is the best shift's error: not small
+    assert find_period(x, max_period=4)[1] > 1e-2
+    # a shift is only tested when every phase recurs (K >= 2 n)
+    short = cycle_points(5, 9, rng)
+    assert find_period(short)[0] == 0
+    assert find_period(cycle_points(5, 10, rng))[0] == 5
+    errs = recurrence_errors(short, max_period=6)
+    assert errs.shape == (6,) and np.all(np.isinf(errs[4:]))
+    for bad in (0, -1, 2.5, True):
+        with pytest.raises(ValueError, match="max_period"):
+            find_period(x, max_period=bad)
+    with pytest.raises(ValueError, match="rtol"):
+        find_period(x, rtol=0.0)
+    with pytest.raises(ValueError, match="section"):
+        find_period(np.zeros(4))
+
+
+def test_rtol_decides_a_perturbed_period(rng):
+    x = cycle_points(2, 64, rng, noise=0.0)
+    x[[3, 20, 41]] += 1e-4  # a recurrence error ~1e-4 of the spread, at no regular interval
+    p_loose, r = find_period(x, rtol=1e-3)
+    assert p_loose == 2 and 1e-5 < r < 1e-3
+    assert find_period(x, rtol=1e-5)[0] == 0
+    # ... while a perturbation every 7th cycle is a genuine recurrence after lcm(2, 7) = 14
+    x = cycle_points(2, 64, rng, noise=0.0)
+    x[::7] += 1e-4
+    assert find_period(x, rtol=1e-5)[0] == 14
+
+
+def test_quasi_periodic_and_random_sections_have_no_period(rng):
+    assert find_period(circle_points(400))[0] == 0
+    assert find_period(rng.uniform(size=(400, 4)))[0] == 0
+
+
+def test_section_at_rest_is_period_one():
+    period, residual = find_period(np.zeros((20, 4)))
+    assert period == 1 and residual == 0.0
+
+
+def test_spread_is_the_largest_peak_to_peak_range(rng):
+    x = rng.uniform(size=(50, 4)) * np.array([1.0, 3.0, 0.5, 2.0])
+    np.testing.assert_allclose(section_spread(x), np.max(np.ptp(x, axis=0)))
+    assert section_spread(np.ones((10, 4))) == 0.0
+
+
+@pytest.mark.parametrize(
+    "make,lo,hi",
+    [
+        (lambda rng: cycle_points(3, 400, rng, noise=1e-10), -0.05, 0.05),  # points: 0
+        (lambda rng: circle_points(400), 0.85, 1.2),  # a closed curve: 1
+        (lambda rng: np.c_[rng.uniform(size=(400, 2)), np.zeros((400, 2))], 1.7, 2.2),  # square
+        (lambda rng: np.c_[rng.uniform(size=(400, 3)), np.zeros((400, 1))], 2.4, 3.2),  # cube
+    ],
+)
+def test_correlation_dimension_of_known_sets(make, lo, hi, rng):
+    d = section_dimension(make(rng))
+    assert lo < d < hi
+
+
+def test_henon_attractor_has_a_fractal_dimension():
+    # The Henon map's attractor: correlation dimension 1.21 (Grassberger and Procaccia 1983).
+    x, y = 0.1, 0.1
+    pts = []
+    for k in range(1100):
+        x, y = 1 - 1.4 * x * x + y, 0.3 * x
+        if k >= 100:
+            pts.append((x, y, 0.0, 0.0))
+    d = section_dimension(np.array(pts), max_points=1000)
+    assert 1.05 < d < 1.4
+
+
+def test_dimension_edge_cases(rng):
+    assert np.isnan(section_dimension(rng.uniform(size=(5, 4))))
+    with pytest.raises(ValueError, match="eps_range"):
+        section_dimension(rng.uniform(size=(50, 4)), eps_range=(0.2, 0.1))
+    with pytest.raises(ValueError, match="max_points"):
+        section_dimension(rng.uniform(size=(50, 4)), max_points=3)
+    d = section_dimension(rng.uniform(size=(3, 70, 4)))
+    assert d.shape == (3,) and np.all(d > 2.5)
