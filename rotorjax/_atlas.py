@@ -209,7 +209,7 @@ def _create(path: str, spec: AtlasSpec, chunk_size: int, first: dict, source: st
         a = f.attrs
         a["format"] = FORMAT
         a["format_version"] = FORMAT_VERSION
-        a["spec"] = json.dumps(spec.to_dict(), sort_keys=True)
+        a["spec"] = json.dumps(spec.to_dict())
         a["spec_source"] = source or ""
         a["title"] = spec.title
         a["model"] = spec.model
@@ -432,7 +432,7 @@ def _dask_runner(spec, chunk_size, analyse_fn, scheduler):
         else:
             client = Client(scheduler)
         try:
-            spec_json = json.dumps(spec.to_dict(), sort_keys=True)
+            spec_json = json.dumps(spec.to_dict())
             futures = {}
             for index, (start, stop) in todo:
                 fut = client.submit(
@@ -513,7 +513,7 @@ def run_atlas(
     if scheduler is not None:
         _check_dask(scheduler)
     devices = list(jax.local_devices()) if devices is None else list(devices)
-    canonical = json.dumps(spec.to_dict(), sort_keys=True)
+    canonical = json.dumps(spec.to_dict())
     done = None
     if os.path.exists(out):
         if force:

@@ -1,0 +1,403 @@
+"""Atlases: lanes and chunks, crash-safe commits, resume (also after kill -9), the reader, CLI."""
+
+import argparse
+import io
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from types import SimpleNamespace
+
+import h5py
+import numpy as np
+import pytest
+
+from rotorjax._atlas import (
+    atlas_info,
+    auto_chunk_size,
+    chunk_bounds,
+    lane_inputs,
+    open_atlas,
+    run_atlas,
+)
+from rotorjax._cli import atlas as atlas_cli
+from rotorjax._spec import parse_spec
+
+SPEC = {
+    "model": "coupled",
+    "title": "test grid",
+    "grid": {
+        "r": 3.5,
+        "damping": {"he": [0.05, 0.0], "hi": [0.0, 0.05]},
+        "B0": {"start": 0.02, "stop": 0.08, "step": 0.02},
+        "B1": {"start": 0.02, "stop": 0.24, "step": 0.02},
+    },
+    "initial_conditions": {"S1": [0.0, 0.0, 0.0, 0.0], "S2": [0.1, 0.0, 0.0, 0.0]},
+    "integration": {"transient_cycles": 3, "record_cycles": 12},
+    "analysis": {"section_points_kept": 8},
+}
+
+
+def fake_analyse(model, params, y0, *, transient_cycles, record_cycles, **kw):
+    """A deterministic stand-in for rotorjax.analyse with the same result fields."""
+    B0, B1, he = (np.asarray(getattr(params, n)) for n in ("B0", "B1", "he"))
+    y0 = np.asarray(y0)
+    n = B0.shape[0]
+    code = 1 + (np.round(B0 * 100).astype(int) + np.round(B1 * 50).astype(int)) % 5
+    period = np.where(code == 2, 2 + 2 * (np.round(B1 * 50).astype(int) % 3), 1)
+    k = 4 if kw.get("lyapunov") == "spectrum" else 1
+    K = min(kw.get("section_points_kept", 64), record_cycles)
+    sec = y0[:, None, :] + (B0 + B1 + he)[:, None, None] * np.arange(K)[None, :, None]
+    return SimpleNamespace(
+        motion=code,
+        period=period,
+        period_residual=B0 * 1e-9,
+        margin=B1 - B0,
+        lyapunov=np.tile((B1 - B0 - he)[:, None], (1, k)),
+        lyapunov_transient_max=B1 + he,
+        sum_residual=np.zeros(n),
+        spread=B0 * y0[:, 0],
+        dimension=B1,
+        section=sec,
+        final_state=sec[:, -1],
+        status=np.zeros(n, int),
+        num_steps=np.full(n, 100),
+        spectrum_peaks=None,
+    )
+
+
+class Boom(Exception):
+    pass
+
+
+def failing_after(chunks: int):
+    """An analysis that dies (like a killed job) when asked for chunk number ``chunks``."""
+    calls = []
+
+    def analyse(*args, **kw):
+        calls.append(1)
+        if len(calls) > chunks:
+            raise Boom("killed")
+        return fake_analyse(*args, **kw)
+
+    return analyse
+
+
+def read_all(path):
+    out = {}
+    with h5py.File(path, "r") as f:
+        f.visititems(
+            lambda name, obj: (
+                out.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None
+            )
+        )
+    return out
+
+
+def assert_same_results(a, b):
+    da, db = read_all(a), read_all(b)
+    assert set(da) == set(db)
+    for k in da:
+        np.testing.assert_array_equal(da[k], db[k], err_msg=k)
+
+
+def quiet_run(spec, out, **kw):
+    kw.setdefault("analyse_fn", fake_analyse)
+    return run_atlas(spec, str(out), quiet=True, **kw)
+
+
+def test_lanes_are_c_order_over_dims():
+    spec = parse_spec(SPEC)
+    assert spec.dims == ("damping", "B0", "B1", "ic") and spec.shape == (2, 4, 12, 2)
+    p, y0 = lane_inputs(spec)
+    assert y0.shape == (spec.num_lanes, 4)
+    grid = spec.params()
+    for lane in (0, 1, 37, 101, spec.num_lanes - 1):
+        i, j, k, c = np.unravel_index(lane, spec.shape)
+        assert np.asarray(p.B0)[lane] == np.asarray(grid.B0)[i, j, k]
+        assert np.asarray(p.he)[lane] == [0.05, 0.0][i]
+        assert np.asarray(p.B1)[lane] == spec.axes[2].values[0][k]
+        np.testing.assert_array_equal(y0[lane], spec.initial_states()[c])
+
+
+def test_chunking():
+    assert chunk_bounds(10, 4) == [(0, 4), (4, 8), (8, 10)]
+    spec = parse_spec(SPEC)
+    cs = auto_chunk_size(spec, 2)
+    assert 1 <= cs <= spec.num_lanes and len(chunk_bounds(spec.num_lanes, cs)) >= 4
+    big = parse_spec(
+        {
+            **SPEC,
+            "integration": {"record_cycles": 2000},
+            "analysis": {"spectrum": True, "samples_per_cycle": 64},
+        }
+    )
+    per_chunk = auto_chunk_size(big, 1) * 2000 * 65 * 4 * 8
+    assert per_chunk <= 512 * 2**20
+
+
+def test_run_and_read(tmp_path):
+    out = tmp_path / "a.h5"
+    report = quiet_run(SPEC, out, chunk_size=10)
+    assert report.complete and report.computed == 192 and report.num_chunks == 20
+    ds = open_atlas(str(out))
+    assert ds["motion"].dims == ("damping", "B0", "B1", "ic")
+    assert ds.attrs["complete"] and ds.attrs["chunks_done"] == 20
+    assert list(ds["he"].values) == [0.05, 0.0] and ds["hi"].dims == ("damping",)
+    assert list(ds["ic"].values) == ["S1", "S2"]
+    # the stored values are those of the analysis on the grid
+    spec = parse_spec(SPEC)
+    p, y0 = lane_inputs(spec)
+    ref = fake_analyse(
+        "coupled", p, y0, transient_cycles=3, record_cycles=12, section_points_kept=8
+    )
+    np.testing.assert_array_equal(ds["motion"].values.reshape(-1), ref.motion)
+    np.testing.assert_array_equal(ds["section"].values.reshape(-1, 8, 4), ref.section)
+    np.testing.assert_array_equal(ds["lyapunov"].values.reshape(-1, 1), ref.lyapunov)
+    assert ds["section"].dims[-2:] == ("point", "state")
+    # selection by parameter value
+    point = ds.sel(B0=0.045, B1=0.18, method="nearest").isel(damping=0, ic=0)
+    assert float(point["B0"]) == 0.04 and float(point["B1"]) == 0.18
+    code = 1 + (4 + 9) % 5
+    assert int(point["motion"]) == code and str(point["motion_label"].values) == "quasi-periodic"
+    labels = set(ds["motion_label"].values.ravel())
+    assert {"synchronous", "chaotic", "period-2"} <= labels
+    assert json.loads(ds["motion"].attrs["labels"])["5"] == "chaotic"
+    assert "r" in ds and float(ds["r"].max()) == 3.5 and "mu" in ds
+    assert ds.attrs["format"] == "rotorjax-atlas" and ds.attrs["jax_version"]
+    assert json.loads(ds.attrs["spec"])["grid"]["B0"] == [0.02, 0.04, 0.06, 0.08]
+
+
+def test_interrupted_then_resumed_equals_uninterrupted(tmp_path):
+    full, part = tmp_path / "full.h5", tmp_path / "part.h5"
+    quiet_run(SPEC, full, chunk_size=16)
+    with pytest.raises(Boom):
+        quiet_run(SPEC, part, chunk_size=16, analyse_fn=failing_after(5))
+    with h5py.File(part, "r") as f:
+        assert not f.attrs["complete"]
+        assert f["done"][:].tolist() == [1] * 5 + [0] * 7
+    ds = open_atlas(str(part))
+    assert not ds.attrs["complete"] and ds.attrs["chunks_done"] == 5
+    flat = ds["motion_label"].values.reshape(-1)
+    assert (flat[: 5 * 16] != "not computed").all() and (flat[5 * 16 :] == "not computed").all()
+    assert np.isnan(ds["lyapunov"].values.reshape(-1)[5 * 16 :]).all()
+    info = atlas_info(str(part))
+    assert (info["chunks_done"], info["rotors_done"], info["complete"]) == (5, 80, False)
+    assert sum(info["motion_counts"].values()) == 80
+    with pytest.raises(FileExistsError, match="unfinished atlas exists"):
+        quiet_run(SPEC, part)
+    report = quiet_run(SPEC, part, resume=True)
+    assert report.computed == 192 - 80 and report.complete and report.chunk_size == 16
+    assert_same_results(full, part)
+
+
+def test_refusals_force_and_spec_check(tmp_path):
+    out = tmp_path / "a.h5"
+    quiet_run(SPEC, out, chunk_size=50)
+    with pytest.raises(FileExistsError, match="finished atlas exists.*--resume.*--force"):
+        quiet_run(SPEC, out)
+    assert quiet_run(SPEC, out, resume=True).computed == 0
+    other = json.loads(json.dumps(SPEC))
+    other["grid"]["r"] = 3.0
+    with pytest.raises(ValueError, match="stored spec differs"):
+        quiet_run(other, out, resume=True)
+    with pytest.raises(ValueError, match="chunk size 50"):
+        quiet_run(SPEC, out, resume=True, chunk_size=7)
+    report = quiet_run(other, out, force=True, chunk_size=7)
+    assert report.complete and report.chunk_size == 7
+    assert float(open_atlas(str(out))["r"].max()) == 3.0
+
+
+def test_reader_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match="missing.h5"):
+        open_atlas(str(tmp_path / "missing.h5"))
+    text = tmp_path / "text.h5"
+    text.write_text("hello")
+    with pytest.raises(ValueError, match="text.h5: not a readable HDF5 file"):
+        open_atlas(str(text))
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w") as f:
+        f["x"] = 1
+    with pytest.raises(ValueError, match="other.h5: not a rotorjax atlas"):
+        open_atlas(str(other))
+    out = tmp_path / "a.h5"
+    quiet_run(SPEC, out, chunk_size=64)
+    with h5py.File(out, "r+") as f:
+        f.attrs["format_version"] = 99
+    with pytest.raises(ValueError, match="a.h5: atlas format version 99"):
+        open_atlas(str(out))
+    quiet_run(SPEC, out, force=True, chunk_size=64)
+    with h5py.File(out, "r+") as f:
+        del f["done"]
+    with pytest.raises(ValueError, match="a.h5: damaged atlas .*'done'"):
+        open_atlas(str(out))
+    quiet_run(SPEC, out, force=True, chunk_size=64)
+    with h5py.File(out, "r+") as f:
+        f.attrs["spec"] = "{not json"
+    with pytest.raises(ValueError, match="a.h5: the stored spec cannot be read"):
+        open_atlas(str(out))
+
+
+def test_progress_lines_and_quiet(tmp_path):
+    stream = io.StringIO()
+    run_atlas(SPEC, str(tmp_path / "a.h5"), chunk_size=64, stream=stream, analyse_fn=fake_analyse)
+    lines = stream.getvalue().strip().splitlines()
+    assert len(lines) == 3
+    assert lines[-1].startswith("atlas: chunk 3/3 committed, 192/192 rotors")
+    assert "rotors/s" in lines[0] and "ETA" in lines[0]
+    stream = io.StringIO()
+    run_atlas(
+        SPEC,
+        str(tmp_path / "b.h5"),
+        chunk_size=64,
+        stream=stream,
+        quiet=True,
+        analyse_fn=fake_analyse,
+    )
+    assert stream.getvalue() == ""
+
+
+def _parser():
+    parser = argparse.ArgumentParser(prog="rotorjax")
+    sub = parser.add_subparsers(dest="command")
+    atlas_cli.register(sub)
+    return parser
+
+
+def test_cli_run_info_plot(tmp_path, monkeypatch, capsys):
+    import rotorjax._atlas as atlas_mod
+
+    monkeypatch.setattr(atlas_mod, "_default_analyse", lambda: fake_analyse)
+    spec = tmp_path / "s.toml"
+    spec.write_text(
+        textwrap.dedent("""
+        model = "coupled"
+        title = "cli test"
+        [grid]
+        r = 3.5
+        damping = { he = [0.05, 0.0], hi = [0.0, 0.05] }
+        B0 = [0.02, 0.04]
+        B1 = { start = 0.02, stop = 0.08, step = 0.02 }
+        [integration]
+        transient_cycles = 2
+        record_cycles = 4
+    """)
+    )
+    out = tmp_path / "a.h5"
+    p = _parser()
+    args = p.parse_args(
+        ["atlas", "run", str(spec), "--out", str(out), "--quiet", "--chunk-size", "5", "--json"]
+    )
+    assert args.func(args) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["rotors"] == 16 and summary["complete"] and summary["chunks"] == 4
+    with h5py.File(out, "r") as f:
+        assert "B1 = { start = 0.02" in f.attrs["spec_source"]
+    args = p.parse_args(["atlas", "run", str(spec), "--out", str(out), "--quiet"])
+    with pytest.raises(FileExistsError):
+        args.func(args)
+    args = p.parse_args(["atlas", "info", str(out)])
+    assert args.func(args) == 0
+    text = capsys.readouterr().out
+    assert "cli test" in text and "4/4 chunks, 16/16 rotors, complete" in text
+    assert "damping=2 x B0=2 x B1=4 x ic=1" in text
+    png = tmp_path / "m.png"
+    lpng = tmp_path / "l.png"
+    args = p.parse_args(
+        [
+            "atlas",
+            "plot",
+            str(out),
+            "--x",
+            "B1",
+            "--y",
+            "B0",
+            "--select",
+            "he=0.05",
+            "--out",
+            str(png),
+            "--lyapunov-out",
+            str(lpng),
+        ]
+    )
+    assert args.func(args) == 0
+    assert png.stat().st_size > 1000 and lpng.stat().st_size > 1000
+    args = p.parse_args(["atlas", "plot", str(out), "--x", "Bz", "--out", str(png)])
+    with pytest.raises(ValueError, match="Bz: not an axis"):
+        args.func(args)
+    with pytest.raises(SystemExit):
+        p.parse_args(["atlas", "run", str(spec), "--out", "x", "--resume", "--force"])
+    with pytest.raises(SystemExit):
+        p.parse_args(["atlas", "run", str(spec), "--out", "x", "--chunk-size", "0"])
+
+
+def test_cli_rejects_a_bad_spec_before_work(tmp_path):
+    spec = tmp_path / "s.toml"
+    spec.write_text("[grid]\nr = 3.5\nB0 = { start = 0.08, stop = 0.02, step = 0.01 }\n")
+    out = tmp_path / "a.h5"
+    args = _parser().parse_args(["atlas", "run", str(spec), "--out", str(out), "--quiet"])
+    with pytest.raises(ValueError, match="s.toml: grid.B0: descending"):
+        args.func(args)
+    assert not out.exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# The real thing: a child process killed with SIGKILL mid-run, then resumed.
+# ---------------------------------------------------------------------------------------------
+
+REAL_SPEC = """
+model = "coupled"
+[grid]
+r = 3.5
+he = 0.05
+hi = 0.0
+B0 = [0.03, 0.045]
+B1 = [0.06, 0.12, 0.179]
+[integration]
+transient_cycles = 30
+record_cycles = 60
+[analysis]
+lyapunov = "largest"
+section_points_kept = 16
+max_period = 8
+"""
+
+CHILD = """
+import sys
+import jax
+jax.config.update("jax_enable_x64", True)
+from rotorjax._atlas import run_atlas
+run_atlas(sys.argv[1], sys.argv[2], chunk_size=1)
+"""
+
+
+@pytest.mark.slow
+def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
+    spec = tmp_path / "real.toml"
+    spec.write_text(REAL_SPEC)
+    part = tmp_path / "killed.h5"
+    child = subprocess.Popen(
+        [sys.executable, "-c", CHILD, str(spec), str(part)],
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "JAX_PLATFORMS": "cpu"},
+    )
+    try:
+        for line in child.stderr:
+            if "committed" in line:
+                os.kill(child.pid, signal.SIGKILL)  # mid-run: the next chunk is in flight
+                break
+    finally:
+        child.wait(timeout=600)
+    assert child.returncode == -signal.SIGKILL
+    info = atlas_info(str(part))
+    assert not info["complete"] and 1 <= info["chunks_done"] < 6
+    report = run_atlas(str(spec), str(part), resume=True, quiet=True)
+    assert report.complete and report.computed == 6 - info["chunks_done"]
+    full = tmp_path / "full.h5"
+    run_atlas(str(spec), str(full), chunk_size=1, quiet=True)
+    assert_same_results(full, part)
+    ds = open_atlas(str(part))
+    assert ds.sel(B0=0.045, B1=0.179)["lyapunov"].values.shape == (1, 1)
