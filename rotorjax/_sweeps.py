@@ -31,24 +31,14 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
 
+from ._classify import motion_label
 from ._engine import Integrator, Status, require_x64, simulate
 from ._models import VectorField, model_name
 from ._params import PARAM_NAMES, Params
 from ._physical import PhysicalRotor, fixed_rotor_path
-from ._sections import find_period
 
 MODES = ("independent", "continuation-up", "continuation-down", "continuation-both")
 PATH_LAWS = ("none", "fixed_rotor", "physical")
-
-#: Motion codes stored in a sweep (``motion`` variable); ``MOTION_LABELS`` names them.
-MOTION_LABELS = {
-    0: "failed",
-    1: "synchronous",
-    2: "periodic",
-    3: "quasi-periodic",
-    4: "chaotic",
-}
-
 
 # ---------------------------------------------------------------------------------------------
 # The backbone: the exact synchronous circular whirl of eq. (18) with B0 = 0.
@@ -223,7 +213,7 @@ class Sweep(eqx.Module):
       the orbit was not sampled, ``samples_per_cycle = 0``);
     - ``period``: ``(D, V, I)`` the minimal period in forcing cycles (0: none found up to
       ``max_period``); ``lyapunov``: ``(D, V, I)`` the largest exponent (NaN if not asked);
-    - ``motion``: ``(D, V, I)`` a code of ``MOTION_LABELS``.
+    - ``motion``: ``(D, V, I)`` a :class:`rotorjax._classify.Motion` code.
 
     ``values`` holds the swept values in increasing order for every direction (the down
     sweep is stored reversed back); ``params`` the parameters at each value, ``(V,)``.
@@ -259,11 +249,8 @@ class Sweep(eqx.Module):
         return np.asarray(self.section)[..., component]
 
     def motion_label(self, d: int, v: int, i: int) -> str:
-        """A readable label, e.g. ``"period-4"``, ``"chaotic"``."""
-        code = int(self.motion[d, v, i])
-        if code == 2:
-            return f"period-{int(self.period[d, v, i])}"
-        return MOTION_LABELS[code]
+        """A readable label, e.g. ``"period-4"``, ``"chaotic"`` (``rotorjax._classify``)."""
+        return motion_label(int(self.motion[d, v, i]), int(self.period[d, v, i]))
 
     def to_dataset(self):
         """The sweep as an ``xarray.Dataset`` with dims ``(direction, <parameter>, ic, k,
@@ -305,7 +292,6 @@ class Sweep(eqx.Module):
             mode=self.mode,
             model=self.model,
             transient_cycles=self.transient_cycles,
-            motion_labels=str(MOTION_LABELS),
         )
         return ds
 
@@ -329,65 +315,96 @@ def _named_states(initial_conditions) -> tuple[tuple[str, ...], np.ndarray]:
     return names, states
 
 
-def motion_codes(period, lyap, status, chaos_threshold: float = 1e-3) -> np.ndarray:
-    """motion_codes(period, lyap, status, chaos_threshold=1e-3) -> codes (MOTION_LABELS)
+def _measure(field, params, y0, *, transient, record, samples, lyapunov, max_period, settings, cfg):
+    """One batched engine call through :func:`rotorjax._analysis.analyse` (section, period,
+    exponent, motion), then the amplitude ``max sqrt(u^2 + v^2)`` over ``min(record, 32)``
+    further sampled cycles from the final state (the same steady orbit, continued)."""
+    from ._analysis import analyse
 
-    A lane that failed is ``failed``; one with a period is ``synchronous`` (period 1) or
-    ``periodic``; a non-periodic one is ``chaotic`` when its largest Lyapunov exponent exceeds
-    ``chaos_threshold`` (``1/tau``) and ``quasi-periodic`` otherwise (or when it is NaN).
-    The kinds of motion of the seed paper's Figs. 4 and 6.
-    """
-    period, lyap, status = np.asarray(period), np.asarray(lyap), np.asarray(status)
-    code = np.where(lyap > chaos_threshold, 4, 3)
-    code = np.where(period == 1, 1, np.where(period > 1, 2, code))
-    return np.where(status != Status.ok, 0, code).astype(int)
-
-
-def _measure(field, params, y0, *, transient, record, samples, lyapunov, max_period, cfg):
-    """One batched engine call: section, final state, status, amplitude, period, lambda_1."""
-    if lyapunov:
-        from ._lyapunov import lyapunov as run_lyapunov
-
-        res = run_lyapunov(
+    res = analyse(
+        field,
+        params,
+        y0,
+        transient_cycles=transient,
+        record_cycles=record,
+        lyapunov="largest" if lyapunov else "none",
+        max_period=max_period,
+        section_points_kept=record,
+        integrator=cfg,
+        settings=settings,
+    )
+    final = np.asarray(res.final_state)
+    status = np.asarray(res.status)
+    if samples:
+        start = np.where(np.isfinite(final), final, 0.0)
+        more = simulate(
             field,
             params,
-            y0,
-            transient_cycles=transient,
-            record_cycles=record,
-            num_exponents=1,
-            samples_per_cycle=samples,
-            keep_running=False,
-            integrator=cfg,
-        )
-        traj, lam = res.trajectory, np.asarray(res.exponents)[..., 0]
-    else:
-        traj = simulate(
-            field,
-            params,
-            y0,
-            transient_cycles=transient,
-            record_cycles=record,
+            start,
+            record_cycles=min(record, 32),
             samples_per_cycle=samples,
             integrator=cfg,
         )
-        lam = np.full(np.shape(traj.status), np.nan)
-    section = np.asarray(traj.section)
-    if traj.samples is not None:
-        s = np.asarray(traj.samples)
+        s = np.asarray(more.samples)
         amp = np.max(np.hypot(s[..., 0], s[..., 2]), axis=(-2, -1))
+        amp = np.where(status == Status.ok, amp, np.nan)
     else:
-        amp = np.full(section.shape[:-2], np.nan)
-    status = np.asarray(traj.status)
-    period, _ = find_period(section, max_period=max_period)
-    period = np.where(status == Status.ok, period, 0)
+        amp = np.full(status.shape, np.nan)
+    lam = np.asarray(res.lyapunov)
+    lam = lam[..., 0] if lam.shape[-1] else np.full(status.shape, np.nan)
     return dict(
-        section=section,
-        final_state=np.asarray(traj.final_state),
+        section=np.asarray(res.section),
+        final_state=final,
         status=status,
         amplitude=amp,
-        period=period,
+        period=np.asarray(res.period),
         lyapunov=lam,
+        motion=np.asarray(res.motion),
     )
+
+
+class SweepStep(eqx.Module):
+    """One block of a sweep: direction index ``d``, the value indices ``values`` run in one
+    batched call, and ``after`` (the step whose final states it starts from, or -1)."""
+
+    d: int = eqx.field(static=True)
+    values: tuple[int, ...] = eqx.field(static=True)
+    after: int = eqx.field(static=True)
+
+
+def directions_of(mode: str) -> tuple[str, ...]:
+    """The directions stored by a sweep mode (``("independent",)``, ``("up",)``, ...)."""
+    if mode not in MODES:
+        raise ValueError(f"mode {mode!r} unknown: choose one of {MODES}")
+    return {
+        "independent": ("independent",),
+        "continuation-up": ("up",),
+        "continuation-down": ("down",),
+        "continuation-both": ("up", "down"),
+    }[mode]
+
+
+def sweep_steps(mode: str, num_values: int, values_per_step: int | None = None):
+    """sweep_steps(mode, num_values, values_per_step=None) -> list of SweepStep
+
+    The plan of a sweep: independent values in blocks of ``values_per_step`` (default all
+    in one batched call); continuation one value per step, each after the previous one (the
+    down sweep of ``"continuation-both"`` starts from the last up step).
+    """
+    steps: list[SweepStep] = []
+    if mode == "independent":
+        size = num_values if values_per_step is None else max(1, int(values_per_step))
+        for start in range(0, num_values, size):
+            steps.append(SweepStep(0, tuple(range(start, min(start + size, num_values))), -1))
+        return steps
+    for d, direction in enumerate(directions_of(mode)):
+        order = range(num_values) if direction == "up" else range(num_values - 1, -1, -1)
+        for v in order:
+            steps.append(SweepStep(d, (v,), len(steps) - 1))
+    return steps
+
+
+FIELDS = ("section", "final_state", "status", "amplitude", "period", "lyapunov", "motion")
 
 
 def bifurcation(
@@ -402,32 +419,40 @@ def bifurcation(
     samples_per_cycle: int = 16,
     lyapunov: bool = True,
     max_period: int = 16,
-    chaos_threshold: float = 1e-3,
+    settings=None,
     integrator: Integrator | None = None,
+    values_per_step: int | None = None,
+    store=None,
     progress: Callable[[int], None] | None = None,
 ) -> Sweep:
     """bifurcation(model, path, values, initial_conditions, *, mode="independent",
     transient_cycles=2000, record_cycles=200, samples_per_cycle=16, lyapunov=True,
-    max_period=16, chaos_threshold=1e-3, integrator=Integrator(), progress=None) -> Sweep
+    max_period=16, settings=ClassifierSettings(), integrator=Integrator(),
+    values_per_step=None, store=None, progress=None) -> Sweep
 
-    Sweep ``path.parameter`` over ``values`` (1-d; sorted increasing) for every named
+    Sweep ``path.parameter`` over ``values`` (1-d, strictly increasing) for every named
     initial state and keep ``record_cycles`` section points after ``transient_cycles``.
 
     - ``initial_conditions``: ``{name: (u, u', v, v')}`` or an ``(I, 4)`` array;
-    - ``mode``: ``"independent"`` (one batched call over values x ICs) or
-      ``"continuation-up"``, ``"continuation-down"``, ``"continuation-both"`` (each value
-      starts from the previous value's final state, IC by IC; the first value from the
-      given states; a lane that failed restarts the next value from its initial state);
-    - ``samples_per_cycle``: samples per recorded cycle for the amplitude (0: none);
-    - ``lyapunov``: also compute the largest Lyapunov exponent (tells chaos from
-      quasi-periodicity); ``max_period``: longest period looked for;
+    - ``mode``: ``"independent"`` (values x ICs in one batched call, or in blocks of
+      ``values_per_step`` values) or ``"continuation-up"``, ``"continuation-down"``,
+      ``"continuation-both"`` (each value starts from the previous value's final state, IC
+      by IC, one batched call over the ICs per value; the first value from the given
+      states; a lane that failed restarts the next value from its initial state);
+    - ``samples_per_cycle``: samples per cycle for the amplitude (0: no amplitude);
+    - ``lyapunov``: compute the largest exponent (tells chaos from quasi-periodicity);
+      ``max_period``, ``settings``: the period search and classifier thresholds of
+      :func:`rotorjax._analysis.analyse`;
+    - ``store``: optional object with ``done(i) -> bool``, ``load(i) -> dict`` and
+      ``commit(i, step, out)`` for each step ``i`` of :func:`sweep_steps` (how a file-backed
+      run resumes: done steps are loaded, not recomputed);
     - ``progress``: ``callable(n)`` called with the number of lanes finished.
 
-    The bifurcation diagrams of section 5 (Fig. 6) of the seed paper.
+    Each classification is that of :func:`rotorjax._analysis.analyse`. The bifurcation
+    diagrams of section 5 (Fig. 6) of the seed paper.
     """
     require_x64()
-    if mode not in MODES:
-        raise ValueError(f"mode {mode!r} unknown: choose one of {MODES}")
+    directions = directions_of(mode)
     values = np.asarray(values, float)
     if values.ndim != 1 or len(values) == 0 or not np.all(np.isfinite(values)):
         raise ValueError("values must be a non-empty 1-d array of finite numbers")
@@ -442,42 +467,38 @@ def bifurcation(
         samples=int(samples_per_cycle),
         lyapunov=bool(lyapunov),
         max_period=int(max_period),
+        settings=settings,
         cfg=cfg,
     )
-    pcol = jax.tree_util.tree_map(lambda x: np.asarray(x)[:, None], params)
-    if mode == "independent":
-        out = _measure(model, pcol, states[None, :, :], **kw)
+    V, n_ic = len(values), len(states)
+    out_arrays: dict[str, np.ndarray] = {}
+    finals: dict[int, np.ndarray] = {}
+    for i, step in enumerate(sweep_steps(mode, V, values_per_step)):
+        idx = np.array(step.values)
+        if store is not None and store.done(i):
+            out = store.load(i)
+        else:
+            if step.after >= 0:
+                prev = finals[step.after]
+                y = np.where(np.all(np.isfinite(prev), axis=-1, keepdims=True), prev, states)
+            else:
+                y = states
+            p = jax.tree_util.tree_map(lambda x, idx=idx: np.asarray(x)[idx][:, None], params)
+            p = p.broadcast((len(idx), n_ic))
+            y = np.broadcast_to(y, (len(idx), n_ic, 4))
+            out = _measure(model, p, y, **kw)
+            if store is not None:
+                store.commit(i, step, out)
         if progress is not None:
-            progress(len(values) * len(states))
-        results = [out]
-        directions = ("independent",)
-    else:
-        directions = {
-            "continuation-up": ("up",),
-            "continuation-down": ("down",),
-            "continuation-both": ("up", "down"),
-        }[mode]
-        results = []
-        y = states
-        for direction in directions:
-            order = range(len(values)) if direction == "up" else range(len(values) - 1, -1, -1)
-            per_value = {}
-            for v in order:
-                pv = jax.tree_util.tree_map(lambda x, v=v: np.asarray(x)[v], params)
-                pv = pv.broadcast((len(states),))
-                out = _measure(model, pv, y, **kw)
-                per_value[v] = out
-                good = (out["status"] == Status.ok)[:, None]
-                y = np.where(good, out["final_state"], states)
-                if progress is not None:
-                    progress(len(states))
-            results.append(
-                {k: np.stack([per_value[v][k] for v in range(len(values))]) for k in per_value[0]}
-            )
-    stacked = {k: np.stack([r[k] for r in results]) for k in results[0]}
-    motion = motion_codes(
-        stacked["period"], stacked["lyapunov"], stacked["status"], chaos_threshold
-    )
+            progress(len(idx) * n_ic)
+        finals[i] = np.asarray(out["final_state"])[-1]
+        for k in FIELDS:
+            a = np.asarray(out[k])
+            if k not in out_arrays:
+                out_arrays[k] = np.zeros((len(directions), V, *a.shape[1:]), a.dtype)
+                if a.dtype.kind == "f":
+                    out_arrays[k][...] = np.nan
+            out_arrays[k][step.d, idx] = a
     return Sweep(
         parameter=path.parameter,
         values=jnp.asarray(values),
@@ -485,16 +506,10 @@ def bifurcation(
         ic_names=names,
         initial_states=jnp.asarray(states),
         directions=directions,
-        section=jnp.asarray(stacked["section"]),
-        final_state=jnp.asarray(stacked["final_state"]),
-        status=jnp.asarray(stacked["status"]),
-        amplitude=jnp.asarray(stacked["amplitude"]),
-        period=jnp.asarray(stacked["period"]),
-        lyapunov=jnp.asarray(stacked["lyapunov"]),
-        motion=jnp.asarray(motion),
         mode=mode,
         model=model_name(model),
         transient_cycles=int(transient_cycles),
+        **{k: jnp.asarray(v) for k, v in out_arrays.items()},
     )
 
 

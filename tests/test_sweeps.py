@@ -1,0 +1,162 @@
+import numpy as np
+import pytest
+
+import rotorjax as rj
+from rotorjax._analysis import analyse
+from rotorjax._sweeps import (
+    SweepPath,
+    backbone_folds,
+    bifurcation,
+    frequency_response,
+    sweep_steps,
+    whirl_branches,
+)
+
+CASE26 = rj.Params(3.5, 0.05, 0.0, 0.045, 0.179)
+
+
+@pytest.mark.parametrize("r,he,B1", [(0.8, 0.05, 0.1), (1.3, 0.1, 0.07), (3.0, 0.05, 0.1)])
+def test_whirl_radii_solve_the_cubic(r, he, B1):
+    w = whirl_branches(r, he, B1)
+    a = w.radius[np.isfinite(w.radius)]
+    assert len(a) in (1, 3)
+    np.testing.assert_allclose(a**2 * ((1 / r**2 + a**2 - 1) ** 2 + he**2), B1**2, rtol=1e-12)
+
+
+def test_whirl_states_are_solutions_and_stability_is_right():
+    """Every branch is an exact solution of eq. (18); a perturbation decays on the stable
+    branches and grows on the middle (saddle) one."""
+    r, he, B1 = 1.3, 0.1, 0.07
+    w = whirl_branches(r, he, B1)
+    assert list(w.stable) == [True, False, True]
+    y0 = w.state()
+    p = rj.Params(r, he, 0.0, 0.0, B1)
+    cfg = rj.Integrator(rtol=1e-11, atol=1e-13)
+    exact = rj.simulate("coupled", p, y0, record_cycles=3, integrator=cfg)
+    np.testing.assert_allclose(exact.section, np.broadcast_to(y0[:, None], (3, 3, 4)), atol=1e-8)
+    kick = y0 + 1e-6 * np.array([1.0, 0.0, 1.0, 0.0])
+    traj = rj.simulate("coupled", p, kick, record_cycles=40, integrator=cfg)
+    dist = np.max(np.abs(np.asarray(traj.section) - y0[:, None]), axis=-1)
+    assert dist[0, -1] < dist[0, 0] and dist[2, -1] < dist[2, 0]
+    assert dist[1, -1] > 10 * dist[1, 0]
+    # the predicted growth rate of the saddle: log(d_K/d_0) / tau
+    rate = np.log(dist[1, 20] / dist[1, 10]) / (2 * np.pi * 10)
+    assert rate == pytest.approx(w.growth[1], rel=0.05)
+
+
+def test_internal_damping_destabilises_the_supercritical_whirl():
+    # small whirl above the critical speed, internal damping beyond external: unstable
+    assert not whirl_branches(1.5, 0.05, 0.1, hi=0.3).stable[0]
+    assert whirl_branches(1.5, 0.05, 0.1, hi=0.0).stable[0]
+
+
+def test_folds_of_the_backbone():
+    folds = backbone_folds(np.linspace(0.5, 3, 2501), 0.1, 0.07)
+    assert len(folds) == 2
+    # at a fold the cubic has a double root: its discriminant vanishes
+    for rf in folds:
+        k = 1 / rf**2 - 1
+        b, c, d = 2 * k, k * k + 0.01, -(0.07**2)
+        disc = 18 * b * c * d - 4 * b**3 * d + b * b * c * c - 4 * c**3 - 27 * d * d
+        assert abs(disc) < 1e-3 * (b * b * c * c)
+
+
+def test_paths():
+    r = np.array([3.0, 3.5, 4.0])
+    p = SweepPath("r", "fixed_rotor", CASE26).params(r)
+    q = rj.fixed_rotor_path(r, CASE26)
+    for name in ("r", "he", "B0", "B1"):
+        np.testing.assert_allclose(getattr(p, name), getattr(q, name))
+    p = SweepPath("B1", base=CASE26).params(np.array([0.1, 0.2]))
+    np.testing.assert_allclose(p.B1, [0.1, 0.2])
+    np.testing.assert_allclose(p.r, [3.5, 3.5])
+    rotor = rj.PhysicalRotor(L=0.3, d=1.2e-3, m=0.4, E=206e9, T0=170.0, e=1e-4)
+    p = SweepPath("omega", "physical", rotor=rotor).params(np.array([100.0, 120.0]))
+    np.testing.assert_allclose(p.r, np.array([100.0, 120.0]) / rotor.omega0)
+    with pytest.raises(ValueError, match="'zz'"):
+        SweepPath("zz", base=CASE26)
+    with pytest.raises(ValueError, match="fixed_rotor"):
+        SweepPath("B1", "fixed_rotor", CASE26)
+    with pytest.raises(ValueError, match="mode"):
+        bifurcation("coupled", SweepPath("r", base=CASE26), [3.0], [0, 0, 0, 0], mode="sideways")
+    with pytest.raises(ValueError, match="increasing"):
+        bifurcation("coupled", SweepPath("r", base=CASE26), [3.0, 2.0], [0, 0, 0, 0])
+
+
+def test_sweep_plan():
+    assert [s.values for s in sweep_steps("independent", 5, 2)] == [(0, 1), (2, 3), (4,)]
+    steps = sweep_steps("continuation-both", 3)
+    assert [(s.d, s.values, s.after) for s in steps] == [
+        (0, (0,), -1),
+        (0, (1,), 0),
+        (0, (2,), 1),
+        (1, (2,), 2),
+        (1, (1,), 3),
+        (1, (0,), 4),
+    ]
+
+
+def test_independent_sweep_is_one_batch_equal_to_separate_analyses():
+    path = SweepPath("r", "fixed_rotor", CASE26)
+    r = np.array([2.5, 3.0])
+    ics = {"rest": [0.0, 0.0, 0.0, 0.0], "big": [1.0, 0.0, 0.0, 1.0]}
+    sw = bifurcation(
+        "coupled", path, r, ics, transient_cycles=60, record_cycles=8, samples_per_cycle=4
+    )
+    assert sw.section.shape == (1, 2, 2, 8, 4)
+    assert sw.ic_names == ("rest", "big")
+    one = analyse(
+        "coupled",
+        rj.fixed_rotor_path(3.0, CASE26),
+        np.array(ics["big"]),
+        transient_cycles=60,
+        record_cycles=8,
+        max_period=16,
+        section_points_kept=8,
+    )
+    np.testing.assert_allclose(sw.section[0, 1, 1], one.section, atol=1e-10)
+    assert int(sw.motion[0, 1, 1]) == int(one.motion)
+    ds = sw.to_dataset()
+    assert {"direction", "r", "ic"} <= set(ds.dims)
+    np.testing.assert_allclose(ds["B1"].values, 0.179 * 3.5 / r)
+    np.testing.assert_allclose(
+        ds["section"].sel(r=3.0, ic="big", direction="independent").values, one.section
+    )
+
+
+def test_up_and_down_sweeps_follow_the_backbone_and_jump_at_its_folds():
+    """B0 = 0: continuation up from rest rides the upper stable whirl past the lower fold
+    and drops at the upper fold; coming down it stays on the lower whirl until the lower
+    fold and jumps up (hysteresis of the hardening rotor)."""
+    he, B1 = 0.1, 0.07
+    r = np.round(np.arange(0.9, 1.71, 0.05), 10)
+    lo, hi = backbone_folds(np.linspace(0.9, 1.7, 8001), he, B1)
+    fr = frequency_response(
+        "coupled",
+        SweepPath("r", base=rj.Params(1.0, he, 0.0, 0.0, B1)),
+        r,
+        transient_cycles=250,
+        record_cycles=8,
+        samples_per_cycle=8,
+    )
+    up, down = np.asarray(fr.amplitude)[:, :, 0]
+    w = whirl_branches(r, he, B1)
+    radius, stable = np.asarray(w.radius), np.asarray(w.stable)
+    top = np.nanmax(np.where(stable, radius, np.nan), axis=-1)
+    bottom = np.nanmin(np.where(stable, radius, np.nan), axis=-1)
+    # every steady amplitude is a stable branch's radius (the orbit is the circular whirl)
+    for amp in (up, down):
+        err = np.nanmin(np.abs(np.where(stable, radius, np.nan) - amp[:, None]), axis=-1)
+        assert np.all(err < 2e-3)
+    between = (r > lo) & (r < hi)
+    np.testing.assert_allclose(up[r < hi], top[r < hi], atol=2e-3)
+    np.testing.assert_allclose(up[r > hi], bottom[r > hi], atol=2e-3)
+    np.testing.assert_allclose(down[r > lo], bottom[r > lo], atol=2e-3)
+    np.testing.assert_allclose(down[r < lo], top[r < lo], atol=2e-3)
+    assert np.all(up[between] > down[between] + 0.2)  # the hysteresis loop
+    # the jumps: the largest change of the up sweep straddles the upper fold, of the down
+    # sweep the lower fold
+    j = np.argmax(np.abs(np.diff(up)))
+    assert r[j] < hi < r[j + 1]
+    j = np.argmax(np.abs(np.diff(down)))
+    assert r[j] < lo < r[j + 1]
