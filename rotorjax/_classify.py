@@ -175,7 +175,8 @@ def classify(
     e.g. a chaotic exponent on a periodic section, or no period although the largest
     exponent is clearly negative (a period above ``max_period``, or an unsettled transient:
     the label is then ``quasi_periodic`` by rule 2 but flagged). ``unbounded`` and
-    ``failed`` have a NaN margin.
+    ``failed`` have a NaN margin; a section that recurs exactly (residual 0, e.g. a rotor at
+    rest) can give ``+inf``.
 
     Returns ``motion (...,)`` (int codes of :class:`Motion`) and ``margin (...,)``.
     """
@@ -199,7 +200,6 @@ def classify(
         m_dim = (dim - s.quasi_periodic_dimension_max) / s.quasi_periodic_dimension_max
     # A test that was not made (NaN input) does not limit the margin.
     lim = lambda m: np.where(np.isnan(m), np.inf, m)
-    m_per_l, m_chaos_l, m_band_l, m_tr_l, m_dim_l = map(lim, (m_per, m_chaos, m_band, m_tr, m_dim))
 
     has_l = np.isfinite(l1)
     has_t = np.isfinite(tmax)
@@ -227,30 +227,33 @@ def classify(
     rule(status != Status.ok, Motion.failed, np.nan)
     rule(np.isnan(residual), Motion.failed, np.nan)
     # 2. with exponents
-    rule(has_l & chaos, Motion.chaotic, np.minimum(m_chaos_l, -m_per_l))
-    not_chaos = np.minimum(m_per_l, -m_chaos_l)
+    rule(has_l & chaos, Motion.chaotic, np.minimum(lim(m_chaos), lim(-m_per)))
+    not_chaos = np.minimum(lim(m_per), lim(-m_chaos))
     rule(
         has_l & found & (period == 1) & transient,
         Motion.synchronous_after_chaotic_transient,
-        np.minimum(not_chaos, m_tr_l),
+        np.minimum(not_chaos, lim(m_tr)),
     )
-    rule(has_l & found & (period == 1), Motion.synchronous, np.minimum(not_chaos, -m_tr_l))
+    rule(has_l & found & (period == 1), Motion.synchronous, np.minimum(not_chaos, lim(-m_tr)))
     rule(has_l & found, Motion.periodic, not_chaos)
-    rule(has_l, Motion.quasi_periodic, np.minimum(np.minimum(-m_per_l, -m_chaos_l), m_band_l))
+    rule(
+        has_l,
+        Motion.quasi_periodic,
+        np.minimum(np.minimum(lim(-m_per), lim(-m_chaos)), lim(m_band)),
+    )
     # 3. without exponents
     rule(
         found & (period == 1) & transient,
         Motion.synchronous_after_chaotic_transient,
-        np.minimum(m_per_l, m_tr_l),
+        np.minimum(lim(m_per), lim(m_tr)),
     )
-    rule(found & (period == 1), Motion.synchronous, np.minimum(m_per_l, -m_tr_l))
-    rule(found, Motion.periodic, m_per_l)
+    rule(found & (period == 1), Motion.synchronous, np.minimum(lim(m_per), lim(-m_tr)))
+    rule(found, Motion.periodic, lim(m_per))
     has_d = np.isfinite(dim)
     rule(
         has_d & (dim <= s.quasi_periodic_dimension_max),
         Motion.quasi_periodic,
-        np.minimum(-m_per_l, -m_dim_l),
+        np.minimum(lim(-m_per), lim(-m_dim)),
     )
-    rule(has_d, Motion.chaotic, np.minimum(-m_per_l, m_dim_l))
-    margin = np.where(np.isinf(margin), np.nan, margin)
+    rule(has_d, Motion.chaotic, np.minimum(lim(-m_per), lim(m_dim)))
     return motion, margin
