@@ -3,6 +3,7 @@
 import importlib.util
 from pathlib import Path
 
+import equinox as eqx
 import jax
 import matplotlib.image
 import numpy as np
@@ -186,37 +187,33 @@ def test_lyapunov_plot(lyap26, tmp_path):
     _saves_png(fig, tmp_path / "lyap.png")
 
 
-def test_errors(traj26, lyap26):
-    no_samples = rj.simulate("coupled", rj.Params(**CASE_26), record_cycles=3)
+def _stacked(tree):
+    """A batch of two copies of a single-rotor result (no recompilation)."""
+    return jax.tree.map(lambda a: np.stack([a, a]), tree)
+
+
+def test_errors_trajectory(traj26):
+    no_samples = eqx.tree_at(lambda t: t.samples, traj26, None)
     for fn in (eight_panel, orbit_plot):
         with pytest.raises(ValueError, match="samples"):
             fn(no_samples)
         with pytest.raises(ValueError, match="cycles"):
             fn(traj26, cycles=0)
-    batch = rj.simulate(
-        "coupled",
-        rj.Params(**{**CASE_26, "r": np.array([3.5, 3.6])}),
-        record_cycles=3,
-        samples_per_cycle=4,
-    )
-    with pytest.raises(ValueError, match="batch"):
-        eight_panel(batch)
-    one = jax.tree.map(lambda a: a[1], batch)  # the documented way to pick one rotor
+        with pytest.raises(ValueError, match="batch"):
+            fn(_stacked(traj26))
+    one = jax.tree.map(lambda a: a[1], _stacked(traj26))  # the documented way to pick a rotor
     assert len(orbit_plot(one).axes) == 2
     with pytest.raises(ValueError, match="per_panel"):
         orbit_plot(traj26, per_panel=0)
     with pytest.raises(ValueError, match="u_per_x"):
         eight_panel(traj26, scales=rj.Scales(u_per_x=-1.0, uprime_per_xdot=1.0, tau_per_t=1.0))
+
+
+def test_errors_lyapunov(lyap26):
     with pytest.raises(ValueError, match="keep_running"):
-        lyapunov_plot(
-            rj.lyapunov("coupled", rj.Params(**CASE_26), record_cycles=3, keep_running=False)
-        )
+        lyapunov_plot(eqx.tree_at(lambda r: r.running, lyap26, None))
     with pytest.raises(ValueError, match="batch"):
-        lyapunov_plot(rj.lyapunov("coupled", batch_params(), record_cycles=3))
-
-
-def batch_params():
-    return rj.Params(**{**CASE_26, "r": np.array([3.5, 3.6])})
+        lyapunov_plot(_stacked(lyap26))
 
 
 @pytest.mark.slow
@@ -236,3 +233,19 @@ def test_make_gallery_quick(tmp_path):
     ]
     for name in names:
         assert (tmp_path / name).stat().st_size < 600_000
+
+
+def test_failed_lane_still_plots_with_its_status(traj26, tmp_path):
+    samples = np.array(traj26.samples)
+    samples[K // 2 :] = np.nan
+    section = np.array(traj26.section)
+    section[K // 2 :] = np.nan
+    failed = eqx.tree_at(
+        lambda t: (t.samples, t.section, t.status),
+        traj26,
+        (samples, section, np.asarray(rj.Status.unbounded)),
+    )
+    for fn in (eight_panel, orbit_plot):
+        fig = fn(failed, title="t")
+        assert fig.get_suptitle() == "t [status: unbounded]"
+        _saves_png(fig, tmp_path / f"{fn.__name__}.png")
