@@ -26,6 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
 
+from ._devices import lane_mesh, mesh_size, shard_lanes
 from ._models import VectorField, get_model
 from ._params import Params
 
@@ -63,7 +64,7 @@ def require_x64() -> None:
 
 class Integrator(eqx.Module):
     """Integrator(solver="tsit5", rtol=1e-8, atol=1e-10, max_steps_per_cycle=20000,
-    bound=1e3, backend="fused", chunk_size=None)
+    bound=1e3, backend="fused", chunk_size=None, devices=None)
 
     Settings of the engine.
 
@@ -75,7 +76,10 @@ class Integrator(eqx.Module):
     - ``bound``: a lane whose state leaves ``max |y| <= bound`` is flagged ``unbounded``.
     - ``backend``: ``"fused"`` drives the tableau in a lean per-cycle loop (fast);
       ``"diffeqsolve"`` calls ``diffrax.diffeqsolve`` once per cycle (the reference path).
-    - ``chunk_size``: lanes per compiled call (``None``: all, up to 8192).
+    - ``chunk_size``: lanes per compiled call (``None``: all, up to 8192), rounded up to a
+      multiple of the number of devices.
+    - ``devices``: how many local devices share each chunk (``None``: all of them; ``1``: no
+      sharding). The lanes are split evenly with ``jax.shard_map``; results are identical.
     - ``safety``, ``factormin``, ``factormax``: the controller's constants (diffrax defaults).
     """
 
@@ -89,6 +93,7 @@ class Integrator(eqx.Module):
     safety: float = eqx.field(default=0.9, static=True)
     factormin: float = eqx.field(default=0.2, static=True)
     factormax: float = eqx.field(default=10.0, static=True)
+    devices: int | None = eqx.field(default=None, static=True)
 
     def __check_init__(self):
         if self.solver not in SOLVERS:
@@ -107,6 +112,10 @@ class Integrator(eqx.Module):
             isinstance(self.chunk_size, int) and self.chunk_size > 0
         ):
             raise ValueError(f"chunk_size must be a positive integer, got {self.chunk_size!r}")
+        if self.devices is not None and (
+            isinstance(self.devices, bool) or not isinstance(self.devices, int) or self.devices < 1
+        ):
+            raise ValueError(f"devices must be a positive integer or None, got {self.devices!r}")
 
 
 class Trajectory(eqx.Module):
@@ -118,7 +127,10 @@ class Trajectory(eqx.Module):
       recorded cycle (``samples[..., k, 0, :] == section[..., k, :]``), or ``None``;
     - ``final_state``: ``(*batch, n)`` at ``tau = 2 pi (T + K)``;
     - ``status``: ``(*batch,)`` a :class:`Status` code per lane;
-    - ``num_steps``, ``num_rejected``: ``(*batch,)`` accepted and rejected steps per lane.
+    - ``num_steps``, ``num_rejected``: ``(*batch,)`` accepted and rejected steps per lane;
+    - ``cycle_steps``: ``(*batch, K)`` steps (accepted + rejected) taken in each recorded
+      cycle, or ``None``: with the chunking it gives the lockstep efficiency of a run
+      (:func:`lockstep_efficiency`).
 
     Points after a lane failed are NaN; its ``status`` says why.
     """
@@ -131,6 +143,7 @@ class Trajectory(eqx.Module):
     num_rejected: Int[Array, "*batch"]
     transient_cycles: int = eqx.field(static=True)
     samples_per_cycle: int = eqx.field(static=True)
+    cycle_steps: Int[Array, "*batch K"] | None = None
 
     @property
     def tau(self) -> np.ndarray:
@@ -372,15 +385,18 @@ def run_cycles(
     obs_state=None,
     save: bool = True,
     project: Callable | None = None,
+    count_steps: bool = False,
 ):
     """run_cycles(field, args, lane, k0, n_cycles, samples_per_cycle, cfg, observe=None,
-    obs_state=None, save=True, project=None)
+    obs_state=None, save=True, project=None, count_steps=False)
 
     Integrate one lane over cycles ``k0 .. k0 + n_cycles - 1``. Returns
     ``(lane, obs_state, outputs)``; when ``save``, ``outputs = (samples, observed)`` stacked
     over cycles, with ``samples`` of shape ``(n_cycles, max(S, 1), m)``: ``project(state)``
     (default: the whole state) at the start of each cycle and at the ``S`` equally spaced
     points inside it; ``observed`` is what ``observe`` returned at the end of each cycle.
+    With ``count_steps`` (and ``save``), ``outputs = (samples, observed, steps)`` where
+    ``steps`` ``(n_cycles,)`` counts the steps (accepted + rejected) of each cycle.
     """
     project = (lambda y: y) if project is None else project
     advance = _advance_fused if cfg.backend == "fused" else _advance_diffeqsolve
@@ -390,6 +406,7 @@ def run_cycles(
     def one_cycle(carry, i):
         lane, obs = carry
         k = k0 + i
+        before = lane.n_acc + lane.n_rej
 
         def one_interval(inner, j):
             lane, budget = inner
@@ -405,7 +422,11 @@ def run_cycles(
             y, obs, out = observe(k, lane.y, obs)
             lane = eqx.tree_at(lambda s: s.y, lane, y)
             lane = eqx.tree_at(lambda s: s.f, lane, field(lane.t, y, args))
-        return (lane, obs), ((starts, out) if save else None)
+        if not save:
+            return (lane, obs), None
+        if count_steps:
+            return (lane, obs), (starts, out, lane.n_acc + lane.n_rej - before)
+        return (lane, obs), (starts, out)
 
     (lane, obs_state), outputs = jax.lax.scan(one_cycle, (lane, obs_state), jnp.arange(n_cycles))
     return lane, obs_state, outputs
@@ -419,15 +440,17 @@ def run_cycles(
 def _simulate_lane(field, args, y0, transient, record, samples_per_cycle, cfg):
     lane = _init_lane(field, args, 0.0, y0, cfg)
     lane, _, _ = run_cycles(field, args, lane, 0, transient, 0, cfg, save=False)
-    lane, _, (samples, _) = run_cycles(field, args, lane, transient, record, samples_per_cycle, cfg)
+    lane, _, (samples, _, steps) = run_cycles(
+        field, args, lane, transient, record, samples_per_cycle, cfg, count_steps=True
+    )
     final = jnp.where(lane.status == Status.ok, lane.y, jnp.nan)
-    return samples, final, lane.status, lane.n_acc, lane.n_rej
+    return samples, final, lane.status, lane.n_acc, lane.n_rej, steps
 
 
 @eqx.filter_jit
-def _simulate_chunk(field, params, y0, transient, record, samples_per_cycle, cfg):
+def _simulate_chunk(field, params, y0, transient, record, samples_per_cycle, cfg, mesh=None):
     lane_fn = lambda p, y: _simulate_lane(field, p, y, transient, record, samples_per_cycle, cfg)
-    return jax.vmap(lane_fn)(params, y0)
+    return shard_lanes(jax.vmap(lane_fn), mesh)(params, y0)
 
 
 def _flatten_batch(params: Params, y0, n_state: int):
@@ -475,14 +498,30 @@ def _state_size(field, params: Params, y0) -> int:
     return n
 
 
-def map_chunks(fn, flat_inputs, n: int, chunk_size: int | None, progress=None):
-    """Apply a compiled lane-batched ``fn`` to ``n`` lanes in equal chunks.
+def chunk_lanes(n: int, chunk_size: int | None, multiple: int = 1) -> int:
+    """chunk_lanes(n, chunk_size, multiple=1)
 
-    The last chunk is padded (with copies of lane 0) to the chunk size, so ``fn`` compiles
-    once. ``progress(k)`` is called with the number of lanes finished after each chunk.
-    Returns the outputs concatenated over lanes, as numpy-backed JAX arrays.
+    The lanes per compiled call for ``n`` lanes: at most ``chunk_size or 8192``, the chunks
+    balanced (10000 lanes run as two chunks of 5000, not 8192 + 1808 padded to 8192), rounded
+    up to a multiple of ``multiple`` (the number of devices sharing a chunk).
     """
     size = min(n, chunk_size or 8192)
+    n_chunks = -(-n // size)
+    size = -(-n // n_chunks)  # balanced chunks: the padding is less than one lane per chunk
+    return -(-size // multiple) * multiple
+
+
+def map_chunks(fn, flat_inputs, n: int, chunk_size: int | None, progress=None, multiple: int = 1):
+    """map_chunks(fn, flat_inputs, n, chunk_size, progress=None, multiple=1)
+
+    Apply a compiled lane-batched ``fn`` to ``n`` lanes in equal chunks.
+
+    The chunk size is :func:`chunk_lanes` (a multiple of ``multiple``, so that a chunk splits
+    evenly over that many devices); the last chunk is padded (with copies of lane 0) to it, so
+    ``fn`` compiles once. ``progress(k)`` is called with the number of lanes finished after
+    each chunk. Returns the outputs concatenated over lanes, as numpy arrays.
+    """
+    size = chunk_lanes(n, chunk_size, multiple)
     outs = []
     for start in range(0, n, size):
         stop = min(start + size, n)
@@ -544,11 +583,12 @@ def simulate(
     n_state = _state_size(field, params, y0)
     batch, flat_p, flat_y = _flatten_batch(params, y0, n_state)
     n = flat_y.shape[0]
+    mesh = lane_mesh(cfg.devices)
     fn = lambda p, y: _simulate_chunk(
-        field, p, y, int(transient_cycles), int(record_cycles), int(samples_per_cycle), cfg
+        field, p, y, int(transient_cycles), int(record_cycles), int(samples_per_cycle), cfg, mesh
     )
-    samples, final, status, n_acc, n_rej = map_chunks(
-        fn, (flat_p, flat_y), n, cfg.chunk_size, progress
+    samples, final, status, n_acc, n_rej, steps = map_chunks(
+        fn, (flat_p, flat_y), n, cfg.chunk_size, progress, multiple=mesh_size(mesh)
     )
     section = samples[:, :, 0, :]
     return Trajectory(
@@ -562,4 +602,22 @@ def simulate(
         num_rejected=jnp.asarray(n_rej.reshape(batch)),
         transient_cycles=int(transient_cycles),
         samples_per_cycle=int(samples_per_cycle),
+        cycle_steps=jnp.asarray(steps.reshape(*batch, steps.shape[-1])),
     )
+
+
+def lockstep_efficiency(cycle_steps, chunk: int | None = None) -> float:
+    """lockstep_efficiency(cycle_steps, chunk=None)
+
+    Useful / executed lane-steps of a batched run: ``cycle_steps`` ``(lanes, K)`` (e.g.
+    ``Trajectory.cycle_steps`` flattened) are the steps each lane needed per cycle; lanes run
+    in lockstep groups of ``chunk`` (a chunk's share on one device; ``None``: all together),
+    and within a cycle every lane of a group waits for the slowest. 1.0 means no waste.
+    """
+    s = np.asarray(cycle_steps).reshape(-1, np.shape(cycle_steps)[-1])
+    size = s.shape[0] if chunk is None else int(chunk)
+    executed = 0
+    for start in range(0, s.shape[0], size):
+        group = s[start : start + size]
+        executed += int(group.max(axis=0).sum()) * size
+    return float(s.sum() / max(executed, 1))

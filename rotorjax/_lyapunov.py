@@ -15,6 +15,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from ._devices import lane_mesh, mesh_size, shard_lanes
 from ._engine import (
     TWO_PI,
     Integrator,
@@ -119,16 +120,31 @@ def _lyapunov_lane(
         parts.append(jnp.zeros(1))
     Y0 = jnp.concatenate(parts)
     lane = _init_lane(g, args, 0.0, Y0, cfg)
-    observe = _qr_observer(n, k, transient, window)
+    qr = _qr_observer(n, k, transient, window)
     acc0 = (jnp.zeros(k), jnp.zeros(()), jnp.full((), -jnp.inf))
+    if divergence:
+        # The divergence integral is summed per cycle and reset, so it never grows past the
+        # engine's ``bound`` (which would flag a healthy lane ``unbounded``).
+        def observe(cycle, Y, acc):
+            inner, div_sum = acc
+            Y, inner, out = qr(cycle, Y, inner)
+            div_sum = div_sum + jnp.where(cycle >= transient, Y[-1], 0.0)
+            return Y.at[-1].set(0.0), (inner, div_sum), out
+
+        acc0 = (acc0, jnp.zeros(()))
+    else:
+        observe = qr
     project = lambda Y: Y[:n]
     lane, acc, _ = run_cycles(g, args, lane, 0, transient, 0, cfg, observe, acc0, save=False)
-    div_start = lane.y[-1] if divergence else jnp.zeros(())
     section0 = lane.y[:n]
     lane, acc, (samples, (logs, ends)) = run_cycles(
         g, args, lane, transient, record, samples_per_cycle, cfg, observe, acc, project=project
     )
-    div = (lane.y[-1] - div_start) / (TWO_PI * record) if divergence else jnp.nan
+    if divergence:
+        acc, div_sum = acc
+        div = div_sum / (TWO_PI * record)
+    else:
+        div = jnp.nan
     ok = lane.status == Status.ok
     final = jnp.where(ok, lane.y[:n], jnp.nan)
     section = jnp.concatenate([section0[None], ends[:-1]], axis=0)
@@ -138,12 +154,12 @@ def _lyapunov_lane(
 
 @eqx.filter_jit
 def _lyapunov_chunk(
-    g, params, y0, n, k, divergence, transient, record, window, samples_per_cycle, cfg
+    g, params, y0, n, k, divergence, transient, record, window, samples_per_cycle, cfg, mesh=None
 ):
     fn = lambda p, y: _lyapunov_lane(
         g, p, y, n, k, divergence, transient, record, window, samples_per_cycle, cfg
     )
-    return jax.vmap(fn)(params, y0)
+    return shard_lanes(jax.vmap(fn), mesh)(params, y0)
 
 
 def _builtin(field) -> bool:
@@ -196,6 +212,7 @@ def lyapunov(
     divergence = full and not _builtin(field)
     g = tangent_field(field, n, k, divergence)
     batch, flat_p, flat_y = _flatten_batch(params, y0, n)
+    mesh = lane_mesh(cfg.devices)
     fn = lambda p, y: _lyapunov_chunk(
         g,
         p,
@@ -208,9 +225,10 @@ def lyapunov(
         window,
         int(samples_per_cycle),
         cfg,
+        mesh,
     )
     (logs, (tr_sum, _, tr_max), div, section, samples, final, status, n_acc, n_rej) = map_chunks(
-        fn, (flat_p, flat_y), flat_y.shape[0], cfg.chunk_size, progress
+        fn, (flat_p, flat_y), flat_y.shape[0], cfg.chunk_size, progress, multiple=mesh_size(mesh)
     )
     K = int(record_cycles)
     cum = np.cumsum(logs, axis=1)

@@ -1,0 +1,78 @@
+"""Local devices for the lane batch: a one-axis mesh and the per-device split of a chunk.
+
+The engine's lanes are independent, so a chunk of lanes is split evenly over the local
+devices with :func:`jax.shard_map`: every device runs its own adaptive ``while`` loops on its
+share, with no collective and no cross-device lockstep (a device whose lanes finish early is
+not held back by the others until the chunk ends). The results are bitwise those of one
+device: every lane is computed by the same compiled per-lane program.
+
+On the CPU the cores become XLA host devices only when the entry point asks for them before
+the backend starts, ``jax.config.update("jax_num_cpu_devices", N)`` (the command line and the
+scripts do; library code never flips that switch).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+from jax.sharding import Mesh, PartitionSpec
+
+#: Name of the mesh axis the lanes are split over.
+LANES = "lanes"
+
+
+def local_devices(count: int | None = None) -> list:
+    """local_devices(count=None)
+
+    The first ``count`` local devices of the default backend (``None``: all of them).
+    Raises ``ValueError`` when ``count`` is not a positive integer or more than there are.
+    """
+    devices = jax.local_devices()
+    if count is None:
+        return list(devices)
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ValueError(f"devices must be a positive integer or None, got {count!r}")
+    if count > len(devices):
+        raise ValueError(
+            f"devices={count} but only {len(devices)} local device(s) exist; on the CPU set "
+            "jax.config.update('jax_num_cpu_devices', N) before JAX starts"
+        )
+    return list(devices[:count])
+
+
+@functools.cache
+def _mesh(ids: tuple[int, ...]) -> Mesh:
+    by_id = {d.id: d for d in jax.local_devices()}
+    return Mesh([by_id[i] for i in ids], (LANES,))
+
+
+def lane_mesh(count: int | None = None) -> Mesh | None:
+    """lane_mesh(count=None)
+
+    A one-axis :class:`jax.sharding.Mesh` (axis ``"lanes"``) over ``local_devices(count)``,
+    or ``None`` when that is a single device (no sharding needed). Meshes are cached, so the
+    same settings give the same (hashable) mesh and the engine compiles once.
+    """
+    devices = local_devices(count)
+    if len(devices) == 1:
+        return None
+    return _mesh(tuple(d.id for d in devices))
+
+
+def mesh_size(mesh: Mesh | None) -> int:
+    """Number of devices of ``mesh`` (1 for ``None``)."""
+    return 1 if mesh is None else int(mesh.devices.size)
+
+
+def shard_lanes(fn, mesh: Mesh | None):
+    """shard_lanes(fn, mesh)
+
+    ``fn`` applied to the leading (lane) axis of every input and output split evenly over
+    ``mesh`` (identity when ``mesh`` is ``None``). Call it inside a jitted function; the lane
+    count must be a multiple of the number of devices.
+    """
+    if mesh is None:
+        return fn
+    spec = PartitionSpec(LANES)
+    return jax.shard_map(fn, mesh=mesh, in_specs=spec, out_specs=spec, check_vma=False)
