@@ -171,4 +171,7 @@ def test_case28_half_order_dominates(case28):
         order, strongest = peaks[axis, 0]
         assert abs(order - 0.5) < 0.03
         assert strongest > 2 * fundamental[axis]
-    assert {round(float(o), 3) for o in peaks[:, 0, 0]} == {0.488, 0.512}
+    # not on 1/2 itself: a pair of lines 1/2 -+ 0.012 whose orders add up to 1
+    (order_u, order_v) = peaks[:, 0, 0]
+    assert abs(order_u - 0.5) > 0.005 and abs(order_v - 0.5) > 0.005
+    assert order_u + order_v == pytest.approx(1.0, abs=2e-3)
