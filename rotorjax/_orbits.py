@@ -399,11 +399,11 @@ def confirm_periods(
     *,
     max_period: int = 16,
     tol: float = 1e-10,
-    max_iter: int = 20,
+    max_iter: int = 30,
     integrator: Integrator | None = None,
 ) -> ConfirmedPeriods:
     """confirm_periods(model, params, points, periods, *, max_period=16, tol=1e-10,
-    max_iter=20, integrator=SHOOTING_INTEGRATOR) -> ConfirmedPeriods
+    max_iter=30, integrator=SHOOTING_INTEGRATOR) -> ConfirmedPeriods
 
     Confirm the period-``n`` labels of a classifier by shooting (issue 7, section 4): for each
     lane with ``1 <= periods <= max_period``, Newton on ``P^n(y) = y`` from its section point

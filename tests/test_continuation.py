@@ -1,0 +1,202 @@
+"""Pseudo-arclength continuation of periodic orbits (rotorjax._continuation)."""
+
+import numpy as np
+import pytest
+
+import rotorjax as rj
+from rotorjax._continuation import (
+    ParameterPath,
+    continue_orbit,
+    continue_spec,
+    load_spec,
+    parse_spec,
+    read_branch,
+    write_branch,
+)
+
+HE, B1 = 0.1, 0.05
+REF = rj.Params(r=3.5, he=0.05, hi=0.0, B0=0.045, B1=0.179)
+
+
+def backbone_folds(he, B1):
+    """The speed ratios where a^2 [(1/r^2 + a^2 - 1)^2 + he^2] = B1^2 turns (d r / d a = 0).
+
+    With A = a^2, w = 1/r^2 + A - 1: the curve is A (w^2 + he^2) = B1^2 and it turns where
+    w^2 + 2 A w + he^2 = 0, so w solves w^4 + 2 he^2 w^2 + 2 B1^2 w + he^4 = 0, w < 0.
+    """
+    roots = np.roots([1.0, 0.0, 2 * he**2, 2 * B1**2, he**4])
+    w = np.sort(roots[(np.abs(roots.imag) < 1e-12) & (roots.real < 0)].real)
+    A = -(w**2 + he**2) / (2 * w)
+    return np.sort(1 / np.sqrt(w + 1 - A))
+
+
+@pytest.fixture(scope="module")
+def backbone_branch():
+    base = rj.Params(r=1.0, he=HE, hi=0.0, B0=0.0, B1=B1)
+    path = ParameterPath.single(base, "r")
+    return continue_orbit("coupled", path, np.zeros(4), 0.9, 1.6, 1, ds=0.05, ds_max=0.2)
+
+
+def test_fixed_rotor_path_matches_eq27():
+    path = ParameterPath.fixed_rotor(REF)
+    for r in (0.5, 3.0, 7.75):
+        a, b = path(r), rj.fixed_rotor_path(r, REF)
+        for name in ("r", "he", "hi", "B0", "B1", "mu"):
+            np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-14)
+    p = ParameterPath.single(rj.Params(r=1.0, B1=0.1), "B1")(0.3)
+    assert float(p.B1) == 0.3 and float(p.r) == 1.0
+
+
+def test_backbone_branch_with_unstable_middle_and_folds(backbone_branch):
+    br = backbone_branch
+    assert br.end == "stop_reached" and br.values[-1] > 1.6
+    r, a = np.asarray(br.values), br.amplitude
+    resid = a**2 * ((1 / r**2 + a**2 - 1) ** 2 + HE**2) - B1**2
+    assert np.max(np.abs(resid)) < 1e-10
+    folds = br.bifurcations_of("fold")
+    assert len(folds) == 2 and len(br.bifurcations) == 2
+    expected = backbone_folds(HE, B1)
+    assert len(expected) == 2
+    np.testing.assert_allclose(sorted(f.value for f in folds), expected, atol=1e-6)
+    for f in folds:
+        assert abs(f.critical - 1.0) < 1e-5
+    # the branch turns back: r is not monotonic, and between the folds it is unstable
+    i1, i2 = sorted(f.index for f in folds)
+    stable = np.asarray(br.stable)
+    assert stable[: i1 + 1].all() and stable[i2 + 1 :].all()
+    assert not stable[i1 + 1 : i2 + 1].any() and i2 > i1
+    # the middle branch has one real multiplier > 1: a saddle
+    mid = np.asarray(br.multipliers)[i1 + 1 : i2 + 1]
+    assert np.all(np.abs(mid[:, 0].imag) < 1e-8) and np.all(mid[:, 0].real > 1)
+    det = np.exp(-2 * HE * 2 * np.pi)
+    np.testing.assert_allclose(np.prod(br.multipliers, axis=-1), det, atol=1e-9)
+
+
+def test_neimark_sacker_of_internal_damping_whirl():
+    """Internal damping destabilises the whirl above r = 1 + he/hi (linear theory): a complex
+    pair of multipliers leaves the unit circle (the rotating-frame Hopf bifurcation)."""
+    he, hi = 0.02, 0.06
+    base = rj.Params(r=1.0, he=he, hi=hi, B0=0.0, B1=0.005)
+    path = ParameterPath.single(base, "r")
+    br = continue_orbit("coupled", path, np.zeros(4), 1.05, 1.6, 1, ds=0.05, ds_max=0.1)
+    ns = br.bifurcations_of("neimark_sacker")
+    assert len(ns) == 1 and len(br.bifurcations) == 1
+    b = ns[0]
+    # tiny amplitude (a ~ 0.01): the linear threshold holds to the nonlinear shift a^2 ~ 1e-4
+    assert abs(b.value - (1 + he / hi)) < 2e-3
+    crit = np.asarray(b.multipliers)[:2]
+    np.testing.assert_allclose(np.abs(crit), 1.0, atol=1e-6)
+    assert np.all(np.abs(crit.imag) > 0.5)
+    stable = np.asarray(br.stable)
+    assert stable[: b.index + 1].all() and not stable[b.index + 1 :].any()
+
+
+def test_branch_file_roundtrip(tmp_path, backbone_branch):
+    out = tmp_path / "b.h5"
+    write_branch(str(out), backbone_branch)
+    assert not (tmp_path / "b.h5.part").exists()
+    back = read_branch(str(out))
+    np.testing.assert_array_equal(back.values, backbone_branch.values)
+    np.testing.assert_array_equal(back.multipliers, backbone_branch.multipliers)
+    assert [b.kind for b in back.bifurcations] == ["fold", "fold"]
+    assert back.end == backbone_branch.end and back.period == 1 and back.parameter == "r"
+    np.testing.assert_allclose(back.path(1.3).B1, B1)
+    with pytest.raises(FileNotFoundError):
+        read_branch(str(tmp_path / "missing.h5"))
+
+
+def test_spec_validation_names_the_key(tmp_path):
+    good = {
+        "model": "coupled",
+        "params": {"r": 1.0, "he": 0.1, "B1": 0.05},
+        "continuation": {"parameter": "r", "start": 0.9, "stop": 1.6},
+    }
+    spec = parse_spec(good)
+    assert spec.path.law == "parameter" and spec.options["period"] == 1
+    bad = [
+        ({**good, "bogus": 1}, "bogus"),
+        ({**good, "model": "nope"}, "model"),
+        ({**good, "continuation": {**good["continuation"], "period": 0}}, "period"),
+        ({**good, "continuation": {**good["continuation"], "parameter": "x"}}, "parameter"),
+        ({**good, "continuation": {**good["continuation"], "guess": [1, 2]}}, "guess"),
+        ({**good, "params": {"he": 0.1}}, "'r'"),
+        ({**good, "params": {"r": -1.0}}, "'r'"),
+        ({**good, "path": {"law": "fixed_rotor", "reference": {"r": 3.5}}}, "not both"),
+    ]
+    for spec_dict, match in bad:
+        with pytest.raises(ValueError, match=match):
+            parse_spec(spec_dict)
+    f = tmp_path / "s.toml"
+    f.write_text('model = "coupled"\n[path]\nlaw = "fixed_rotor"\nreference = { r = 3.5 }\n')
+    with pytest.raises(ValueError, match="continuation"):
+        load_spec(str(f))
+    f.write_text("not = [toml")
+    with pytest.raises(ValueError, match="TOML"):
+        load_spec(str(f))
+
+
+def test_spec_file_runs(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text(
+        'model = "coupled"\n[params]\nr = 1.0\nhe = 0.1\nB1 = 0.05\n'
+        '[continuation]\nparameter = "r"\nstart = 0.9\nstop = 1.0\nds = 0.05\n'
+    )
+    br = continue_spec(load_spec(str(f)))
+    assert br.end == "stop_reached" and br.stable.all()
+
+
+@pytest.mark.slow
+def test_paper_path_period_two_and_four_end_at_period_doublings():
+    """Eq. (27): the period-2 orbit at r = 3 and the period-4 orbit at r = 3.25, continued
+    backwards, end where they collapse onto the orbit of half the period: a period doubling
+    (a multiplier -1 of that orbit)."""
+    path = ParameterPath.fixed_rotor(REF)
+    found = {}
+    for r0, n in ((3.0, 2), (3.25, 4)):
+        p = rj.fixed_rotor_path(r0, REF)
+        traj = rj.simulate("coupled", p, np.zeros(4), transient_cycles=1500, record_cycles=1)
+        br = continue_orbit(
+            "coupled", path, np.asarray(traj.section[0]), r0, 2.0, n, ds=0.02, ds_max=0.05
+        )
+        assert br.end == "period_doubling"
+        (pd,) = br.bifurcations_of("period_doubling")
+        assert pd.ends_branch and pd.period == n // 2 and pd.value < r0
+        assert abs(pd.critical + 1.0) < 1e-5
+        assert br.stable.all()  # stable all the way down to the doubling
+        h = 2 * float(path(pd.value).he)
+        np.testing.assert_allclose(
+            np.prod(pd.multipliers), np.exp(-h * 2 * np.pi * (n // 2)), atol=1e-9
+        )
+        hb = 2 * np.asarray(br.params.he)
+        np.testing.assert_allclose(
+            np.prod(br.multipliers, axis=-1), np.exp(-hb * 2 * np.pi * n), atol=1e-9
+        )
+        found[n] = pd.value
+    # measured: 2.84400 (period 1 -> 2) and 3.14620 (period 2 -> 4)
+    assert 2.75 < found[2] < 3.0 and 3.0 < found[4] < 3.25
+
+
+@pytest.mark.slow
+def test_paper_path_period_three_dies_in_a_fold_before_the_quasi_periodic_range():
+    """Eq. (27), 5 <= r <= 5.5: the period-3 subharmonic. Continued up in r it loses stability
+    at a located fold (multiplier +1) just below r = 5.75 and turns back as a saddle: no
+    period-3 orbit of this branch exists in the quasi-periodic range 5.75 < r < 7.75."""
+    path = ParameterPath.fixed_rotor(REF)
+    br = continue_orbit(
+        "coupled",
+        path,
+        np.zeros(4),
+        5.5,
+        7.75,
+        3,
+        settle_cycles=1500,
+        ds=0.05,
+        ds_max=0.25,
+        bounds=(5.4, 7.75),
+    )
+    (fold,) = br.bifurcations_of("fold")
+    assert 5.6 < fold.value < 5.75
+    assert abs(fold.critical - 1.0) < 1e-5
+    assert np.max(br.values) < 5.75
+    stable = np.asarray(br.stable)
+    assert stable[: fold.index + 1].all() and not stable[fold.index + 1 :].any()

@@ -1,0 +1,155 @@
+"""Shooting, Floquet multipliers and period confirmation (rotorjax._orbits)."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import rotorjax as rj
+from rotorjax._orbits import (
+    ShootStatus,
+    bifurcation_hint,
+    confirm_periods,
+    floquet_multipliers,
+    multiplier_kind,
+    poincare_map,
+    shoot,
+)
+
+#: A hardening circular whirl (B0 = 0): u + iv = a exp(i(tau - phi)).
+WHIRL = dict(r=1.2, he=0.1, hi=0.0, B0=0.0, B1=0.05)
+#: The seed paper's eq. (27) path through case (26).
+REF = rj.Params(r=3.5, he=0.05, hi=0.0, B0=0.045, B1=0.179)
+
+
+def backbone_residual(a, r, he, B1):
+    """a^2 [(1/r^2 + a^2 - 1)^2 + he^2] - B1^2: zero on the circular whirl of eq. (18)."""
+    return a**2 * ((1 / r**2 + a**2 - 1) ** 2 + he**2) - B1**2
+
+
+def rotating_frame_multipliers(model, params, state):
+    """exp(2 pi eig A), A the Jacobian of the (autonomous) rotating-frame field at the whirl.
+
+    With u + iv = (xi + i eta) e^{i tau}, y = T(tau) x and x' = T^-1 (f(tau, T x) - T'(tau) x).
+    Only kinematics are written here; the right-hand side is the model's.
+    """
+
+    def T(tau):
+        c, s = jnp.cos(tau), jnp.sin(tau)
+        # (u, u', v, v') from (xi, xi', eta, eta')
+        return jnp.array(
+            [
+                [c, 0.0, -s, 0.0],
+                [-s, c, -c, -s],
+                [s, 0.0, c, 0.0],
+                [c, s, -s, c],
+            ]
+        )
+
+    dT = jax.jacfwd(T)(0.0)
+    T0 = T(0.0)
+
+    def g(x):
+        return jnp.linalg.solve(T0, model(0.0, T0 @ x, params) - dT @ x)
+
+    x = jnp.linalg.solve(T0, jnp.asarray(state))
+    assert np.max(np.abs(np.asarray(g(x)))) < 1e-8  # an equilibrium of the rotating frame
+    A = np.asarray(jax.jacfwd(g)(x))
+    return floquet_multipliers(np.asarray(jax.scipy.linalg.expm(2 * np.pi * A)))
+
+
+def test_whirl_is_shot_to_the_backbone_with_the_right_multipliers():
+    p = rj.Params(**WHIRL)
+    res = shoot("coupled", p, np.zeros(4), 1)
+    assert int(res.status) == ShootStatus.converged and bool(res.converged)
+    assert float(res.residual) <= 1e-10
+    s = np.asarray(res.state)
+    a = math.hypot(s[0], s[2])
+    assert abs(backbone_residual(a, WHIRL["r"], WHIRL["he"], WHIRL["B1"])) < 1e-10
+    # circular: (u', v') = (-v, u) on the whirl
+    np.testing.assert_allclose([s[1], s[3]], [-s[2], s[0]], atol=1e-9)
+    mult = np.asarray(res.multipliers)
+    expected = rotating_frame_multipliers(rj.coupled, p, s)
+    np.testing.assert_allclose(np.sort_complex(mult), np.sort_complex(expected), atol=1e-7)
+    # Liouville: the product is the contraction over one cycle
+    det = np.exp(-2 * (WHIRL["he"] + WHIRL["hi"]) * 2 * np.pi)
+    assert abs(np.prod(mult) - det) < 1e-9
+    assert bool(res.stable) and int(res.minimal_period) == 1
+
+
+def test_batched_shooting_reports_failures_per_candidate():
+    p = rj.Params(**WHIRL)
+    guesses = np.array([[0.0, 0.0, 0.0, 0.0], [0.1, 0.0, -0.1, 0.0], [5e3, 0.0, 0.0, 0.0]])
+    res = shoot("coupled", p, guesses, 1, max_iter=10)
+    status = np.asarray(res.status)
+    assert status.tolist()[:2] == [ShootStatus.converged, ShootStatus.converged]
+    assert status[2] == ShootStatus.integration
+    np.testing.assert_allclose(res.state[0], res.state[1], atol=1e-9)
+    assert res.state.shape == (3, 4) and res.multipliers.shape == (3, 4)
+
+
+def test_poincare_map_is_the_engine_section():
+    p = rj.Params(**WHIRL)
+    y0 = np.array([0.1, 0.0, -0.05, 0.02])
+    cfg = rj.Integrator(rtol=1e-11, atol=1e-13)
+    y1, status = poincare_map("coupled", p, y0, 1, integrator=cfg)
+    traj = rj.simulate("coupled", p, y0, record_cycles=2, integrator=cfg)
+    assert int(status) == rj.Status.ok
+    np.testing.assert_allclose(y1, traj.section[1], atol=1e-12)
+
+
+def test_multiplier_kinds_and_hints():
+    assert multiplier_kind(1.0) == "fold"
+    assert multiplier_kind(-1.0 + 0j) == "period_doubling"
+    assert multiplier_kind(np.exp(0.3j)) == "neimark_sacker"
+    assert bifurcation_hint([0.3, 0.2, 0.1, 0.1]) == "none"
+    assert bifurcation_hint([-1.2, 0.5, 0.1, 0.1]) == "period_doubling"
+    assert bifurcation_hint([0.99, 0.5, 0.1, 0.1]) == "fold"
+    assert bifurcation_hint([1.01 * np.exp(1j), 1.01 * np.exp(-1j), 0.1, 0.1]) == "neimark_sacker"
+    assert bifurcation_hint([np.nan, 0.1, 0.1, 0.1]) == "none"
+    mu = floquet_multipliers(np.diag([0.5, -2.0, 0.1, 1.5]))
+    np.testing.assert_allclose(mu, [-2.0, 1.5, 0.5, 0.1])
+
+
+def test_bad_input_names_the_argument():
+    p = rj.Params(**WHIRL)
+    with pytest.raises(ValueError, match="period"):
+        shoot("coupled", p, np.zeros(4), 0)
+    with pytest.raises(ValueError, match="tol"):
+        shoot("coupled", p, np.zeros(4), 1, tol=-1.0)
+    with pytest.raises(ValueError, match="y0"):
+        shoot("coupled", p, np.zeros(3), 1)
+    with pytest.raises(ValueError, match="points"):
+        confirm_periods("coupled", p, np.zeros(3), 1)
+
+
+def test_period_two_orbit_of_the_paper_path():
+    """Eq. (27) at r = 3: the motion from rest is a period-2 subharmonic (section 5)."""
+    p = rj.fixed_rotor_path(3.0, REF)
+    traj = rj.simulate("coupled", p, np.zeros(4), transient_cycles=600, record_cycles=2)
+    res = shoot("coupled", p, np.asarray(traj.section[-1]), 2)
+    assert bool(res.converged) and int(res.minimal_period) == 2
+    mult = np.asarray(res.multipliers)
+    det = np.exp(-2 * (float(p.he) + float(p.hi)) * 2 * np.pi * 2)
+    assert abs(np.prod(mult) - det) < 1e-9
+    assert bool(res.stable)
+    # the orbit's two section points are swapped by P
+    orbit = np.asarray(res.orbit)
+    assert np.max(np.abs(orbit[1] - orbit[0])) > 0.1
+
+
+def test_confirm_periods_groups_labels_and_checks_minimal_period():
+    p = rj.Params(**WHIRL)
+    s = np.asarray(shoot("coupled", p, np.zeros(4), 1).state)
+    points = np.stack([s + 1e-3, s, s])
+    out = confirm_periods("coupled", p, points, np.array([1, 0, 2]))
+    assert np.asarray(out.attempted).tolist() == [True, False, True]
+    assert np.asarray(out.converged).tolist() == [True, False, True]
+    # a period-2 label on a synchronous orbit converges but is not confirmed
+    assert np.asarray(out.confirmed).tolist() == [True, False, False]
+    assert np.asarray(out.minimal_period).tolist() == [1, 0, 1]
+    np.testing.assert_allclose(out.state[0], s, atol=1e-9)
+    assert np.all(np.isnan(np.asarray(out.state[1])))
+    assert bool(out.stable[0])
