@@ -547,3 +547,399 @@ def frequency_response(
         integrator=integrator,
         progress=progress,
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# Specs and files: ``rotorjax bifurcation SPEC.toml --out B.h5``.
+# ---------------------------------------------------------------------------------------------
+
+SWEEP_TOP_KEYS = (
+    "model",
+    "title",
+    "sweep",
+    "path",
+    "grid",
+    "initial_conditions",
+    "integration",
+    "analysis",
+)
+SWEEP_FORMAT = "rotorjax-sweep"
+SWEEP_FORMAT_VERSION = 1
+
+
+class SweepSpec(eqx.Module):
+    """SweepSpec(model, path, values, mode, initial_conditions, integration, analysis,
+    title="", values_per_step=None, data=None)
+
+    A validated sweep specification (:func:`parse_sweep_spec`). ``data`` keeps the plain
+    dict it came from (stored with the results, compared on resume).
+    """
+
+    model: str = eqx.field(static=True)
+    path: SweepPath
+    values: np.ndarray
+    mode: str = eqx.field(static=True)
+    initial_conditions: tuple = eqx.field(static=True)
+    integration: object = eqx.field(static=True)
+    analysis: object = eqx.field(static=True)
+    title: str = eqx.field(default="", static=True)
+    values_per_step: int | None = eqx.field(default=None, static=True)
+    data: dict | None = eqx.field(default=None, static=True)
+
+    def run(self, *, store=None, progress=None) -> Sweep:
+        """Run the sweep in memory (or into ``store``): :func:`bifurcation`."""
+        a = self.analysis
+        settings = a.kwargs().get("settings")
+        return bifurcation(
+            self.model,
+            self.path,
+            self.values,
+            {n: s for n, s in self.initial_conditions},
+            mode=self.mode,
+            transient_cycles=self.integration.transient_cycles,
+            record_cycles=self.integration.record_cycles,
+            samples_per_cycle=a.samples_per_cycle,
+            lyapunov=a.lyapunov != "none",
+            max_period=a.max_period,
+            settings=settings,
+            integrator=self.integration.integrator(),
+            values_per_step=self.values_per_step,
+            store=store,
+            progress=progress,
+        )
+
+
+def _params_table(where: str, table, required=("r",)) -> Params:
+    from ._spec import _fail, _no_unknown, _number, _table
+
+    table = _table(where, table)
+    _no_unknown(where, table, PARAM_NAMES)
+    for key in required:
+        if key not in table:
+            _fail(where, f"missing {key!r}")
+    try:
+        return Params(**{k: _number(f"{where}.{k}", v) for k, v in table.items()})
+    except ValueError as err:
+        _fail(where, str(err))
+
+
+def parse_sweep_spec(data: dict) -> SweepSpec:
+    """parse_sweep_spec(data) -> SweepSpec
+
+    Validate a sweep specification given as a plain dict (parsed TOML)::
+
+        model = "coupled"
+        [sweep]
+        parameter = "r"                  # a field of Params, or "omega" on a physical path
+        values = { start = 0.5, stop = 10.0, step = 0.25 }   # or a list
+        mode = "independent"             # or continuation-up / -down / -both
+        values_per_step = 8              # optional: independent values per batched call
+        [path]                           # optional
+        law = "fixed_rotor"              # or "physical" (with rotor = {L, d, m, E, T0, ...})
+        reference = { r = 3.5, he = 0.05, hi = 0.0, B0 = 0.045, B1 = 0.179 }
+        [grid]                           # law "none": the fixed parameters (scalars)
+        [initial_conditions]  [integration]  [analysis]   # as in atlas specs
+
+    Errors are ``ValueError`` naming the key, raised before any work.
+    """
+    from ._models import MODELS
+    from ._spec import (
+        _fail,
+        _integer,
+        _no_unknown,
+        _table,
+        parse_analysis,
+        parse_initial_conditions,
+        parse_integration,
+        parse_values,
+    )
+
+    data = _table("spec", data)
+    _no_unknown("", data, SWEEP_TOP_KEYS)
+    model = data.get("model", "coupled")
+    if model not in MODELS:
+        _fail("model", f"unknown model {model!r} (one of {', '.join(MODELS)})")
+    title = data.get("title", "")
+    if not isinstance(title, str):
+        _fail("title", f"must be a string, got {title!r}")
+    if "sweep" not in data:
+        _fail("sweep", "missing table")
+    sweep = _table("sweep", data["sweep"])
+    _no_unknown("sweep", sweep, ("parameter", "values", "mode", "values_per_step"))
+    for key in ("parameter", "values"):
+        if key not in sweep:
+            _fail("sweep", f"missing {key!r}")
+    parameter = sweep["parameter"]
+    values = parse_values("sweep.values", sweep["values"])
+    values = np.atleast_1d(values)
+    if len(values) > 1 and not np.all(np.diff(values) > 0):
+        _fail("sweep.values", "must be strictly increasing")
+    mode = sweep.get("mode", "independent")
+    if mode not in MODES:
+        _fail("sweep.mode", f"must be one of {MODES}, got {mode!r}")
+    vps = sweep.get("values_per_step")
+    if vps is not None:
+        vps = _integer("sweep.values_per_step", vps, 1)
+    path_t = _table("path", data.get("path", {"law": "none"}))
+    _no_unknown("path", path_t, ("law", "reference", "rotor"))
+    law = path_t.get("law", "none")
+    if law not in PATH_LAWS:
+        _fail("path.law", f"must be one of {PATH_LAWS}, got {law!r}")
+    if law == "fixed_rotor":
+        if "reference" not in path_t:
+            _fail("path.reference", "the fixed_rotor law needs a reference point")
+        if "grid" in data:
+            _fail("grid", "not used with the fixed_rotor law (give path.reference)")
+        base = _params_table("path.reference", path_t["reference"])
+        rotor = None
+    elif law == "physical":
+        from ._spec import _number
+
+        rt = _table("path.rotor", path_t.get("rotor"))
+        allowed = ("L", "d", "m", "E", "T0", "e", "zeta_e", "zeta_i", "g")
+        _no_unknown("path.rotor", rt, allowed)
+        try:
+            rotor = PhysicalRotor(**{k: _number(f"path.rotor.{k}", v) for k, v in rt.items()})
+        except TypeError as err:
+            _fail("path.rotor", f"incomplete rotor ({err})")
+        except ValueError as err:
+            _fail("path.rotor", str(err))
+        base = None
+    else:
+        grid = _table("grid", data.get("grid", {}))
+        fixed = {k: v for k, v in grid.items()}
+        fixed.setdefault(parameter, float(values[0]))
+        base = _params_table("grid", fixed, required=())
+        rotor = None
+    try:
+        path = SweepPath(parameter, law, base, rotor)
+        path.params(values)
+    except ValueError as err:
+        _fail("sweep.parameter" if "parameter" in str(err) else "sweep.values", str(err))
+    return SweepSpec(
+        model=model,
+        path=path,
+        values=values,
+        mode=mode,
+        initial_conditions=parse_initial_conditions(data.get("initial_conditions")),
+        integration=parse_integration(data.get("integration")),
+        analysis=parse_analysis(data.get("analysis")),
+        title=title,
+        values_per_step=vps,
+        data=data,
+    )
+
+
+def load_sweep_spec(path: str) -> SweepSpec:
+    """load_sweep_spec(path) -> SweepSpec: read and validate a TOML sweep specification."""
+    import tomllib
+
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{path}: no such spec file") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"{path}: not valid TOML ({err})") from None
+    try:
+        return parse_sweep_spec(data)
+    except ValueError as err:
+        raise ValueError(f"{path}: {err}") from None
+
+
+class _SweepFile:
+    """The HDF5 store of a sweep: datasets ``(D, V, I, ...)`` pre-allocated, one ``done``
+    flag per step of :func:`sweep_steps`, each step committed (results, flush, flag,
+    flush), so a killed run resumes at the first step not done."""
+
+    def __init__(self, path: str, spec: SweepSpec, steps):
+        self.path, self.spec, self.steps = path, spec, steps
+        self.f = None
+
+    def create(self, first_shapes: dict):
+        import json
+        import os
+
+        import h5py
+
+        from ._storage import environment_attrs
+
+        spec = self.spec
+        D, V = len(directions_of(spec.mode)), len(spec.values)
+        n_ic = len(spec.initial_conditions)
+        tmp = f"{self.path}.part"
+        with h5py.File(tmp, "w") as f:
+            f.attrs["format"] = SWEEP_FORMAT
+            f.attrs["format_version"] = SWEEP_FORMAT_VERSION
+            f.attrs["spec"] = json.dumps(_jsonable(spec.data))
+            f.attrs["title"] = spec.title
+            f.attrs["model"] = spec.model
+            f.attrs["parameter"] = spec.path.parameter
+            f.attrs["mode"] = spec.mode
+            f.attrs["complete"] = False
+            for k, v in environment_attrs().items():
+                f.attrs[k] = v
+            f.create_dataset("values", data=spec.values)
+            f.create_dataset(
+                "ic", data=np.array([n for n, _ in spec.initial_conditions], dtype="S")
+            )
+            f.create_dataset("y0", data=np.array([s for _, s in spec.initial_conditions]))
+            f.create_dataset("directions", data=np.array(directions_of(spec.mode), dtype="S"))
+            g = f.create_group("params")
+            params = spec.path.params(spec.values).broadcast((V,))
+            for k in PARAM_NAMES:
+                g.create_dataset(k, data=np.asarray(getattr(params, k)))
+            r = f.create_group("results")
+            for k, (shape, dtype) in first_shapes.items():
+                fill = np.nan if np.dtype(dtype).kind == "f" else 0
+                r.create_dataset(k, shape=(D, V, n_ic, *shape), dtype=dtype, fillvalue=fill)
+                r[k][...] = fill
+            f.create_dataset("done", data=np.zeros(len(self.steps), np.uint8))
+        os.replace(tmp, self.path)
+
+    def open(self, mode="r+"):
+        import h5py
+
+        self.f = h5py.File(self.path, mode)
+        return self
+
+    def close(self):
+        if self.f is not None:
+            self.f.close()
+            self.f = None
+
+    def done(self, i: int) -> bool:
+        return self.f is not None and bool(self.f["done"][i])
+
+    def load(self, i: int) -> dict:
+        step = self.steps[i]
+        idx = list(step.values)
+        return {k: np.asarray(self.f["results"][k][step.d, idx]) for k in FIELDS}
+
+    def commit(self, i: int, step, out: dict):
+        if self.f is None:
+            shapes = {k: (np.asarray(out[k]).shape[2:], np.asarray(out[k]).dtype) for k in FIELDS}
+            self.create(shapes)
+            self.open()
+        idx = list(step.values)
+        for k in FIELDS:
+            self.f["results"][k][step.d, idx] = np.asarray(out[k])
+        self.f.flush()
+        self.f["done"][i] = 1
+        self.f.flush()
+
+
+def _jsonable(obj):
+    from ._cli._common import to_jsonable
+
+    return to_jsonable(obj)
+
+
+def run_sweep(
+    spec: SweepSpec | dict | str,
+    out: str,
+    *,
+    resume: bool = False,
+    force: bool = False,
+    progress=None,
+) -> Sweep:
+    """run_sweep(spec, out, *, resume=False, force=False, progress=None) -> Sweep
+
+    Run a sweep spec (a :class:`SweepSpec`, a dict or a TOML path) into the HDF5 file
+    ``out`` (format ``rotorjax-sweep``), step by step; ``resume`` finishes an unfinished
+    file made from the same spec (its done steps are read back, not recomputed); ``force``
+    overwrites. Without either an existing ``out`` is refused (``FileExistsError``).
+    """
+    import json
+    import os
+
+    if isinstance(spec, str):
+        spec = load_sweep_spec(spec)
+    elif isinstance(spec, dict):
+        spec = parse_sweep_spec(spec)
+    steps = sweep_steps(spec.mode, len(spec.values), spec.values_per_step)
+    store = _SweepFile(out, spec, steps)
+    if os.path.exists(out):
+        if force:
+            os.remove(out)
+        elif resume:
+            _check_sweep_file(out)
+            store.open()
+            stored = json.loads(store.f.attrs["spec"])
+            if stored != json.loads(json.dumps(_jsonable(spec.data))):
+                store.close()
+                raise ValueError(f"{out}: made from another spec; use --force to overwrite")
+        else:
+            raise FileExistsError(f"{out}: exists (use --resume to finish it, --force to redo)")
+    try:
+        sweep = spec.run(store=store, progress=progress)
+        store.f.attrs["complete"] = True
+    finally:
+        store.close()
+    return sweep
+
+
+def _check_sweep_file(path: str):
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            if f.attrs.get("format") != SWEEP_FORMAT:
+                raise ValueError(f"{path}: not a rotorjax sweep file")
+            if int(f.attrs.get("format_version", -1)) != SWEEP_FORMAT_VERSION:
+                raise ValueError(f"{path}: sweep format version {f.attrs.get('format_version')}")
+            for key in ("values", "ic", "results", "done", "params"):
+                if key not in f:
+                    raise ValueError(f"{path}: damaged sweep file ({key!r} missing)")
+    except OSError as err:
+        raise ValueError(f"{path}: not a readable HDF5 file ({err})") from None
+
+
+def open_sweep(path: str):
+    """open_sweep(path) -> xarray.Dataset
+
+    Read a sweep file: dims ``(direction, <parameter>, ic, k, component)``; variables
+    ``section``, ``final_state``, ``status``, ``amplitude``, ``period``, ``lyapunov``,
+    ``motion``, ``motion_label`` and the parameters along the path (``r, he, hi, B0, B1,
+    mu``). Steps not yet computed are NaN / motion 0; ``attrs["complete"]`` tells.
+    """
+    import os
+
+    import h5py
+    import xarray as xr
+
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"{path}: no such file")
+    _check_sweep_file(path)
+    with h5py.File(path, "r") as f:
+        p = str(f.attrs["parameter"])
+        dirs = [d.decode() for d in f["directions"][:]]
+        ics = [d.decode() for d in f["ic"][:]]
+        values = np.asarray(f["values"][:])
+        dims3 = ("direction", p, "ic")
+        tails = {"section": ("k", "component"), "final_state": ("component",)}
+        data = {
+            k: (dims3 + tails.get(k, ()), np.asarray(f["results"][k][...])) for k in f["results"]
+        }
+        for k in f["params"]:
+            if k != p:
+                data[k] = ((p,), np.asarray(f["params"][k][:]))
+        data["initial_state"] = (("ic", "component"), np.asarray(f["y0"][:]))
+        attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
+    motion, period = data["motion"][1], data["period"][1]
+    labels = np.array(
+        [
+            "not computed" if c == 0 else motion_label(c, pp)
+            for c, pp in zip(motion.ravel().tolist(), period.ravel().tolist(), strict=True)
+        ],
+        dtype=object,
+    ).reshape(motion.shape)
+    data["motion_label"] = (dims3, labels)
+    attrs["complete"] = bool(attrs.get("complete", False))
+    attrs["kind"] = "sweep"
+    attrs["source_file"] = path
+    return xr.Dataset(
+        data,
+        coords={"direction": dirs, p: values, "ic": ics, "component": ["u", "u'", "v", "v'"]},
+        attrs=attrs,
+    )

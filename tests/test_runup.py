@@ -1,0 +1,102 @@
+import numpy as np
+import pytest
+from scipy.integrate import quad, solve_ivp
+
+import rotorjax as rj
+from rotorjax._runup import SpeedProfile, run_up, wire_stiffness
+
+RIG = dict(L=0.3, d=1.2e-3, m=0.4, E=206e9, T0=170.0, e=0.2e-3, zeta_e=0.01, zeta_i=0.005)
+TIGHT = rj.Integrator(rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("force,model", [("cubic", "coupled"), ("exact", "exact")])
+def test_constant_speed_is_the_dimensionless_model(force, model):
+    """At a constant speed eq. (9) is eq. (11) (exact wire) or eq. (18) (cubic wire) in
+    other units: the run-up must reproduce simulate() through PhysicalRotor.scales."""
+    rotor = rj.PhysicalRotor(**RIG)
+    w = 2.0 * float(rotor.omega0)
+    periods = 10
+    ru = run_up(
+        rotor,
+        SpeedProfile.ramp(w, w, periods * 2 * np.pi / float(rotor.omega0)),
+        force=force,
+        samples_per_period=8,
+        integrator=TIGHT,
+    )
+    assert int(ru.status) == 0
+    traj = rj.simulate(
+        model,
+        rotor.params(w),
+        np.zeros(4),
+        record_cycles=2 * periods,
+        samples_per_cycle=4,
+        integrator=TIGHT,
+    )  # r = 2: two forcing cycles per natural period, 4 samples each = 8 per period
+    ref = rotor.scales(w).to_physical(np.asarray(traj.samples).reshape(-1, 4))
+    np.testing.assert_allclose(np.asarray(ru.state), ref, atol=1e-9 * np.max(np.abs(ref)))
+    np.testing.assert_allclose(ru.omega, w)
+
+
+def test_angular_acceleration_term_against_the_mass_centre_form():
+    """Written for the mass centre (x + e cos theta, y + e sin theta), Newton's law has no
+    omegadot term at all; integrated with scipy it must agree with the disk-centre form of
+    eq. (9) whose unbalance force carries e (omega^2 cos + omegadot sin)."""
+    rotor = rj.PhysicalRotor(**RIG)
+    w0 = float(rotor.omega0)
+    T = 12 * 2 * np.pi / w0
+    prof = SpeedProfile.ramp(0.5 * w0, 2.5 * w0, T)  # a fast ramp: omegadot matters
+    ru = run_up(rotor, prof, force="exact", samples_per_period=4, integrator=TIGHT)
+    L, e, ze, zi, mu = rotor.L, rotor.e, rotor.zeta_e, rotor.zeta_i, float(rotor.mu)
+    g = rotor.g
+
+    alpha = 2.0 * w0 / T  # the ramp's constant acceleration
+
+    def rhs(t, z):
+        omega, theta = 0.5 * w0 + alpha * t, 0.5 * w0 * t + 0.5 * alpha * t * t
+        xg, xgd, yg, ygd = z
+        x, y = xg - e * np.cos(theta), yg - e * np.sin(theta)
+        xd, yd = xgd + e * omega * np.sin(theta), ygd - e * omega * np.cos(theta)
+        k = w0**2 * float(wire_stiffness((x * x + y * y) / L**2, mu, "exact"))
+        c = 2 * (ze + zi) * w0
+        xdd = -c * xd - 2 * zi * w0 * omega * y - k * x
+        ydd = -c * yd + 2 * zi * w0 * omega * x - k * y - g
+        return [xgd, xdd, ygd, ydd]
+
+    t = np.asarray(ru.t)
+    z0 = [e, 0.0, 0.0, e * 0.5 * w0]  # disk centre at rest: x = 0, xdot = 0
+    sol = solve_ivp(rhs, (0, t[-1]), z0, t_eval=t, method="DOP853", rtol=1e-11, atol=1e-14)
+    om, th = 0.5 * w0 + alpha * t, 0.5 * w0 * t + 0.5 * alpha * t * t
+    np.testing.assert_allclose(ru.omega, om, rtol=1e-12)
+    x = sol.y[0] - e * np.cos(th)
+    y = sol.y[2] - e * np.sin(th)
+    xd = sol.y[1] + e * om * np.sin(th)
+    s = np.asarray(ru.state)
+    scale = np.max(np.abs(s[:, 0]))
+    np.testing.assert_allclose(s[:, 0], x, atol=1e-6 * scale)
+    np.testing.assert_allclose(s[:, 2], y, atol=1e-6 * scale)
+    np.testing.assert_allclose(s[:, 1], xd, atol=1e-6 * np.max(np.abs(xd)))
+
+
+def test_speed_profile_phase_is_the_integral_of_speed():
+    prof = SpeedProfile(times=np.array([0.0, 1.0, 3.0]), speeds=np.array([10.0, 30.0, 5.0]))
+    for t in (0.3, 1.0, 2.2, 3.0, 4.5):
+        omega, omega_dot, theta = (float(q) for q in prof.evaluate(t))
+        speed = lambda s: float(np.interp(s, [0, 1, 3, 1e9], [10, 30, 5, 5]))  # noqa: E731
+        expected = quad(speed, 0, t, points=[1.0, 3.0], epsabs=1e-13, epsrel=1e-13)[0]
+        assert theta == pytest.approx(expected, rel=1e-11)
+        assert omega == pytest.approx(np.interp(t, [0, 1, 3], [10, 30, 5]))
+        assert omega_dot == pytest.approx(20.0 if t < 1 else (-12.5 if t < 3 else 0.0))
+    back = SpeedProfile.ramp(10.0, 20.0, 2.0, back=True)
+    np.testing.assert_allclose(back.speeds, [10.0, 20.0, 10.0])
+    np.testing.assert_allclose(back.duration, 4.0)
+
+
+def test_runup_validation():
+    with pytest.raises(ValueError, match="increasing"):
+        SpeedProfile(times=np.array([0.0, 0.0]), speeds=np.array([1.0, 2.0]))
+    with pytest.raises(ValueError, match="start at 0"):
+        SpeedProfile(times=np.array([1.0, 2.0]), speeds=np.array([1.0, 2.0]))
+    with pytest.raises(ValueError, match="force"):
+        wire_stiffness(0.1, 10.0, "quartic")
+    with pytest.raises(ValueError, match="force"):
+        run_up(rj.PhysicalRotor(**RIG), SpeedProfile.ramp(1.0, 2.0, 1.0), force="linear")
