@@ -200,3 +200,39 @@ def test_paper_path_period_three_dies_in_a_fold_before_the_quasi_periodic_range(
     assert np.max(br.values) < 5.75
     stable = np.asarray(br.stable)
     assert stable[: fold.index + 1].all() and not stable[fold.index + 1 :].any()
+
+
+def test_cli_continue_writes_branch_and_plot(tmp_path, capsys):
+    import argparse
+    import json
+
+    from rotorjax._cli import orbits
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(
+        'model = "coupled"\n[params]\nr = 1.0\nhe = 0.1\nB1 = 0.05\n'
+        '[continuation]\nparameter = "r"\nstart = 0.9\nstop = 1.6\nds = 0.05\nds_max = 0.2\n'
+    )
+    out, png = tmp_path / "b.h5", tmp_path / "b.png"
+    parser = argparse.ArgumentParser(prog="rotorjax")
+    orbits.register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(
+        ["orbits", "continue", str(spec), "--out", str(out), "--plot", str(png), "--json"]
+    )
+    assert args.func(args) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert [b["kind"] for b in summary["bifurcations"]] == ["fold", "fold"]
+    assert png.stat().st_size > 1000
+    assert len(read_branch(str(out)).values) == summary["points"]
+
+
+def test_plot_overlays_a_sweep(backbone_branch):
+    from rotorjax._orbit_plot import plot_branches
+
+    sweep = (np.array([1.0, 1.2]), np.zeros((2, 3, 4)))
+    fig = plot_branches(backbone_branch, component="u", sweep=sweep)
+    ax = fig.axes[0]
+    styles = {line.get_linestyle() for line in ax.get_lines()}
+    assert {"-", "--"} <= styles  # stable solid, unstable dashed
+    with pytest.raises(ValueError, match="component"):
+        plot_branches(backbone_branch, component="w")

@@ -153,3 +153,32 @@ def test_confirm_periods_groups_labels_and_checks_minimal_period():
     np.testing.assert_allclose(out.state[0], s, atol=1e-9)
     assert np.all(np.isnan(np.asarray(out.state[1])))
     assert bool(out.stable[0])
+
+
+def _orbits_cli(argv):
+    import argparse
+
+    from rotorjax._cli import orbits
+
+    parser = argparse.ArgumentParser(prog="rotorjax")
+    sub = parser.add_subparsers(dest="command")
+    orbits.register(sub)
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+def test_cli_find_json(capsys):
+    import json
+
+    argv = ["orbits", "find", "--r", "1.2", "--he", "0.1", "--hi", "0", "--B0", "0"]
+    argv += ["--B1", "0.05", "--period", "1", "--guess", "0,0,0,0", "--json"]
+    assert _orbits_cli(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("state", "period", "multipliers", "stable", "converged", "bifurcation_hint"):
+        assert key in out
+    assert out["converged"] and out["stable"] and out["period"] == 1
+    assert len(out["state"]) == 4 and len(out["multipliers"]) == 4
+    a = math.hypot(out["state"][0], out["state"][2])
+    assert abs(backbone_residual(a, 1.2, 0.1, 0.05)) < 1e-10
+    prod = np.prod([complex(re, im) for re, im in out["multipliers"]])
+    assert abs(prod - np.exp(-0.2 * 2 * np.pi)) < 1e-9

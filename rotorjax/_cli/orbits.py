@@ -1,0 +1,140 @@
+"""``rotorjax orbits``: periodic orbits by shooting, and their continuation."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from ._common import CLIError, add_params, dump_json, finite_float, params_from_args, vector
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "orbits",
+        help="periodic orbits: Newton shooting and continuation",
+        description="Periodic orbits of the stroboscopic Poincare map: find one by Newton "
+        "shooting, or continue a branch in one parameter (pseudo-arclength).",
+    )
+    osub = p.add_subparsers(dest="orbits_command", metavar="SUBCOMMAND")
+    osub.required = True
+
+    f = osub.add_parser(
+        "find",
+        help="find a period-N orbit by shooting from a guess",
+        description="Newton shooting on P^N(y) = y from a guess on the section tau = 0.",
+    )
+    add_params(f)
+    f.add_argument("--period", type=int, default=1, help="period N in forcing cycles")
+    f.add_argument(
+        "--guess",
+        type=vector("--guess", 4),
+        default=[0.0, 0.0, 0.0, 0.0],
+        help="u,u',v,v' on the section (default: rest)",
+    )
+    f.add_argument("--settle", type=int, default=0, help="integrate N cycles from the guess first")
+    f.add_argument("--tol", type=finite_float("--tol"), default=1e-10)
+    f.add_argument("--max-iter", type=int, default=30)
+    f.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    f.set_defaults(func=run_find)
+
+    c = osub.add_parser(
+        "continue",
+        help="continue a periodic orbit from a spec (TOML)",
+        description="Pseudo-arclength continuation of a periodic orbit, with its Floquet "
+        "multipliers and located bifurcations; writes the branch to HDF5.",
+    )
+    c.add_argument("spec", help="continuation spec (TOML)")
+    c.add_argument("--out", required=True, help="HDF5 file for the branch")
+    c.add_argument("--plot", default=None, help="also save a figure of the branch (PNG)")
+    c.add_argument("--component", default="amplitude", help="plotted quantity")
+    c.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
+    c.set_defaults(func=run_continue)
+
+
+def run_find(args) -> int:
+    import rotorjax as rj
+
+    from .._orbits import SHOOT_STATUS_LABELS, shoot
+
+    params = params_from_args(args)
+    if args.period < 1:
+        raise CLIError(f"--period must be >= 1, got {args.period}")
+    if args.max_iter < 0:
+        raise CLIError(f"--max-iter must be >= 0, got {args.max_iter}")
+    if args.settle < 0:
+        raise CLIError(f"--settle must be >= 0, got {args.settle}")
+    if args.tol <= 0:
+        raise CLIError(f"--tol must be > 0, got {args.tol}")
+    guess = np.asarray(args.guess, float)
+    if args.settle:
+        traj = rj.simulate(args.model, params, guess, record_cycles=args.settle)
+        guess = np.asarray(traj.final_state)
+    res = shoot(args.model, params, guess, args.period, tol=args.tol, max_iter=args.max_iter)
+    mult = np.asarray(res.multipliers)
+    result = {
+        "state": np.asarray(res.state),
+        "period": args.period,
+        "multipliers": [[float(m.real), float(m.imag)] for m in mult],
+        "stable": bool(res.stable),
+        "converged": bool(res.converged),
+        "bifurcation_hint": str(res.bifurcation_hint),
+        "status": SHOOT_STATUS_LABELS[int(res.status)],
+        "iterations": int(res.iterations),
+        "residual": float(res.residual),
+        "minimal_period": int(res.minimal_period),
+    }
+    if args.json:
+        print(dump_json(result))
+    else:
+        s = ", ".join(f"{x:.10g}" for x in result["state"])
+        print(
+            f"period {args.period}: {result['status']} after {result['iterations']} "
+            f"iterations, residual {result['residual']:.3g}"
+        )
+        print(f"state (u, u', v, v') = ({s}), minimal period {result['minimal_period']}")
+        print("multipliers: " + ", ".join(f"{m:.6g}" for m in mult))
+        print(f"stable: {result['stable']}, bifurcation hint: {result['bifurcation_hint']}")
+    return 0 if result["converged"] else 1
+
+
+def run_continue(args) -> int:
+    from .._continuation import continue_spec, load_spec, write_branch
+
+    spec = load_spec(args.spec)
+    branch = continue_spec(spec)
+    write_branch(args.out, branch, extra={"spec": args.spec})
+    if args.plot:
+        from .._orbit_plot import plot_branches
+
+        fig = plot_branches(branch, component=args.component)
+        fig.savefig(args.plot, dpi=120)
+    summary = {
+        "out": args.out,
+        "points": int(len(branch.values)),
+        "period": branch.period,
+        "parameter": branch.parameter,
+        "range": [float(np.min(branch.values)), float(np.max(branch.values))],
+        "end": branch.end,
+        "bifurcations": [
+            {
+                "kind": b.kind,
+                "value": float(b.value),
+                "period": b.period,
+                "state": np.asarray(b.state),
+                "multipliers": [[float(m.real), float(m.imag)] for m in np.asarray(b.multipliers)],
+            }
+            for b in branch.bifurcations
+        ],
+    }
+    if args.json:
+        print(dump_json(summary))
+    else:
+        print(
+            f"{summary['points']} points, {branch.parameter} in "
+            f"[{summary['range'][0]:.6g}, {summary['range'][1]:.6g}], end: {branch.end}",
+            file=sys.stdout,
+        )
+        for b in summary["bifurcations"]:
+            print(f"  {b['kind']} at {branch.parameter} = {b['value']:.8g} (period {b['period']})")
+    return 0
