@@ -430,7 +430,10 @@ def _dask_runner(spec, chunk_size, analyse_fn, scheduler):
             )
             client = Client(cluster)
         else:
-            client = Client(scheduler)
+            try:
+                client = Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError) as err:
+                raise ValueError(f"--scheduler {scheduler}: cannot connect ({err})") from None
         try:
             spec_json = json.dumps(spec.to_dict())
             futures = {}
