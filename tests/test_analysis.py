@@ -1,0 +1,177 @@
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import rotorjax as rj
+from rotorjax._analysis import Analysis, analyse
+from rotorjax._classify import ClassifierSettings, Motion
+
+#: A start in the basin of the subharmonics on the paper's eq. (27) path (found by a search
+#: over 48 random initial states, seed 1, 800 transient cycles): period 2 at r = 3 (the
+#: paper's S1 result at r = 3) and period 3 at r = 5.5 (the paper: 5 <= r <= 5.5).
+Y_SUB = np.array([-0.25, -0.37, 0.38, -0.64])
+#: A long chaotic transient that settles to the synchronous orbit, near the chaotic region of
+#: Fig. 4a (r = 3.5, he = 0.05, hi = 0): B0 = 0.06, B1 = 0.225 from rest (found on a 6 x 4
+#: grid of B0 in [0.04, 0.065], B1 in [0.215, 0.23], 8 starts each; here every start settled
+#: to period 1 after 47-464 cycles of chaos, finite-time exponents 0.03-0.09 over them).
+TRANSIENT_CHAOS = dict(r=3.5, he=0.05, hi=0.0, B0=0.06, B1=0.225)
+REF_27 = rj.Params(3.5, 0.05, 0.0, 0.045, 0.179)
+
+
+def stack(*ps):
+    return rj.Params(
+        **{k: np.array([float(getattr(p, k)) for p in ps]) for k in ("r", "he", "hi", "B0", "B1")}
+    )
+
+
+@pytest.fixture(scope="module")
+def mixed():
+    """One short batch: period 2, period 3, chaotic transient, Fig. 4b synchronous."""
+    p = stack(
+        rj.fixed_rotor_path(3.0, REF_27),
+        rj.fixed_rotor_path(5.5, REF_27),
+        rj.Params(**TRANSIENT_CHAOS),
+        rj.Params(3.5, 0.0, 0.05, 0.045, 0.179),
+    )
+    y0 = np.stack([Y_SUB, Y_SUB, np.zeros(4), np.zeros(4)])
+    return analyse("coupled", p, y0, transient_cycles=400, record_cycles=64)
+
+
+def test_subharmonics_are_found(mixed):
+    assert mixed.labels[:2].tolist() == ["period-2", "period-3"]
+    np.testing.assert_array_equal(mixed.motion[:2], Motion.periodic)
+    np.testing.assert_array_equal(mixed.period[:2], [2, 3])
+    assert np.all(mixed.lyapunov[:2, 0] < -0.01)
+    assert np.all(mixed.margin[:2] > 1)
+    assert np.all(mixed.dimension[:2] < 0.1)
+
+
+def test_long_chaotic_transient_then_synchronous(mixed):
+    assert mixed.labels[2] == "synchronous-after-chaotic-transient"
+    assert mixed.period[2] == 1 and mixed.lyapunov[2, 0] < 0
+    assert mixed.lyapunov_transient_max[2] > ClassifierSettings().transient_chaos_threshold
+    assert mixed.margin[2] > 0
+    # the transient is long: after 50 cycles the motion has not settled yet
+    early = analyse("coupled", rj.Params(**TRANSIENT_CHAOS), transient_cycles=50, record_cycles=64)
+    assert early.period == 0
+    assert early.labels not in ("synchronous", "synchronous-after-chaotic-transient")
+
+
+def test_internal_damping_alone_is_synchronous(mixed):
+    # Fig. 4b of the seed paper: he = 0, hi = 0.05 at case (26)'s other values
+    assert mixed.labels[3] == "synchronous"
+    assert mixed.lyapunov[3, 0] < -0.005
+    assert mixed.margin[3] > 0
+    assert mixed.spread[3] < 1e-6
+
+
+def test_result_shapes(mixed):
+    assert isinstance(mixed, Analysis)
+    assert mixed.batch_shape == (4,)
+    assert mixed.lyapunov.shape == (4, 1)
+    assert mixed.section.shape == (4, 64, 4)
+    assert mixed.final_state.shape == (4, 4)
+    assert mixed.spectrum_peaks is None
+    assert np.all(np.isnan(mixed.sum_residual))
+
+
+@pytest.mark.slow
+def test_case26_is_chaotic_and_obeys_the_sum_rule(case26):
+    a = analyse("coupled", case26, transient_cycles=500, record_cycles=500, lyapunov="spectrum")
+    assert a.labels == "chaotic"
+    assert a.lyapunov.shape == (4,)
+    assert 0.02 < a.lyapunov[0] < 0.05  # the paper's Fig. 8: about +0.032
+    assert abs(float(a.sum_residual)) < 1e-3
+    np.testing.assert_allclose(jnp.sum(a.lyapunov), -0.1, atol=1e-3)
+    assert a.period == 0 and a.margin > 1
+    assert a.dimension > 1.5  # a fractal cloud, not a curve
+
+
+@pytest.mark.slow
+def test_case28_is_quasi_periodic(case28):
+    a = analyse("coupled", case28, transient_cycles=500, record_cycles=500)
+    assert a.labels == "quasi-periodic"
+    assert abs(float(a.lyapunov[0])) < 1e-3
+    assert a.period == 0 and a.margin > 0.5
+    assert 0.8 < a.dimension < 1.3  # a closed invariant curve
+
+
+def forced_oscillators(tau, y, p):
+    """x'' + c x' + k x = cos(tau), twice: (c, k) = (0.3, 1) and (2.5, 1)."""
+    return jnp.stack(
+        [
+            y[1],
+            jnp.cos(tau) - 0.3 * y[1] - y[0],
+            y[3],
+            jnp.cos(tau) - 2.5 * y[3] - y[2],
+        ]
+    )
+
+
+def test_linear_user_model_gives_its_analytic_exponents():
+    a = analyse(
+        forced_oscillators,
+        rj.Params(1.0),
+        jnp.ones(4),
+        transient_cycles=50,
+        record_cycles=500,
+        lyapunov="spectrum",
+    )
+    # underdamped: -c/2 twice; overdamped: (-c +- sqrt(c^2 - 4k)) / 2 = -0.5, -2
+    np.testing.assert_allclose(np.asarray(a.lyapunov), [-0.15, -0.15, -0.5, -2.0], atol=1e-3)
+    assert abs(float(a.sum_residual)) < 1e-6
+    assert a.labels == "synchronous" and a.margin > 0  # a forced linear system: period 1
+
+
+def whirl_radius(r, he, B1):
+    """The synchronous circular whirl: a^2 [(1/r^2 + a^2 - 1)^2 + he^2] = B1^2."""
+    k = 1 / r**2 - 1
+    roots = np.roots([1, 2 * k, k**2 + he**2, -(B1**2)])
+    return np.sqrt(np.max(roots[abs(roots.imag) < 1e-12].real))
+
+
+def test_no_exponents_spectrum_peaks_and_failed_lanes():
+    # a heavily damped circular whirl (no weight): u = a cos(tau - phi), v = a sin(tau - phi)
+    p = rj.Params(0.8, 0.5, 0.0, 0.0, 0.1)
+    y0 = np.array([[0.0, 0.0, 0.0, 0.0], [2e3, 0.0, 0.0, 0.0]])  # lane 1 starts beyond bound
+    a = analyse(
+        "coupled",
+        p,
+        y0,
+        transient_cycles=40,
+        record_cycles=50,
+        lyapunov="none",
+        spectrum=True,
+        samples_per_cycle=16,
+        section_points_kept=16,
+    )
+    assert a.lyapunov.shape == (2, 0)
+    assert np.all(np.isnan(a.lyapunov_transient_max))
+    assert a.labels.tolist() == ["synchronous", "unbounded"]
+    assert a.section.shape == (2, 16, 4)
+    assert a.spectrum_peaks.shape == (2, 10, 3)
+    peaks = np.asarray(a.spectrum_peaks)
+    rms = whirl_radius(0.8, 0.5, 0.1) / np.sqrt(2)
+    for axis, row in ((0, peaks[0, 0]), (1, peaks[0, 5])):  # the strongest line of u, of v
+        np.testing.assert_allclose(row[:2], [1.0, axis])
+        np.testing.assert_allclose(row[2], rms, rtol=1e-6)
+    assert np.all(np.isnan(peaks[1]))
+    assert np.all(np.isnan(a.section[1])) and np.isnan(a.margin[1])
+    np.testing.assert_array_equal(a.status, [rj.Status.ok, rj.Status.unbounded])
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        (dict(lyapunov="all"), "lyapunov"),
+        (dict(section_points_kept=0), "section_points_kept"),
+        (dict(max_period=0), "max_period"),
+        (dict(spectrum=True, samples_per_cycle=1), "samples_per_cycle"),
+        (dict(spectrum="yes"), "spectrum"),
+        (dict(settings=dict(chaos_threshold=0.1)), "settings"),
+        (dict(transient_cycles=-1), "transient_cycles"),
+    ],
+)
+def test_bad_arguments(kwargs, match, case26):
+    with pytest.raises(ValueError, match=match):
+        analyse("coupled", case26, **kwargs)
