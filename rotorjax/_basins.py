@@ -228,3 +228,177 @@ def basins(
         params=params,
         model=model_name(model),
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# Specs and files: ``rotorjax basins SPEC.toml --out C.h5``.
+# ---------------------------------------------------------------------------------------------
+
+BASINS_FORMAT = "rotorjax-basins"
+BASINS_TOP_KEYS = ("model", "title", "grid", "basins", "integration", "analysis")
+
+
+def parse_basins_spec(data: dict) -> dict:
+    """parse_basins_spec(data) -> dict of :func:`basins` arguments (plus ``title``)
+
+    A basin specification (parsed TOML)::
+
+        model = "coupled"
+        [grid]                 # one rotor: scalar parameters (dimensionless or physical)
+        r = 1.3
+        he = 0.1
+        B1 = 0.07
+        [basins]
+        x = { component = "u", values = { start = -0.9, stop = 0.9, num = 41 } }
+        y = { component = "v", values = { start = -0.9, stop = 0.9, num = 41 } }
+        base_state = [0.0, 0.0, 0.0, 0.0]    # the components not on the grid
+        tol = 1e-3
+        [integration]          # transient_cycles, record_cycles, solver, rtol, ...
+        [analysis]             # max_period
+
+    Errors are ``ValueError`` naming the key.
+    """
+    from ._models import MODELS
+    from ._spec import (
+        _fail,
+        _no_unknown,
+        _number,
+        _table,
+        _to_params,
+        parse_analysis,
+        parse_grid,
+        parse_integration,
+        parse_values,
+    )
+
+    data = _table("spec", data)
+    _no_unknown("", data, BASINS_TOP_KEYS)
+    model = data.get("model", "coupled")
+    if model not in MODELS:
+        _fail("model", f"unknown model {model!r} (one of {', '.join(MODELS)})")
+    if "grid" not in data:
+        _fail("grid", "missing table")
+    kind, axes, fixed = parse_grid(data["grid"])
+    if axes:
+        _fail(f"grid.{axes[0].name}", "a basin map is for one rotor: give scalar values")
+    params = _to_params(kind, {k: np.asarray(v) for k, v in fixed})
+    b = _table("basins", data.get("basins"))
+    _no_unknown("basins", b, ("x", "y", "base_state", "tol"))
+    out = {}
+    comps = []
+    for axis in ("x", "y"):
+        t = _table(f"basins.{axis}", b.get(axis))
+        _no_unknown(f"basins.{axis}", t, ("component", "values"))
+        comp = t.get("component")
+        if comp not in COMPONENTS:
+            _fail(f"basins.{axis}.component", f"must be one of {list(COMPONENTS)}, got {comp!r}")
+        comps.append(comp)
+        if "values" not in t:
+            _fail(f"basins.{axis}.values", "missing")
+        out[axis] = np.atleast_1d(parse_values(f"basins.{axis}.values", t["values"]))
+    if comps[0] == comps[1]:
+        _fail("basins.y.component", "must differ from basins.x.component")
+    base = b.get("base_state", [0.0, 0.0, 0.0, 0.0])
+    if not isinstance(base, list) or len(base) != 4:
+        _fail("basins.base_state", f"must be 4 numbers, got {base!r}")
+    base = [_number(f"basins.base_state[{i}]", v) for i, v in enumerate(base)]
+    tol = _number("basins.tol", b.get("tol", 1e-3))
+    if tol <= 0:
+        _fail("basins.tol", f"must be > 0, got {tol}")
+    integ = parse_integration(data.get("integration"))
+    ana = parse_analysis(data.get("analysis"))
+    return dict(
+        model=model,
+        params=params,
+        components=tuple(comps),
+        base_state=tuple(base),
+        tol=tol,
+        transient_cycles=integ.transient_cycles,
+        record_cycles=integ.record_cycles,
+        max_period=ana.max_period,
+        integrator=integ.integrator(),
+        title=data.get("title", ""),
+        **out,
+    )
+
+
+def write_basins(path: str, b: Basins, *, title: str = "", spec_json: str = "") -> None:
+    """write_basins(path, basins, *, title="", spec_json="")
+
+    Store a basin map in HDF5 (written to ``path + ".part"``, renamed when complete).
+    Attractor points are padded with NaN to the longest cycle.
+    """
+    import os
+
+    import h5py
+
+    from ._storage import environment_attrs
+
+    tmp = f"{path}.part"
+    n = max([len(a.points) for a in b.attractors] or [1])
+    pts = np.full((len(b.attractors), n, 4), np.nan)
+    for j, a in enumerate(b.attractors):
+        pts[j, : len(a.points)] = a.points
+    with h5py.File(tmp, "w") as f:
+        f.attrs["format"] = BASINS_FORMAT
+        f.attrs["format_version"] = 1
+        f.attrs["title"] = title
+        f.attrs["spec"] = spec_json
+        f.attrs["model"] = b.model
+        f.attrs["components"] = ",".join(b.components)
+        f.attrs["failed_fraction"] = b.failed_fraction
+        f.attrs["complete"] = True
+        for k, v in environment_attrs().items():
+            f.attrs[k] = v
+        f.create_dataset("x", data=np.asarray(b.x))
+        f.create_dataset("y", data=np.asarray(b.y))
+        f.create_dataset("label", data=np.asarray(b.label), compression="gzip")
+        f.create_dataset("fractions", data=np.asarray(b.fractions))
+        f.create_dataset("period", data=np.array([a.period for a in b.attractors], int))
+        f.create_dataset("count", data=np.array([a.count for a in b.attractors], int))
+        f.create_dataset("kind", data=np.array([a.kind for a in b.attractors], dtype="S"))
+        f.create_dataset("points", data=pts)
+        f.create_dataset("final_section", data=np.asarray(b.final_section), compression="gzip")
+        g = f.create_group("params")
+        for k, v in b.params.as_dict().items():
+            g.create_dataset(k, data=np.asarray(v, float))
+    os.replace(tmp, path)
+
+
+def read_basins(path: str) -> Basins:
+    """read_basins(path) -> Basins: the inverse of :func:`write_basins`."""
+    import os
+
+    import h5py
+
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"{path}: no such file")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as err:
+        raise ValueError(f"{path}: not a readable HDF5 file ({err})") from None
+    with f:
+        if f.attrs.get("format") != BASINS_FORMAT:
+            raise ValueError(f"{path}: not a rotorjax basins file")
+        atts = []
+        for j in range(len(f["period"])):
+            p = int(f["period"][j])
+            pts = np.asarray(f["points"][j])
+            pts = pts[: (p if p > 0 else 2)]
+            atts.append(
+                Attractor(
+                    period=p, points=pts, count=int(f["count"][j]), kind=f["kind"][j].decode()
+                )
+            )
+        return Basins(
+            components=tuple(str(f.attrs["components"]).split(",")),
+            x=np.asarray(f["x"]),
+            y=np.asarray(f["y"]),
+            label=np.asarray(f["label"]),
+            attractors=tuple(atts),
+            fractions=np.asarray(f["fractions"]),
+            failed_fraction=float(f.attrs["failed_fraction"]),
+            final_section=np.asarray(f["final_section"]),
+            params=Params(**{k: float(f["params"][k][()]) for k in f["params"]}),
+            model=str(f.attrs["model"]),
+        )

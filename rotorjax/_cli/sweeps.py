@@ -1,0 +1,143 @@
+"""``rotorjax bifurcation`` and ``rotorjax basins``: sweeps (Fig. 6) and basin maps from specs."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+
+from ._common import dump_json
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "bifurcation",
+        help="bifurcation sweep / frequency response from a TOML spec (Fig. 6)",
+        description="Sweep one parameter (or a path, e.g. eq. (27)) for named initial-"
+        "condition sets; write a resumable HDF5 file and optionally the Fig. 6 diagrams.",
+    )
+    p.add_argument("spec", help="the TOML sweep specification (see scripts/specs/fig6.toml)")
+    p.add_argument("--out", required=True, help="the sweep HDF5 file")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--resume", action="store_true", help="finish an unfinished file")
+    mode.add_argument("--force", action="store_true", help="overwrite an existing file")
+    p.add_argument("--plot", default=None, help="write the bifurcation diagrams to this PNG")
+    p.add_argument("--response", default=None, help="write the frequency response (amplitude) PNG")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    p.set_defaults(func=cmd_bifurcation)
+
+    b = sub.add_parser(
+        "basins",
+        help="basin-of-attraction map from a TOML spec",
+        description="A grid of initial states in two state components, each labelled by the "
+        "attractor it reaches; write HDF5 and optionally the map.",
+    )
+    b.add_argument("spec", help="the TOML basins specification")
+    b.add_argument("--out", required=True, help="the basins HDF5 file")
+    bmode = b.add_mutually_exclusive_group()
+    bmode.add_argument("--resume", action="store_true", help="keep a complete existing file")
+    bmode.add_argument("--force", action="store_true", help="overwrite an existing file")
+    b.add_argument("--plot", default=None, help="write the basin map to this PNG")
+    b.add_argument("--quiet", action="store_true", help="no progress bar")
+    b.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    b.set_defaults(func=cmd_basins)
+
+
+def _bar(total: int, quiet: bool, desc: str):
+    if quiet:
+        return None, lambda n: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc=desc, unit="rotor", file=sys.stderr, leave=False)
+    return bar, bar.update
+
+
+def cmd_bifurcation(args) -> int:
+    from .._sweep_plot import plot_bifurcation, plot_frequency_response
+    from .._sweeps import directions_of, load_sweep_spec, open_sweep, run_sweep
+
+    spec = load_sweep_spec(args.spec)
+    total = len(directions_of(spec.mode)) * len(spec.values) * len(spec.initial_conditions)
+    bar, update = _bar(total, args.quiet, "bifurcation")
+    try:
+        run_sweep(spec, args.out, resume=args.resume, force=args.force, progress=update)
+    finally:
+        if bar is not None:
+            bar.close()
+    ds = open_sweep(args.out)
+    if args.plot:
+        plot_bifurcation(ds, path=args.plot)
+    if args.response:
+        plot_frequency_response(ds, path=args.response)
+    summary = {
+        "out": args.out,
+        "parameter": ds.attrs["parameter"],
+        "mode": ds.attrs["mode"],
+        "values": int(ds.sizes[ds.attrs["parameter"]]),
+        "ic": [str(i) for i in ds["ic"].values],
+        "complete": bool(ds.attrs["complete"]),
+        "motions": _counts(ds["motion_label"].values.ravel()),
+    }
+    if args.json:
+        print(dump_json(summary))
+    else:
+        print(f"wrote {args.out}: {summary['values']} values x {len(summary['ic'])} IC sets")
+    return 0
+
+
+def _counts(labels) -> dict:
+    out: dict[str, int] = {}
+    for lab in labels:
+        out[str(lab)] = out.get(str(lab), 0) + 1
+    return out
+
+
+def cmd_basins(args) -> int:
+    import tomllib
+
+    from .._basins import basins, parse_basins_spec, read_basins, write_basins
+    from .._sweep_plot import plot_basins
+    from ._common import CLIError
+
+    try:
+        with open(args.spec, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{args.spec}: no such spec file") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"{args.spec}: not valid TOML ({err})") from None
+    try:
+        kw = parse_basins_spec(data)
+    except ValueError as err:
+        raise ValueError(f"{args.spec}: {err}") from None
+    title = kw.pop("title")
+    if os.path.exists(args.out) and not (args.force or args.resume):
+        raise CLIError(f"{args.out}: exists (use --resume to keep it, --force to redo)")
+    if os.path.exists(args.out) and args.resume:
+        b = read_basins(args.out)
+    else:
+        n = len(kw["x"]) * len(kw["y"])
+        bar, update = _bar(n, args.quiet, "basins")
+        try:
+            b = basins(progress=update, **kw)
+        finally:
+            if bar is not None:
+                bar.close()
+        write_basins(args.out, b, title=title, spec_json=json.dumps(data, default=str))
+    if args.plot:
+        plot_basins(b, path=args.plot)
+    summary = {
+        "out": args.out,
+        "attractors": [
+            {"kind": a.kind, "period": a.period, "fraction": float(f)}
+            for a, f in zip(b.attractors, b.fractions, strict=True)
+        ],
+        "failed_fraction": b.failed_fraction,
+    }
+    if args.json:
+        print(dump_json(summary))
+    else:
+        for a in summary["attractors"]:
+            print(f"{a['kind']}: {100 * a['fraction']:.1f}% of the grid")
+    return 0
