@@ -92,8 +92,10 @@ def plot_frequency_response(sweep, *, backbone: bool = True, path: str | None = 
         hi = np.interp(fine, x, np.broadcast_to(ds["hi"].values, x.shape))
         B1 = np.interp(fine, x, np.broadcast_to(ds["B1"].values, x.shape))
         w = whirl_branches(fine, he, B1, hi)
+        count = np.sum(np.isfinite(np.asarray(w.radius)), axis=-1)
+        cut = np.r_[False, np.diff(count) != 0]  # branches are re-indexed at a fold
         for b in range(3):
-            a = np.asarray(w.radius)[:, b]
+            a = np.where(cut, np.nan, np.asarray(w.radius)[:, b])
             st = np.asarray(w.stable)[:, b]
             ax.plot(
                 fine,

@@ -160,3 +160,51 @@ def test_up_and_down_sweeps_follow_the_backbone_and_jump_at_its_folds():
     assert r[j] < hi < r[j + 1]
     j = np.argmax(np.abs(np.diff(down)))
     assert r[j] < lo < r[j + 1]
+
+
+def test_spec_file_resume_and_cli(tmp_path):
+    import argparse
+
+    from rotorjax._cli import sweeps as sweeps_cli
+    from rotorjax._sweeps import open_sweep, parse_sweep_spec, run_sweep
+
+    spec = {
+        "model": "coupled",
+        "sweep": {"parameter": "r", "values": [3.0, 3.25], "mode": "continuation-up"},
+        "path": {
+            "law": "fixed_rotor",
+            "reference": {"r": 3.5, "he": 0.05, "B0": 0.045, "B1": 0.179},
+        },
+        "initial_conditions": {"S1": [0.0, 0.0, 0.0, 0.0]},
+        "integration": {"transient_cycles": 20, "record_cycles": 8},
+        "analysis": {"lyapunov": "none", "samples_per_cycle": 4},
+    }
+    out = str(tmp_path / "b.h5")
+    sw = run_sweep(spec, out)
+    ds = open_sweep(out)
+    assert ds.attrs["complete"] and {"r", "ic", "direction"} <= set(ds.dims)
+    np.testing.assert_allclose(ds["section"].values, np.asarray(sw.section))
+    with pytest.raises(FileExistsError):
+        run_sweep(spec, out)
+    again = run_sweep(spec, out, resume=True)  # every step done: read back, not recomputed
+    np.testing.assert_array_equal(np.asarray(again.section), np.asarray(sw.section))
+    with pytest.raises(ValueError, match="sweep.mode"):
+        parse_sweep_spec({**spec, "sweep": {**spec["sweep"], "mode": "zigzag"}})
+    with pytest.raises(ValueError, match="path.reference"):
+        parse_sweep_spec({**spec, "path": {"law": "fixed_rotor"}})
+    import tomllib  # noqa: F401  (the CLI reads TOML)
+
+    toml = tmp_path / "s.toml"
+    toml.write_text(
+        'model = "coupled"\n[sweep]\nparameter = "B1"\nvalues = [0.05, 0.06]\n'
+        "[grid]\nr = 1.3\nhe = 0.1\n[integration]\ntransient_cycles = 10\nrecord_cycles = 4\n"
+        '[analysis]\nlyapunov = "none"\n'
+    )
+    png = tmp_path / "f.png"
+    parser = argparse.ArgumentParser()
+    sweeps_cli.register(parser.add_subparsers())
+    argv = ["bifurcation", str(toml), "--out", str(tmp_path / "c.h5"), "--plot", str(png)]
+    args = parser.parse_args([*argv, "--quiet"])
+    rc = args.func(args)
+    assert rc == 0 and png.stat().st_size > 0
+    assert open_sweep(str(tmp_path / "c.h5"))["B1"].values.tolist() == [0.05, 0.06]
