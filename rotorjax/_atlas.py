@@ -302,6 +302,11 @@ def _open_h5(path: str, mode: str = "r") -> h5py.File:
     if not os.path.exists(path):
         raise FileNotFoundError(f"{path}: no such file")
     try:
+        if mode == "r":  # no lock, so `atlas info` can read a file a run is writing
+            try:
+                return h5py.File(path, mode, locking=False)
+            except (TypeError, OSError):  # no locking option, or open here with a lock
+                pass
         return h5py.File(path, mode)
     except OSError as err:
         raise ValueError(f"{path}: not a readable HDF5 file ({err})") from None

@@ -401,3 +401,14 @@ def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
     assert_same_results(full, part)
     ds = open_atlas(str(part))
     assert ds.sel(B0=0.045, B1=0.179)["lyapunov"].values.shape == (1, 1)
+
+
+def test_one_thread_per_device_gives_the_same_file(tmp_path):
+    import jax
+
+    one, two = tmp_path / "one.h5", tmp_path / "two.h5"
+    quiet_run(SPEC, one, chunk_size=16)
+    device = jax.local_devices()[0]
+    report = quiet_run(SPEC, two, chunk_size=16, devices=[device, device])
+    assert report.complete
+    assert_same_results(one, two)
