@@ -96,6 +96,7 @@ def test_sweep_plan():
     ]
 
 
+@pytest.mark.slow
 def test_independent_sweep_is_one_batch_equal_to_separate_analyses():
     path = SweepPath("r", "fixed_rotor", CASE26)
     r = np.array([2.5, 3.0])
@@ -162,6 +163,7 @@ def test_up_and_down_sweeps_follow_the_backbone_and_jump_at_its_folds():
     assert r[j] < lo < r[j + 1]
 
 
+@pytest.mark.slow
 def test_spec_file_resume_and_cli(tmp_path):
     import argparse
 
