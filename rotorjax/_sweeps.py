@@ -830,9 +830,10 @@ class _SweepFile:
 
 
 def _jsonable(obj):
-    from ._cli._common import to_jsonable
+    """Plain JSON data (numpy values as lists) of a spec dict."""
+    import json
 
-    return to_jsonable(obj)
+    return json.loads(json.dumps(obj, default=lambda o: np.asarray(o).tolist()))
 
 
 def run_sweep(
