@@ -15,7 +15,8 @@ import numpy as np
 from jaxtyping import Array, Float, Int
 
 from ._classify import ClassifierSettings, classify, motion_labels
-from ._engine import Integrator, simulate
+from ._engine import Integrator, Trajectory, simulate
+from ._lyapunov import LyapunovResult
 from ._lyapunov import lyapunov as _lyapunov
 from ._models import VectorField
 from ._params import Params
@@ -47,7 +48,9 @@ class Analysis(eqx.Module):
     - ``final_state``, ``status``, ``num_steps``: as in :class:`~rotorjax.Trajectory`;
     - ``spectrum_peaks``: ``(*batch, 2 * num_peaks, 3)`` rows ``[order, axis, rms]`` (axis
       0 = ``u``, 1 = ``v``; the ``u`` lines first, each strongest first; NaN-padded), or
-      ``None``.
+      ``None``;
+    - ``trajectory``, ``lyapunov_result``: the whole integration (with its samples and the
+      running exponents), kept only with ``keep_trajectory=True``.
     """
 
     motion: Int[Array, "*batch"]
@@ -64,6 +67,8 @@ class Analysis(eqx.Module):
     status: Int[Array, "*batch"]
     num_steps: Int[Array, "*batch"]
     spectrum_peaks: Float[Array, "*batch Q 3"] | None
+    trajectory: Trajectory | None = None
+    lyapunov_result: LyapunovResult | None = None
 
     @property
     def labels(self) -> np.ndarray:
@@ -107,11 +112,12 @@ def analyse(
     integrator: Integrator | None = None,
     settings: ClassifierSettings | None = None,
     progress=None,
+    keep_trajectory: bool = False,
 ) -> Analysis:
     """analyse(model, params, y0=None, *, transient_cycles=2000, record_cycles=2000,
     lyapunov="largest", max_period=32, section_points_kept=64, spectrum=False,
     samples_per_cycle=32, num_peaks=5, integrator=Integrator(),
-    settings=ClassifierSettings(), progress=None) -> Analysis
+    settings=ClassifierSettings(), progress=None, keep_trajectory=False) -> Analysis
 
     Analyse one rotor or a batch (the batch shape of ``params`` and ``y0`` broadcast, kept in
     every output) in one integration.
@@ -125,6 +131,8 @@ def analyse(
     - ``spectrum``: also record ``samples_per_cycle`` samples per cycle and list the
       ``num_peaks`` dominant lines of the RMS spectra of ``u`` and ``v`` (state components 0
       and 2; only 0 for a user state of fewer than 3 components);
+    - ``keep_trajectory``: also return the whole :class:`~rotorjax.Trajectory` (and the
+      :class:`~rotorjax.LyapunovResult` with its running estimates), e.g. to plot one rotor;
     - ``settings``: the classifier's thresholds (:class:`ClassifierSettings`); its
       ``period_rtol`` is also the tolerance of the period search.
 
@@ -154,7 +162,7 @@ def analyse(
         raise ValueError(
             f"samples_per_cycle must be an integer >= 2 for spectra, got {samples_per_cycle!r}"
         )
-    S = int(samples_per_cycle) if spectrum else 0
+    S = int(samples_per_cycle) if (spectrum or keep_trajectory) else 0
     common = dict(
         transient_cycles=transient_cycles,
         record_cycles=record_cycles,
@@ -162,6 +170,7 @@ def analyse(
         integrator=integrator,
         progress=progress,
     )
+    res = None
     if lyapunov == "none":
         traj = simulate(model, params, y0, **common)
         batch = tuple(traj.status.shape)
@@ -175,7 +184,7 @@ def analyse(
             params,
             y0,
             num_exponents=1 if lyapunov == "largest" else None,
-            keep_running=False,
+            keep_running=bool(keep_trajectory),
             **common,
         )
         traj = res.trajectory
@@ -207,4 +216,6 @@ def analyse(
         status=traj.status,
         num_steps=traj.num_steps,
         spectrum_peaks=None if peaks is None else jnp.asarray(peaks),
+        trajectory=traj if keep_trajectory else None,
+        lyapunov_result=res if keep_trajectory else None,
     )

@@ -40,6 +40,30 @@ def register(sub) -> None:
         default=None,
         help="also record N states per cycle (default: 64 when plotting)",
     )
+    a = p.add_argument_group("analyses")
+    a.add_argument(
+        "--lyapunov",
+        action="store_true",
+        help="all four Lyapunov exponents (tangents by jax.linearize, QR per cycle)",
+    )
+    a.add_argument(
+        "--classify",
+        action="store_true",
+        help="the kind of motion (Fig. 4 symbols), its period and margin",
+    )
+    a.add_argument("--max-period", type=int, default=32, help="largest period searched")
+    a.add_argument(
+        "--plot", default=None, metavar="FILE.png", help="the eight-panel figure (Figs. 5, 9)"
+    )
+    a.add_argument(
+        "--plot-orbit", default=None, metavar="FILE.png", help="uv orbits and section (Figs. 7, 10)"
+    )
+    a.add_argument(
+        "--plot-lyapunov",
+        default=None,
+        metavar="FILE.png",
+        help="running Lyapunov exponents (Fig. 8); implies --lyapunov",
+    )
     p.add_argument("--out", default=None, help="write the run to this HDF5 file")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run)
@@ -53,16 +77,33 @@ def run(args) -> int:
     spc = args.samples_per_cycle
     if spc is not None and spc < 0:
         raise CLIError(f"--samples-per-cycle must be >= 0, got {spc}")
-    spc = spc or 0
-    traj = rj.simulate(
-        args.model,
-        params,
-        np.asarray(args.y0),
-        transient_cycles=args.transient,
-        record_cycles=args.cycles,
-        samples_per_cycle=spc,
-        integrator=integrator,
-    )
+    plotting = bool(args.plot or args.plot_orbit)
+    if spc is None:
+        spc = 64 if plotting else 0
+    if plotting and spc < 2:
+        raise CLIError("--plot and --plot-orbit need --samples-per-cycle >= 2")
+    if args.max_period < 1:
+        raise CLIError(f"--max-period must be >= 1, got {args.max_period}")
+    want_lyap = args.lyapunov or bool(args.plot_lyapunov)
+    analysis = None
+    y0 = np.asarray(args.y0)
+    common = dict(transient_cycles=args.transient, record_cycles=args.cycles, integrator=integrator)
+    if want_lyap or args.classify or plotting:
+        analysis = rj.analyse(
+            args.model,
+            params,
+            y0,
+            lyapunov="spectrum" if want_lyap else "largest",
+            max_period=args.max_period,
+            section_points_kept=args.cycles,
+            spectrum=spc >= 2,
+            samples_per_cycle=max(spc, 2),
+            keep_trajectory=True,
+            **common,
+        )
+        traj = analysis.trajectory
+    else:
+        traj = rj.simulate(args.model, params, y0, samples_per_cycle=spc, **common)
     result = {
         "model": args.model,
         "params": {k: float(v) for k, v in params.as_dict().items()},
@@ -76,6 +117,20 @@ def run(args) -> int:
     }
     section = np.asarray(traj.section)
     result["section"] = section[-SECTION_JSON_LIMIT:]
+    if analysis is not None:
+        result.update(_analysis_json(analysis, want_lyap))
+    if args.plot:
+        from .._plotting import eight_panel
+
+        eight_panel(traj).savefig(args.plot, dpi=110)
+    if args.plot_orbit:
+        from .._plotting import orbit_plot
+
+        orbit_plot(traj).savefig(args.plot_orbit, dpi=110)
+    if args.plot_lyapunov:
+        from .._plotting import lyapunov_plot
+
+        lyapunov_plot(analysis.lyapunov_result).savefig(args.plot_lyapunov, dpi=110)
     if args.out:
         from .._storage import write_run
 
@@ -85,6 +140,28 @@ def run(args) -> int:
     else:
         _summary(result, section, sys.stdout)
     return 0
+
+
+def _analysis_json(a, with_spectrum: bool) -> dict:
+    """The analysis keys of the ``--json`` object."""
+    period = int(a.period)
+    out = {
+        "motion": str(a.labels),
+        "period": period if period > 0 else None,
+        "margin": float(a.margin),
+        "lyapunov_largest": float(np.asarray(a.lyapunov)[0]),
+        "lyapunov_transient_max": float(a.lyapunov_transient_max),
+    }
+    if with_spectrum:
+        out["lyapunov"] = np.asarray(a.lyapunov)
+        out["lyapunov_sum_residual"] = float(a.sum_residual)
+    peaks = []
+    if a.spectrum_peaks is not None:
+        for order, axis, rms in np.asarray(a.spectrum_peaks):
+            if np.isfinite(order):
+                peaks.append({"order": float(order), "axis": "uv"[int(axis)], "rms": float(rms)})
+    out["spectrum_peaks"] = peaks
+    return out
 
 
 def _summary(result, section, out) -> None:
@@ -103,6 +180,25 @@ def _summary(result, section, out) -> None:
     )
     fs = ", ".join(f"{x:.6g}" for x in result["final_state"])
     print(f"final state (u, u', v, v') = ({fs})", file=out)
+    if "motion" in result:
+        period = result["period"]
+        print(
+            f"motion {result['motion']} (period {period if period else '-'}, margin "
+            f"{result['margin']:.3g})",
+            file=out,
+        )
+    if "lyapunov" in result:
+        lam = ", ".join(f"{x:+.4f}" for x in result["lyapunov"])
+        print(
+            f"Lyapunov exponents [1/tau]: {lam} (sum-rule residual "
+            f"{result['lyapunov_sum_residual']:.2e})",
+            file=out,
+        )
+    for peak in result.get("spectrum_peaks", [])[:6]:
+        print(
+            f"spectrum: order {peak['order']:.3f} of {peak['axis']}, rms {peak['rms']:.4g}",
+            file=out,
+        )
     if np.all(np.isfinite(section)):
         lo, hi = section.min(axis=0), section.max(axis=0)
         for i, name in enumerate(("u", "u'", "v", "v'")):
