@@ -142,3 +142,76 @@ def test_convert_bad_value(capsys):
         "115.2",
     )
     assert code == 2 and "'L'" in err
+
+
+def test_simulate_analyses_and_figures(capsys, tmp_path):
+    """Case (26) through the CLI: exponents, label, spectrum peaks, the three figures."""
+    figs = [tmp_path / "eight.png", tmp_path / "orbit.png", tmp_path / "lyap.png"]
+    code, out, _ = run_cli(
+        capsys,
+        "simulate",
+        "--r",
+        "3.5",
+        "--he",
+        "0.05",
+        "--hi",
+        "0",
+        "--B0",
+        "0.045",
+        "--B1",
+        "0.179",
+        "--transient",
+        "300",
+        "--cycles",
+        "300",
+        "--lyapunov",
+        "--classify",
+        "--samples-per-cycle",
+        "16",
+        "--plot",
+        str(figs[0]),
+        "--plot-orbit",
+        str(figs[1]),
+        "--plot-lyapunov",
+        str(figs[2]),
+        "--json",
+    )
+    assert code == 0
+    obj = json.loads(out)
+    assert len(obj["lyapunov"]) == 4
+    assert obj["lyapunov"][0] > 0.01 and obj["motion"] == "chaotic"
+    assert obj["lyapunov"] == sorted(obj["lyapunov"], reverse=True)
+    assert abs(obj["lyapunov_sum_residual"]) < 1e-3
+    assert obj["period"] is None and isinstance(obj["margin"], float)
+    peaks = obj["spectrum_peaks"]
+    assert peaks and {p["axis"] for p in peaks} <= {"u", "v"}
+    strongest = max(peaks, key=lambda p: p["rms"])
+    assert abs(strongest["order"] - 1.0) < 0.01  # the forced line of the unbalance
+    for fig in figs:
+        assert fig.stat().st_size > 10_000
+
+
+def test_simulate_classify_synchronous(capsys):
+    code, out, _ = run_cli(
+        capsys,
+        "simulate",
+        "--r",
+        "3.5",
+        "--he",
+        "0",
+        "--hi",
+        "0.05",
+        "--B0",
+        "0.045",
+        "--B1",
+        "0.179",
+        "--transient",
+        "300",
+        "--cycles",
+        "64",
+        "--classify",
+        "--json",
+    )
+    obj = json.loads(out)
+    assert code == 0 and obj["motion"] == "synchronous" and obj["period"] == 1
+    assert "lyapunov" not in obj and obj["lyapunov_largest"] < 0
