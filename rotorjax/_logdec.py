@@ -10,7 +10,11 @@ It assumes viscous damping and a linear oscillator. On the wire the free decay i
 (the frequency grows with amplitude), so the estimate carries a relative bias of about
 ``-3 a^2 / 8`` (``a`` the amplitude in the scaled units of eq. (15)); and at ``omega = 0`` the
 internal damping acts like external damping (the cross terms ``hi v`` of eq. (18) scale with
-the spin speed), so the estimate is of ``zeta_e + zeta_i``.
+the spin speed), so the estimate is of ``zeta_e + zeta_i``. Eq. (30) measures the decay per
+cycle of the *observed* frequency: under the disk weight the wire sags and stiffens (by
+``1 + v_s^2`` horizontally, ``1 + 3 v_s^2`` vertically, ``v_s`` the scaled sag), so the paper's
+``zeta`` (relative to ``omega0 = sqrt(2 T0 / (m L))``, eq. (7)) is
+``zeta_med * frequency / omega0``, i.e. ``LogDecrement.decay_rate / omega0``.
 """
 
 from __future__ import annotations
@@ -48,21 +52,33 @@ class LogDecrement(eqx.Module):
         return int(self.zeta.shape[0])
 
     @property
+    def decay_rate(self) -> float:
+        """The exponential decay rate ``zeta_med * frequency`` (per time unit): ``zeta omega_n``
+        for a viscous oscillator, whatever frequency the damping ratio is referred to."""
+        return float(self.zeta_med * self.frequency)
+
+    @property
     def stderr(self) -> float:
         """The standard error of ``zeta_med``, ``spread / sqrt(n)``."""
         return float(self.spread / np.sqrt(self.n))
 
 
-def _refine(t, s, i):
-    """Parabolic interpolation of an extremum at sample ``i``: (time, value)."""
-    i = np.clip(i, 1, len(s) - 2)
-    y0, y1, y2 = s[i - 1], s[i], s[i + 1]
-    den = y0 - 2 * y1 + y2
+def _refine(t, s, i, h: int):
+    """Extrema at samples ``i`` refined by a least-squares parabola over ``i - h .. i + h``.
+
+    Returns (times, values). Fitting over a sixth of a period averages the measurement noise
+    that would otherwise bias the largest sample upwards.
+    """
+    i = np.clip(i, h, len(s) - 1 - h)
+    k = np.arange(-h, h + 1)
+    basis = np.stack([np.ones_like(k), k, k * k], axis=-1).astype(float)
+    coef = np.linalg.pinv(basis) @ s[i[:, None] + k[None, :]].T  # (3, n)
+    c0, c1, c2 = coef
     with np.errstate(divide="ignore", invalid="ignore"):
-        off = np.where(den != 0, 0.5 * (y0 - y2) / den, 0.0)
-    off = np.clip(off, -1.0, 1.0)
-    dt = t[i + 1] - t[i]
-    return t[i] + off * dt, y1 - 0.25 * (y0 - y2) * off
+        off = np.where(c2 != 0, -c1 / (2 * c2), 0.0)
+    off = np.clip(off, -h, h)
+    dt = (t[-1] - t[0]) / (len(t) - 1)
+    return t[i] + off * dt, c0 + c1 * off + c2 * off * off
 
 
 def _period_estimate(t, s) -> float:
@@ -82,7 +98,8 @@ def cycle_amplitudes(t, s) -> tuple[np.ndarray, np.ndarray]:
 
     The amplitude of each cycle of a decaying oscillation ``s(t)``: the maxima are found one
     per cycle (the largest sample in each window of about one period, windows from the
-    FFT's dominant period, refined by parabolic interpolation) and each amplitude is half the
+    FFT's dominant period, refined by a least-squares parabola over a sixth of a period; the
+    record should be uniformly sampled) and each amplitude is half the
     distance from the maximum to the mean of the neighbouring minima, so a static offset (the
     sag under the disk weight) drops out. Returns ``(peak_times, amplitudes)``.
     """
@@ -103,8 +120,9 @@ def cycle_amplitudes(t, s) -> tuple[np.ndarray, np.ndarray]:
     maxima, minima = np.asarray(maxima, int), np.asarray(minima, int)
     if len(maxima) < 2 or len(minima) < 2:
         raise ValueError(f"too few cycles found ({len(maxima)} maxima, {len(minima)} minima)")
-    tM, M = _refine(t, s, maxima)
-    tm, m = _refine(t, s, minima)
+    h = max(int(round(period / (12 * dt))), 1)
+    tM, M = _refine(t, s, maxima, h)
+    tm, m = _refine(t, s, minima, h)
     # the minimum at each maximum's time: the mean of the minima just before and after it
     j = np.searchsorted(tm, tM)
     keep = (j >= 1) & (j < len(tm))

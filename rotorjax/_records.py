@@ -92,7 +92,7 @@ class Record(eqx.Module):
         if bad is not None:
             raise ValueError(
                 f"{self.source}: column {self.columns[0]!r} is not uniformly sampled "
-                f"(interval {bad[1]:.6g} at row {bad[0]} vs mean {self.dt:.6g})"
+                f"(interval {bad[1]:.6g} at sample {bad[0]} vs mean {self.dt:.6g})"
             )
         return self
 
@@ -125,7 +125,7 @@ def _validate(cols: dict[str, np.ndarray], time_name: str, source: str) -> None:
         if bad.size:
             raise ValueError(
                 f"{source}: column {name!r} has {bad.size} NaN/infinite value(s), first at "
-                f"row {bad[0]}"
+                f"sample {bad[0]}"
             )
     t = cols[time_name]
     if len(t) < MIN_SAMPLES:
@@ -134,8 +134,8 @@ def _validate(cols: dict[str, np.ndarray], time_name: str, source: str) -> None:
     bad = np.flatnonzero(steps <= 0)
     if bad.size:
         raise ValueError(
-            f"{source}: column {time_name!r} is not strictly increasing (row {bad[0] + 1}: "
-            f"{t[bad[0] + 1]!r} after {t[bad[0]]!r})"
+            f"{source}: column {time_name!r} is not strictly increasing (sample {bad[0] + 1}: "
+            f"{float(t[bad[0] + 1])!r} after {float(t[bad[0]])!r})"
         )
 
 
