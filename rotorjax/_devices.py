@@ -47,15 +47,16 @@ def _mesh(ids: tuple[int, ...]) -> Mesh:
     return Mesh([by_id[i] for i in ids], (LANES,))
 
 
-def lane_mesh(count: int | None = None) -> Mesh | None:
-    """lane_mesh(count=None)
+def lane_mesh(count: int | None = None, lanes: int | None = None) -> Mesh | None:
+    """lane_mesh(count=None, lanes=None)
 
     A one-axis :class:`jax.sharding.Mesh` (axis ``"lanes"``) over ``local_devices(count)``,
-    or ``None`` when that is a single device (no sharding needed). Meshes are cached, so the
-    same settings give the same (hashable) mesh and the engine compiles once.
+    or ``None`` when that is a single device or the batch has a single lane (no sharding
+    needed). Meshes are cached, so the same settings give the same (hashable) mesh and the
+    engine compiles once.
     """
     devices = local_devices(count)
-    if len(devices) == 1:
+    if len(devices) == 1 or lanes == 1:
         return None
     return _mesh(tuple(d.id for d in devices))
 

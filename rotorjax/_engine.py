@@ -76,8 +76,8 @@ class Integrator(eqx.Module):
     - ``bound``: a lane whose state leaves ``max |y| <= bound`` is flagged ``unbounded``.
     - ``backend``: ``"fused"`` drives the tableau in a lean per-cycle loop (fast);
       ``"diffeqsolve"`` calls ``diffrax.diffeqsolve`` once per cycle (the reference path).
-    - ``chunk_size``: lanes per compiled call (``None``: all, up to 8192), rounded up to a
-      multiple of the number of devices.
+    - ``chunk_size``: lanes per compiled call (``None``: all, up to 8192), rounded up so that
+      each device gets a multiple of 8 lanes (see :func:`chunk_lanes`).
     - ``devices``: how many local devices share each chunk (``None``: all of them; ``1``: no
       sharding). The lanes are split evenly with ``jax.shard_map``; results are identical.
     - ``safety``, ``factormin``, ``factormax``: the controller's constants (diffrax defaults).
@@ -498,17 +498,26 @@ def _state_size(field, params: Params, y0) -> int:
     return n
 
 
+#: Lanes per device are padded to a multiple of this, so that every lane runs through the
+#: same vectorised machine code whatever the batch or device count (bitwise-equal results).
+LANE_ALIGN = 8
+
+
 def chunk_lanes(n: int, chunk_size: int | None, multiple: int = 1) -> int:
     """chunk_lanes(n, chunk_size, multiple=1)
 
-    The lanes per compiled call for ``n`` lanes: at most ``chunk_size or 8192``, the chunks
-    balanced (10000 lanes run as two chunks of 5000, not 8192 + 1808 padded to 8192), rounded
-    up to a multiple of ``multiple`` (the number of devices sharing a chunk).
+    The lanes per compiled call for ``n`` lanes: about ``chunk_size or 8192``, the chunks
+    balanced (10000 lanes run as two chunks of 5000, not 8192 + 1808 padded to 8192), split
+    over ``multiple`` devices with each device's share padded to a multiple of
+    :data:`LANE_ALIGN` (a single lane stays a single lane, on one device).
     """
+    if n <= 1:
+        return 1
     size = min(n, chunk_size or 8192)
     n_chunks = -(-n // size)
-    size = -(-n // n_chunks)  # balanced chunks: the padding is less than one lane per chunk
-    return -(-size // multiple) * multiple
+    size = -(-n // n_chunks)
+    share = -(-size // multiple)
+    return -(-share // LANE_ALIGN) * LANE_ALIGN * multiple
 
 
 def map_chunks(fn, flat_inputs, n: int, chunk_size: int | None, progress=None, multiple: int = 1):
@@ -583,7 +592,7 @@ def simulate(
     n_state = _state_size(field, params, y0)
     batch, flat_p, flat_y = _flatten_batch(params, y0, n_state)
     n = flat_y.shape[0]
-    mesh = lane_mesh(cfg.devices)
+    mesh = lane_mesh(cfg.devices, n)
     fn = lambda p, y: _simulate_chunk(
         field, p, y, int(transient_cycles), int(record_cycles), int(samples_per_cycle), cfg, mesh
     )

@@ -212,7 +212,7 @@ def lyapunov(
     divergence = full and not _builtin(field)
     g = tangent_field(field, n, k, divergence)
     batch, flat_p, flat_y = _flatten_batch(params, y0, n)
-    mesh = lane_mesh(cfg.devices)
+    mesh = lane_mesh(cfg.devices, flat_y.shape[0])
     fn = lambda p, y: _lyapunov_chunk(
         g,
         p,
