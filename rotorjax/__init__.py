@@ -8,6 +8,12 @@ __version__ = "0.1.0"
 
 from ._analysis import Analysis as Analysis
 from ._analysis import analyse as analyse
+from ._atlas import AtlasReport as AtlasReport
+from ._atlas import atlas_info as atlas_info
+from ._atlas import open_atlas as open_atlas
+from ._atlas import run_atlas as run_atlas
+from ._atlas_plot import plot_lyapunov_map as plot_lyapunov_map
+from ._atlas_plot import plot_motion_map as plot_motion_map
 from ._basins import Basins as Basins
 from ._basins import basins as basins
 from ._basins import identify_attractors as identify_attractors
@@ -58,6 +64,9 @@ from ._runup import run_up as run_up
 from ._sections import find_period as find_period
 from ._sections import section_dimension as section_dimension
 from ._sections import section_spread as section_spread
+from ._spec import AtlasSpec as AtlasSpec
+from ._spec import load_spec as load_spec
+from ._spec import parse_spec as parse_spec
 from ._spectra import rms_spectrum as rms_spectrum
 from ._spectra import spectrum_peaks as spectrum_peaks
 from ._spectra import trajectory_spectra as trajectory_spectra

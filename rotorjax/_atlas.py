@@ -618,11 +618,20 @@ def open_atlas(path: str):
     (``"not computed"``); ``ds.attrs["complete"]`` and ``ds.attrs["chunks_done"]`` tell the
     progress. Select by value, e.g. ``ds.sel(B0=0.045, B1=0.18, method="nearest")``.
 
+    A bifurcation-sweep file (:func:`rotorjax.run_sweep`) opens the same way, with the swept
+    parameter, ``direction`` and ``ic`` among its dimensions.
+
     A file that is not an atlas, is damaged or has another format version raises a
     ``ValueError`` naming the file and the problem.
     """
     import xarray as xr
 
+    with _open_h5(path) as f:
+        is_sweep = f.attrs.get("format") == "rotorjax-sweep"
+    if is_sweep:  # bifurcation sweeps share the reader (dims: the swept parameter, ic, ...)
+        from ._sweeps import open_sweep
+
+        return open_sweep(path)
     with _open_h5(path) as f:
         _check_atlas_file(path, f)
         try:

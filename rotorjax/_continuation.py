@@ -48,6 +48,7 @@ from ._orbits import (
     map_lane,
 )
 from ._params import PARAM_NAMES, Params
+from ._physical import fixed_rotor_path
 
 LAWS = ("parameter", "fixed_rotor")
 
@@ -97,8 +98,7 @@ class ParameterPath(eqx.Module):
             fields = b.as_dict()
             fields[self.name] = lam
             return Params(**fields)
-        q = b.r / lam
-        return Params(r=lam, he=b.he * q, hi=b.hi * q, B0=b.B0 * q**3, B1=b.B1 * q, mu=b.mu)
+        return fixed_rotor_path(lam, b)
 
     def describe(self) -> dict:
         """A JSON-able description (stored with a branch)."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import equinox as eqx
+import jax.numpy as jnp
 import numpy as np
 
 from ._params import Params, _check
@@ -124,13 +125,15 @@ def fixed_rotor_path(r, reference: Params) -> Params:
 
     The parameters of one physical rotor run at another speed ratio ``r``, given its
     parameters at a reference speed: by eq. (17) ``he, hi, B1 ~ 1/r`` and ``B0 ~ 1/r^3``
-    (``mu`` is fixed). With ``reference = Params(3.5, 0.05, 0, 0.045, 0.179)`` this is
-    eq. (27) of the seed paper, the path of its Fig. 6.
+    (``mu`` is fixed). Traceable, so it can be differentiated along. With
+    ``reference = Params(3.5, 0.05, 0, 0.045, 0.179)`` this is eq. (27) of the seed paper,
+    the path of its Fig. 6.
     """
     _check("r", r, positive=True)
-    q = np.asarray(reference.r) / np.asarray(r)
+    r = jnp.asarray(r, float)
+    q = jnp.asarray(reference.r) / r
     return Params(
-        r=np.asarray(r, float),
+        r=r,
         he=reference.he * q,
         hi=reference.hi * q,
         B0=reference.B0 * q**3,

@@ -186,6 +186,11 @@ def test_spec_file_resume_and_cli(tmp_path):
     ds = open_sweep(out)
     assert ds.attrs["complete"] and {"r", "ic", "direction"} <= set(ds.dims)
     np.testing.assert_allclose(ds["section"].values, np.asarray(sw.section))
+    from rotorjax import open_atlas
+
+    same = open_atlas(out)  # the atlas reader opens sweep files too
+    assert set(same.dims) == set(ds.dims)
+    np.testing.assert_array_equal(same["motion"].values, ds["motion"].values)
     with pytest.raises(FileExistsError):
         run_sweep(spec, out)
     again = run_sweep(spec, out, resume=True)  # every step done: read back, not recomputed
