@@ -12,13 +12,14 @@ from __future__ import annotations
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
-from jaxtyping import Array, Float, Int
+from jaxtyping import Array, Bool, Complex, Float, Int
 
-from ._classify import ClassifierSettings, classify, motion_labels
+from ._classify import ClassifierSettings, Motion, classify, motion_labels
 from ._engine import Integrator, Trajectory, simulate
 from ._lyapunov import LyapunovResult
 from ._lyapunov import lyapunov as _lyapunov
 from ._models import VectorField
+from ._orbits import confirm_periods
 from ._params import Params
 from ._sections import find_period, section_dimension, section_spread
 
@@ -49,6 +50,10 @@ class Analysis(eqx.Module):
     - ``spectrum_peaks``: ``(*batch, 2 * num_peaks, 3)`` rows ``[order, axis, rms]`` (axis
       0 = ``u``, 1 = ``v``; the ``u`` lines first, each strongest first; NaN-padded), or
       ``None``;
+    - ``multipliers``, ``period_confirmed``: with ``shoot=True``, the Floquet multipliers of
+      the periodic orbit found by Newton shooting from the last section point of each lane
+      labelled synchronous or period-n (NaN elsewhere), and whether shooting converged to an
+      orbit of exactly the labelled period (:func:`rotorjax.confirm_periods`);
     - ``trajectory``, ``lyapunov_result``: the whole integration (with its samples and the
       running exponents), kept only with ``keep_trajectory=True``.
     """
@@ -67,6 +72,8 @@ class Analysis(eqx.Module):
     status: Int[Array, "*batch"]
     num_steps: Int[Array, "*batch"]
     spectrum_peaks: Float[Array, "*batch Q 3"] | None
+    multipliers: Complex[Array, "*batch n"] | None = None
+    period_confirmed: Bool[Array, "*batch"] | None = None
     trajectory: Trajectory | None = None
     lyapunov_result: LyapunovResult | None = None
 
@@ -113,11 +120,13 @@ def analyse(
     settings: ClassifierSettings | None = None,
     progress=None,
     keep_trajectory: bool = False,
+    shoot: bool = False,
 ) -> Analysis:
     """analyse(model, params, y0=None, *, transient_cycles=2000, record_cycles=2000,
     lyapunov="largest", max_period=32, section_points_kept=64, spectrum=False,
     samples_per_cycle=32, num_peaks=5, integrator=Integrator(),
-    settings=ClassifierSettings(), progress=None, keep_trajectory=False) -> Analysis
+    settings=ClassifierSettings(), progress=None, keep_trajectory=False,
+    shoot=False) -> Analysis
 
     Analyse one rotor or a batch (the batch shape of ``params`` and ``y0`` broadcast, kept in
     every output) in one integration.
@@ -133,6 +142,8 @@ def analyse(
       and 2; only 0 for a user state of fewer than 3 components);
     - ``keep_trajectory``: also return the whole :class:`~rotorjax.Trajectory` (and the
       :class:`~rotorjax.LyapunovResult` with its running estimates), e.g. to plot one rotor;
+    - ``shoot``: confirm the periodic labels by Newton shooting and report their Floquet
+      multipliers (seed-paper labels checked against the exact periodic orbit);
     - ``settings``: the classifier's thresholds (:class:`ClassifierSettings`); its
       ``period_rtol`` is also the tolerance of the period search.
 
@@ -201,6 +212,18 @@ def analyse(
     motion, margin = classify(period, residual, l1, tmax, status, dimension, s)
     peaks = _peak_rows(traj, int(num_peaks)) if spectrum else None
     kept = section[..., -min(int(section_points_kept), section.shape[-2]) :, :]
+    multipliers = confirmed = None
+    if shoot:
+        periodic = np.isin(motion, (Motion.synchronous, Motion.periodic))
+        conf = confirm_periods(
+            model,
+            params,
+            section[..., -1, :],
+            np.where(periodic, period, 0).astype(int),
+            max_period=int(max_period),
+        )
+        multipliers = conf.multipliers
+        confirmed = conf.confirmed
     return Analysis(
         motion=jnp.asarray(motion),
         period=jnp.asarray(period),
@@ -216,6 +239,8 @@ def analyse(
         status=traj.status,
         num_steps=traj.num_steps,
         spectrum_peaks=None if peaks is None else jnp.asarray(peaks),
+        multipliers=multipliers,
+        period_confirmed=confirmed,
         trajectory=traj if keep_trajectory else None,
         lyapunov_result=res if keep_trajectory else None,
     )

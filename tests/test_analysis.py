@@ -175,3 +175,15 @@ def test_no_exponents_spectrum_peaks_and_failed_lanes():
 def test_bad_arguments(kwargs, match, case26):
     with pytest.raises(ValueError, match=match):
         analyse("coupled", case26, **kwargs)
+
+
+def test_shooting_confirms_periodic_labels_with_multipliers():
+    """Fig. 4b point (he = 0, hi = 0.05): synchronous, confirmed by shooting; the chaotic
+    case (26) is not attempted. The multipliers' product is the contraction over a cycle."""
+    p = rj.Params(3.5, np.array([0.0, 0.05]), np.array([0.05, 0.0]), 0.045, 0.179)
+    a = analyse("coupled", p, transient_cycles=300, record_cycles=64, shoot=True)
+    assert list(a.labels) == ["synchronous", "chaotic"]
+    assert bool(a.period_confirmed[0]) and not bool(a.period_confirmed[1])
+    m = np.asarray(a.multipliers)
+    assert np.all(np.abs(m[0]) < 1) and np.all(np.isnan(m[1]))
+    np.testing.assert_allclose(np.prod(m[0]).real, np.exp(-2 * 0.05 * 2 * np.pi), rtol=1e-6)

@@ -53,6 +53,11 @@ def register(sub) -> None:
     )
     a.add_argument("--max-period", type=int, default=32, help="largest period searched")
     a.add_argument(
+        "--shoot",
+        action="store_true",
+        help="confirm a periodic label by Newton shooting; report Floquet multipliers",
+    )
+    a.add_argument(
         "--plot", default=None, metavar="FILE.png", help="the eight-panel figure (Figs. 5, 9)"
     )
     a.add_argument(
@@ -88,7 +93,7 @@ def run(args) -> int:
     analysis = None
     y0 = np.asarray(args.y0)
     common = dict(transient_cycles=args.transient, record_cycles=args.cycles, integrator=integrator)
-    if want_lyap or args.classify or plotting:
+    if want_lyap or args.classify or plotting or args.shoot:
         analysis = rj.analyse(
             args.model,
             params,
@@ -99,6 +104,7 @@ def run(args) -> int:
             spectrum=spc >= 2,
             samples_per_cycle=max(spc, 2),
             keep_trajectory=True,
+            shoot=args.shoot,
             **common,
         )
         traj = analysis.trajectory
@@ -155,6 +161,12 @@ def _analysis_json(a, with_spectrum: bool) -> dict:
     if with_spectrum:
         out["lyapunov"] = np.asarray(a.lyapunov)
         out["lyapunov_sum_residual"] = float(a.sum_residual)
+    if a.multipliers is not None:
+        m = np.asarray(a.multipliers)
+        out["multipliers"] = (
+            [[float(z.real), float(z.imag)] for z in m] if np.all(np.isfinite(m)) else None
+        )
+        out["period_confirmed"] = bool(a.period_confirmed)
     peaks = []
     if a.spectrum_peaks is not None:
         for order, axis, rms in np.asarray(a.spectrum_peaks):
