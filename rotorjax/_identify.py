@@ -583,47 +583,11 @@ def _covariance(problem: _Problem, theta, n_data: int):
     return cov, res, defect
 
 
-def identify(
-    model: str | VectorField,
-    record: Record,
-    free: Sequence[str],
-    *,
-    fixed: Mapping[str, float] | None = None,
-    init: Mapping[str, float] | None = None,
-    bounds: Mapping[str, tuple[float, float]] | None = None,
-    omega: float | None = None,
-    segments: int = 1,
-    continuity_weight: float = 10.0,
-    starts: int | Mapping | None = None,
-    seed: int = 0,
-    settings: FitSettings | None = None,
-) -> FitResult:
-    """identify(model, record, free, *, fixed=None, init=None, bounds=None, omega=None,
-    segments=1, continuity_weight=10.0, starts=None, seed=0, settings=None)
-
-    Fit ``model`` to ``record`` by least squares, point by point, with gradients through the
-    diffrax solve (see the module docstring for the time variable, the units and the choice of
-    Levenberg-Marquardt).
-
-    - ``free``: the names of the parameters to fit (:func:`parameter_names`): for a scaled
-      record ``r, he, hi, B0, B1, mu``, for a physical one ``L, d, m, E, T0, e, zeta_e, zeta_i,
-      g, phase``, and the initial state ``u0, up0, v0, vp0`` (record units);
-    - ``fixed``: values of parameters held fixed; ``init``: starting values of free ones (the
-      rest start from the defaults: :data:`PAPER_RIG`, :data:`SCALED_DEFAULTS`, the record's
-      first samples);
-    - ``bounds``: ``{name: (lo, hi)}`` for free parameters (logistic reparametrisation);
-      positive parameters are otherwise fitted through their logarithm;
-    - ``omega``: the spin speed [rad/s] of a physical record (0: free oscillation);
-    - ``segments``, ``continuity_weight``: multiple shooting, each segment starting from its own
-      fitted state, the joins penalised with this weight (relative to a data point);
-    - ``starts``: ``None`` (one start), an int ``n`` (the start plus ``n-1`` random perturbations,
-      fixed ``seed``) or ``{name: values}``; all run as one vmapped batch, the best is kept.
-
-    Returns a :class:`FitResult`. Section 7 of the seed paper (free oscillations, eq. (30),
-    forced runs on the rig of eqs. (29), (31)); models eqs. (11), (18).
-    """
-    require_x64()
-    settings = FitSettings() if settings is None else settings
+def _make_problem(
+    model, record, free, fixed, init, bounds, omega, segments, continuity_weight, settings
+):
+    """The least-squares problem of a fit and its start: (problem, free start z (P,),
+    segment states' start (4 (S-1),) in the problem's normalised coordinates)."""
     if not isinstance(record, Record):
         raise ValueError(f"record must be a Record (see read_record), got {type(record).__name__}")
     if not (math.isfinite(continuity_weight) and continuity_weight > 0):
@@ -675,8 +639,56 @@ def identify(
             ]
         )
     zp = np.array([transforms[n].to_free(values[n], n) for n in free])
-    z0s = _starts(zp, problem.transforms, starts, free, seed)
     tail = np.asarray(seg0, float).reshape(-1) / state_scale
+    return problem, zp, tail
+
+
+def identify(
+    model: str | VectorField,
+    record: Record,
+    free: Sequence[str],
+    *,
+    fixed: Mapping[str, float] | None = None,
+    init: Mapping[str, float] | None = None,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    omega: float | None = None,
+    segments: int = 1,
+    continuity_weight: float = 10.0,
+    starts: int | Mapping | None = None,
+    seed: int = 0,
+    settings: FitSettings | None = None,
+) -> FitResult:
+    """identify(model, record, free, *, fixed=None, init=None, bounds=None, omega=None,
+    segments=1, continuity_weight=10.0, starts=None, seed=0, settings=None)
+
+    Fit ``model`` to ``record`` by least squares, point by point, with gradients through the
+    diffrax solve (see the module docstring for the time variable, the units and the choice of
+    Levenberg-Marquardt).
+
+    - ``free``: the names of the parameters to fit (:func:`parameter_names`): for a scaled
+      record ``r, he, hi, B0, B1, mu``, for a physical one ``L, d, m, E, T0, e, zeta_e, zeta_i,
+      g, phase``, and the initial state ``u0, up0, v0, vp0`` (record units);
+    - ``fixed``: values of parameters held fixed; ``init``: starting values of free ones (the
+      rest start from the defaults: :data:`PAPER_RIG`, :data:`SCALED_DEFAULTS`, the record's
+      first samples);
+    - ``bounds``: ``{name: (lo, hi)}`` for free parameters (logistic reparametrisation);
+      positive parameters are otherwise fitted through their logarithm;
+    - ``omega``: the spin speed [rad/s] of a physical record (0: free oscillation);
+    - ``segments``, ``continuity_weight``: multiple shooting, each segment starting from its own
+      fitted state, the joins penalised with this weight (relative to a data point);
+    - ``starts``: ``None`` (one start), an int ``n`` (the start plus ``n-1`` random perturbations,
+      fixed ``seed``) or ``{name: values}``; all run as one vmapped batch, the best is kept.
+
+    Returns a :class:`FitResult`. Section 7 of the seed paper (free oscillations, eq. (30),
+    forced runs on the rig of eqs. (29), (31)); models eqs. (11), (18).
+    """
+    require_x64()
+    settings = FitSettings() if settings is None else settings
+    problem, zp, tail = _make_problem(
+        model, record, free, fixed, init, bounds, omega, segments, continuity_weight, settings
+    )
+    free, mask = problem.free, np.asarray(problem.mask)
+    z0s = _starts(zp, problem.transforms, starts, free, seed)
     z0s = np.concatenate([z0s, np.repeat(tail[None], len(z0s), axis=0)], axis=1)
     tic = time.perf_counter()
     out = eqx.filter_jit(_fit)(problem, jnp.asarray(z0s), int(mask.sum()) * 2, settings)

@@ -1,0 +1,160 @@
+"""``rotorjax identify``: fit a model's parameters to a measured record (CSV or HDF5)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from ._common import CLIError, dump_json
+
+
+def _names(flag: str):
+    def parse(text: str) -> list[str]:
+        names = [p.strip() for p in text.split(",") if p.strip()]
+        if not names:
+            raise argparse.ArgumentTypeError(f"give comma-separated parameter names, got {text!r}")
+        return names
+
+    return parse
+
+
+def _assignments(flag: str):
+    def parse(text: str) -> dict[str, float]:
+        out = {}
+        for part in (p.strip() for p in text.split(",")):
+            if not part:
+                continue
+            key, eq, value = part.partition("=")
+            key = key.strip()
+            if not eq or not key:
+                raise argparse.ArgumentTypeError(f"expected name=value pairs, got {part!r}")
+            try:
+                v = float(value)
+            except ValueError:
+                raise argparse.ArgumentTypeError(
+                    f"{key} must be a number, got {value.strip()!r}"
+                ) from None
+            if not math.isfinite(v):
+                raise argparse.ArgumentTypeError(f"{key} must be finite, got {value.strip()!r}")
+            if key in out:
+                raise argparse.ArgumentTypeError(f"{key} given twice")
+            out[key] = v
+        return out
+
+    return parse
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "identify",
+        help="fit model parameters to a measured record",
+        description="Fit the model's parameters to a record by least squares (Levenberg-"
+        "Marquardt through the diffrax solve). A CSV has a header row: 'tau,u,v' for a "
+        "dimensionless record (tau = omega t), 't,x,y' (s, m) for a physical one, whose rotor "
+        "L, d, m, E, T0, e, zeta_e, zeta_i, g, phase is given by --fixed/--init (defaults: the "
+        "rig of section 7 of the paper) and whose speed by --omega (0: free oscillation). The "
+        "initial state is u0,up0,v0,vp0 in the record's units (default: first samples, "
+        "finite-difference velocities). Exit status 1 when the fit did not converge.",
+    )
+    p.add_argument("data", metavar="DATA", help="record file (.csv or .h5)")
+    p.add_argument("--model", default="coupled", help="coupled (eq. 18, default) or exact (11)")
+    p.add_argument(
+        "--free", required=True, type=_names("--free"), help="parameters to fit, e.g. he,hi,B1"
+    )
+    p.add_argument(
+        "--fixed",
+        type=_assignments("--fixed"),
+        default={},
+        help="fixed values, e.g. r=0.8,B0=0.01",
+    )
+    p.add_argument(
+        "--init", type=_assignments("--init"), default={}, help="starting values, e.g. he=0.05"
+    )
+    p.add_argument(
+        "--omega",
+        type=float,
+        default=None,
+        help="spin speed [rad/s] of a physical (t,x,y) record; 0 for a free oscillation",
+    )
+    p.add_argument(
+        "--units",
+        choices=["physical", "scaled"],
+        default=None,
+        help="the record's unit system (default: from its time column, t or tau)",
+    )
+    p.add_argument("--group", default="/", help="HDF5 group holding the record (default /)")
+    p.add_argument("--segments", type=int, default=1, help="multiple-shooting segments (1)")
+    p.add_argument(
+        "--continuity-weight",
+        type=float,
+        default=10.0,
+        help="weight of the segment joins (default 10)",
+    )
+    p.add_argument("--starts", type=int, default=1, help="random starting points (1)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random starts (0)")
+    p.add_argument("--max-iterations", type=int, default=200, help="Levenberg-Marquardt budget")
+    p.add_argument("--rtol", type=float, default=1e-8, help="ODE relative tolerance (1e-8)")
+    p.add_argument("--atol", type=float, default=1e-10, help="ODE absolute tolerance (1e-10)")
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON object (estimates, stderr, residual, iterations, converged, ...)",
+    )
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from .._identify import FitSettings, identify
+    from .._models import MODELS
+    from .._records import read_record
+
+    if args.model not in MODELS:
+        raise CLIError(f"--model: unknown model {args.model!r}, choose one of {', '.join(MODELS)}")
+    for flag, v in (("--segments", args.segments), ("--starts", args.starts)):
+        if v < 1:
+            raise CLIError(f"{flag} must be >= 1, got {v}")
+    kwargs = {"group": args.group} if args.data.lower().endswith((".h5", ".hdf5")) else {}
+    record = read_record(args.data, units=args.units, **kwargs)
+    if record.units == "physical" and args.omega is None:
+        raise CLIError("--omega is required for a physical (t, x, y) record (0: free decay)")
+    settings = FitSettings(max_iterations=args.max_iterations, rtol=args.rtol, atol=args.atol)
+    fit = identify(
+        args.model,
+        record,
+        args.free,
+        fixed=args.fixed,
+        init=args.init,
+        omega=args.omega if record.units == "physical" else None,
+        segments=args.segments,
+        continuity_weight=args.continuity_weight,
+        starts=args.starts,
+        seed=args.seed,
+        settings=settings,
+    )
+    result = {
+        "data": args.data,
+        "model": args.model,
+        "units": record.units,
+        "omega": args.omega,
+        "samples": len(record),
+        "segments": args.segments,
+        **fit.as_dict(),
+    }
+    if args.json:
+        print(dump_json(result))
+    else:
+        out = sys.stdout
+        print(
+            f"{args.data}: {len(record)} samples ({record.units}), model {args.model}, "
+            f"{args.segments} segment(s)",
+            file=out,
+        )
+        for name in fit.names:
+            print(f"  {name:>7} = {fit.estimates[name]: .8g} +- {fit.stderr[name]:.3g}", file=out)
+        print(
+            f"residual {fit.residual:.4g} (RMS, record units), {fit.iterations} iterations, "
+            f"{'converged' if fit.converged else 'NOT converged'}",
+            file=out,
+        )
+    return 0 if fit.converged else 1

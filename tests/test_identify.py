@@ -1,0 +1,243 @@
+"""Tests of rotorjax._identify (and the ``identify`` command): recovery of known parameters
+from synthetic records with noise, Gauss-Newton standard errors, gradients through the solve,
+multiple shooting, multi-start, validation.
+
+The fits share their compiled code where the problem shape is the same (same record length,
+free parameters and settings), so the free-decay tests and the CLI test compile once.
+"""
+
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from rotorjax._identify import (
+    PAPER_RIG,
+    FitSettings,
+    _make_problem,
+    _setup,
+    _Transform,
+    identify,
+    initial_velocity,
+    synthesize,
+)
+from rotorjax._physical import PhysicalRotor
+from rotorjax._records import Record, write_csv
+
+FREE_DECAY = ["zeta_e", "T0", "m", "u0", "up0", "v0", "vp0"]
+#: 20 micrometres of probe noise on a few millimetres of motion.
+NOISE = 2e-5
+
+
+def _free_decay(u0, seed=1):
+    """3 s of free oscillation of the rig at omega = 0 sampled at 500 Hz (about 25 cycles)."""
+    t = np.arange(0.0, 3.0, 1.0 / 500)
+    truth = dict(zeta_e=2e-3, T0=170.0, m=0.4, u0=u0, v0=-1.5e-3)
+    return synthesize("coupled", t, truth, omega=0.0, noise=NOISE, seed=seed), truth
+
+
+@pytest.fixture
+def cli_main(monkeypatch):
+    """``rotorjax._cli.main`` with the ``identify`` command registered (until the lead adds it
+    to ``rotorjax/_cli/__init__.py``, after which this changes nothing)."""
+    import argparse
+
+    import rotorjax._cli as cli
+    from rotorjax._cli import identify as identify_cmd
+
+    original = cli.build_parser
+
+    def build_parser():
+        parser = original()
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        if "identify" not in sub.choices:
+            identify_cmd.register(sub)
+        return parser
+
+    monkeypatch.setattr(cli, "build_parser", build_parser)
+    return cli.main
+
+
+def _within(fit, truth, name, rel, nsigma=3.5):
+    est, err = fit.estimates[name], fit.stderr[name]
+    assert est == pytest.approx(truth[name], rel=rel), name
+    assert abs(est - truth[name]) < nsigma * err, (name, est, err)
+
+
+def test_setup_matches_physical_rotor():
+    rig = {k: v for k, v in PAPER_RIG.items() if k != "phase"}
+    vals = {**PAPER_RIG, "zeta_e": 1.5e-3, "zeta_i": 2.5e-3, "phase": 0.3}
+    rotor = PhysicalRotor(**{**rig, "zeta_e": 1.5e-3, "zeta_i": 2.5e-3})
+    j = {k: jnp.asarray(v) for k, v in vals.items()}
+    st = _setup(j, "physical", 115.2)
+    ref, sc = rotor.params(115.2), rotor.scales(115.2)
+    for n in ("r", "he", "hi", "B0", "B1", "mu"):
+        assert float(getattr(st.params, n)) == pytest.approx(float(getattr(ref, n)), rel=1e-12)
+    assert float(st.u_per_x) == pytest.approx(sc.u_per_x, rel=1e-12)
+    assert float(st.up_per_xdot) == pytest.approx(sc.uprime_per_xdot, rel=1e-12)
+    assert float(st.tau0) == 0.3 and float(st.tau_per_t) == 115.2
+    # the paper's numbers (32) for the rig (29), (31)
+    assert float(st.params.r) == pytest.approx(2.16, abs=0.01)
+    assert float(st.params.B1) == pytest.approx(0.02, abs=0.001)
+    # omega = 0: time scale omega0, r = 1, no unbalance, no cross terms, damping zeta_e + zeta_i
+    st0 = _setup(j, "physical", 0.0)
+    at0 = rotor.params(rotor.omega0)
+    assert float(st0.params.r) == 1.0 and float(st0.params.hi) == 0.0
+    assert float(st0.params.B1) == 0.0
+    assert float(st0.params.he) == pytest.approx(2 * (1.5e-3 + 2.5e-3), rel=1e-12)
+    assert float(st0.params.B0) == pytest.approx(float(at0.B0), rel=1e-12)
+    assert float(st0.tau_per_t) == pytest.approx(rotor.omega0, rel=1e-12)
+
+
+def test_transforms_are_inverse_and_respect_bounds():
+    for t, v in ((_Transform("log"), 170.0), (_Transform("id", scale=3e-3), -1e-3)):
+        assert float(t.to_natural(t.to_free(v, "p"))) == pytest.approx(v, rel=1e-12)
+    b = _Transform("logistic", 0.1, 0.2)
+    assert float(b.to_natural(b.to_free(0.15, "p"))) == pytest.approx(0.15, rel=1e-12)
+    z = np.linspace(-50, 50, 11)
+    assert np.all((np.asarray(b.to_natural(z)) >= 0.1) & (np.asarray(b.to_natural(z)) <= 0.2))
+
+
+def test_initial_velocity_of_a_quadratic_is_exact():
+    t = np.linspace(0.0, 0.1, 20)
+    assert initial_velocity(t, 1 + 2 * t - 3 * t**2) == pytest.approx(2.0, rel=1e-10)
+
+
+def test_gradients_agree_with_finite_differences():
+    """The Jacobian of the residuals through the diffrax solve (forward mode) against central
+    differences, on a short forced record of case (28) (scaled units)."""
+    tau = np.linspace(0.0, 4 * np.pi, 120)
+    truth = dict(r=2.16, he=0.0015, hi=0.002, B0=0.029, B1=0.02, u0=0.05, v0=-0.1)
+    rec = synthesize("coupled", tau, truth, units="scaled", noise=1e-4, seed=2)
+    settings = FitSettings(rtol=1e-12, atol=1e-14)
+    fixed = {"r": 2.16, "B0": 0.029}
+    init = dict(he=0.003, hi=0.001, B1=0.025, u0=0.04)
+    problem, _, _ = _make_problem(
+        "coupled", rec, ["he", "hi", "B1", "u0", "up0"], fixed, init, None, None, 2, 10.0, settings
+    )
+    theta = jnp.asarray([0.003, 0.001, 0.025, 0.04, 0.01, 0.02, 0.01, -0.1, 0.0])
+    f = jax.jit(lambda th: problem.residual(th))
+    jac = np.asarray(jax.jit(jax.jacfwd(lambda th: problem.residual(th)))(theta))
+    fd = np.zeros_like(jac)
+    for i in range(theta.shape[0]):
+        h = 1e-6 * max(abs(float(theta[i])), 1e-2)
+        e = jnp.zeros_like(theta).at[i].set(h)
+        fd[:, i] = (np.asarray(f(theta + e)) - np.asarray(f(theta - e))) / (2 * h)
+    assert np.all(np.isfinite(jac)) and np.abs(jac).max() > 0
+    np.testing.assert_allclose(jac, fd, rtol=1e-5, atol=1e-6 * np.abs(jac).max())
+
+
+@pytest.mark.slow
+def test_free_decay_recovers_damping_and_tension_from_the_amplitude_dependent_frequency():
+    """A free decay of the rig (omega = 0) from 4 mm (u ~ 0.35: the frequency rises ~5 % with
+    amplitude): zeta, T0 *and* m free. The small-amplitude frequency only fixes T0 / m; the
+    amplitude dependence (through mu = EA / (2 T0)) separates them. From 0.4 mm the same fit
+    cannot: T0's standard error grows by orders of magnitude."""
+    rec, truth = _free_decay(4e-3)
+    fit = identify("coupled", rec, FREE_DECAY, omega=0.0, init=dict(zeta_e=3e-3, T0=160.0))
+    assert fit.converged and fit.iterations < 200
+    _within(fit, truth, "zeta_e", rel=0.02)
+    _within(fit, truth, "T0", rel=0.02)
+    _within(fit, truth, "m", rel=0.02)
+    assert fit.residual == pytest.approx(NOISE, rel=0.1)  # the fit leaves the noise
+    small, _ = _free_decay(4e-4)
+    weak = identify("coupled", small, FREE_DECAY, omega=0.0, init=dict(zeta_e=3e-3, T0=160.0))
+    assert weak.stderr["T0"] > 20 * fit.stderr["T0"]
+    # the ratio T0 / m (the linear frequency) stays well determined
+    assert weak.estimates["T0"] / weak.estimates["m"] == pytest.approx(170 / 0.4, rel=0.01)
+
+
+@pytest.mark.slow
+def test_cli_identify_json(tmp_path, capsys, cli_main):
+    main = cli_main
+
+    rec, truth = _free_decay(4e-3, seed=5)
+    path = tmp_path / "decay.csv"
+    write_csv(path, rec)
+    code = main(
+        [
+            "identify",
+            str(path),
+            "--free",
+            ",".join(FREE_DECAY),
+            "--omega",
+            "0",
+            "--init",
+            "zeta_e=0.003,T0=160",
+            "--json",
+        ]
+    )
+    obj = json.loads(capsys.readouterr().out)
+    assert code == 0 and obj["converged"] is True
+    assert set(obj["estimates"]) == set(FREE_DECAY) == set(obj["stderr"])
+    assert obj["estimates"]["T0"] == pytest.approx(170.0, rel=0.02)
+    assert obj["residual"] == pytest.approx(NOISE, rel=0.1)
+    assert obj["iterations"] > 0
+
+
+def test_cli_identify_errors(tmp_path, capsys, cli_main):
+    main = cli_main
+
+    path = tmp_path / "r.csv"
+    path.write_text("t,x\n0,1\n1,2\n2,3\n")
+    assert main(["identify", str(path), "--free", "zeta_e", "--omega", "0"]) == 2
+    assert "missing column(s) 'y'" in capsys.readouterr().err
+    write_csv(path, Record(np.arange(10.0), np.sin(np.arange(10.0)), np.cos(np.arange(10.0))))
+    assert main(["identify", str(path), "--free", "zeta_e"]) == 2
+    assert "--omega" in capsys.readouterr().err
+    assert main(["identify", str(path), "--free", "nope", "--omega", "0"]) == 2
+    assert "unknown parameter 'nope'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["identify", str(path), "--free", "zeta_e", "--fixed", "T0"])
+
+
+def test_bad_fit_inputs():
+    t = np.linspace(0, 1, 50)
+    rec = Record(t, np.sin(20 * t), np.cos(20 * t))
+    scaled = Record(t, np.sin(20 * t), np.cos(20 * t), units="scaled")
+    with pytest.raises(ValueError, match="unknown parameter 'he' in free for a physical"):
+        identify("coupled", rec, ["he"], omega=0.0)
+    with pytest.raises(ValueError, match="both free and fixed"):
+        identify("coupled", rec, ["T0"], fixed={"T0": 100.0}, omega=0.0)
+    with pytest.raises(ValueError, match="needs the spin speed omega"):
+        identify("coupled", rec, ["T0"])
+    with pytest.raises(ValueError, match="starting value > 0"):
+        identify("coupled", rec, ["zeta_e"], omega=0.0)  # default zeta_e = 0
+    with pytest.raises(ValueError, match="outside its bounds"):
+        identify("coupled", rec, ["T0"], bounds={"T0": (1.0, 2.0)}, omega=0.0)
+    with pytest.raises(ValueError, match="parameter 'r' needs a value"):
+        identify("coupled", scaled, ["he"], init={"he": 0.1})
+    with pytest.raises(ValueError, match="omit omega"):
+        identify("coupled", scaled, ["he"], fixed={"r": 1.0}, init={"he": 0.1}, omega=1.0)
+    with pytest.raises(ValueError, match="unknown model"):
+        identify("nope", scaled, ["he"], fixed={"r": 1.0}, init={"he": 0.1})
+    with pytest.raises(ValueError, match="too short"):
+        identify("coupled", rec, ["T0"], omega=0.0, segments=40)
+    with pytest.raises(ValueError, match="'T0' must be > 0"):
+        identify("coupled", rec, ["zeta_e"], fixed={"T0": -1.0}, init={"zeta_e": 1e-3}, omega=0)
+
+
+@pytest.mark.slow
+def test_forced_run_separates_external_and_internal_damping_multistart():
+    """A forced run of the rig at omega = 115.2 rad/s (eq. 31: r = 2.16, e = 0.5 mm) starting
+    off its orbit: the internal damping's cross terms (hi v, -hi u of eq. 18) make zeta_e and
+    zeta_i separately identifiable. Two starts in one vmapped batch, the best kept."""
+    t = np.arange(0.0, 1.5, 1.0 / 1000)
+    truth = dict(zeta_e=1.5e-3, zeta_i=2.5e-3, e=5e-4, u0=1e-3, v0=-2e-3)
+    rec = synthesize("coupled", t, truth, omega=115.2, noise=NOISE, seed=3)
+    fit = identify(
+        "coupled",
+        rec,
+        ["zeta_e", "zeta_i", "e", "u0", "up0", "v0", "vp0"],
+        omega=115.2,
+        init=dict(zeta_e=2.5e-3, e=4e-4),
+        starts={"zeta_i": [1.5e-3, 5e-3]},
+    )
+    assert fit.converged
+    assert fit.start_costs.shape == (2,) and fit.cost == pytest.approx(fit.start_costs.min())
+    _within(fit, truth, "zeta_e", rel=0.05)
+    _within(fit, truth, "zeta_i", rel=0.05)
+    _within(fit, truth, "e", rel=0.01)
+    assert fit.residual == pytest.approx(NOISE, rel=0.1)
