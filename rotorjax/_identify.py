@@ -140,7 +140,9 @@ class FitResult(eqx.Module):
     - ``covariance``: ``(p, p)`` of the free parameters, in the order of ``names``;
     - ``residual``: RMS of the data residual in the record's units; ``cost``: half the sum of
       the squared (normalised) residuals the optimiser minimised;
-    - ``iterations``, ``converged``: of the best start; ``start_costs``: every start's cost;
+    - ``iterations``, ``converged``: of the best start (``converged``: Levenberg-Marquardt met
+      its tolerances, which a local minimum does too: compare ``residual`` with the noise);
+      ``start_costs``: every start's cost;
     - ``segment_states``: ``(segments, 4)`` the initial state of each shooting segment in the
       model's scaled units; ``max_defect``: the largest mismatch at a join, relative to the
       record's amplitude.
@@ -684,6 +686,8 @@ def identify(
     """
     require_x64()
     settings = FitSettings() if settings is None else settings
+    if isinstance(starts, Mapping):  # the first of each parameter's starts is its init
+        init = {**dict(init or {}), **{k: np.atleast_1d(v)[0] for k, v in starts.items()}}
     problem, zp, tail = _make_problem(
         model, record, free, fixed, init, bounds, omega, segments, continuity_weight, settings
     )
@@ -769,3 +773,168 @@ def synthesize(
     if noise:
         xy = xy + noise * np.random.default_rng(seed).standard_normal(xy.shape)
     return Record(time, xy[:, 0], xy[:, 1], units=units, source="<synthetic>")
+
+
+# ---------------------------------------------------------------------------------------------
+# Feature fits: steady-state harmonic amplitudes or section statistics.
+# ---------------------------------------------------------------------------------------------
+
+
+class Features(eqx.Module):
+    """Features(kind="harmonics", orders=(1, 2, 3))
+
+    What a feature fit matches, for records that cannot be matched point by point (steady
+    quasi-periodic or chaotic motion, or a record whose start is unknown):
+
+    - ``"harmonics"``: for each channel its mean and the amplitudes ``sqrt(a_n^2 + b_n^2)`` at
+      the forcing orders ``orders`` (least-squares fit of ``c + sum a_n cos(n tau) + b_n sin(n
+      tau)``; phase-free, so neither the initial state nor the unbalance phase matter);
+    - ``"section"``: the mean and the standard deviation of each channel over the points of
+      the stroboscopic section ``tau = 2 pi k`` (interpolated in the record).
+    """
+
+    kind: str = eqx.field(default="harmonics", static=True)
+    orders: tuple = eqx.field(default=(1, 2, 3), static=True)
+
+    def __check_init__(self):
+        if self.kind not in ("harmonics", "section"):
+            raise ValueError(f"features kind must be 'harmonics' or 'section', got {self.kind!r}")
+        if self.kind == "harmonics" and not (
+            self.orders and all(isinstance(n, int) and n >= 1 for n in self.orders)
+        ):
+            raise ValueError(f"features orders must be positive integers, got {self.orders!r}")
+
+    def __call__(self, tau, xy):
+        """The feature vector of samples ``xy`` ``(N, 2)`` at ``tau`` ``(N,)`` (traceable)."""
+        if self.kind == "harmonics":
+            cols = [jnp.ones_like(tau)]
+            for n in self.orders:
+                cols += [jnp.cos(n * tau), jnp.sin(n * tau)]
+            basis = jnp.stack(cols, axis=-1)
+            coef = jnp.linalg.lstsq(basis, xy)[0]  # (1 + 2 n_orders, 2)
+            amp = jnp.sqrt(coef[1::2] ** 2 + coef[2::2] ** 2)
+            return jnp.concatenate([coef[:1], amp], axis=0).T.reshape(-1)
+        k = jnp.arange(jnp.ceil(tau[0] / TWO_PI), jnp.floor(tau[-1] / TWO_PI) + 1)
+        pts = jnp.stack([jnp.interp(TWO_PI * k, tau, xy[:, c]) for c in range(2)], axis=-1)
+        return jnp.concatenate([pts.mean(axis=0), pts.std(axis=0)])
+
+
+TWO_PI = 2 * math.pi
+
+
+def identify_features(
+    model: str | VectorField,
+    record: Record,
+    free: Sequence[str],
+    *,
+    features: Features | None = None,
+    fixed: Mapping[str, float] | None = None,
+    init: Mapping[str, float] | None = None,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    omega: float | None = None,
+    transient_cycles: int = 200,
+    record_cycles: int = 50,
+    samples_per_cycle: int = 32,
+    settings: FitSettings | None = None,
+) -> FitResult:
+    """identify_features(model, record, free, *, features=Features(), fixed=None, init=None,
+    bounds=None, omega=None, transient_cycles=200, record_cycles=50, samples_per_cycle=32,
+    settings=None)
+
+    Fit steady-state features instead of the samples: the model is run from the initial state
+    ``u0, up0, v0, vp0`` (default: the record's first samples) through ``transient_cycles``
+    forcing cycles, its features over ``record_cycles`` cycles (``samples_per_cycle`` points
+    each) are matched to the record's by Levenberg-Marquardt. Standard errors use the feature
+    residual's variance (``NaN`` when there are no more features than parameters). For forced
+    records (a scaled record, or a physical one with ``omega > 0``).
+    """
+    require_x64()
+    settings = FitSettings() if settings is None else settings
+    features = Features() if features is None else features
+    if not isinstance(record, Record):
+        raise ValueError(f"record must be a Record (see read_record), got {type(record).__name__}")
+    field = get_model(model)
+    omega = _check_omega(record.units, omega)
+    if record.units == "physical" and not omega > 0:
+        raise ValueError("identify_features needs a forced record (omega > 0)")
+    for name, v in (
+        ("transient_cycles", transient_cycles),
+        ("record_cycles", record_cycles),
+        ("samples_per_cycle", samples_per_cycle),
+    ):
+        if not (isinstance(v, int) and v >= (0 if name == "transient_cycles" else 1)):
+            raise ValueError(f"{name} must be a {'non-negative' if v == 0 else 'positive'} int")
+    free, values, transforms = _resolve(record.units, record, free, fixed, init, bounds)
+    scale = float(np.max(np.std(record.data, axis=0)))
+    st = _setup({n: jnp.asarray(v) for n, v in values.items()}, record.units, omega)
+    for n in ("u0", "v0", "up0", "vp0"):
+        if n in transforms and transforms[n].kind == "id":
+            rate = float(st.tau_per_t) if n.endswith("p0") else 1.0
+            transforms[n] = _Transform("id", scale=scale * rate)
+    tr = tuple(transforms[n] for n in free)
+    base = {n: jnp.asarray(v) for n, v in values.items()}
+    time0 = float(record.time[0])
+    data_time = jnp.asarray(record.time)
+    data_xy = jnp.asarray(record.data)
+    units = record.units
+    n_sim = record_cycles * samples_per_cycle
+    grid = TWO_PI * (transient_cycles + np.arange(n_sim) / samples_per_cycle)
+
+    def vals(theta):
+        v = dict(base)
+        for i, n in enumerate(free):
+            v[n] = theta[i]
+        return v
+
+    def residual(theta):
+        v = vals(theta)
+        s = _setup(v, units, omega)
+        target = features(s.tau0 + s.tau_per_t * (data_time - time0), data_xy)
+        tau0 = s.tau0
+        ts = jnp.concatenate([tau0[None], tau0 + jnp.asarray(grid)])
+        ys = _solve_segments(field, s.params, ts[None], _state(v, s)[None], settings)[0, 1:]
+        sim = features(ts[1:], ys[:, jnp.array([0, 2])] / s.u_per_x)
+        return (sim - target) / scale
+
+    def to_natural(z):
+        return jnp.stack([t.to_natural(z[i]) for i, t in enumerate(tr)])
+
+    solver = optx.LevenbergMarquardt(rtol=settings.fit_rtol, atol=settings.fit_atol)
+
+    @jax.jit
+    def run(z0):
+        def fn(z, _):
+            r = residual(to_natural(z))
+            return jnp.where(jnp.isfinite(r), r, 1e6)
+
+        sol = optx.least_squares(
+            fn, solver, z0, options={"jac": "fwd"}, max_steps=settings.max_iterations, throw=False
+        )
+        theta = to_natural(sol.value)
+        r = residual(theta)
+        jac = jax.jacfwd(residual)(theta)
+        return theta, r, jac, sol.stats["num_steps"], sol.result == optx.RESULTS.successful
+
+    z0 = jnp.asarray([transforms[n].to_free(values[n], n) for n in free])
+    theta, r, jac, steps, ok = (np.asarray(a) for a in run(z0))
+    p = len(free)
+    dof = r.shape[0] - p
+    s2 = float(np.sum(r * r) / dof) if dof > 0 else math.nan
+    cov = s2 * np.linalg.pinv(jac.T @ jac)
+    err = np.sqrt(np.clip(np.diag(cov), 0, None))
+    v = vals(theta)
+    cost = 0.5 * float(np.sum(r * r))
+    return FitResult(
+        names=free,
+        estimates={n: float(theta[i]) for i, n in enumerate(free)},
+        stderr={n: float(err[i]) for i, n in enumerate(free)},
+        values={n: float(x) for n, x in v.items()},
+        covariance=cov,
+        residual=float(np.sqrt(np.mean(r * r)) * scale),
+        cost=cost,
+        iterations=int(steps),
+        converged=bool(ok),
+        start_costs=np.asarray([cost]),
+        segment_states=np.asarray(_state(v, _setup(v, units, omega)))[None],
+        max_defect=0.0,
+    )

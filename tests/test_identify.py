@@ -31,10 +31,10 @@ FREE_DECAY = ["zeta_e", "T0", "m", "u0", "up0", "v0", "vp0"]
 NOISE = 2e-5
 
 
-def _free_decay(u0, seed=1):
+def _free_decay(u0, v0=-1.5e-3, seed=1, g=9.80665):
     """3 s of free oscillation of the rig at omega = 0 sampled at 500 Hz (about 25 cycles)."""
     t = np.arange(0.0, 3.0, 1.0 / 500)
-    truth = dict(zeta_e=2e-3, T0=170.0, m=0.4, u0=u0, v0=-1.5e-3)
+    truth = dict(zeta_e=2e-3, T0=170.0, m=0.4, u0=u0, v0=v0, g=g)
     return synthesize("coupled", t, truth, omega=0.0, noise=NOISE, seed=seed), truth
 
 
@@ -133,8 +133,9 @@ def test_gradients_agree_with_finite_differences():
 def test_free_decay_recovers_damping_and_tension_from_the_amplitude_dependent_frequency():
     """A free decay of the rig (omega = 0) from 4 mm (u ~ 0.35: the frequency rises ~5 % with
     amplitude): zeta, T0 *and* m free. The small-amplitude frequency only fixes T0 / m; the
-    amplitude dependence (through mu = EA / (2 T0)) separates them. From 0.4 mm the same fit
-    cannot: T0's standard error grows by orders of magnitude."""
+    amplitude dependence (through mu = EA / (2 T0)) separates them (so does the stiffening by
+    the static sag under the disk weight). A weightless rotor oscillating by 0.4 mm is nearly
+    linear: there the same fit cannot separate them, T0's standard error grows tenfold."""
     rec, truth = _free_decay(4e-3)
     fit = identify("coupled", rec, FREE_DECAY, omega=0.0, init=dict(zeta_e=3e-3, T0=160.0))
     assert fit.converged and fit.iterations < 200
@@ -142,9 +143,17 @@ def test_free_decay_recovers_damping_and_tension_from_the_amplitude_dependent_fr
     _within(fit, truth, "T0", rel=0.02)
     _within(fit, truth, "m", rel=0.02)
     assert fit.residual == pytest.approx(NOISE, rel=0.1)  # the fit leaves the noise
-    small, _ = _free_decay(4e-4)
-    weak = identify("coupled", small, FREE_DECAY, omega=0.0, init=dict(zeta_e=3e-3, T0=160.0))
-    assert weak.stderr["T0"] > 20 * fit.stderr["T0"]
+    small, _ = _free_decay(4e-4, v0=4e-4, g=1e-6)
+    weak = identify(
+        "coupled",
+        small,
+        FREE_DECAY,
+        omega=0.0,
+        fixed={"g": 1e-6},
+        init=dict(zeta_e=3e-3, T0=160.0),
+    )
+    assert weak.converged
+    assert weak.stderr["T0"] / weak.estimates["T0"] > 10 * fit.stderr["T0"] / 170.0
     # the ratio T0 / m (the linear frequency) stays well determined
     assert weak.estimates["T0"] / weak.estimates["m"] == pytest.approx(170 / 0.4, rel=0.01)
 
@@ -175,6 +184,27 @@ def test_cli_identify_json(tmp_path, capsys, cli_main):
     assert obj["estimates"]["T0"] == pytest.approx(170.0, rel=0.02)
     assert obj["residual"] == pytest.approx(NOISE, rel=0.1)
     assert obj["iterations"] > 0
+
+
+@pytest.mark.slow
+def test_multiple_shooting_converges_where_a_single_shot_does_not():
+    """8 s (68 cycles) of free decay, the fit started at T0 = 230 N (35 % high: the model's
+    phase drifts by several cycles over the record). One long shot stalls in a local minimum
+    (its residual is 30 times the noise); 16 segments with continuity penalties converge to the
+    truth at the noise level."""
+    t = np.arange(0.0, 8.0, 1.0 / 250)
+    truth = dict(zeta_e=2e-3, T0=170.0, m=0.4, u0=4e-3, v0=-1.5e-3)
+    rec = synthesize("coupled", t, truth, omega=0.0, noise=NOISE, seed=1)
+    init = dict(zeta_e=3e-3, T0=230.0)
+    single = identify("coupled", rec, FREE_DECAY, omega=0.0, init=init)
+    assert single.residual > 10 * NOISE
+    assert abs(single.estimates["T0"] - 170.0) > 10.0
+    multi = identify("coupled", rec, FREE_DECAY, omega=0.0, init=init, segments=16)
+    assert multi.converged and multi.segment_states.shape == (16, 4)
+    assert multi.residual == pytest.approx(NOISE, rel=0.1)
+    assert multi.max_defect < 0.01
+    _within(multi, truth, "T0", rel=0.01)
+    _within(multi, truth, "zeta_e", rel=0.02)
 
 
 def test_cli_identify_errors(tmp_path, capsys, cli_main):
@@ -241,3 +271,32 @@ def test_forced_run_separates_external_and_internal_damping_multistart():
     _within(fit, truth, "zeta_i", rel=0.05)
     _within(fit, truth, "e", rel=0.01)
     assert fit.residual == pytest.approx(NOISE, rel=0.1)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["harmonics", "section"])
+def test_feature_fit_recovers_forcing_from_a_steady_record(kind):
+    """A steady forced orbit (scaled units, r = 2.16) whose start is unknown: the weight B0 and
+    the unbalance B1 from the steady features (harmonic amplitudes, or section statistics),
+    independent of the phase the record starts at."""
+    from rotorjax._identify import Features, identify_features
+
+    spc = 32
+    tau = 2 * np.pi * np.arange(130 * spc) / spc
+    truth = dict(r=2.16, he=0.05, hi=0.02, B0=0.029, B1=0.05)
+    long = synthesize("coupled", tau, truth, units="scaled", noise=5e-4, seed=4)
+    rec = long.slice(100 * spc + 7)  # steady, starting between two section points
+    fixed = {k: truth[k] for k in ("r", "he", "hi")}
+    fit = identify_features(
+        "coupled",
+        rec,
+        ["B0", "B1"],
+        features=Features(kind=kind, orders=(1, 2, 3)),
+        fixed=fixed,
+        init=dict(B0=0.02, B1=0.04),
+        transient_cycles=60,
+        record_cycles=30,
+    )
+    assert fit.converged
+    for n in ("B0", "B1"):
+        assert fit.estimates[n] == pytest.approx(truth[n], rel=0.02), n
