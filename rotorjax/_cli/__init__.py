@@ -28,7 +28,7 @@ def _setup_jax() -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import atlas, convert, orbits, simulate, sweeps
+    from . import atlas, convert, identify, orbits, simulate, sweeps
 
     parser = argparse.ArgumentParser(
         prog="rotorjax",
@@ -36,7 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    for module in (simulate, convert, atlas, sweeps, orbits):
+    for module in (simulate, convert, atlas, sweeps, orbits, identify):
         module.register(sub)
     return parser
 
