@@ -625,6 +625,8 @@ def lockstep_efficiency(cycle_steps, chunk: int | None = None) -> float:
     """
     s = np.asarray(cycle_steps).reshape(-1, np.shape(cycle_steps)[-1])
     size = s.shape[0] if chunk is None else int(chunk)
+    if size < 1:
+        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
     executed = 0
     for start in range(0, s.shape[0], size):
         group = s[start : start + size]

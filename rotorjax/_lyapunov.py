@@ -9,6 +9,8 @@ decomposition and ``log |R_ii|`` accumulated (Benettin et al. 1980; Shimada and 
 
 from __future__ import annotations
 
+import functools
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -65,6 +67,7 @@ class LyapunovResult(eqx.Module):
         return self.exponents[..., 0]
 
 
+@functools.cache  # one closure per (field, n, k, divergence): the chunk compiles once
 def tangent_field(field: VectorField, n: int, k: int, divergence: bool):
     """tangent_field(field, n, k, divergence)
 

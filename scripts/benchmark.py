@@ -93,7 +93,7 @@ def _row_rotorjax(cycles, devices=None, backend="fused"):
     import jax
 
     ndev = len(jax.devices()) if devices is None else devices
-    share = chunk_lanes(P.shape[0], None, ndev) // ndev
+    share = max(chunk_lanes(P.shape[0], None, ndev) // ndev, 1)
     eff = lockstep_efficiency(np.asarray(tr.cycle_steps), share)
     return dict(
         sections=np.asarray(tr.section),
@@ -379,7 +379,7 @@ def _scaling(sizes_cycles):
             times.append(time.perf_counter() - t0)
         temp, out = _memory_of_chunk(n, cycles)
         steps = int(np.sum(tr.num_steps))
-        share = chunk_lanes(n, None, ndev) // ndev
+        share = max(chunk_lanes(n, None, ndev) // ndev, 1)
         rows.append(
             dict(
                 rotors=n,
@@ -539,6 +539,9 @@ def main(argv=None) -> int:
         else [(1, 100), (10, 100), (100, 100), (1000, 20), (10000, 4)]
     )
     cycles_list = [(84, 5), (84, 20)] if args.quick else [(84, 50), (84, 200), (84, 800)]
+    if args.out:  # keep what is done so far
+        with open(args.out, "w") as fh:
+            json.dump(results, fh, indent=2, default=float)
     if not args.no_scaling:
         print("  scaling ...", file=sys.stderr, flush=True)
         results["scaling_batch"] = _scaling(sizes)
