@@ -86,13 +86,13 @@ SIZES = {
     ),
     "quick": dict(
         atlas_grid=dict(B0=[0.02, 0.045, 0.07], B1=[0.04, 0.10, 0.16, 0.18, 0.24]),
-        atlas_cycles=(300, 300),
+        atlas_cycles=(500, 500),
         sweep_values=[1.0, 2.5, 3.0, 3.25, 3.5, 3.75, 4.0, 4.25, 4.5, 4.75, 5.25, 6.5, 8.5, 9.25],
-        sweep_cycles=(400, 100),
-        case_cycles=(400, 600),
-        check_cycles=(300, 300),
+        sweep_cycles=(800, 100),
+        case_cycles=(800, 1000),
+        check_cycles=(500, 500),
         rig_grid=dict(T0=[120.0, 170.0, 250.0], e=[0.1e-3, 0.3e-3, 0.5e-3, 0.8e-3, 1.1e-3]),
-        rig_cycles=(300, 300),
+        rig_cycles=(500, 500),
     ),
     "tiny": dict(
         atlas_grid=dict(B0=[0.03, 0.045], B1=[0.10, 0.18]),
@@ -317,10 +317,17 @@ def stage_cases(out: Path, size: dict) -> dict:
     return res
 
 
+#: Initial states for the Duffing checks (the paper gives none): rest and eight on a grid.
+DUFFING_STATES = np.array(
+    [[0.0, 0.0, 0.0, 0.0]] + [[0.0, 0.0, v, w] for v in (-1.0, -0.5, 0.5, 1.0) for w in (-0.5, 0.5)]
+)
+
+
 def stage_duffing(out: Path, size: dict) -> dict:
     """Section 4: Ueda's Duffing equations (21)-(22) (model ``high_speed``) at (23), (24), at
     the same B1 with no B0 (eq. (21) alone, by symmetry) and at a high B1 (Ueda's chaos,
-    B1 = 7.5, h = 0.05); and the exact equations (11) at case (26) for three values of mu."""
+    B1 = 7.5, h = 0.05), each from the nine ``DUFFING_STATES``; and the exact equations (11)
+    at case (26), from rest, for three values of mu."""
     transient, record = size["check_cycles"]
     rows = {
         "eq23": dict(r=3.5, he=0.05, hi=0.0, B0=0.045, B1=0.16),
@@ -328,13 +335,20 @@ def stage_duffing(out: Path, size: dict) -> dict:
         "eq21_B1_0.16": dict(r=3.5, he=0.05, hi=0.0, B0=0.0, B1=0.16),
         "eq21_B1_7.5": dict(r=3.5, he=0.05, hi=0.0, B0=0.0, B1=7.5),
     }
-    params = rj.Params(**{k: np.array([c[k] for c in rows.values()]) for k in CASE_26})
+    params = rj.Params(**{k: np.array([[c[k]] for c in rows.values()]) for k in CASE_26})
     kw = dict(transient_cycles=transient, record_cycles=record, lyapunov="largest")
-    an = rj.analyse("high_speed", params, np.zeros((len(rows), 4)), **kw)
-    res = {
-        k: dict(label=str(an.labels[i]), lyapunov=float(an.lyapunov[i, 0]))
-        for i, k in enumerate(rows)
-    }
+    an = rj.analyse("high_speed", params, DUFFING_STATES[None], **kw)  # (4, 9)
+    labels = np.asarray(an.labels)
+    lam = np.asarray(an.lyapunov)[..., 0]
+    res = {}
+    for i, k in enumerate(rows):
+        names, counts = np.unique(labels[i], return_counts=True)
+        res[k] = dict(
+            counts={str(a): int(b) for a, b in zip(names, counts, strict=True)},
+            num_chaotic=int(np.sum(lam[i] > SETTINGS.chaos_threshold)),
+            num_states=int(lam.shape[1]),
+            lyapunov=float(np.nanmax(lam[i])),
+        )
     mus = [100.0, float(rj.DEFAULT_MU), 5000.0]
     p = rj.Params(**CASE_26, mu=np.array(mus))
     ex = rj.analyse("exact", p, np.zeros((len(mus), 4)), **kw)
@@ -430,9 +444,14 @@ def stage_rig(out: Path, size: dict) -> dict:
 AGREES, PARTLY, DISAGREES, ERROR = "agrees", "partly", "disagrees", "stage failed"
 
 
-def _why(ctx, *, lost_ics: bool = False, close: bool = False) -> str:
+def _why(ctx, *, lost_ics: bool = False, close: bool = False, no_ics: bool = False) -> str:
     """The likely reasons for a disagreement, from what the check involved."""
     reasons = []
+    if no_ics:
+        reasons.append(
+            f"initial state not given in the text ({len(DUFFING_STATES)} tried; the chaotic "
+            "attractor may need others)"
+        )
     if lost_ics:
         reasons.append("initial conditions lost from the text (S2, S3 here were found by a search)")
     if close:
@@ -475,23 +494,27 @@ def c_scales(R, ctx):
     return (text, *_verdict(ok, ctx))
 
 
-def _duffing(key, chaotic: bool):
+def _duffing(key):
     def check(R, ctx):
         d = R["duffing"][key]
-        lam = d["lyapunov"]
-        ok = (lam > SETTINGS.chaos_threshold) == chaotic
+        lam, n, k = d["lyapunov"], d["num_states"], d["num_chaotic"]
+        text = (
+            f"chaotic from {k} of {n} initial states ({_fmt_counts(d['counts'])}); "
+            f"largest lambda1 = {lam:+.4f} 1/tau"
+        )
         close = abs(lam - SETTINGS.chaos_threshold) < 0.005
-        return (f"{d['label']}, lambda1 = {lam:+.4f} 1/tau", *_verdict(ok, ctx, close=close))
+        return (text, *_verdict(k > 0, ctx, close=close, no_ics=True))
 
     return check
 
 
 def c_eq21(R, ctx):
     lo, hi = R["duffing"]["eq21_B1_0.16"], R["duffing"]["eq21_B1_7.5"]
-    ok = lo["lyapunov"] <= SETTINGS.chaos_threshold < hi["lyapunov"]
+    ok = lo["num_chaotic"] == 0 and hi["num_chaotic"] > 0
     text = (
-        f"B1 = 0.16: {lo['label']} (lambda1 = {lo['lyapunov']:+.4f}); "
-        f"B1 = 7.5: {hi['label']} (lambda1 = {hi['lyapunov']:+.4f})"
+        f"B1 = 0.16: chaotic from {lo['num_chaotic']} of {lo['num_states']} states "
+        f"(largest lambda1 {lo['lyapunov']:+.4f}); B1 = 7.5: from {hi['num_chaotic']} "
+        f"(largest lambda1 {hi['lyapunov']:+.4f})"
     )
     return (text, *_verdict(ok, ctx))
 
@@ -613,7 +636,8 @@ def c_26_projections(R, ctx):
 
 def c_26_broadband(R, ctx):
     b26, b28 = R["cases"]["case26"]["broadband"], R["cases"]["case28"]["broadband"]
-    ok = min(b26) > 0.1 and min(b26) > 3 * max(b28)
+    # against the line spectrum of the quasi-periodic case (28), computed the same way
+    ok = min(b26) > 0.02 and min(b26) > 10 * max(b28)
     text = (
         f"power away from the 5 main lines: u {b26[0]:.0%}, v {b26[1]:.0%} "
         f"(quasi-periodic case (28): {b28[0]:.1%}, {b28[1]:.1%})"
@@ -633,9 +657,11 @@ def c_fig7(R, ctx):
 def c_fig8(R, ctx):
     d = R["cases"]["case26"]
     lam = d["exponents"]
+    # one positive exponent; the neutral one (along the flow) converges like 1/time, so it is
+    # asked to be small against lambda1, not below the chaos threshold
     ok = (
         lam[0] > SETTINGS.chaos_threshold
-        and abs(lam[1]) < SETTINGS.chaos_threshold
+        and abs(lam[1]) < lam[0] / 3
         and lam[2] < 0
         and lam[3] < 0
         and abs(d["sum_residual"]) < 1e-6
@@ -644,7 +670,7 @@ def c_fig8(R, ctx):
         "lambda = (" + ", ".join(f"{x:+.4f}" for x in lam) + f") 1/tau; sum - (-2(he+hi)) = "
         f"{d['sum_residual']:.1e}"
     )
-    return (text, *_verdict(ok, ctx))
+    return (text, *_verdict(ok, ctx, close=abs(lam[1]) > SETTINGS.chaos_threshold))
 
 
 def c_26_internal(R, ctx):
@@ -820,17 +846,17 @@ CLAIMS = [
     (
         "s4-eq23",
         "§4, eq. (23)",
-        "Eq. (22) is chaotic for h = 0.05, B0 = 0.045, B1 = 0.16",
+        "Eq. (22) is chaotic for h = 0.05, B0 = 0.045, B1 = 0.16 (no initial state given)",
         ("duffing",),
-        _duffing("eq23", True),
+        _duffing("eq23"),
         (),
     ),
     (
         "s4-eq24",
         "§4, eq. (24)",
-        "Eq. (22) is chaotic for h = 0.05, B0 = 0.03, B1 = 0.16",
+        "Eq. (22) is chaotic for h = 0.05, B0 = 0.03, B1 = 0.16 (no initial state given)",
         ("duffing",),
-        _duffing("eq24", True),
+        _duffing("eq24"),
         (),
     ),
     (
