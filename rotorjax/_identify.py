@@ -385,6 +385,12 @@ def _state(v: Mapping, st: _Setup):
     )
 
 
+def _time_origin(units: str, first_time):
+    """The record time at which ``tau = tau0``: a scaled record's ``tau`` is absolute (the
+    forcing is ``cos tau``); a physical record's time starts at its first sample."""
+    return 0.0 * first_time if units == "scaled" else first_time
+
+
 def _check_omega(units: str, omega) -> float | None:
     if units == "scaled":
         if omega is not None:
@@ -492,7 +498,7 @@ class _Problem(eqx.Module):
     def simulate(self, theta):
         """(states (S, M, 4) in model units, initial states, setup) at natural ``theta``."""
         y0, st = self.initial_states(theta)
-        tau = st.tau0 + st.tau_per_t * (self.time - self.time[0, 0])
+        tau = st.tau0 + st.tau_per_t * (self.time - _time_origin(self.units, self.time[0, 0]))
         return _solve_segments(self.field, st.params, tau, y0, self.cfg), y0, st
 
     def residual_parts(self, theta):
@@ -533,7 +539,7 @@ def _fit(problem: _Problem, z0s, n_data: int, cfg: FitSettings):
             throw=False,
         )
         theta = problem.to_natural(sol.value)
-        cov, res, defect = _covariance(problem, theta, n_data)
+        cov, res, defect = _covariance(problem, sol.value, n_data)
         r = jnp.concatenate([res, problem.weight * defect])
         cost = 0.5 * jnp.sum(r * r)
         ok = sol.result == optx.RESULTS.successful
@@ -570,19 +576,24 @@ def _starts(z0, transforms, starts, free, rng_seed: int):
     raise ValueError(f"starts must be None, an int or a dict of arrays, got {starts!r}")
 
 
-def _covariance(problem: _Problem, theta, n_data: int):
-    """Gauss-Newton covariance ``s^2 (J^T J)^+`` at ``theta``, and the residual parts there.
+def _covariance(problem: _Problem, z, n_data: int):
+    """Gauss-Newton covariance at the free coordinates ``z``, and the residual parts there.
 
-    ``s^2`` is the data residual's variance with ``n_data - p + n_joins`` degrees of freedom
-    (every join of the multiple shooting removes one state's worth of parameters).
+    ``s^2 (J_z^T J_z)^-1`` in the (normalised) free coordinates, mapped to the parameters by
+    the Jacobian ``D`` of the reparametrisation: ``D (.) D^T``. An unidentifiable combination
+    shows as a huge (or infinite) variance, not as a truncated one. ``s^2`` is the data
+    residual's variance with ``n_data - p + n_joins`` degrees of freedom (every join of the
+    multiple shooting removes one state's worth of parameters).
     """
+    theta = problem.to_natural(z)
     res, defect = problem.residual_parts(theta)
-    jac = jax.jacfwd(problem.residual)(theta)
+    jac = jax.jacfwd(lambda zz: problem.residual(problem.to_natural(zz)))(z)
+    dmap = jax.jacfwd(problem.to_natural)(z)
     n_par = theta.shape[0]
     dof = max(n_data - n_par + defect.shape[0], 1)
     s2 = jnp.sum(res * res) / dof
-    cov = s2 * jnp.linalg.pinv(jac.T @ jac)
-    return cov, res, defect
+    cov_z = s2 * jnp.linalg.inv(jac.T @ jac)
+    return dmap @ cov_z @ dmap.T, res, defect
 
 
 def _make_problem(
@@ -765,7 +776,7 @@ def synthesize(
     vals = _complete(units, {**dict.fromkeys(STATE_NAMES, 0.0), **values})
     st = _setup({n: jnp.asarray(v) for n, v in vals.items()}, units, omega)
     y0 = _state(vals, st)
-    tau = st.tau0 + st.tau_per_t * (jnp.asarray(time) - time[0])
+    tau = st.tau0 + st.tau_per_t * (jnp.asarray(time) - _time_origin(units, time[0]))
     ys = eqx.filter_jit(_solve_segments)(field, st.params, tau[None], y0[None], settings)[0]
     xy = np.asarray(ys[:, jnp.array([0, 2])] / st.u_per_x)
     if not np.all(np.isfinite(xy)):
@@ -804,8 +815,9 @@ class Features(eqx.Module):
         ):
             raise ValueError(f"features orders must be positive integers, got {self.orders!r}")
 
-    def __call__(self, tau, xy):
-        """The feature vector of samples ``xy`` ``(N, 2)`` at ``tau`` ``(N,)`` (traceable)."""
+    def __call__(self, tau, xy, section=None):
+        """The feature vector of samples ``xy`` ``(N, 2)`` at ``tau`` ``(N,)`` (traceable);
+        ``section``: the (static) integers ``k`` of the section points ``tau = 2 pi k``."""
         if self.kind == "harmonics":
             cols = [jnp.ones_like(tau)]
             for n in self.orders:
@@ -814,7 +826,7 @@ class Features(eqx.Module):
             coef = jnp.linalg.lstsq(basis, xy)[0]  # (1 + 2 n_orders, 2)
             amp = jnp.sqrt(coef[1::2] ** 2 + coef[2::2] ** 2)
             return jnp.concatenate([coef[:1], amp], axis=0).T.reshape(-1)
-        k = jnp.arange(jnp.ceil(tau[0] / TWO_PI), jnp.floor(tau[-1] / TWO_PI) + 1)
+        k = jnp.asarray(section, float)
         pts = jnp.stack([jnp.interp(TWO_PI * k, tau, xy[:, c]) for c in range(2)], axis=-1)
         return jnp.concatenate([pts.mean(axis=0), pts.std(axis=0)])
 
@@ -873,12 +885,17 @@ def identify_features(
             transforms[n] = _Transform("id", scale=scale * rate)
     tr = tuple(transforms[n] for n in free)
     base = {n: jnp.asarray(v) for n, v in values.items()}
-    time0 = float(record.time[0])
+    time0 = _time_origin(record.units, float(record.time[0]))
     data_time = jnp.asarray(record.time)
     data_xy = jnp.asarray(record.data)
     units = record.units
     n_sim = record_cycles * samples_per_cycle
     grid = TWO_PI * (transient_cycles + np.arange(n_sim) / samples_per_cycle)
+    sim_k = transient_cycles + np.arange(record_cycles)
+    tau_start = float(st.tau0) + float(st.tau_per_t) * (record.time - time0)
+    data_k = np.arange(np.ceil(tau_start[0] / TWO_PI), np.floor(tau_start[-1] / TWO_PI) + 1)
+    if features.kind == "section" and len(data_k) < 2:
+        raise ValueError(f"{record.source}: the record spans fewer than 2 forcing cycles")
 
     def vals(theta):
         v = dict(base)
@@ -889,11 +906,11 @@ def identify_features(
     def residual(theta):
         v = vals(theta)
         s = _setup(v, units, omega)
-        target = features(s.tau0 + s.tau_per_t * (data_time - time0), data_xy)
+        target = features(s.tau0 + s.tau_per_t * (data_time - time0), data_xy, data_k)
         tau0 = s.tau0
         ts = jnp.concatenate([tau0[None], tau0 + jnp.asarray(grid)])
         ys = _solve_segments(field, s.params, ts[None], _state(v, s)[None], settings)[0, 1:]
-        sim = features(ts[1:], ys[:, jnp.array([0, 2])] / s.u_per_x)
+        sim = features(ts[1:], ys[:, jnp.array([0, 2])] / s.u_per_x, sim_k)
         return (sim - target) / scale
 
     def to_natural(z):
@@ -912,15 +929,21 @@ def identify_features(
         )
         theta = to_natural(sol.value)
         r = residual(theta)
-        jac = jax.jacfwd(residual)(theta)
-        return theta, r, jac, sol.stats["num_steps"], sol.result == optx.RESULTS.successful
+        jac = jax.jacfwd(lambda z: residual(to_natural(z)))(sol.value)
+        dmap = jax.jacfwd(to_natural)(sol.value)
+        ok = sol.result == optx.RESULTS.successful
+        return theta, r, jac, dmap, sol.stats["num_steps"], ok
 
     z0 = jnp.asarray([transforms[n].to_free(values[n], n) for n in free])
-    theta, r, jac, steps, ok = (np.asarray(a) for a in run(z0))
+    theta, r, jac, dmap, steps, ok = (np.asarray(a) for a in run(z0))
     p = len(free)
     dof = r.shape[0] - p
     s2 = float(np.sum(r * r) / dof) if dof > 0 else math.nan
-    cov = s2 * np.linalg.pinv(jac.T @ jac)
+    with np.errstate(all="ignore"):
+        try:
+            cov = dmap @ (s2 * np.linalg.inv(jac.T @ jac)) @ dmap.T
+        except np.linalg.LinAlgError:
+            cov = np.full((len(free), len(free)), np.inf)
     err = np.sqrt(np.clip(np.diag(cov), 0, None))
     v = vals(theta)
     cost = 0.5 * float(np.sum(r * r))

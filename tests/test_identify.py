@@ -298,5 +298,7 @@ def test_feature_fit_recovers_forcing_from_a_steady_record(kind):
         record_cycles=30,
     )
     assert fit.converged
+    # the section's 30 noisy points carry less information than the harmonic fit of all samples
+    rel = 0.02 if kind == "harmonics" else 0.05
     for n in ("B0", "B1"):
-        assert fit.estimates[n] == pytest.approx(truth[n], rel=0.02), n
+        assert fit.estimates[n] == pytest.approx(truth[n], rel=rel), n
