@@ -258,7 +258,6 @@ def parse_basins_spec(data: dict) -> dict:
 
     Errors are ``ValueError`` naming the key.
     """
-    from ._models import MODELS
     from ._spec import (
         _fail,
         _no_unknown,
@@ -268,14 +267,13 @@ def parse_basins_spec(data: dict) -> dict:
         parse_analysis,
         parse_grid,
         parse_integration,
+        parse_model,
         parse_values,
     )
 
     data = _table("spec", data)
     _no_unknown("", data, BASINS_TOP_KEYS)
-    model = data.get("model", "coupled")
-    if model not in MODELS:
-        _fail("model", f"unknown model {model!r} (one of {', '.join(MODELS)})")
+    model = parse_model(data)
     if "grid" not in data:
         _fail("grid", "missing table")
     kind, axes, fixed = parse_grid(data["grid"])

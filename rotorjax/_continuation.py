@@ -25,7 +25,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tomllib
 
 import equinox as eqx
 import h5py
@@ -739,14 +738,9 @@ def load_spec(filename: str) -> ContinuationSpec:
         reference = { r = 3.5, he = 0.05, hi = 0.0, B0 = 0.045, B1 = 0.179 }
         [integrator]                # solver, rtol, atol, max_steps_per_cycle
     """
-    if not os.path.exists(filename):
-        raise FileNotFoundError(f"{filename}: no such file")
-    try:
-        with open(filename, "rb") as f:
-            spec = tomllib.load(f)
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"{filename}: not valid TOML ({err})") from None
-    return parse_spec(spec, where=os.path.basename(filename))
+    from ._spec import load_toml
+
+    return load_toml(filename, lambda data: parse_spec(data, where=os.path.basename(filename)))
 
 
 def continue_spec(spec: ContinuationSpec, progress=None) -> Branch:

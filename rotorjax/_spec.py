@@ -541,9 +541,7 @@ def parse_spec(data: dict) -> AtlasSpec:
     """
     data = _table("spec", data)
     _no_unknown("", data, TOP_KEYS)
-    model = data.get("model", "coupled")
-    if model not in MODELS:
-        _fail("model", f"unknown model {model!r} (one of {', '.join(MODELS)})")
+    model = parse_model(data)
     title = data.get("title", "")
     if not isinstance(title, str):
         _fail("title", f"must be a string, got {title!r}")
@@ -567,8 +565,13 @@ def parse_spec(data: dict) -> AtlasSpec:
     return spec
 
 
-def load_spec(path: str) -> AtlasSpec:
-    """load_spec(path) -> AtlasSpec: read and validate a TOML specification file."""
+def load_toml(path: str, parse):
+    """load_toml(path, parse) -> parse(data)
+
+    Read the TOML file ``path`` and validate it with ``parse`` (one of the spec parsers:
+    atlases, sweeps, basins, continuation). A missing file, invalid TOML or a rejected key
+    gives an error that names the file (and the key).
+    """
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
@@ -577,6 +580,19 @@ def load_spec(path: str) -> AtlasSpec:
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"{path}: not valid TOML ({err})") from None
     try:
-        return parse_spec(data)
+        return parse(data)
     except ValueError as err:
         raise ValueError(f"{path}: {err}") from None
+
+
+def parse_model(data: dict) -> str:
+    """The spec's ``model`` key (default ``"coupled"``), checked against the built-in models."""
+    model = data.get("model", "coupled")
+    if model not in MODELS:
+        _fail("model", f"unknown model {model!r} (one of {', '.join(MODELS)})")
+    return model
+
+
+def load_spec(path: str) -> AtlasSpec:
+    """load_spec(path) -> AtlasSpec: read and validate a TOML specification file."""
+    return load_toml(path, parse_spec)

@@ -642,7 +642,6 @@ def parse_sweep_spec(data: dict) -> SweepSpec:
 
     Errors are ``ValueError`` naming the key, raised before any work.
     """
-    from ._models import MODELS
     from ._spec import (
         _fail,
         _integer,
@@ -651,14 +650,13 @@ def parse_sweep_spec(data: dict) -> SweepSpec:
         parse_analysis,
         parse_initial_conditions,
         parse_integration,
+        parse_model,
         parse_values,
     )
 
     data = _table("spec", data)
     _no_unknown("", data, SWEEP_TOP_KEYS)
-    model = data.get("model", "coupled")
-    if model not in MODELS:
-        _fail("model", f"unknown model {model!r} (one of {', '.join(MODELS)})")
+    model = parse_model(data)
     title = data.get("title", "")
     if not isinstance(title, str):
         _fail("title", f"must be a string, got {title!r}")
@@ -732,19 +730,9 @@ def parse_sweep_spec(data: dict) -> SweepSpec:
 
 def load_sweep_spec(path: str) -> SweepSpec:
     """load_sweep_spec(path) -> SweepSpec: read and validate a TOML sweep specification."""
-    import tomllib
+    from ._spec import load_toml
 
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"{path}: no such spec file") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"{path}: not valid TOML ({err})") from None
-    try:
-        return parse_sweep_spec(data)
-    except ValueError as err:
-        raise ValueError(f"{path}: {err}") from None
+    return load_toml(path, parse_sweep_spec)
 
 
 class _SweepFile:

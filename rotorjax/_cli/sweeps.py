@@ -94,23 +94,12 @@ def _counts(labels) -> dict:
 
 
 def cmd_basins(args) -> int:
-    import tomllib
-
     from .._basins import basins, parse_basins_spec, read_basins, write_basins
+    from .._spec import load_toml
     from .._sweep_plot import plot_basins
     from ._common import CLIError
 
-    try:
-        with open(args.spec, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"{args.spec}: no such spec file") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"{args.spec}: not valid TOML ({err})") from None
-    try:
-        kw = parse_basins_spec(data)
-    except ValueError as err:
-        raise ValueError(f"{args.spec}: {err}") from None
+    kw, data = load_toml(args.spec, lambda d: (parse_basins_spec(d), d))
     title = kw.pop("title")
     if os.path.exists(args.out) and not (args.force or args.resume):
         raise CLIError(f"{args.out}: exists (use --resume to keep it, --force to redo)")
