@@ -79,6 +79,7 @@ from ._runup import run_up as run_up
 from ._sections import find_period as find_period
 from ._sections import section_dimension as section_dimension
 from ._sections import section_spread as section_spread
+from ._setup import setup_jax as setup_jax
 from ._spec import AtlasSpec as AtlasSpec
 from ._spec import load_spec as load_spec
 from ._spec import parse_spec as parse_spec

@@ -15,9 +15,9 @@ import argparse
 import time
 from pathlib import Path
 
-import jax
+from rotorjax._setup import setup_jax
 
-jax.config.update("jax_enable_x64", True)
+setup_jax()  # float64, every core a device, the compilation cache
 
 import numpy as np  # noqa: E402
 

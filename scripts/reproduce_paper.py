@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 import time
 import traceback
@@ -31,12 +30,9 @@ from pathlib import Path
 
 import jax
 
-jax.config.update("jax_enable_x64", True)
-jax.config.update("jax_num_cpu_devices", os.cpu_count() or 1)
-_CACHE = os.environ.get("ROTORJAX_CACHE", os.path.expanduser("~/.cache/rotorjax/jax"))
-if _CACHE and _CACHE != "0":  # the compilation cache of the CLI (ROTORJAX_CACHE=0: none)
-    jax.config.update("jax_compilation_cache_dir", _CACHE)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+from rotorjax._setup import setup_jax
+
+setup_jax()  # float64, every core a device, the CLI's compilation cache (ROTORJAX_CACHE)
 
 import matplotlib  # noqa: E402
 
