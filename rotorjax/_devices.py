@@ -1,10 +1,12 @@
 """Local devices for the lane batch: a one-axis mesh and the per-device split of a chunk.
 
 The engine's lanes are independent, so a chunk of lanes is split evenly over the local
-devices with :func:`jax.shard_map`: every device runs its own adaptive ``while`` loops on its
-share, with no collective and no cross-device lockstep (a device whose lanes finish early is
-not held back by the others until the chunk ends). The results are bitwise those of one
-device: every lane is computed by the same compiled per-lane program.
+devices (:func:`rotorjax._engine.map_chunks`): every device's share is placed on that device
+and dispatched from its own host thread, so the devices run their adaptive loops
+concurrently, with no collective and no cross-device lockstep. (A ``jax.shard_map`` over
+XLA host devices, :func:`shard_lanes`, runs its shards one after the other on the CPU: it
+is kept for tracing a whole chunk at once, e.g. for XLA's memory analysis.) The results are
+bitwise those of one device: every share runs the same compiled program.
 
 On the CPU the cores become XLA host devices only when the entry point asks for them before
 the backend starts, ``jax.config.update("jax_num_cpu_devices", N)`` (the command line and the
@@ -64,6 +66,11 @@ def lane_mesh(count: int | None = None, lanes: int | None = None) -> Mesh | None
 def mesh_size(mesh: Mesh | None) -> int:
     """Number of devices of ``mesh`` (1 for ``None``)."""
     return 1 if mesh is None else int(mesh.devices.size)
+
+
+def mesh_devices(mesh: Mesh | None) -> list | None:
+    """The devices of ``mesh`` as a list (``None`` for ``None``)."""
+    return None if mesh is None else list(mesh.devices.flat)
 
 
 def shard_lanes(fn, mesh: Mesh | None):

@@ -4,9 +4,11 @@ One forcing cycle is ``2 pi`` in ``tau``. The engine integrates a vector field
 ``f(tau, state, params)`` for a batch of (parameters, initial state) with an adaptive
 explicit Runge-Kutta method taken from diffrax (its Butcher tableaux, its PID controller
 semantics), landing exactly on every ``tau = 2 pi k`` (and on ``samples_per_cycle`` equally
-spaced points inside each cycle when asked). The loop is a scan over cycles around an adaptive
-inner loop, so per-cycle work (QR re-orthonormalisation of tangent vectors, section output)
-happens once per cycle, and the lockstep waste of a vmapped batch is bounded per cycle.
+spaced points inside each cycle when asked). The core is ONE ``while`` loop over steps on a
+batch of lanes stored lanes last (state ``(n, B)``): each lane carries its own cycle and
+sub-interval counters, records its landing points into preallocated buffers, applies the
+per-cycle hook (QR re-orthonormalisation of tangent vectors) when it completes a cycle and
+goes straight on, so lanes wait for each other only at the end of the run.
 
 Failures are values: a lane that exhausts its step budget, produces a non-finite state or
 leaves the ``bound`` is frozen and flagged in ``status``; the other lanes finish.
@@ -14,6 +16,7 @@ leaves the ``bound`` is frozen and flagged in ``status``; the other lanes finish
 
 from __future__ import annotations
 
+import concurrent.futures
 import enum
 import math
 from collections.abc import Callable
@@ -26,7 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
 
-from ._devices import lane_mesh, mesh_size, shard_lanes
+from ._devices import lane_mesh, mesh_devices, shard_lanes
 from ._models import VectorField, get_model
 from ._params import Params
 
@@ -79,7 +82,8 @@ class Integrator(eqx.Module):
     - ``chunk_size``: lanes per compiled call (``None``: all, up to 8192), rounded up so that
       each device gets a multiple of 8 lanes (see :func:`chunk_lanes`).
     - ``devices``: how many local devices share each chunk (``None``: all of them; ``1``: no
-      sharding). The lanes are split evenly with ``jax.shard_map``; results are identical.
+      sharding). The lanes are split evenly, one host thread per device (see
+      :func:`map_chunks`); results are identical.
     - ``safety``, ``factormin``, ``factormax``: the controller's constants (diffrax defaults).
     """
 
@@ -129,8 +133,12 @@ class Trajectory(eqx.Module):
     - ``status``: ``(*batch,)`` a :class:`Status` code per lane;
     - ``num_steps``, ``num_rejected``: ``(*batch,)`` accepted and rejected steps per lane;
     - ``cycle_steps``: ``(*batch, K)`` steps (accepted + rejected) taken in each recorded
-      cycle, or ``None``: with the chunking it gives the lockstep efficiency of a run
-      (:func:`lockstep_efficiency`).
+      cycle, or ``None`` (:func:`lockstep_efficiency` gives the efficiency that a per-cycle
+      lockstep would have had);
+    - ``lane_steps``: ``(*batch,)`` the lane-steps the fused loop executed for each rotor's
+      lane (its iterations: a lane whose rotor is done waits, masked, for the others of its
+      device share), NaN for the ``diffeqsolve`` backend, or ``None``; ``efficiency`` is
+      the useful share of them.
 
     Points after a lane failed are NaN; its ``status`` says why.
     """
@@ -144,6 +152,7 @@ class Trajectory(eqx.Module):
     transient_cycles: int = eqx.field(static=True)
     samples_per_cycle: int = eqx.field(static=True)
     cycle_steps: Int[Array, "*batch K"] | None = None
+    lane_steps: Float[Array, "*batch"] | None = None
 
     @property
     def tau(self) -> np.ndarray:
@@ -156,6 +165,15 @@ class Trajectory(eqx.Module):
         """The ``tau`` of each sample, ``(K, S)``."""
         s = max(self.samples_per_cycle, 1)
         return self.tau[:, None] + TWO_PI * np.arange(s)[None, :] / s
+
+    @property
+    def efficiency(self) -> float:
+        """Useful / executed lane-steps of the run (1.0: no lane ever waited), from
+        ``lane_steps``; NaN when unknown (the ``diffeqsolve`` backend)."""
+        if self.lane_steps is None:
+            return float("nan")
+        useful = np.sum(np.asarray(self.num_steps) + np.asarray(self.num_rejected))
+        return float(useful / np.sum(np.asarray(self.lane_steps)))
 
     @property
     def ok(self) -> Array:
@@ -223,7 +241,8 @@ def _rk_step(field, args, tab: _Tableau, t, y, f0, h):
 
 
 def _rms(x):
-    return jnp.sqrt(jnp.mean(x * x))
+    """RMS over the state axis (axis 0: one lane ``(n,)`` or lanes last ``(n, B)``)."""
+    return jnp.sqrt(jnp.mean(x * x, axis=0))
 
 
 def _initial_step(field, args, t0, y0, f0, order, cfg: Integrator):
@@ -264,58 +283,52 @@ def _init_lane(field, args, t0, y0, cfg: Integrator) -> _Lane:
     )
 
 
-def _advance_fused(field, args, lane: _Lane, t_end, budget, cfg: Integrator):
-    """Step adaptively from ``lane.t`` to exactly ``t_end`` (while the lane is ok)."""
-    tab = _tableau(cfg.solver)
+def _step_lanes(field, args, tab: _Tableau, cfg: Integrator, lane: _Lane, t_end, budget):
+    """One attempted step of every lane towards its ``t_end`` (lanes last: ``y`` is ``(n, B)``).
+
+    Returns the stepped lane (for every lane, active or not: the caller masks), the new
+    budget and whether the step was accepted and landed on ``t_end``.
+    """
     expo = -1.0 / tab.order
-
-    def cond(carry):
-        lane, budget = carry
-        return (lane.t < t_end) & (lane.status == Status.ok)
-
-    def body(carry):
-        lane, budget = carry
-        clipped = lane.t + lane.h >= t_end
-        h = jnp.where(clipped, t_end - lane.t, lane.h)
-        y1, err, f1 = _rk_step(field, args, tab, lane.t, lane.y, lane.f, h)
-        scale = cfg.atol + cfg.rtol * jnp.maximum(jnp.abs(lane.y), jnp.abs(y1))
-        e = _rms(err / scale)
-        finite = jnp.all(jnp.isfinite(y1)) & jnp.isfinite(e)
-        accept = finite & (e < 1.0)
-        factor = cfg.safety * jnp.where(finite, e, 1.0) ** expo
-        factor = jnp.where(
-            accept,
-            jnp.clip(factor, 1.0, cfg.factormax),
-            jnp.clip(factor, cfg.factormin, cfg.safety),
-        )
-        factor = jnp.where(finite, factor, cfg.factormin)
-        h_next = h * factor
-        h_next = jnp.where(accept & clipped, jnp.maximum(h_next, lane.h), h_next)
-        t_new = jnp.where(clipped, t_end, lane.t + h)
-        budget = budget - 1
-        status = lane.status
-        status = jnp.where(accept & (jnp.max(jnp.abs(y1)) > cfg.bound), Status.unbounded, status)
-        tiny = 1e-14 * jnp.maximum(1.0, jnp.abs(lane.t))
-        status = jnp.where(~finite & (h_next < tiny), Status.nonfinite, status)
-        status = jnp.where(
-            (status == Status.ok) & (budget <= 0) & ~(accept & clipped), Status.max_steps, status
-        )
-        new = _Lane(
-            t=jnp.where(accept, t_new, lane.t),
-            y=jnp.where(accept, y1, lane.y),
-            f=jnp.where(accept, f1, lane.f),
-            h=h_next,
-            n_acc=lane.n_acc + accept,
-            n_rej=lane.n_rej + (~accept),
-            status=status.astype(lane.status.dtype),
-        )
-        return new, budget
-
-    return jax.lax.while_loop(cond, body, (lane, budget))
+    clipped = lane.t + lane.h >= t_end
+    h = jnp.where(clipped, t_end - lane.t, lane.h)
+    y1, err, f1 = _rk_step(field, args, tab, lane.t, lane.y, lane.f, h)
+    scale = cfg.atol + cfg.rtol * jnp.maximum(jnp.abs(lane.y), jnp.abs(y1))
+    e = _rms(err / scale)
+    finite = jnp.all(jnp.isfinite(y1), axis=0) & jnp.isfinite(e)
+    accept = finite & (e < 1.0)
+    factor = cfg.safety * jnp.where(finite, e, 1.0) ** expo
+    factor = jnp.where(
+        accept,
+        jnp.clip(factor, 1.0, cfg.factormax),
+        jnp.clip(factor, cfg.factormin, cfg.safety),
+    )
+    factor = jnp.where(finite, factor, cfg.factormin)
+    h_next = h * factor
+    landed = accept & clipped
+    h_next = jnp.where(landed, jnp.maximum(h_next, lane.h), h_next)
+    t_new = jnp.where(clipped, t_end, lane.t + h)
+    budget = budget - 1
+    status = lane.status
+    too_big = jnp.max(jnp.abs(y1), axis=0) > cfg.bound
+    status = jnp.where(accept & too_big, Status.unbounded, status)
+    tiny = 1e-14 * jnp.maximum(1.0, jnp.abs(lane.t))
+    status = jnp.where(~finite & (h_next < tiny), Status.nonfinite, status)
+    status = jnp.where((status == Status.ok) & (budget <= 0) & ~landed, Status.max_steps, status)
+    new = _Lane(
+        t=jnp.where(accept, t_new, lane.t),
+        y=jnp.where(accept, y1, lane.y),
+        f=jnp.where(accept, f1, lane.f),
+        h=h_next,
+        n_acc=lane.n_acc + accept,
+        n_rej=lane.n_rej + (~accept),
+        status=status.astype(lane.status.dtype),
+    )
+    return new, budget, landed
 
 
 def _advance_diffeqsolve(field, args, lane: _Lane, t_end, budget, cfg: Integrator):
-    """Reference path: ``diffrax.diffeqsolve`` from ``lane.t`` to ``t_end``."""
+    """Reference path: ``diffrax.diffeqsolve`` from ``lane.t`` to ``t_end`` (one lane)."""
     solver = SOLVERS[cfg.solver]()
     controller = diffrax.PIDController(
         rtol=cfg.rtol,
@@ -369,8 +382,219 @@ def _advance_diffeqsolve(field, args, lane: _Lane, t_end, budget, cfg: Integrato
 
 
 #: Per-cycle hook: ``observe(k, y_end, state) -> (y_end, state, output)``, called at the end
-#: of cycle ``k`` (a traced integer), e.g. to re-orthonormalise tangent vectors.
+#: of cycle ``k`` (a traced integer), e.g. to re-orthonormalise tangent vectors. It is written
+#: for one lane; the engine vectorises it.
 Observer = Callable[[Array, Array, Any], tuple[Array, Any, Any]]
+
+
+def _where_lanes(mask, new, old):
+    """``where(mask, new, old)`` leaf by leaf for lanes-first pytrees, ``mask`` ``(B,)``."""
+
+    def pick(a, b):
+        m = mask.reshape(mask.shape + (1,) * (jnp.ndim(a) - 1))
+        return jnp.where(m, a, b)
+
+    return jax.tree_util.tree_map(pick, new, old)
+
+
+def _run_fused(
+    field, args, lane, k0, n_cycles, record_from, samples_per_cycle, cfg, observe, obs, project,
+    save, count_steps,
+):  # fmt: skip
+    """The fused core: ONE while loop over steps for a batch of lanes (lanes last).
+
+    Every lane carries its own cycle ``k`` and sub-interval ``j``: a lane that lands on its
+    point ``tau = 2 pi (k + (j + 1) / S)`` records it (a masked in-place scatter into the
+    output buffers), applies ``observe`` when it completes a cycle, and goes straight on, so
+    lanes wait for each other only at the very end of the run (no per-cycle lockstep).
+    """
+    tab = _tableau(cfg.solver)
+    fb = jax.vmap(field, in_axes=(0, 1, 0), out_axes=1)
+    B = lane.t.shape[0]
+    S = max(samples_per_cycle, 1)
+    K = n_cycles - record_from
+    k_end, k_rec = k0 + n_cycles, k0 + record_from
+    itype = lane.n_acc.dtype
+    rows = jnp.arange(B)
+    proj = jax.vmap(project, in_axes=1, out_axes=0)
+    has_obs = observe is not None
+    if has_obs:
+        vobs = jax.vmap(observe, in_axes=(0, 1, 0), out_axes=(1, 0, 0))
+        out_shape = jax.eval_shape(vobs, jnp.zeros(B, itype), lane.y, obs)[2]
+        zeros_out = jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), out_shape)
+    bufs = {}
+    if save:
+        m_shape = jax.eval_shape(proj, lane.y)
+        bufs["samples"] = jnp.full((B, K, S, *m_shape.shape[1:]), jnp.nan, m_shape.dtype)
+        if has_obs:
+            bufs["observed"] = jax.tree_util.tree_map(
+                lambda s: jnp.zeros((B, K, *s.shape[1:]), s.dtype), out_shape
+            )
+        if count_steps:
+            bufs["steps"] = jnp.zeros((B, K), itype)
+
+    def slot(cycle, write):
+        inside = write & (cycle >= k_rec) & (cycle < k_end)
+        return jnp.where(inside, cycle - k_rec, K)  # K is out of range: the write is dropped
+
+    def record_sample(bufs, y, status, cycle, j, write):
+        if save:
+            s = slot(cycle, write & (status == Status.ok))
+            bufs = dict(bufs, samples=bufs["samples"].at[rows, s, j].set(proj(y), mode="drop"))
+        return bufs
+
+    k = jnp.full(B, k0, itype)
+    j = jnp.zeros(B, itype)
+    budget = jnp.full(B, cfg.max_steps_per_cycle, itype)
+    bufs = record_sample(bufs, lane.y, lane.status, k, j, jnp.ones(B, bool))
+    start = lane.n_acc + lane.n_rej
+
+    def cond(c):
+        lane, _, k, *_ = c
+        return jnp.any((lane.status == Status.ok) & (k < k_end))
+
+    def body(c):
+        lane, obs, k, j, budget, start, bufs, iterations = c
+        active = (lane.status == Status.ok) & (k < k_end)
+        sub = jnp.where(k >= k_rec, S, 1)
+        t_end = TWO_PI * ((k * sub + j + 1) / sub)
+        new, budget, landed = _step_lanes(fb, args, tab, cfg, lane, t_end, budget)
+        lane = jax.tree_util.tree_map(lambda a, b: jnp.where(active, a, b), new, lane)
+        arrive = active & landed & (lane.status == Status.ok)
+        last = j + 1 >= sub
+        done = arrive & last
+        if has_obs:
+
+            def apply(y, f, obs):
+                y_o, obs_o, out = vobs(k, y, obs)
+                y_o = jnp.where(done, y_o, y)
+                f_o = jnp.where(done, fb(lane.t, y_o, args), f)
+                return y_o, f_o, _where_lanes(done, obs_o, obs), out
+
+            def skip(y, f, obs):
+                return y, f, obs, zeros_out
+
+            y, f, obs, out = jax.lax.cond(jnp.any(done), apply, skip, lane.y, lane.f, obs)
+            lane = eqx.tree_at(lambda s: (s.y, s.f), lane, (y, f))
+        steps = lane.n_acc + lane.n_rej
+        if save:
+            s = slot(k, done)
+            if has_obs:
+                bufs = dict(
+                    bufs,
+                    observed=jax.tree_util.tree_map(
+                        lambda b, o: b.at[rows, s].set(o, mode="drop"), bufs["observed"], out
+                    ),
+                )
+            if count_steps:
+                bufs = dict(bufs, steps=bufs["steps"].at[rows, s].set(steps - start, mode="drop"))
+        j = jnp.where(arrive, jnp.where(last, 0, j + 1), j)
+        k = jnp.where(done, k + 1, k)
+        bufs = record_sample(bufs, lane.y, lane.status, k, j, arrive)
+        budget = jnp.where(done, cfg.max_steps_per_cycle, budget)
+        start = jnp.where(done, steps, start)
+        return lane, obs, k, j, budget, start, bufs, iterations + 1
+
+    carry = (lane, obs, k, j, budget, start, bufs, jnp.zeros((), itype))
+    lane, obs, *_, bufs, iterations = jax.lax.while_loop(cond, body, carry)
+    if not save:
+        return lane, obs, None
+    return lane, obs, (bufs["samples"], bufs.get("observed"), bufs.get("steps"), iterations)
+
+
+def _scan_cycles(field, args, lane, k0, n_cycles, samples_per_cycle, cfg, observe, obs, project):
+    """One lane, cycle by cycle through ``diffrax.diffeqsolve`` (the reference backend)."""
+    sub = max(samples_per_cycle, 1)
+    nan = jnp.full_like(project(lane.y), jnp.nan)
+
+    def one_cycle(carry, i):
+        lane, obs = carry
+        k = k0 + i
+        before = lane.n_acc + lane.n_rej
+
+        def one_interval(inner, j):
+            lane, budget = inner
+            start = jnp.where(lane.status == Status.ok, project(lane.y), nan)
+            t_end = TWO_PI * ((k * sub + j + 1) / sub)
+            lane, budget = _advance_diffeqsolve(field, args, lane, t_end, budget, cfg)
+            return (lane, budget), start
+
+        budget0 = jnp.asarray(cfg.max_steps_per_cycle)
+        (lane, _), starts = jax.lax.scan(one_interval, (lane, budget0), jnp.arange(sub))
+        out = None
+        if observe is not None:
+            y, obs, out = observe(k, lane.y, obs)
+            lane = eqx.tree_at(lambda s: (s.y, s.f), lane, (y, field(lane.t, y, args)))
+        return (lane, obs), (starts, out, lane.n_acc + lane.n_rej - before)
+
+    (lane, obs), outputs = jax.lax.scan(one_cycle, (lane, obs), jnp.arange(n_cycles))
+    return lane, obs, outputs
+
+
+def _lanes_first(lane: _Lane) -> _Lane:
+    return eqx.tree_at(lambda s: (s.y, s.f), lane, (lane.y.T, lane.f.T))
+
+
+def init_lanes(field, args, y0, cfg: Integrator) -> _Lane:
+    """init_lanes(field, args, y0, cfg)
+
+    The starting lanes of a batch, at ``tau = 0``: ``args`` lanes first, ``y0`` ``(B, n)``;
+    the returned lanes are lanes last (``y``, ``f`` of shape ``(n, B)``), as
+    :func:`run_lanes` takes them.
+    """
+    lane = jax.vmap(lambda a, y: _init_lane(field, a, 0.0, y, cfg))(args, y0)
+    return _lanes_first(lane)  # the transpose is its own inverse
+
+
+def run_lanes(
+    field,
+    args,
+    lane: _Lane,
+    k0: int,
+    n_cycles: int,
+    samples_per_cycle: int,
+    cfg: Integrator,
+    observe: Observer | None = None,
+    obs_state=None,
+    *,
+    record_from: int = 0,
+    save: bool = True,
+    project: Callable | None = None,
+    count_steps: bool = False,
+):
+    """run_lanes(field, args, lane, k0, n_cycles, samples_per_cycle, cfg, observe=None,
+    obs_state=None, *, record_from=0, save=True, project=None, count_steps=False)
+
+    Integrate a batch of lanes over cycles ``k0 .. k0 + n_cycles - 1``, recording the last
+    ``K = n_cycles - record_from`` of them. ``lane`` is lanes last (from :func:`init_lanes`);
+    ``args`` and ``obs_state`` are lanes first. Returns ``(lane, obs_state, outputs)``; when
+    ``save``, ``outputs = (samples, observed, steps)``: ``samples`` ``(B, K, max(S, 1), m)``
+    is ``project(state)`` (default: the whole state) at the start of each recorded cycle and
+    at the ``S`` equally spaced points inside it (``S = samples_per_cycle``, which applies to
+    the recorded cycles only); ``observed`` ``(B, K, ...)`` what ``observe`` returned at the
+    end of each recorded cycle (``None`` without ``observe``); ``steps`` ``(B, K)`` the steps
+    (accepted + rejected) of each recorded cycle when ``count_steps``, else ``None``.
+    Entries after a lane failed are NaN (samples) or zero.
+    """
+    project = (lambda y: y) if project is None else project
+    if cfg.backend == "fused":
+        return _run_fused(
+            field, args, lane, k0, n_cycles, record_from, samples_per_cycle, cfg, observe,
+            obs_state, project, save, count_steps,
+        )  # fmt: skip
+
+    def one(a, ln, obs):
+        ln, obs, _ = _scan_cycles(field, a, ln, k0, record_from, 0, cfg, observe, obs, project)
+        return _scan_cycles(
+            field, a, ln, k0 + record_from, n_cycles - record_from, samples_per_cycle, cfg,
+            observe, obs, project,
+        )  # fmt: skip
+
+    lane, obs_state, (samples, observed, steps) = jax.vmap(one)(args, _lanes_first(lane), obs_state)
+    lane = _lanes_first(lane)
+    if not save:
+        return lane, obs_state, None
+    return lane, obs_state, (samples, observed, steps if count_steps else None, None)
 
 
 def run_cycles(
@@ -390,46 +614,28 @@ def run_cycles(
     """run_cycles(field, args, lane, k0, n_cycles, samples_per_cycle, cfg, observe=None,
     obs_state=None, save=True, project=None, count_steps=False)
 
-    Integrate one lane over cycles ``k0 .. k0 + n_cycles - 1``. Returns
-    ``(lane, obs_state, outputs)``; when ``save``, ``outputs = (samples, observed)`` stacked
-    over cycles, with ``samples`` of shape ``(n_cycles, max(S, 1), m)``: ``project(state)``
-    (default: the whole state) at the start of each cycle and at the ``S`` equally spaced
-    points inside it; ``observed`` is what ``observe`` returned at the end of each cycle.
-    With ``count_steps`` (and ``save``), ``outputs = (samples, observed, steps)`` where
-    ``steps`` ``(n_cycles,)`` counts the steps (accepted + rejected) of each cycle.
+    Integrate one lane (from :func:`_init_lane`) over cycles ``k0 .. k0 + n_cycles - 1``:
+    :func:`run_lanes` on a batch of one (traceable, vmappable, forward-differentiable).
+    Returns ``(lane, obs_state, outputs)``; when ``save``, ``outputs = (samples, observed)``
+    stacked over cycles, with ``samples`` of shape ``(n_cycles, max(S, 1), m)``:
+    ``project(state)`` (default: the whole state) at the start of each cycle and at the ``S``
+    equally spaced points inside it; ``observed`` is what ``observe`` returned at the end of
+    each cycle. With ``count_steps`` (and ``save``), ``outputs = (samples, observed, steps)``
+    where ``steps`` ``(n_cycles,)`` counts the steps (accepted + rejected) of each cycle.
     """
-    project = (lambda y: y) if project is None else project
-    advance = _advance_fused if cfg.backend == "fused" else _advance_diffeqsolve
-    sub = max(samples_per_cycle, 1)
-    nan = jnp.full_like(project(lane.y), jnp.nan)
-
-    def one_cycle(carry, i):
-        lane, obs = carry
-        k = k0 + i
-        before = lane.n_acc + lane.n_rej
-
-        def one_interval(inner, j):
-            lane, budget = inner
-            start = jnp.where(lane.status == Status.ok, project(lane.y), nan)
-            t_end = TWO_PI * ((k * sub + j + 1) / sub)
-            lane, budget = advance(field, args, lane, t_end, budget, cfg)
-            return (lane, budget), start
-
-        budget0 = jnp.asarray(cfg.max_steps_per_cycle)
-        (lane, _), starts = jax.lax.scan(one_interval, (lane, budget0), jnp.arange(sub))
-        out = None
-        if observe is not None:
-            y, obs, out = observe(k, lane.y, obs)
-            lane = eqx.tree_at(lambda s: s.y, lane, y)
-            lane = eqx.tree_at(lambda s: s.f, lane, field(lane.t, y, args))
-        if not save:
-            return (lane, obs), None
-        if count_steps:
-            return (lane, obs), (starts, out, lane.n_acc + lane.n_rej - before)
-        return (lane, obs), (starts, out)
-
-    (lane, obs_state), outputs = jax.lax.scan(one_cycle, (lane, obs_state), jnp.arange(n_cycles))
-    return lane, obs_state, outputs
+    expand = lambda tree: jax.tree_util.tree_map(lambda x: jnp.asarray(x)[None], tree)
+    squeeze = lambda tree: jax.tree_util.tree_map(lambda x: x[0], tree)
+    lanes = _lanes_first(expand(lane))
+    lanes, obs_state, outputs = run_lanes(
+        field, expand(args), lanes, k0, n_cycles, samples_per_cycle, cfg, observe,
+        expand(obs_state), save=save, project=project, count_steps=count_steps,
+    )  # fmt: skip
+    lane = squeeze(_lanes_first(lanes))
+    obs_state = squeeze(obs_state)
+    if not save:
+        return lane, obs_state, None
+    samples, observed, steps = squeeze(outputs[:3])
+    return lane, obs_state, (samples, observed, steps) if count_steps else (samples, observed)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -437,20 +643,30 @@ def run_cycles(
 # ---------------------------------------------------------------------------------------------
 
 
-def _simulate_lane(field, args, y0, transient, record, samples_per_cycle, cfg):
-    lane = _init_lane(field, args, 0.0, y0, cfg)
-    lane, _, _ = run_cycles(field, args, lane, 0, transient, 0, cfg, save=False)
-    lane, _, (samples, _, steps) = run_cycles(
-        field, args, lane, transient, record, samples_per_cycle, cfg, count_steps=True
-    )
-    final = jnp.where(lane.status == Status.ok, lane.y, jnp.nan)
-    return samples, final, lane.status, lane.n_acc, lane.n_rej, steps
+def _simulate_lanes(field, params, y0, transient, record, samples_per_cycle, cfg):
+    lane = init_lanes(field, params, y0, cfg)
+    lane, _, (samples, _, steps, iterations) = run_lanes(
+        field, params, lane, 0, transient + record, samples_per_cycle, cfg,
+        record_from=transient, count_steps=True,
+    )  # fmt: skip
+    final = jnp.where(lane.status == Status.ok, lane.y, jnp.nan).T
+    executed = lane_steps(iterations, y0.shape[0])
+    return samples, final, lane.status, lane.n_acc, lane.n_rej, steps, executed
+
+
+def lane_steps(iterations, lanes: int):
+    """The lane-steps the fused loop executed for each of its ``lanes``: its ``iterations``
+    (every lane runs every iteration, masked once its rotor is done); NaN for the
+    ``diffeqsolve`` backend (``iterations`` is ``None``)."""
+    if iterations is None:
+        return jnp.full(lanes, jnp.nan)
+    return jnp.full(lanes, iterations, float)
 
 
 @eqx.filter_jit
 def _simulate_chunk(field, params, y0, transient, record, samples_per_cycle, cfg, mesh=None):
-    lane_fn = lambda p, y: _simulate_lane(field, p, y, transient, record, samples_per_cycle, cfg)
-    return shard_lanes(jax.vmap(lane_fn), mesh)(params, y0)
+    lanes_fn = lambda p, y: _simulate_lanes(field, p, y, transient, record, samples_per_cycle, cfg)
+    return shard_lanes(lanes_fn, mesh)(params, y0)
 
 
 def _flatten_batch(params: Params, y0, n_state: int):
@@ -520,29 +736,53 @@ def chunk_lanes(n: int, chunk_size: int | None, multiple: int = 1) -> int:
     return -(-share // LANE_ALIGN) * LANE_ALIGN * multiple
 
 
-def map_chunks(fn, flat_inputs, n: int, chunk_size: int | None, progress=None, multiple: int = 1):
-    """map_chunks(fn, flat_inputs, n, chunk_size, progress=None, multiple=1)
+def map_chunks(
+    fn, flat_inputs, n: int, chunk_size: int | None, progress=None, multiple: int = 1, devices=None
+):
+    """map_chunks(fn, flat_inputs, n, chunk_size, progress=None, multiple=1, devices=None)
 
     Apply a compiled lane-batched ``fn`` to ``n`` lanes in equal chunks.
 
     The chunk size is :func:`chunk_lanes` (a multiple of ``multiple``, so that a chunk splits
     evenly over that many devices); the last chunk is padded (with copies of lane 0) to it, so
-    ``fn`` compiles once. ``progress(k)`` is called with the number of lanes finished after
-    each chunk. Returns the outputs concatenated over lanes, as numpy arrays.
+    ``fn`` compiles once. With ``devices`` (a list of several local devices; ``multiple``
+    becomes their number), each chunk is split evenly over them and every device's share runs
+    in its own host thread, placed on that device: the devices (CPU cores as XLA host
+    devices, or GPUs) then work concurrently, each on the same per-share program, so the
+    results are identical to one device. ``progress(k)`` is called with the number of lanes
+    finished after each chunk. Returns the outputs concatenated over lanes, as numpy arrays.
     """
+    devices = list(devices) if devices is not None and len(devices) > 1 else None
+    if devices is not None:
+        multiple = len(devices)
+        pool = concurrent.futures.ThreadPoolExecutor(len(devices))
     size = chunk_lanes(n, chunk_size, multiple)
     outs = []
     for start in range(0, n, size):
         stop = min(start + size, n)
         idx = np.arange(start, start + size)
         idx = np.where(idx < stop, idx, 0)
-        chunk = jax.tree_util.tree_map(lambda x, idx=idx: x[idx], flat_inputs)
-        out = fn(*chunk)
+        chunk = jax.tree_util.tree_map(lambda x, idx=idx: np.asarray(x)[idx], flat_inputs)
+        if devices is None:
+            out = jax.tree_util.tree_map(np.asarray, fn(*chunk))
+        else:
+            share = size // len(devices)
+
+            def run(d, chunk=chunk, share=share):
+                part = jax.tree_util.tree_map(
+                    lambda x: jax.device_put(x[d * share : (d + 1) * share], devices[d]), chunk
+                )
+                return jax.tree_util.tree_map(np.asarray, fn(*part))
+
+            parts = list(pool.map(run, range(len(devices))))
+            out = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, axis=0), *parts)
         count = stop - start
-        out = jax.tree_util.tree_map(lambda x, count=count: np.asarray(x)[:count], out)
+        out = jax.tree_util.tree_map(lambda x, count=count: x[:count], out)
         outs.append(out)
         if progress is not None:
             progress(stop - start)
+    if devices is not None:
+        pool.shutdown()
     return jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, axis=0), *outs)
 
 
@@ -594,10 +834,10 @@ def simulate(
     n = flat_y.shape[0]
     mesh = lane_mesh(cfg.devices, n)
     fn = lambda p, y: _simulate_chunk(
-        field, p, y, int(transient_cycles), int(record_cycles), int(samples_per_cycle), cfg, mesh
+        field, p, y, int(transient_cycles), int(record_cycles), int(samples_per_cycle), cfg
     )
-    samples, final, status, n_acc, n_rej, steps = map_chunks(
-        fn, (flat_p, flat_y), n, cfg.chunk_size, progress, multiple=mesh_size(mesh)
+    samples, final, status, n_acc, n_rej, steps, executed = map_chunks(
+        fn, (flat_p, flat_y), n, cfg.chunk_size, progress, devices=mesh_devices(mesh)
     )
     section = samples[:, :, 0, :]
     return Trajectory(
@@ -612,6 +852,7 @@ def simulate(
         transient_cycles=int(transient_cycles),
         samples_per_cycle=int(samples_per_cycle),
         cycle_steps=jnp.asarray(steps.reshape(*batch, steps.shape[-1])),
+        lane_steps=jnp.asarray(executed.reshape(batch)),
     )
 
 

@@ -17,7 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._devices import lane_mesh, mesh_size, shard_lanes
+from ._devices import lane_mesh, mesh_devices, shard_lanes
 from ._engine import (
     TWO_PI,
     Integrator,
@@ -25,11 +25,12 @@ from ._engine import (
     Trajectory,
     _check_cycles,
     _flatten_batch,
-    _init_lane,
     _state_size,
+    init_lanes,
+    lane_steps,
     map_chunks,
     require_x64,
-    run_cycles,
+    run_lanes,
 )
 from ._models import MODELS, VectorField, get_model
 from ._params import Params
@@ -91,16 +92,32 @@ def tangent_field(field: VectorField, n: int, k: int, divergence: bool):
     return g
 
 
+def _gram_schmidt(Q):
+    """The thin QR decomposition ``Q = q R`` of ``n x k`` tangent vectors by modified
+    Gram-Schmidt, applied twice ("twice is enough"): returns ``q`` and ``diag(R) > 0``.
+
+    Plain elementwise arithmetic (``k`` is at most the state size), so the engine vectorises
+    it over the lanes; the same ``R`` diagonal as a Householder QR with positive diagonal.
+    """
+    cols, diag = [], []
+    for i in range(Q.shape[1]):
+        v = Q[:, i]
+        for _ in range(2):
+            for c in cols:
+                v = v - jnp.dot(c, v) * c
+        norm = jnp.sqrt(jnp.dot(v, v))
+        cols.append(v / norm)
+        diag.append(norm)
+    return jnp.stack(cols, axis=1), jnp.stack(diag)
+
+
 def _qr_observer(n: int, k: int, transient: int, window: int):
     """Per-cycle QR re-orthonormalisation, accumulating ``log |R_ii|``."""
 
     def observe(cycle, Y, acc):
         Q = Y[n : n + n * k].reshape(n, k)
-        q, r = jnp.linalg.qr(Q)
-        d = jnp.diagonal(r)
-        s = jnp.where(d < 0, -1.0, 1.0)
-        q = q * s[None, :]
-        logs = jnp.log(jnp.abs(d))
+        q, d = _gram_schmidt(Q)
+        logs = jnp.log(d)
         tr_sum, win_sum, win_max = acc
         in_transient = cycle < transient
         tr_sum = tr_sum + jnp.where(in_transient, logs, 0.0)
@@ -109,20 +126,21 @@ def _qr_observer(n: int, k: int, transient: int, window: int):
         win_max = jnp.where(closes, jnp.maximum(win_max, win_sum / (TWO_PI * window)), win_max)
         win_sum = jnp.where(closes, 0.0, win_sum)
         Y = Y.at[n : n + n * k].set(q.reshape(-1))
-        return Y, (tr_sum, win_sum, win_max), (logs, Y[:n])
+        return Y, (tr_sum, win_sum, win_max), logs
 
     return observe
 
 
-def _lyapunov_lane(
+def _lyapunov_lanes(
     g, args, y0, n, k, divergence, transient, record, window, samples_per_cycle, cfg: Integrator
 ):
-    Q0 = jnp.eye(n, k, dtype=float)
-    parts = [jnp.asarray(y0, float), Q0.reshape(-1)]
+    B = y0.shape[0]
+    Q0 = jnp.broadcast_to(jnp.eye(n, k, dtype=float).reshape(-1), (B, n * k))
+    parts = [jnp.asarray(y0, float), Q0]
     if divergence:
-        parts.append(jnp.zeros(1))
-    Y0 = jnp.concatenate(parts)
-    lane = _init_lane(g, args, 0.0, Y0, cfg)
+        parts.append(jnp.zeros((B, 1)))
+    Y0 = jnp.concatenate(parts, axis=1)
+    lane = init_lanes(g, args, Y0, cfg)
     qr = _qr_observer(n, k, transient, window)
     acc0 = (jnp.zeros(k), jnp.zeros(()), jnp.full((), -jnp.inf))
     if divergence:
@@ -137,32 +155,32 @@ def _lyapunov_lane(
         acc0 = (acc0, jnp.zeros(()))
     else:
         observe = qr
+    acc0 = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (B, *jnp.shape(x))), acc0)
     project = lambda Y: Y[:n]
-    lane, acc, _ = run_cycles(g, args, lane, 0, transient, 0, cfg, observe, acc0, save=False)
-    section0 = lane.y[:n]
-    lane, acc, (samples, (logs, ends)) = run_cycles(
-        g, args, lane, transient, record, samples_per_cycle, cfg, observe, acc, project=project
-    )
+    lane, acc, (samples, logs, _, iterations) = run_lanes(
+        g, args, lane, 0, transient + record, samples_per_cycle, cfg, observe, acc0,
+        record_from=transient, project=project,
+    )  # fmt: skip
     if divergence:
         acc, div_sum = acc
         div = div_sum / (TWO_PI * record)
     else:
-        div = jnp.nan
+        div = jnp.full(B, jnp.nan)
     ok = lane.status == Status.ok
-    final = jnp.where(ok, lane.y[:n], jnp.nan)
-    section = jnp.concatenate([section0[None], ends[:-1]], axis=0)
-    section = jnp.where(jnp.isnan(samples[:, 0, :]), jnp.nan, section)
-    return (logs, acc, div, section, samples, final, lane.status, lane.n_acc, lane.n_rej)
+    final = jnp.where(ok, lane.y[:n], jnp.nan).T
+    section = samples[:, :, 0, :]
+    executed = lane_steps(iterations, B)
+    return (logs, acc, div, section, samples, final, lane.status, lane.n_acc, lane.n_rej, executed)
 
 
 @eqx.filter_jit
 def _lyapunov_chunk(
     g, params, y0, n, k, divergence, transient, record, window, samples_per_cycle, cfg, mesh=None
 ):
-    fn = lambda p, y: _lyapunov_lane(
+    fn = lambda p, y: _lyapunov_lanes(
         g, p, y, n, k, divergence, transient, record, window, samples_per_cycle, cfg
     )
-    return shard_lanes(jax.vmap(fn), mesh)(params, y0)
+    return shard_lanes(fn, mesh)(params, y0)
 
 
 def _builtin(field) -> bool:
@@ -228,11 +246,12 @@ def lyapunov(
         window,
         int(samples_per_cycle),
         cfg,
-        mesh,
     )
-    (logs, (tr_sum, _, tr_max), div, section, samples, final, status, n_acc, n_rej) = map_chunks(
-        fn, (flat_p, flat_y), flat_y.shape[0], cfg.chunk_size, progress, multiple=mesh_size(mesh)
+    out = map_chunks(
+        fn, (flat_p, flat_y), flat_y.shape[0], cfg.chunk_size, progress, devices=mesh_devices(mesh)
     )
+    (logs, (tr_sum, _, tr_max), div, section, samples, final, status, n_acc, n_rej) = out[:9]
+    executed = out[9]
     K = int(record_cycles)
     cum = np.cumsum(logs, axis=1)
     exps = cum[:, -1, :] / (TWO_PI * K)
@@ -260,6 +279,7 @@ def lyapunov(
         num_rejected=shape(n_rej),
         transient_cycles=int(transient_cycles),
         samples_per_cycle=int(samples_per_cycle),
+        lane_steps=shape(executed),
     )
     return LyapunovResult(
         exponents=shape(exps, k),

@@ -94,7 +94,9 @@ def _row_rotorjax(cycles, devices=None, backend="fused"):
 
     ndev = len(jax.devices()) if devices is None else devices
     share = max(chunk_lanes(P.shape[0], None, ndev) // ndev, 1)
-    eff = lockstep_efficiency(np.asarray(tr.cycle_steps), share)
+    eff = tr.efficiency  # useful / executed lane-steps of the fused loop (NaN: diffeqsolve)
+    if not math.isfinite(eff):
+        eff = lockstep_efficiency(np.asarray(tr.cycle_steps), share)
     return dict(
         sections=np.asarray(tr.section),
         steps=int(np.sum(tr.num_steps)),
@@ -361,12 +363,8 @@ def _scaling(sizes_cycles):
     import numpy as np
 
     import rotorjax as rj
-    from rotorjax._engine import chunk_lanes, lockstep_efficiency
 
     rows = []
-    import jax
-
-    ndev = len(jax.devices())
     for n, cycles in sizes_cycles:
         B0, B1 = _random_rotors(n)
         p = rj.Params(3.5, 0.05, 0.0, B0, B1)
@@ -379,7 +377,6 @@ def _scaling(sizes_cycles):
             times.append(time.perf_counter() - t0)
         temp, out = _memory_of_chunk(n, cycles)
         steps = int(np.sum(tr.num_steps))
-        share = max(chunk_lanes(n, None, ndev) // ndev, 1)
         rows.append(
             dict(
                 rotors=n,
@@ -388,7 +385,7 @@ def _scaling(sizes_cycles):
                 compile_s=max(times[0] - times[1], 0.0),
                 steps_per_s=steps / times[1],
                 rotor_cycles_per_s=n * cycles / times[1],
-                lockstep=lockstep_efficiency(np.asarray(tr.cycle_steps), share),
+                lockstep=tr.efficiency,
                 xla_temp_mb=None if temp is None else temp / 2**20,
                 xla_out_mb=None if out is None else out / 2**20,
             )

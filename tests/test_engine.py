@@ -144,3 +144,50 @@ def test_refuses_float32():
             rj.simulate("coupled", rj.Params(3.5), record_cycles=1)
     finally:
         jax.config.update("jax_enable_x64", True)
+
+
+def test_run_cycles_is_the_batched_core_on_one_lane():
+    """The one-lane API (used by orbits and the run-up) and the batched core agree (to
+    rounding: one lane runs scalar code, a batch vectorised code)."""
+    from rotorjax._engine import _init_lane, run_cycles
+
+    p = rj.Params(3.5, 0.05, 0.0, 0.045, 0.179)
+    cfg = rj.Integrator()
+    lane = _init_lane(rj.coupled, p, 0.0, jnp.zeros(4), cfg)
+    lane, _, (samples, _, steps) = jax.jit(
+        lambda ln: run_cycles(rj.coupled, p, ln, 0, 6, 0, cfg, count_steps=True)
+    )(lane)
+    traj = rj.simulate("coupled", p, record_cycles=6)
+    np.testing.assert_allclose(np.asarray(samples[:, 0, :]), traj.section, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(np.asarray(steps), np.asarray(traj.cycle_steps))
+    assert int(lane.n_acc) == int(traj.num_steps)
+
+
+def test_samples_continue_through_the_cycles():
+    """samples[k, 0] is the section point; the last sample of a cycle leads into the next."""
+    p = rj.Params(3.5, 0.05, 0.0, 0.045, 0.179)
+    traj = rj.simulate("coupled", p, transient_cycles=2, record_cycles=3, samples_per_cycle=4)
+    s = np.asarray(traj.samples)
+    np.testing.assert_array_equal(s[:, 0, :], np.asarray(traj.section))
+    assert np.all(np.isfinite(s))
+    # sampling inside the recorded cycles only moves the landing points, within tolerance
+    plain = rj.simulate("coupled", p, transient_cycles=2, record_cycles=3)
+    np.testing.assert_allclose(traj.section, plain.section, atol=1e-6)
+
+
+def test_efficiency_counts_the_lanes_waiting_at_the_end():
+    p = rj.Params(
+        3.5, 0.05, 0.0, np.array([0.02, 0.045, 0.06, 0.08])[:, None], np.array([0.05, 0.179])
+    )
+    traj = rj.simulate("coupled", p, record_cycles=4, integrator=rj.Integrator(devices=1))
+    executed = np.asarray(traj.lane_steps)
+    useful = np.asarray(traj.num_steps + traj.num_rejected)
+    # every lane of a device share runs until the slowest lane of that share is done
+    assert np.all(executed >= useful)
+    assert executed.max() == useful.max()
+    assert traj.efficiency == pytest.approx(useful.sum() / executed.sum())
+    assert 0 < traj.efficiency <= 1
+    ref = rj.simulate(
+        "coupled", p, record_cycles=4, integrator=rj.Integrator(backend="diffeqsolve")
+    )
+    assert np.isnan(ref.efficiency)

@@ -95,3 +95,16 @@ def test_bad_arguments(case26):
         lyapunov("coupled", case26, num_exponents=5)
     with pytest.raises(ValueError, match="record_cycles"):
         lyapunov("coupled", case26, record_cycles=0)
+
+
+@pytest.mark.parametrize("k", [1, 2, 4])
+def test_gram_schmidt_is_a_qr_with_positive_diagonal(k, rng):
+    from rotorjax._lyapunov import _gram_schmidt
+
+    Q = rng.normal(size=(4, k)) * np.array([1e3, 1.0, 1e-2, 10.0])[:, None]
+    q, d = _gram_schmidt(jnp.asarray(Q))
+    _, r = np.linalg.qr(Q)
+    np.testing.assert_allclose(np.asarray(d), np.abs(np.diag(r)), rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(q).T @ np.asarray(q), np.eye(k), atol=1e-14)
+    R = np.asarray(q).T @ Q  # upper triangular, with the diagonal d
+    np.testing.assert_allclose(np.tril(R, -1), 0, atol=1e-10 * np.abs(Q).max())
