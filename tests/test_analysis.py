@@ -34,7 +34,9 @@ def mixed():
         rj.Params(3.5, 0.0, 0.05, 0.045, 0.179),
     )
     y0 = np.stack([Y_SUB, Y_SUB, np.zeros(4), np.zeros(4)])
-    return analyse("coupled", p, y0, transient_cycles=400, record_cycles=64)
+    # 800 transient cycles: the chaotic transient of TRANSIENT_CHAOS ends between cycles 176
+    # and 464 depending on rounding (integrator, its implementation), well inside that.
+    return analyse("coupled", p, y0, transient_cycles=800, record_cycles=64)
 
 
 def test_subharmonics_are_found(mixed):
