@@ -365,19 +365,9 @@ def write_basins(path: str, b: Basins, *, title: str = "", spec_json: str = "") 
 
 def read_basins(path: str) -> Basins:
     """read_basins(path) -> Basins: the inverse of :func:`write_basins`."""
-    import os
+    from ._storage import open_checked
 
-    import h5py
-
-    if not os.path.exists(path):
-        raise FileNotFoundError(f"{path}: no such file")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as err:
-        raise ValueError(f"{path}: not a readable HDF5 file ({err})") from None
-    with f:
-        if f.attrs.get("format") != BASINS_FORMAT:
-            raise ValueError(f"{path}: not a rotorjax basins file")
+    with open_checked(path, BASINS_FORMAT, 1, "basins") as f:
         atts = []
         for j in range(len(f["period"])):
             p = int(f["period"][j])

@@ -807,17 +807,9 @@ def write_branch(path: str, branch: Branch, *, extra: dict | None = None) -> Non
 
 def read_branch(path: str) -> Branch:
     """read_branch(path) -> Branch: the inverse of :func:`write_branch`."""
-    if not os.path.exists(path):
-        raise FileNotFoundError(f"{path}: no such file")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as err:
-        raise ValueError(f"{path}: not an HDF5 file ({err})") from None
-    with f:
-        if f.attrs.get("format") != BRANCH_FORMAT:
-            raise ValueError(f"{path}: not a rotorjax branch file")
-        if int(f.attrs["format_version"]) > BRANCH_FORMAT_VERSION:
-            raise ValueError(f"{path}: written by a newer rotorjax")
+    from ._storage import open_checked
+
+    with open_checked(path, BRANCH_FORMAT, BRANCH_FORMAT_VERSION, "branch") as f:
         desc = json.loads(f.attrs["path"])
         ppath = None
         if desc is not None:

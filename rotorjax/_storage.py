@@ -62,21 +62,32 @@ def write_run(
     os.replace(tmp, path)
 
 
-def read_run(path: str) -> tuple[Trajectory, Params, dict]:
-    """read_run(path) -> (trajectory, params, attrs): the inverse of :func:`write_run`."""
+def open_checked(path: str, fmt: str, version: int, what: str) -> h5py.File:
+    """open_checked(path, fmt, version, what) -> h5py.File (read-only)
+
+    Open a rotorjax HDF5 file, checking that it exists, is HDF5, has ``format == fmt`` and a
+    ``format_version`` (if stored) no newer than ``version``; each failure is an error naming
+    the file and what is wrong (``what`` names the kind, e.g. ``"run"``).
+    """
     if not os.path.exists(path):
         raise FileNotFoundError(f"{path}: no such file")
     try:
         f = h5py.File(path, "r")
     except OSError as err:
         raise ValueError(f"{path}: not an HDF5 file ({err})") from None
-    with f:
-        if f.attrs.get("format") != FORMAT:
-            raise ValueError(f"{path}: not a rotorjax run file")
-        if int(f.attrs["format_version"]) > FORMAT_VERSION:
-            raise ValueError(
-                f"{path}: written by a newer rotorjax (format {f.attrs['format_version']})"
-            )
+    if f.attrs.get("format") != fmt:
+        f.close()
+        raise ValueError(f"{path}: not a rotorjax {what} file")
+    stored = int(f.attrs.get("format_version", version))
+    if stored > version:
+        f.close()
+        raise ValueError(f"{path}: written by a newer rotorjax (format {stored})")
+    return f
+
+
+def read_run(path: str) -> tuple[Trajectory, Params, dict]:
+    """read_run(path) -> (trajectory, params, attrs): the inverse of :func:`write_run`."""
+    with open_checked(path, FORMAT, FORMAT_VERSION, "run") as f:
         params = Params(**{k: np.asarray(f["params"][k]) for k in f["params"]})
         traj = Trajectory(
             section=np.asarray(f["section"]),
