@@ -13,6 +13,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from ._params import Params
+from ._trig import sincos
 
 #: A vector field: ``f(tau, state, params) -> d state / d tau``.
 VectorField = Callable[[Float[Array, ""], Float[Array, " n"], Params], Float[Array, " n"]]
@@ -27,8 +28,9 @@ def _rotor(tau, y, p: Params, ku, kv, cross: bool):
     """
     up, vp = y[1], y[3]
     h = p.he + p.hi
-    upp = p.B1 * jnp.cos(tau) - h * up - ku
-    vpp = p.B1 * jnp.sin(tau) - p.B0 - h * vp - kv
+    sin, cos = sincos(tau)  # vectorisable sin/cos (XLA's CPU ones run element by element)
+    upp = p.B1 * cos - h * up - ku
+    vpp = p.B1 * sin - p.B0 - h * vp - kv
     if cross:
         upp = upp - p.hi * y[2]
         vpp = vpp + p.hi * y[0]

@@ -39,6 +39,7 @@ from ._engine import (
     run_cycles,
 )
 from ._physical import PhysicalRotor
+from ._trig import sincos
 
 FORCES = ("exact", "cubic")
 
@@ -160,9 +161,10 @@ def make_field(force: str = "exact"):
         r, rdot, theta = _evaluate(a.times, a.ratios, s)
         k = wire_stiffness(u * u + v * v, a.mu, force)
         c = 2.0 * (a.zeta_e + a.zeta_i)
-        upp = a.eps * (r * r * jnp.cos(theta) + rdot * jnp.sin(theta))
+        sin, cos = sincos(theta)
+        upp = a.eps * (r * r * cos + rdot * sin)
         upp = upp - c * up - 2.0 * a.zeta_i * r * v - k * u
-        vpp = a.eps * (r * r * jnp.sin(theta) - rdot * jnp.cos(theta)) - a.gamma
+        vpp = a.eps * (r * r * sin - rdot * cos) - a.gamma
         vpp = vpp - c * vp + 2.0 * a.zeta_i * r * u - k * v
         return jnp.stack([up, upp, vp, vpp])
 
