@@ -67,7 +67,7 @@ def require_x64() -> None:
 
 class Integrator(eqx.Module):
     """Integrator(solver="tsit5", rtol=1e-8, atol=1e-10, max_steps_per_cycle=20000,
-    bound=1e3, backend="fused", chunk_size=None, devices=None)
+    bound=1e3, backend="fused", chunk_size=None, devices=None, compaction=3)
 
     Settings of the engine.
 
@@ -84,6 +84,10 @@ class Integrator(eqx.Module):
     - ``devices``: how many local devices share each chunk (``None``: all of them; ``1``: no
       sharding). The lanes are split evenly, one host thread per device (see
       :func:`map_chunks`); results are identical.
+    - ``compaction``: how many times the fused loop may halve its batch as rotors finish
+      (the running lanes are gathered into a batch half the size, so finished rotors stop
+      costing lane-steps; ``0``: every lane runs to the end of the costliest). Results do
+      not depend on it.
     - ``safety``, ``factormin``, ``factormax``: the controller's constants (diffrax defaults).
     """
 
@@ -98,6 +102,7 @@ class Integrator(eqx.Module):
     factormin: float = eqx.field(default=0.2, static=True)
     factormax: float = eqx.field(default=10.0, static=True)
     devices: int | None = eqx.field(default=None, static=True)
+    compaction: int = eqx.field(default=3, static=True)
 
     def __check_init__(self):
         if self.solver not in SOLVERS:
@@ -116,6 +121,10 @@ class Integrator(eqx.Module):
             isinstance(self.chunk_size, int) and self.chunk_size > 0
         ):
             raise ValueError(f"chunk_size must be a positive integer, got {self.chunk_size!r}")
+        if isinstance(self.compaction, bool) or not (
+            isinstance(self.compaction, int) and self.compaction >= 0
+        ):
+            raise ValueError(f"compaction must be a non-negative integer, got {self.compaction!r}")
         if self.devices is not None and (
             isinstance(self.devices, bool) or not isinstance(self.devices, int) or self.devices < 1
         ):
@@ -136,9 +145,9 @@ class Trajectory(eqx.Module):
       cycle, or ``None`` (:func:`lockstep_efficiency` gives the efficiency that a per-cycle
       lockstep would have had);
     - ``lane_steps``: ``(*batch,)`` the lane-steps the fused loop executed for each rotor's
-      lane (its iterations: a lane whose rotor is done waits, masked, for the others of its
-      device share), NaN for the ``diffeqsolve`` backend, or ``None``; ``efficiency`` is
-      the useful share of them.
+      lane (the iterations of every compaction stage it was in: a lane whose rotor is done
+      waits, masked, until its stage ends), NaN for the ``diffeqsolve`` backend, or
+      ``None``; ``efficiency`` is the useful share of them.
 
     Points after a lane failed are NaN; its ``status`` says why.
     """
@@ -397,16 +406,54 @@ def _where_lanes(mask, new, old):
     return jax.tree_util.tree_map(pick, new, old)
 
 
+#: The narrowest compaction stage: below this a loop iteration's fixed cost dominates, and
+#: every stage is one more copy of the loop to compile.
+MIN_STAGE = 16
+
+
+def _stage_sizes(lanes: int, levels: int) -> list[int]:
+    """Batch sizes of the fused loop's stages: ``lanes``, then halved (rounded up to a
+    multiple of :data:`LANE_ALIGN`) at most ``levels`` times, while that still shrinks it
+    and stays at least :data:`MIN_STAGE` lanes wide."""
+    sizes = [lanes]
+    for _ in range(levels):
+        half = -(-sizes[-1] // 2)
+        half = max(-(-half // LANE_ALIGN) * LANE_ALIGN, MIN_STAGE)
+        if half >= sizes[-1]:
+            break
+        sizes.append(half)
+    return sizes
+
+
+def _take_lanes(tree, idx):
+    """Lanes ``idx`` of a lanes-first pytree (all of them when ``idx`` is ``None``)."""
+    return tree if idx is None else jax.tree_util.tree_map(lambda x: x[idx], tree)
+
+
+def _put_lanes(tree, idx, part):
+    """``tree`` with lanes ``idx`` replaced by ``part`` (lanes-first pytrees)."""
+    if idx is None:
+        return part
+    return jax.tree_util.tree_map(lambda x, v: x.at[idx].set(v), tree, part)
+
+
 def _run_fused(
     field, args, lane, k0, n_cycles, record_from, samples_per_cycle, cfg, observe, obs, project,
     save, count_steps,
 ):  # fmt: skip
-    """The fused core: ONE while loop over steps for a batch of lanes (lanes last).
+    """The fused core: ONE adaptive loop over steps for a batch of lanes (lanes last).
 
     Every lane carries its own cycle ``k`` and sub-interval ``j``: a lane that lands on its
     point ``tau = 2 pi (k + (j + 1) / S)`` records it (a masked in-place scatter into the
     output buffers), applies ``observe`` when it completes a cycle, and goes straight on, so
     lanes wait for each other only at the very end of the run (no per-cycle lockstep).
+
+    Compaction: the loop runs in stages of shrinking batch (:func:`_stage_sizes`,
+    ``cfg.compaction`` halvings). A stage ends when its running lanes fit in the next one;
+    they are then gathered (with their parameters and observer state) into the smaller
+    batch, the finished ones stay behind, and the output buffers are addressed by each
+    lane's original row. So the rotors that finish early stop costing lane-steps, and the
+    costliest rotors run on a narrow batch.
     """
     tab = _tableau(cfg.solver)
     fb = jax.vmap(field, in_axes=(0, 1, 0), out_axes=1)
@@ -415,13 +462,11 @@ def _run_fused(
     K = n_cycles - record_from
     k_end, k_rec = k0 + n_cycles, k0 + record_from
     itype = lane.n_acc.dtype
-    rows = jnp.arange(B)
     proj = jax.vmap(project, in_axes=1, out_axes=0)
     has_obs = observe is not None
     if has_obs:
         vobs = jax.vmap(observe, in_axes=(0, 1, 0), out_axes=(1, 0, 0))
         out_shape = jax.eval_shape(vobs, jnp.zeros(B, itype), lane.y, obs)[2]
-        zeros_out = jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), out_shape)
     bufs = {}
     if save:
         m_shape = jax.eval_shape(proj, lane.y)
@@ -437,69 +482,100 @@ def _run_fused(
         inside = write & (cycle >= k_rec) & (cycle < k_end)
         return jnp.where(inside, cycle - k_rec, K)  # K is out of range: the write is dropped
 
-    def record_sample(bufs, y, status, cycle, j, write):
+    def record_sample(bufs, rows, y, status, cycle, j, write):
         if save:
             s = slot(cycle, write & (status == Status.ok))
             bufs = dict(bufs, samples=bufs["samples"].at[rows, s, j].set(proj(y), mode="drop"))
         return bufs
 
+    def running(lane, k):
+        return (lane.status == Status.ok) & (k < k_end)
+
+    def stage(lane, obs, k, j, budget, start, bufs, args, rows, fits):
+        """Step the lanes (one stage's batch) until at most ``fits`` of them still run."""
+        size = lane.t.shape[0]
+        if has_obs:
+            zeros_out = jax.tree_util.tree_map(
+                lambda s: jnp.zeros((size, *s.shape[1:]), s.dtype), out_shape
+            )
+
+        def cond(c):
+            lane, _, k, *_ = c
+            return jnp.sum(running(lane, k)) > fits
+
+        def body(c):
+            lane, obs, k, j, budget, start, bufs, iterations = c
+            active = running(lane, k)
+            sub = jnp.where(k >= k_rec, S, 1)
+            t_end = TWO_PI * ((k * sub + j + 1) / sub)
+            new, budget, landed = _step_lanes(fb, args, tab, cfg, lane, t_end, budget)
+            lane = jax.tree_util.tree_map(lambda a, b: jnp.where(active, a, b), new, lane)
+            arrive = active & landed & (lane.status == Status.ok)
+            last = j + 1 >= sub
+            done = arrive & last
+            if has_obs:
+
+                def apply(y, f, obs):
+                    y_o, obs_o, out = vobs(k, y, obs)
+                    y_o = jnp.where(done, y_o, y)
+                    f_o = jnp.where(done, fb(lane.t, y_o, args), f)
+                    return y_o, f_o, _where_lanes(done, obs_o, obs), out
+
+                def skip(y, f, obs):
+                    return y, f, obs, zeros_out
+
+                y, f, obs, out = jax.lax.cond(jnp.any(done), apply, skip, lane.y, lane.f, obs)
+                lane = eqx.tree_at(lambda s: (s.y, s.f), lane, (y, f))
+            steps = lane.n_acc + lane.n_rej
+            if save:
+                s = slot(k, done)
+                if has_obs:
+                    bufs = dict(
+                        bufs,
+                        observed=jax.tree_util.tree_map(
+                            lambda b, o: b.at[rows, s].set(o, mode="drop"), bufs["observed"], out
+                        ),
+                    )
+                if count_steps:
+                    bufs = dict(
+                        bufs, steps=bufs["steps"].at[rows, s].set(steps - start, mode="drop")
+                    )
+            j = jnp.where(arrive, jnp.where(last, 0, j + 1), j)
+            k = jnp.where(done, k + 1, k)
+            bufs = record_sample(bufs, rows, lane.y, lane.status, k, j, arrive)
+            budget = jnp.where(done, cfg.max_steps_per_cycle, budget)
+            start = jnp.where(done, steps, start)
+            return lane, obs, k, j, budget, start, bufs, iterations + 1
+
+        carry = (lane, obs, k, j, budget, start, bufs, jnp.zeros((), itype))
+        return jax.lax.while_loop(cond, body, carry)
+
     k = jnp.full(B, k0, itype)
     j = jnp.zeros(B, itype)
     budget = jnp.full(B, cfg.max_steps_per_cycle, itype)
-    bufs = record_sample(bufs, lane.y, lane.status, k, j, jnp.ones(B, bool))
     start = lane.n_acc + lane.n_rej
-
-    def cond(c):
-        lane, _, k, *_ = c
-        return jnp.any((lane.status == Status.ok) & (k < k_end))
-
-    def body(c):
-        lane, obs, k, j, budget, start, bufs, iterations = c
-        active = (lane.status == Status.ok) & (k < k_end)
-        sub = jnp.where(k >= k_rec, S, 1)
-        t_end = TWO_PI * ((k * sub + j + 1) / sub)
-        new, budget, landed = _step_lanes(fb, args, tab, cfg, lane, t_end, budget)
-        lane = jax.tree_util.tree_map(lambda a, b: jnp.where(active, a, b), new, lane)
-        arrive = active & landed & (lane.status == Status.ok)
-        last = j + 1 >= sub
-        done = arrive & last
-        if has_obs:
-
-            def apply(y, f, obs):
-                y_o, obs_o, out = vobs(k, y, obs)
-                y_o = jnp.where(done, y_o, y)
-                f_o = jnp.where(done, fb(lane.t, y_o, args), f)
-                return y_o, f_o, _where_lanes(done, obs_o, obs), out
-
-            def skip(y, f, obs):
-                return y, f, obs, zeros_out
-
-            y, f, obs, out = jax.lax.cond(jnp.any(done), apply, skip, lane.y, lane.f, obs)
-            lane = eqx.tree_at(lambda s: (s.y, s.f), lane, (y, f))
-        steps = lane.n_acc + lane.n_rej
-        if save:
-            s = slot(k, done)
-            if has_obs:
-                bufs = dict(
-                    bufs,
-                    observed=jax.tree_util.tree_map(
-                        lambda b, o: b.at[rows, s].set(o, mode="drop"), bufs["observed"], out
-                    ),
-                )
-            if count_steps:
-                bufs = dict(bufs, steps=bufs["steps"].at[rows, s].set(steps - start, mode="drop"))
-        j = jnp.where(arrive, jnp.where(last, 0, j + 1), j)
-        k = jnp.where(done, k + 1, k)
-        bufs = record_sample(bufs, lane.y, lane.status, k, j, arrive)
-        budget = jnp.where(done, cfg.max_steps_per_cycle, budget)
-        start = jnp.where(done, steps, start)
-        return lane, obs, k, j, budget, start, bufs, iterations + 1
-
-    carry = (lane, obs, k, j, budget, start, bufs, jnp.zeros((), itype))
-    lane, obs, *_, bufs, iterations = jax.lax.while_loop(cond, body, carry)
+    bufs = record_sample(bufs, jnp.arange(B), lane.y, lane.status, k, j, jnp.ones(B, bool))
+    # Between stages the whole batch is kept lanes first; a stage runs on lanes ``idx``.
+    full = (_lanes_first(lane), obs, k, j, budget, start)
+    executed = jnp.zeros(B, float)
+    sizes = _stage_sizes(B, cfg.compaction)
+    for i, size in enumerate(sizes):
+        fits = sizes[i + 1] if i + 1 < len(sizes) else 0
+        if i == 0:
+            idx, rows = None, jnp.arange(B)
+        else:  # the running lanes first, in their order; finished ones fill the rest
+            idx = jnp.argsort(~running(full[0], full[2]), stable=True)[:size]
+            rows = idx
+        ln, ob, kk, jj, bb, st = _take_lanes(full, idx)
+        ln, ob, kk, jj, bb, st, bufs, iterations = stage(
+            _lanes_first(ln), ob, kk, jj, bb, st, bufs, _take_lanes(args, idx), rows, fits
+        )
+        full = _put_lanes(full, idx, (_lanes_first(ln), ob, kk, jj, bb, st))
+        executed = executed.at[rows].add(iterations.astype(float))
+    lane, obs = _lanes_first(full[0]), full[1]
     if not save:
         return lane, obs, None
-    return lane, obs, (bufs["samples"], bufs.get("observed"), bufs.get("steps"), iterations)
+    return lane, obs, (bufs["samples"], bufs.get("observed"), bufs.get("steps"), executed)
 
 
 def _scan_cycles(field, args, lane, k0, n_cycles, samples_per_cycle, cfg, observe, obs, project):
@@ -568,13 +644,15 @@ def run_lanes(
     Integrate a batch of lanes over cycles ``k0 .. k0 + n_cycles - 1``, recording the last
     ``K = n_cycles - record_from`` of them. ``lane`` is lanes last (from :func:`init_lanes`);
     ``args`` and ``obs_state`` are lanes first. Returns ``(lane, obs_state, outputs)``; when
-    ``save``, ``outputs = (samples, observed, steps)``: ``samples`` ``(B, K, max(S, 1), m)``
+    ``save``, ``outputs = (samples, observed, steps, executed)``: ``samples``
+    ``(B, K, max(S, 1), m)``
     is ``project(state)`` (default: the whole state) at the start of each recorded cycle and
     at the ``S`` equally spaced points inside it (``S = samples_per_cycle``, which applies to
     the recorded cycles only); ``observed`` ``(B, K, ...)`` what ``observe`` returned at the
     end of each recorded cycle (``None`` without ``observe``); ``steps`` ``(B, K)`` the steps
-    (accepted + rejected) of each recorded cycle when ``count_steps``, else ``None``.
-    Entries after a lane failed are NaN (samples) or zero.
+    (accepted + rejected) of each recorded cycle when ``count_steps``, else ``None``;
+    ``executed`` ``(B,)`` the lane-steps the fused loop ran for each lane (``None`` for the
+    ``diffeqsolve`` backend). Entries after a lane failed are NaN (samples) or zero.
     """
     project = (lambda y: y) if project is None else project
     if cfg.backend == "fused":
@@ -645,22 +723,22 @@ def run_cycles(
 
 def _simulate_lanes(field, params, y0, transient, record, samples_per_cycle, cfg):
     lane = init_lanes(field, params, y0, cfg)
-    lane, _, (samples, _, steps, iterations) = run_lanes(
+    lane, _, (samples, _, steps, executed) = run_lanes(
         field, params, lane, 0, transient + record, samples_per_cycle, cfg,
         record_from=transient, count_steps=True,
     )  # fmt: skip
     final = jnp.where(lane.status == Status.ok, lane.y, jnp.nan).T
-    executed = lane_steps(iterations, y0.shape[0])
+    executed = lane_steps(executed, y0.shape[0])
     return samples, final, lane.status, lane.n_acc, lane.n_rej, steps, executed
 
 
-def lane_steps(iterations, lanes: int):
-    """The lane-steps the fused loop executed for each of its ``lanes``: its ``iterations``
-    (every lane runs every iteration, masked once its rotor is done); NaN for the
-    ``diffeqsolve`` backend (``iterations`` is ``None``)."""
-    if iterations is None:
+def lane_steps(executed, lanes: int):
+    """The lane-steps the fused loop executed for each of its ``lanes`` (``executed``, from
+    :func:`run_lanes`: the iterations of every stage the rotor's lane was in, masked once
+    its rotor is done); NaN for the ``diffeqsolve`` backend (``executed`` is ``None``)."""
+    if executed is None:
         return jnp.full(lanes, jnp.nan)
-    return jnp.full(lanes, iterations, float)
+    return jnp.asarray(executed, float)
 
 
 @eqx.filter_jit

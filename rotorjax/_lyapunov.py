@@ -157,7 +157,7 @@ def _lyapunov_lanes(
         observe = qr
     acc0 = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (B, *jnp.shape(x))), acc0)
     project = lambda Y: Y[:n]
-    lane, acc, (samples, logs, _, iterations) = run_lanes(
+    lane, acc, (samples, logs, _, executed) = run_lanes(
         g, args, lane, 0, transient + record, samples_per_cycle, cfg, observe, acc0,
         record_from=transient, project=project,
     )  # fmt: skip
@@ -169,7 +169,7 @@ def _lyapunov_lanes(
     ok = lane.status == Status.ok
     final = jnp.where(ok, lane.y[:n], jnp.nan).T
     section = samples[:, :, 0, :]
-    executed = lane_steps(iterations, B)
+    executed = lane_steps(executed, B)
     return (logs, acc, div, section, samples, final, lane.status, lane.n_acc, lane.n_rej, executed)
 
 

@@ -133,6 +133,10 @@ def test_input_errors():
         rj.Integrator(solver="rk4")
     with pytest.raises(ValueError, match="rtol"):
         rj.Integrator(rtol=-1.0)
+    with pytest.raises(ValueError, match="compaction"):
+        rj.Integrator(compaction=-1)
+    with pytest.raises(ValueError, match="compaction"):
+        rj.Integrator(compaction=1.5)
     with pytest.raises(ValueError, match="must return a state"):
         rj.simulate(lambda t, y, q: y[:2], p)
 
@@ -191,3 +195,64 @@ def test_efficiency_counts_the_lanes_waiting_at_the_end():
         "coupled", p, record_cycles=4, integrator=rj.Integrator(backend="diffeqsolve")
     )
     assert np.isnan(ref.efficiency)
+
+
+def test_stage_sizes_halve_down_to_the_narrowest_stage():
+    from rotorjax._engine import LANE_ALIGN, MIN_STAGE, _stage_sizes
+
+    assert _stage_sizes(1, 3) == [1]
+    assert _stage_sizes(MIN_STAGE, 3) == [MIN_STAGE]
+    assert _stage_sizes(48, 3) == [48, 24, 16]
+    assert _stage_sizes(4096, 3) == [4096, 2048, 1024, 512]
+    assert _stage_sizes(4096, 0) == [4096]
+    for lanes in (24, 40, 96, 1000):
+        sizes = _stage_sizes(lanes, 5)
+        assert all(a > b for a, b in zip(sizes, sizes[1:], strict=False))
+        assert all(s % LANE_ALIGN == 0 and s >= MIN_STAGE for s in sizes[1:])
+
+
+def test_compaction_saves_lane_steps_and_changes_nothing_else():
+    """Gathering the running lanes into narrower batches is invisible in the results."""
+    B0, B1 = np.meshgrid([0.02, 0.045, 0.06, 0.08], np.linspace(0.03, 0.24, 12), indexing="ij")
+    p = rj.Params(3.5, 0.05, 0.0, B0, B1)  # 48 rotors: periodic, subharmonic, chaotic
+    runs = {
+        c: rj.simulate(
+            "coupled",
+            p,
+            transient_cycles=3,
+            record_cycles=6,
+            samples_per_cycle=2,
+            integrator=rj.Integrator(devices=1, compaction=c),
+        )  # fmt: skip
+        for c in (0, 1, 3)
+    }
+    steps = np.asarray(runs[0].num_steps + runs[0].num_rejected)
+    assert steps.max() > 1.5 * steps.min()  # the rotors do differ in cost
+    for c in (1, 3):
+        for name in ("samples", "final_state", "status", "num_steps", "num_rejected"):
+            np.testing.assert_array_equal(getattr(runs[c], name), getattr(runs[0], name))
+        np.testing.assert_array_equal(runs[c].cycle_steps, runs[0].cycle_steps)
+    executed = {c: float(np.sum(runs[c].lane_steps)) for c in runs}
+    assert executed[0] > executed[1] > executed[3] >= float(steps.sum())
+    assert runs[0].efficiency < runs[1].efficiency < runs[3].efficiency <= 1.0
+    # the costliest rotor runs in every stage: its lane-steps are its own steps
+    assert float(np.max(runs[3].lane_steps)) == float(steps.max())
+
+
+def test_compaction_carries_the_observer_state_along():
+    B1 = np.linspace(0.05, 0.24, 24)
+    p = rj.Params(3.5, 0.05, 0.0, 0.045, B1)
+    a, b = (
+        rj.lyapunov(
+            "coupled",
+            p,
+            transient_cycles=2,
+            record_cycles=8,
+            integrator=rj.Integrator(devices=1, compaction=c),
+        )  # fmt: skip
+        for c in (0, 2)
+    )
+    np.testing.assert_array_equal(a.exponents, b.exponents)
+    np.testing.assert_array_equal(a.running, b.running)
+    np.testing.assert_array_equal(a.trajectory.section, b.trajectory.section)
+    assert float(np.sum(b.trajectory.lane_steps)) < float(np.sum(a.trajectory.lane_steps))
