@@ -306,7 +306,8 @@ def _step_lanes(field, args, tab: _Tableau, cfg: Integrator, lane: _Lane, t_end,
     e = _rms(err / scale)
     finite = jnp.all(jnp.isfinite(y1), axis=0) & jnp.isfinite(e)
     accept = finite & (e < 1.0)
-    factor = cfg.safety * jnp.where(finite, e, 1.0) ** expo
+    # exp(expo log e), not e ** expo: XLA vectorises exp and log on the CPU, not pow
+    factor = cfg.safety * jnp.exp(expo * jnp.log(jnp.where(finite, e, 1.0)))
     factor = jnp.where(
         accept,
         jnp.clip(factor, 1.0, cfg.factormax),
@@ -499,12 +500,27 @@ def _run_fused(
                 lambda s: jnp.zeros((size, *s.shape[1:]), s.dtype), out_shape
             )
 
+        n = lane.y.shape[0]
+
+        def pack(lane, k, j, budget, start):
+            floats = jnp.concatenate([lane.t[None], lane.h[None], lane.y, lane.f])
+            ints = jnp.stack([lane.n_acc, lane.n_rej, lane.status, k, j, budget, start])
+            return floats, ints
+
+        def unpack(floats, ints):
+            lane = _Lane(
+                t=floats[0], h=floats[1], y=floats[2 : 2 + n], f=floats[2 + n :],
+                n_acc=ints[0], n_rej=ints[1], status=ints[2],
+            )  # fmt: skip
+            return lane, ints[3], ints[4], ints[5], ints[6]
+
         def cond(c):
-            lane, _, k, *_ = c
-            return jnp.sum(running(lane, k)) > fits
+            floats, ints, *_ = c
+            return jnp.sum((ints[2] == Status.ok) & (ints[3] < k_end)) > fits
 
         def body(c):
-            lane, obs, k, j, budget, start, bufs, iterations = c
+            floats, ints, obs, bufs, iterations = c
+            lane, k, j, budget, start = unpack(floats, ints)
             active = running(lane, k)
             sub = jnp.where(k >= k_rec, S, 1)
             t_end = TWO_PI * ((k * sub + j + 1) / sub)
@@ -513,42 +529,61 @@ def _run_fused(
             arrive = active & landed & (lane.status == Status.ok)
             last = j + 1 >= sub
             done = arrive & last
-            if has_obs:
-
-                def apply(y, f, obs):
-                    y_o, obs_o, out = vobs(k, y, obs)
-                    y_o = jnp.where(done, y_o, y)
-                    f_o = jnp.where(done, fb(lane.t, y_o, args), f)
-                    return y_o, f_o, _where_lanes(done, obs_o, obs), out
-
-                def skip(y, f, obs):
-                    return y, f, obs, zeros_out
-
-                y, f, obs, out = jax.lax.cond(jnp.any(done), apply, skip, lane.y, lane.f, obs)
-                lane = eqx.tree_at(lambda s: (s.y, s.f), lane, (y, f))
             steps = lane.n_acc + lane.n_rej
-            if save:
-                s = slot(k, done)
+            j_next = jnp.where(arrive, jnp.where(last, 0, j + 1), j)
+            k_next = jnp.where(done, k + 1, k)
+
+            def land(y, f, obs, bufs):
+                """The lanes that arrived on a landing point: observe, record."""
+                out = None
                 if has_obs:
-                    bufs = dict(
-                        bufs,
-                        observed=jax.tree_util.tree_map(
-                            lambda b, o: b.at[rows, s].set(o, mode="drop"), bufs["observed"], out
-                        ),
-                    )
-                if count_steps:
-                    bufs = dict(
-                        bufs, steps=bufs["steps"].at[rows, s].set(steps - start, mode="drop")
-                    )
-            j = jnp.where(arrive, jnp.where(last, 0, j + 1), j)
-            k = jnp.where(done, k + 1, k)
-            bufs = record_sample(bufs, rows, lane.y, lane.status, k, j, arrive)
+
+                    def apply(y, f, obs):
+                        y_o, obs_o, out = vobs(k, y, obs)
+                        y_o = jnp.where(done, y_o, y)
+                        f_o = jnp.where(done, fb(lane.t, y_o, args), f)
+                        return y_o, f_o, _where_lanes(done, obs_o, obs), out
+
+                    if S > 1:  # some arrivals are inside a cycle: observe only at its end
+
+                        def skip(y, f, obs):
+                            return y, f, obs, zeros_out
+
+                        y, f, obs, out = jax.lax.cond(jnp.any(done), apply, skip, y, f, obs)
+                    else:
+                        y, f, obs, out = apply(y, f, obs)
+                if save:
+                    s = slot(k, done)
+                    if has_obs:
+                        bufs = dict(
+                            bufs,
+                            observed=jax.tree_util.tree_map(
+                                lambda b, o: b.at[rows, s].set(o, mode="drop"),
+                                bufs["observed"],
+                                out,
+                            ),
+                        )
+                    if count_steps:
+                        bufs = dict(
+                            bufs, steps=bufs["steps"].at[rows, s].set(steps - start, mode="drop")
+                        )
+                    bufs = record_sample(bufs, rows, y, lane.status, k_next, j_next, arrive)
+                return y, f, obs, bufs
+
+            # Most iterations land no lane: skip the observer and the scatters then.
+            y, f, obs, bufs = jax.lax.cond(
+                jnp.any(arrive), land, lambda *c: c, lane.y, lane.f, obs, bufs
+            )
+            lane = eqx.tree_at(lambda s: (s.y, s.f), lane, (y, f))
+            j, k = j_next, k_next
             budget = jnp.where(done, cfg.max_steps_per_cycle, budget)
             start = jnp.where(done, steps, start)
-            return lane, obs, k, j, budget, start, bufs, iterations + 1
+            return (*pack(lane, k, j, budget, start), obs, bufs, iterations + 1)
 
-        carry = (lane, obs, k, j, budget, start, bufs, jnp.zeros((), itype))
-        return jax.lax.while_loop(cond, body, carry)
+        carry = (*pack(lane, k, j, budget, start), obs, bufs, jnp.zeros((), itype))
+        floats, ints, obs, bufs, iterations = jax.lax.while_loop(cond, body, carry)
+        lane, k, j, budget, start = unpack(floats, ints)
+        return lane, obs, k, j, budget, start, bufs, iterations
 
     k = jnp.full(B, k0, itype)
     j = jnp.zeros(B, itype)
@@ -814,16 +849,43 @@ def chunk_lanes(n: int, chunk_size: int | None, multiple: int = 1) -> int:
     return -(-share // LANE_ALIGN) * LANE_ALIGN * multiple
 
 
+def _chunk_layout(start: int, stop: int, size: int, ndev: int):
+    """Lane indices of one chunk (lanes ``start .. stop - 1`` in ``size`` slots, ``ndev``
+    equal device shares) and the mask of its padding slots: the real lanes are spread evenly
+    over the shares, each share padded at its end (with copies of lane ``start``)."""
+    share = size // ndev
+    per = -(-(stop - start) // ndev)
+    idx = np.full(size, start)
+    pad = np.ones(size, bool)
+    for d in range(ndev):
+        lo, hi = start + d * per, min(start + (d + 1) * per, stop)
+        if hi > lo:
+            idx[d * share : d * share + hi - lo] = np.arange(lo, hi)
+            pad[d * share : d * share + hi - lo] = False
+    return idx, pad
+
+
 def map_chunks(
-    fn, flat_inputs, n: int, chunk_size: int | None, progress=None, multiple: int = 1, devices=None
+    fn,
+    flat_inputs,
+    n: int,
+    chunk_size: int | None,
+    progress=None,
+    multiple: int = 1,
+    devices=None,
+    fill=None,
 ):
-    """map_chunks(fn, flat_inputs, n, chunk_size, progress=None, multiple=1, devices=None)
+    """map_chunks(fn, flat_inputs, n, chunk_size, progress=None, multiple=1, devices=None,
+    fill=None)
 
     Apply a compiled lane-batched ``fn`` to ``n`` lanes in equal chunks.
 
     The chunk size is :func:`chunk_lanes` (a multiple of ``multiple``, so that a chunk splits
-    evenly over that many devices); the last chunk is padded (with copies of lane 0) to it, so
-    ``fn`` compiles once. With ``devices`` (a list of several local devices; ``multiple``
+    evenly over that many devices); the last chunk and every device's share are padded to
+    it, so ``fn`` compiles once. Padding lanes are copies of lane 0, except for the inputs
+    whose entry of ``fill`` (one per input, or ``None``) is a value: there they are that
+    value (the engine pads initial states with NaN, so padding lanes are flagged at the start
+    and cost no steps). With ``devices`` (a list of several local devices; ``multiple``
     becomes their number), each chunk is split evenly over them and every device's share runs
     in its own host thread, placed on that device: the devices (CPU cores as XLA host
     devices, or GPUs) then work concurrently, each on the same per-share program, so the
@@ -835,28 +897,32 @@ def map_chunks(
         multiple = len(devices)
         pool = concurrent.futures.ThreadPoolExecutor(len(devices))
     size = chunk_lanes(n, chunk_size, multiple)
+    ndev = len(devices) if devices is not None else 1
+    share = size // ndev
     outs = []
     for start in range(0, n, size):
         stop = min(start + size, n)
-        idx = np.arange(start, start + size)
-        idx = np.where(idx < stop, idx, 0)
-        chunk = jax.tree_util.tree_map(lambda x, idx=idx: np.asarray(x)[idx], flat_inputs)
+        idx, pad = _chunk_layout(start, stop, size, ndev)
+        chunk = []
+        for i, inputs in enumerate(flat_inputs):
+            part = jax.tree_util.tree_map(lambda x, idx=idx: np.asarray(x)[idx], inputs)
+            value = fill[i] if fill is not None else None
+            if value is not None:
+                part = np.where(pad.reshape(-1, *[1] * (part.ndim - 1)), value, part)
+            chunk.append(part)
         if devices is None:
             out = jax.tree_util.tree_map(np.asarray, fn(*chunk))
         else:
-            share = size // len(devices)
 
-            def run(d, chunk=chunk, share=share):
+            def run(d, chunk=chunk):
                 part = jax.tree_util.tree_map(
                     lambda x: jax.device_put(x[d * share : (d + 1) * share], devices[d]), chunk
                 )
                 return jax.tree_util.tree_map(np.asarray, fn(*part))
 
-            parts = list(pool.map(run, range(len(devices))))
+            parts = list(pool.map(run, range(ndev)))
             out = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, axis=0), *parts)
-        count = stop - start
-        out = jax.tree_util.tree_map(lambda x, count=count: x[:count], out)
-        outs.append(out)
+        outs.append(jax.tree_util.tree_map(lambda x, pad=pad: x[~pad], out))
         if progress is not None:
             progress(stop - start)
     if devices is not None:
@@ -915,8 +981,9 @@ def simulate(
         field, p, y, int(transient_cycles), int(record_cycles), int(samples_per_cycle), cfg
     )
     samples, final, status, n_acc, n_rej, steps, executed = map_chunks(
-        fn, (flat_p, flat_y), n, cfg.chunk_size, progress, devices=mesh_devices(mesh)
-    )
+        fn, (flat_p, flat_y), n, cfg.chunk_size, progress, devices=mesh_devices(mesh),
+        fill=(None, np.nan),
+    )  # fmt: skip
     section = samples[:, :, 0, :]
     return Trajectory(
         section=jnp.asarray(section.reshape(*batch, *section.shape[1:])),

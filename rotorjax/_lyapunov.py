@@ -248,8 +248,9 @@ def lyapunov(
         cfg,
     )
     out = map_chunks(
-        fn, (flat_p, flat_y), flat_y.shape[0], cfg.chunk_size, progress, devices=mesh_devices(mesh)
-    )
+        fn, (flat_p, flat_y), flat_y.shape[0], cfg.chunk_size, progress,
+        devices=mesh_devices(mesh), fill=(None, np.nan),
+    )  # fmt: skip
     (logs, (tr_sum, _, tr_max), div, section, samples, final, status, n_acc, n_rej) = out[:9]
     executed = out[9]
     K = int(record_cycles)
