@@ -67,7 +67,7 @@ def require_x64() -> None:
 
 class Integrator(eqx.Module):
     """Integrator(solver="tsit5", rtol=1e-8, atol=1e-10, max_steps_per_cycle=20000,
-    bound=1e3, backend="fused", chunk_size=None, devices=None, compaction=3)
+    bound=1e3, backend="fused", chunk_size=None, devices=None, compaction=None)
 
     Settings of the engine.
 
@@ -86,8 +86,11 @@ class Integrator(eqx.Module):
       :func:`map_chunks`); results are identical.
     - ``compaction``: how many times the fused loop may halve its batch as rotors finish
       (the running lanes are gathered into a batch half the size, so finished rotors stop
-      costing lane-steps; ``0``: every lane runs to the end of the costliest). Results do
-      not depend on it.
+      costing lane-steps; ``0``: every lane runs to the end of the costliest). Each halving
+      is one more copy of the loop for XLA to compile (about a second on a CPU core), so
+      ``None`` (default) halves 3 times for long runs (at least
+      :data:`AUTO_COMPACTION_LANE_CYCLES` lanes x cycles per device) and not at all for short
+      ones. Results do not depend on it.
     - ``safety``, ``factormin``, ``factormax``: the controller's constants (diffrax defaults).
     """
 
@@ -102,7 +105,7 @@ class Integrator(eqx.Module):
     factormin: float = eqx.field(default=0.2, static=True)
     factormax: float = eqx.field(default=10.0, static=True)
     devices: int | None = eqx.field(default=None, static=True)
-    compaction: int = eqx.field(default=3, static=True)
+    compaction: int | None = eqx.field(default=None, static=True)
 
     def __check_init__(self):
         if self.solver not in SOLVERS:
@@ -121,10 +124,13 @@ class Integrator(eqx.Module):
             isinstance(self.chunk_size, int) and self.chunk_size > 0
         ):
             raise ValueError(f"chunk_size must be a positive integer, got {self.chunk_size!r}")
-        if isinstance(self.compaction, bool) or not (
-            isinstance(self.compaction, int) and self.compaction >= 0
+        if self.compaction is not None and (
+            isinstance(self.compaction, bool)
+            or not (isinstance(self.compaction, int) and self.compaction >= 0)
         ):
-            raise ValueError(f"compaction must be a non-negative integer, got {self.compaction!r}")
+            raise ValueError(
+                f"compaction must be None or a non-negative integer, got {self.compaction!r}"
+            )
         if self.devices is not None and (
             isinstance(self.devices, bool) or not isinstance(self.devices, int) or self.devices < 1
         ):
@@ -407,6 +413,10 @@ def _where_lanes(mask, new, old):
     return jax.tree_util.tree_map(pick, new, old)
 
 
+#: ``Integrator(compaction=None)`` compacts a run of at least this many lanes x cycles (per
+#: device): below it, the compile time of the extra loop copies outweighs what they save.
+AUTO_COMPACTION_LANE_CYCLES = 2**17
+
 #: The narrowest compaction stage: below this a loop iteration's fixed cost dominates, and
 #: every stage is one more copy of the loop to compile.
 MIN_STAGE = 16
@@ -593,7 +603,10 @@ def _run_fused(
     # Between stages the whole batch is kept lanes first; a stage runs on lanes ``idx``.
     full = (_lanes_first(lane), obs, k, j, budget, start)
     executed = jnp.zeros(B, float)
-    sizes = _stage_sizes(B, cfg.compaction)
+    levels = cfg.compaction
+    if levels is None:
+        levels = 3 if B * n_cycles >= AUTO_COMPACTION_LANE_CYCLES else 0
+    sizes = _stage_sizes(B, levels)
     for i, size in enumerate(sizes):
         fits = sizes[i + 1] if i + 1 < len(sizes) else 0
         if i == 0:

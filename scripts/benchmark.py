@@ -6,7 +6,9 @@ Workload: the 84 rotors of the seed paper's Fig. 4a grid (r = 3.5, he = 0.05, hi
 B0 = 0.02..0.08 step 0.01, B1 = 0.02..0.24 step 0.02), from rest, Tsit5, rtol 1e-8,
 atol 1e-10. Rows, each in its own process (so its peak memory is its own):
 
-- rotorjax fused engine on all local devices, and on one device; its diffeqsolve backend;
+- rotorjax fused engine on all local devices (compacted, ``Integrator(compaction=3)``), on
+  one device, with its default settings (which do not compact a run this short), and its
+  diffeqsolve backend;
 - a plain ``jax.vmap`` of ``diffrax.diffeqsolve`` with ``SaveAt(ts=2 pi k)``;
 - the numba reference (``scripts/numba_reference.py``: same tableau, error norm and
   controller) on one core and on all cores (``prange``); skipped if numba is missing;
@@ -40,6 +42,11 @@ B1_GRID = [0.02 + 0.02 * j for j in range(12)]
 PANELS = {"a": (0.05, 0.0), "b": (0.0, 0.05), "c": (0.005, 0.005)}  # (he, hi), Fig. 4
 RTOL, ATOL = 1e-8, 1e-10
 CHAOS_THRESHOLD = 1e-3  # largest exponent (1/tau) above which a rotor counts as chaotic
+# Throughput rows run the engine compacted, as its default does for long runs (at least
+# rotorjax._engine.AUTO_COMPACTION_LANE_CYCLES lanes x cycles per device); "rotorjax-auto" is
+# the default settings on this short workload (no compaction: it would not repay its
+# compile time in one 200-cycle call); the Fig. 4 row uses the defaults (it compacts).
+COMPACTION = 3
 
 
 def _setup_jax(devices: int | None = None) -> None:
@@ -75,7 +82,7 @@ def _peak_rss_mb() -> float:
 # ---------------------------------------------------------------------------------------------
 
 
-def _row_rotorjax(cycles, devices=None, backend="fused"):
+def _row_rotorjax(cycles, devices=None, backend="fused", compaction=COMPACTION):
     import numpy as np
 
     import rotorjax as rj
@@ -83,7 +90,9 @@ def _row_rotorjax(cycles, devices=None, backend="fused"):
 
     P = _params_rows()
     p = rj.Params(*P.T)
-    cfg = rj.Integrator(rtol=RTOL, atol=ATOL, devices=devices, backend=backend)
+    cfg = rj.Integrator(
+        rtol=RTOL, atol=ATOL, devices=devices, backend=backend, compaction=compaction
+    )
     times = []
     for _ in range(2):
         t0 = time.perf_counter()
@@ -272,6 +281,7 @@ def _row_fig4(transient, record):
 ROWS = {
     "rotorjax": lambda a: _row_rotorjax(a.cycles),
     "rotorjax-1dev": lambda a: _row_rotorjax(a.cycles, devices=1),
+    "rotorjax-auto": lambda a: _row_rotorjax(a.cycles, compaction=None),
     "rotorjax-diffeqsolve": lambda a: _row_rotorjax(a.cycles, backend="diffeqsolve"),
     "diffrax-vmap": lambda a: _row_diffrax_vmap(a.cycles),
     "numba-1core": lambda a: _row_numba(a.cycles, parallel=False),
@@ -351,7 +361,7 @@ def _memory_of_chunk(n, cycles):
     mesh = lane_mesh(None, n)
     size = chunk_lanes(n, None, mesh_size(mesh))
     p = rj.Params(3.5, 0.05, 0.0, 0.045, 0.179).broadcast((size,))
-    cfg = rj.Integrator(rtol=RTOL, atol=ATOL)
+    cfg = rj.Integrator(rtol=RTOL, atol=ATOL, compaction=COMPACTION)
     fn = jax.jit(lambda p, y: _simulate_chunk(rj.coupled, p, y, 0, cycles, 0, cfg, mesh))
     mem = fn.lower(p, jnp.zeros((size, 4))).compile().memory_analysis()
     if mem is None:
@@ -368,7 +378,7 @@ def _scaling(sizes_cycles):
     for n, cycles in sizes_cycles:
         B0, B1 = _random_rotors(n)
         p = rj.Params(3.5, 0.05, 0.0, B0, B1)
-        cfg = rj.Integrator(rtol=RTOL, atol=ATOL)
+        cfg = rj.Integrator(rtol=RTOL, atol=ATOL, compaction=COMPACTION)
         times = []
         for _ in range(2):
             t0 = time.perf_counter()
@@ -399,7 +409,7 @@ def _tangent_ratio(cycles):
     import rotorjax as rj
 
     p = rj.Params(*_params_rows().T)
-    cfg = rj.Integrator(rtol=RTOL, atol=ATOL)
+    cfg = rj.Integrator(rtol=RTOL, atol=ATOL, compaction=COMPACTION)
     out = {}
     for name, call in (
         ("plain", lambda: rj.simulate("coupled", p, record_cycles=cycles, integrator=cfg)),

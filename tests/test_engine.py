@@ -256,3 +256,23 @@ def test_compaction_carries_the_observer_state_along():
     np.testing.assert_array_equal(a.running, b.running)
     np.testing.assert_array_equal(a.trajectory.section, b.trajectory.section)
     assert float(np.sum(b.trajectory.lane_steps)) < float(np.sum(a.trajectory.lane_steps))
+
+
+def test_automatic_compaction_only_for_long_runs():
+    """``compaction=None`` compacts when lanes x cycles reach the threshold."""
+    from rotorjax import _engine
+
+    p = rj.Params(3.5, 0.05, 0.0, 0.045, np.linspace(0.03, 0.24, 24))
+    cfg = rj.Integrator(devices=1)
+    short = rj.simulate("coupled", p, record_cycles=4, integrator=cfg)
+    assert np.all(np.asarray(short.lane_steps) == float(np.max(short.lane_steps)))  # one stage
+    old = _engine.AUTO_COMPACTION_LANE_CYCLES
+    try:
+        _engine.AUTO_COMPACTION_LANE_CYCLES = 24 * 4
+        jax.clear_caches()  # the threshold is read when the loop is traced
+        long = rj.simulate("coupled", p, record_cycles=4, integrator=cfg)
+    finally:
+        _engine.AUTO_COMPACTION_LANE_CYCLES = old
+        jax.clear_caches()
+    np.testing.assert_array_equal(long.section, short.section)
+    assert float(np.sum(long.lane_steps)) < float(np.sum(short.lane_steps))
