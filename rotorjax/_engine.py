@@ -512,9 +512,9 @@ def _run_fused(
 
         n = lane.y.shape[0]
 
-        def pack(lane, k, j, budget, start):
+        def pack(lane, k, j, budget, start, it):
             floats = jnp.concatenate([lane.t[None], lane.h[None], lane.y, lane.f])
-            ints = jnp.stack([lane.n_acc, lane.n_rej, lane.status, k, j, budget, start])
+            ints = jnp.stack([lane.n_acc, lane.n_rej, lane.status, k, j, budget, start, it])
             return floats, ints
 
         def unpack(floats, ints):
@@ -522,15 +522,17 @@ def _run_fused(
                 t=floats[0], h=floats[1], y=floats[2 : 2 + n], f=floats[2 + n :],
                 n_acc=ints[0], n_rej=ints[1], status=ints[2],
             )  # fmt: skip
-            return lane, ints[3], ints[4], ints[5], ints[6]
+            return lane, ints[3], ints[4], ints[5], ints[6], ints[7]
+
+        def more(lane, k):
+            return jnp.sum(running(lane, k)) > fits
 
         def cond(c):
-            floats, ints, *_ = c
-            return jnp.sum((ints[2] == Status.ok) & (ints[3] < k_end)) > fits
+            return c[-1]  # computed by the body: one kernel less per iteration
 
         def body(c):
-            floats, ints, obs, bufs, iterations = c
-            lane, k, j, budget, start = unpack(floats, ints)
+            floats, ints, obs, bufs, _ = c
+            lane, k, j, budget, start, it = unpack(floats, ints)
             active = running(lane, k)
             sub = jnp.where(k >= k_rec, S, 1)
             t_end = TWO_PI * ((k * sub + j + 1) / sub)
@@ -588,12 +590,13 @@ def _run_fused(
             j, k = j_next, k_next
             budget = jnp.where(done, cfg.max_steps_per_cycle, budget)
             start = jnp.where(done, steps, start)
-            return (*pack(lane, k, j, budget, start), obs, bufs, iterations + 1)
+            return (*pack(lane, k, j, budget, start, it + 1), obs, bufs, more(lane, k))
 
-        carry = (*pack(lane, k, j, budget, start), obs, bufs, jnp.zeros((), itype))
-        floats, ints, obs, bufs, iterations = jax.lax.while_loop(cond, body, carry)
-        lane, k, j, budget, start = unpack(floats, ints)
-        return lane, obs, k, j, budget, start, bufs, iterations
+        it = jnp.zeros(size, itype)  # the iterations this stage ran (the same for every lane)
+        carry = (*pack(lane, k, j, budget, start, it), obs, bufs, more(lane, k))
+        floats, ints, obs, bufs, _ = jax.lax.while_loop(cond, body, carry)
+        lane, k, j, budget, start, it = unpack(floats, ints)
+        return lane, obs, k, j, budget, start, bufs, it
 
     k = jnp.full(B, k0, itype)
     j = jnp.zeros(B, itype)
@@ -619,7 +622,7 @@ def _run_fused(
             _lanes_first(ln), ob, kk, jj, bb, st, bufs, _take_lanes(args, idx), rows, fits
         )
         full = _put_lanes(full, idx, (_lanes_first(ln), ob, kk, jj, bb, st))
-        executed = executed.at[rows].add(iterations.astype(float))
+        executed = executed.at[rows].add(iterations.astype(float))  # per lane
     lane, obs = _lanes_first(full[0]), full[1]
     if not save:
         return lane, obs, None
