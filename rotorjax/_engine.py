@@ -418,7 +418,9 @@ def _where_lanes(mask, new, old):
 AUTO_COMPACTION_LANE_CYCLES = 2**17
 
 #: The narrowest compaction stage: below this a loop iteration's fixed cost dominates, and
-#: every stage is one more copy of the loop to compile.
+#: every stage is one more copy of the loop to compile. (XLA compiles an 8-lane batch to code
+#: whose results differ in the last bits from wider ones, seen in the tangent runs; from 16
+#: lanes up they are bitwise equal, so compaction never changes a result.)
 MIN_STAGE = 16
 
 

@@ -387,6 +387,9 @@ def _scaling(sizes_cycles):
             times.append(time.perf_counter() - t0)
         temp, out = _memory_of_chunk(n, cycles)
         steps = int(np.sum(tr.num_steps))
+        numba_s = _numba_time(
+            np.stack([np.full(n, 3.5), np.full(n, 0.05), np.zeros(n), B0, B1], 1), cycles
+        )
         rows.append(
             dict(
                 rotors=n,
@@ -398,9 +401,26 @@ def _scaling(sizes_cycles):
                 lockstep=tr.efficiency,
                 xla_temp_mb=None if temp is None else temp / 2**20,
                 xla_out_mb=None if out is None else out / 2**20,
+                vs_numba_prange=None if numba_s is None else numba_s / times[1],
             )
         )
     return rows
+
+
+def _numba_time(P, cycles):
+    """Run time of the numba prange reference on rotors ``P`` (None without numba)."""
+    import numpy as np
+
+    sys.path.insert(0, HERE)
+    import numba_reference as nr
+
+    if not nr.HAVE_NUMBA:
+        return None
+    y0 = np.zeros((P.shape[0], 4))
+    nr.simulate_reference(P[:2], y0[:2], 1, rtol=RTOL, atol=ATOL, parallel=True)  # compile
+    t0 = time.perf_counter()
+    nr.simulate_reference(P, y0, cycles, rtol=RTOL, atol=ATOL, parallel=True)
+    return time.perf_counter() - t0
 
 
 def _tangent_ratio(cycles):
@@ -598,12 +618,16 @@ def _print(res):
             continue
         print(f"\nscaling with the {title}:")
         cols = ("rotors", "cycles", "run s", "compile s", "steps/s", "rotor-cyc/s", "lockstep")
-        print(" ".join(f"{c:>9s}" for c in cols), f"{'XLA temp MB':>11s} {'out MB':>7s}")
+        print(
+            " ".join(f"{c:>9s}" for c in cols),
+            f"{'XLA temp MB':>11s} {'out MB':>7s} {'x numba-prange':>14s}",
+        )
         for r in res[key]:
             print(
                 f"{r['rotors']:9d} {r['cycles']:9d} {r['run_s']:9.3f} {r['compile_s']:9.2f} "
                 f"{r['steps_per_s']:9.3e} {r['rotor_cycles_per_s']:9.4g} {r['lockstep']:9.2f} "
-                f"{_fmt(r['xla_temp_mb'], '.3f'):>11s} {_fmt(r['xla_out_mb'], '.3f'):>7s}"
+                f"{_fmt(r['xla_temp_mb'], '.3f'):>11s} {_fmt(r['xla_out_mb'], '.3f'):>7s} "
+                f"{_fmt(r.get('vs_numba_prange'), '.2f'):>14s}"
             )
     t = res.get("tangent")
     if t:
