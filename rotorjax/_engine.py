@@ -469,7 +469,8 @@ def _run_fused(
     costliest rotors run on a narrow batch.
     """
     tab = _tableau(cfg.solver)
-    fb = jax.vmap(field, in_axes=(0, 1, 0), out_axes=1)
+    # traced once per program, not once per stage of every step (XLA inlines the call)
+    fb = jax.jit(jax.vmap(field, in_axes=(0, 1, 0), out_axes=1))
     B = lane.t.shape[0]
     S = max(samples_per_cycle, 1)
     K = n_cycles - record_from
