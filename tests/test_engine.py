@@ -276,3 +276,30 @@ def test_automatic_compaction_only_for_long_runs():
         jax.clear_caches()
     np.testing.assert_array_equal(long.section, short.section)
     assert float(np.sum(long.lane_steps)) < float(np.sum(short.lane_steps))
+
+
+def test_compaction_keeps_failed_lanes_flagged_and_the_rest_unchanged():
+    """Lanes that fail mid-run drop out of the running set like finished ones."""
+    n = 24
+    mu = np.where(np.arange(n) % 6 == 1, 3.0, 1.0)  # every sixth lane blows up
+    y0 = np.tile([0.1, 0.0, 0.0, 0.0], (n, 1)) * (1 + np.arange(n))[:, None] / n
+    y0[1::6, 0] = 0.5  # large enough to blow up within the run
+    y0[5] = np.nan
+    p = rj.Params(1.5, 0.05, 0.0, 0.01, np.linspace(0.05, 0.2, n), mu=mu)
+    runs = [
+        rj.simulate(
+            _blowup,
+            p,
+            y0,
+            record_cycles=5,
+            integrator=rj.Integrator(bound=50.0, devices=1, compaction=c),
+        )  # fmt: skip
+        for c in (0, 2)
+    ]
+    status = np.asarray(runs[1].status)
+    assert status[5] == rj.Status.nonfinite
+    assert np.all(status[1::6] != rj.Status.ok)
+    assert np.sum(status == rj.Status.ok) == n - 5
+    for name in ("section", "final_state", "status", "num_steps", "num_rejected"):
+        np.testing.assert_array_equal(getattr(runs[1], name), getattr(runs[0], name))
+    assert float(np.sum(runs[1].lane_steps)) < float(np.sum(runs[0].lane_steps))  # it compacted
