@@ -8,7 +8,9 @@ spaced points inside each cycle when asked). The core is ONE ``while`` loop over
 batch of lanes stored lanes last (state ``(n, B)``): each lane carries its own cycle and
 sub-interval counters, records its landing points into preallocated buffers, applies the
 per-cycle hook (QR re-orthonormalisation of tangent vectors) when it completes a cycle and
-goes straight on, so lanes wait for each other only at the end of the run.
+goes straight on, so lanes wait for each other only at the end of the run. Long runs are
+compacted: as rotors finish, the running ones are gathered into batches of half the width
+(the same loop, compiled for each width), so finished rotors stop costing lane-steps.
 
 Failures are values: a lane that exhausts its step budget, produces a non-finite state or
 leaves the ``bound`` is frozen and flagged in ``status``; the other lanes finish.
@@ -454,7 +456,8 @@ def _run_fused(
     field, args, lane, k0, n_cycles, record_from, samples_per_cycle, cfg, observe, obs, project,
     save, count_steps,
 ):  # fmt: skip
-    """The fused core: ONE adaptive loop over steps for a batch of lanes (lanes last).
+    """The fused core: one adaptive loop over steps for a batch of lanes (lanes last), run in
+    compaction stages.
 
     Every lane carries its own cycle ``k`` and sub-interval ``j``: a lane that lands on its
     point ``tau = 2 pi (k + (j + 1) / S)`` records it (a masked in-place scatter into the
