@@ -702,13 +702,13 @@ def run_lanes(
     ``K = n_cycles - record_from`` of them. ``lane`` is lanes last (from :func:`init_lanes`);
     ``args`` and ``obs_state`` are lanes first. Returns ``(lane, obs_state, outputs)``; when
     ``save``, ``outputs = (samples, observed, steps, executed)``: ``samples``
-    ``(B, K, max(S, 1), m)``
-    is ``project(state)`` (default: the whole state) at the start of each recorded cycle and
-    at the ``S`` equally spaced points inside it (``S = samples_per_cycle``, which applies to
-    the recorded cycles only); ``observed`` ``(B, K, ...)`` what ``observe`` returned at the
-    end of each recorded cycle (``None`` without ``observe``); ``steps`` ``(B, K)`` the steps
-    (accepted + rejected) of each recorded cycle when ``count_steps``, else ``None``;
-    ``executed`` ``(B,)`` the lane-steps the fused loop ran for each lane (``None`` for the
+    ``(B, K, max(S, 1), m)`` is ``project(state)`` (default: the whole state) at the start
+    of each recorded cycle and at the ``S`` equally spaced points inside it
+    (``S = samples_per_cycle``, which applies to the recorded cycles only); ``observed``
+    ``(B, K, ...)`` what ``observe`` returned at the end of each recorded cycle (``None``
+    without ``observe``); ``steps`` ``(B, K)`` the steps (accepted + rejected) of each
+    recorded cycle when ``count_steps``, else ``None``; ``executed`` ``(B,)`` the lane-steps
+    the fused loop ran for each lane (``None`` for the
     ``diffeqsolve`` backend). Entries after a lane failed are NaN (samples) or zero.
     """
     project = (lambda y: y) if project is None else project

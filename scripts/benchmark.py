@@ -170,7 +170,9 @@ def _row_diffrax_vmap(cycles):
     )
 
 
-def _row_numba(cycles, parallel):
+def _run_numba(P, cycles, parallel):
+    """The numba reference on rotors ``P`` from rest: ``(compile_s, run_s, (sections, accepted,
+    rejected))``; the first, one-cycle call compiles. ImportError without numba."""
     import numpy as np
 
     sys.path.insert(0, HERE)
@@ -178,21 +180,26 @@ def _row_numba(cycles, parallel):
 
     if not nr.HAVE_NUMBA:
         raise ImportError("numba is not installed")
-    P = _params_rows()
     y0 = np.zeros((P.shape[0], 4))
     times = []
-    for c in (1, cycles):  # the first call compiles
+    for c in (1, cycles):
         t0 = time.perf_counter()
-        sec, acc, rej = nr.simulate_reference(P, y0, c, rtol=RTOL, atol=ATOL, parallel=parallel)
+        out = nr.simulate_reference(P, y0, c, rtol=RTOL, atol=ATOL, parallel=parallel)
         times.append(time.perf_counter() - t0)
+    return times[0], times[1], out
+
+
+def _row_numba(cycles, parallel):
+    P = _params_rows()
+    compile_s, run_s, (sec, acc, rej) = _run_numba(P, cycles, parallel)
     import numba
 
     return dict(
         sections=sec,
         steps=int(acc.sum()),
         rejected=int(rej.sum()),
-        run_s=times[1],
-        compile_s=times[0],
+        run_s=run_s,
+        compile_s=compile_s,
         rotors=P.shape[0],
         lockstep=None,
         devices=numba.get_num_threads() if parallel else 1,
@@ -409,18 +416,10 @@ def _scaling(sizes_cycles):
 
 def _numba_time(P, cycles):
     """Run time of the numba prange reference on rotors ``P`` (None without numba)."""
-    import numpy as np
-
-    sys.path.insert(0, HERE)
-    import numba_reference as nr
-
-    if not nr.HAVE_NUMBA:
+    try:
+        return _run_numba(P, cycles, parallel=True)[1]
+    except ImportError:
         return None
-    y0 = np.zeros((P.shape[0], 4))
-    nr.simulate_reference(P[:2], y0[:2], 1, rtol=RTOL, atol=ATOL, parallel=True)  # compile
-    t0 = time.perf_counter()
-    nr.simulate_reference(P, y0, cycles, rtol=RTOL, atol=ATOL, parallel=True)
-    return time.perf_counter() - t0
 
 
 def _tangent_ratio(cycles):
