@@ -18,10 +18,14 @@ from ._basins import Basins as Basins
 from ._basins import basins as basins
 from ._basins import identify_attractors as identify_attractors
 from ._basins import read_basins as read_basins
+from ._classify import FLAG_REASONS as FLAG_REASONS
+from ._classify import INCONSISTENT as INCONSISTENT
 from ._classify import MOTION_LABELS as MOTION_LABELS
 from ._classify import ClassifierSettings as ClassifierSettings
+from ._classify import Flag as Flag
 from ._classify import Motion as Motion
 from ._classify import classify as classify
+from ._classify import flag_reasons as flag_reasons
 from ._classify import motion_label as motion_label
 from ._classify import motion_labels as motion_labels
 from ._continuation import BifurcationPoint as BifurcationPoint

@@ -14,14 +14,21 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Complex, Float, Int
 
-from ._classify import ClassifierSettings, Motion, classify, motion_labels
+from ._classify import INCONSISTENT, ClassifierSettings, Flag, Motion, classify, motion_labels
 from ._engine import Integrator, Trajectory, simulate
 from ._lyapunov import LyapunovResult
 from ._lyapunov import lyapunov as _lyapunov
 from ._models import VectorField
 from ._orbits import confirm_periods
 from ._params import Params
-from ._sections import find_period, section_dimension, section_spread
+from ._sections import (
+    candidate_period,
+    find_period,
+    integration_resolution,
+    section_dimension,
+    section_spread,
+    settling_rate,
+)
 
 LYAPUNOV_MODES = ("largest", "spectrum", "none")
 
@@ -36,6 +43,14 @@ class Analysis(eqx.Module):
       :func:`~rotorjax._sections.find_period`);
     - ``margin``: ``(*batch,)`` the label's distance to the nearest deciding threshold
       (:func:`~rotorjax._classify.classify`; negative: the tests disagree);
+    - ``flags``: ``(*batch,)`` :class:`~rotorjax.Flag` bits qualifying the verdict
+      (``consistent`` is False where a test disagrees or the sum rule fails; ``reasons`` gives
+      the sentences);
+    - ``settling_rate``: ``(*batch,)`` how fast the section still converges onto its
+      candidate period, in ``1/tau`` (:func:`~rotorjax._sections.settling_rate`; ``~0`` for
+      a settled motion, NaN for a periodic one);
+    - ``period_tolerance``: ``(*batch,)`` the tolerance the period test used: ``period_rtol``
+      or, where the integration cannot resolve it, the integration's resolution;
     - ``lyapunov``: ``(*batch, k)`` exponents in ``1/tau``, largest first (``k = 1`` for
       ``"largest"``, 4 for ``"spectrum"``, 0 for ``"none"``);
     - ``lyapunov_transient_max``: ``(*batch,)`` the largest finite-time exponent over the
@@ -62,6 +77,9 @@ class Analysis(eqx.Module):
     period: Int[Array, "*batch"]
     period_residual: Float[Array, "*batch"]
     margin: Float[Array, "*batch"]
+    flags: Int[Array, "*batch"]
+    settling_rate: Float[Array, "*batch"]
+    period_tolerance: Float[Array, "*batch"]
     lyapunov: Float[Array, "*batch k"]
     lyapunov_transient_max: Float[Array, "*batch"]
     sum_residual: Float[Array, "*batch"]
@@ -81,6 +99,18 @@ class Analysis(eqx.Module):
     def labels(self) -> np.ndarray:
         """The motion labels, an array of ``str`` of the batch shape (see ``motion_label``)."""
         return motion_labels(np.asarray(self.motion), np.asarray(self.period))
+
+    @property
+    def consistent(self) -> np.ndarray:
+        """``(*batch,)`` bool: no :data:`~rotorjax.INCONSISTENT` flag (the label's tests
+        agree and the exponents meet the sum rule); True for failed lanes."""
+        return (np.asarray(self.flags) & int(INCONSISTENT)) == 0
+
+    def reasons(self, index=()) -> list[str]:
+        """The sentences of the flags of one lane (``index`` into the batch)."""
+        from ._classify import flag_reasons
+
+        return flag_reasons(np.asarray(self.flags)[index])
 
     @property
     def batch_shape(self) -> tuple[int, ...]:
@@ -143,7 +173,10 @@ def analyse(
     - ``keep_trajectory``: also return the whole :class:`~rotorjax.Trajectory` (and the
       :class:`~rotorjax.LyapunovResult` with its running estimates), e.g. to plot one rotor;
     - ``shoot``: confirm the periodic labels by Newton shooting and report their Floquet
-      multipliers (seed-paper labels checked against the exact periodic orbit);
+      multipliers (seed-paper labels checked against the exact periodic orbit); and settle
+      the ``unsettled`` lanes: Newton from the last section point at the candidate period,
+      and where it converges to a stable orbit the lane is labelled with its minimal period
+      (``Flag.shooting``, margin ``1 - max |multiplier|``: the distance to the unit circle);
     - ``settings``: the classifier's thresholds (:class:`ClassifierSettings`); its
       ``period_rtol`` is also the tolerance of the period search.
 
@@ -206,29 +239,47 @@ def analyse(
 
     section = np.asarray(traj.section)
     status = np.asarray(traj.status)
-    period, residual = find_period(section, int(max_period), s.period_rtol)
+    cfg = Integrator() if integrator is None else integrator
+    resolution = s.resolution_factor * integration_resolution(section, cfg.rtol, cfg.atol)
+    tolerance = np.where(np.isfinite(resolution), np.maximum(s.period_rtol, resolution), np.nan)
+    period, residual = find_period(section, int(max_period), np.nan_to_num(tolerance, nan=1.0))
+    candidate = np.where(period > 0, 0, candidate_period(section, int(max_period)))
+    rate = settling_rate(section, candidate)
     spread = section_spread(section)
     dimension = section_dimension(section)
-    motion, margin = classify(period, residual, l1, tmax, status, dimension, s)
+    motion, margin, flags = classify(
+        period, residual, l1, tmax, status, dimension, s,
+        settling_rate=rate, sum_residual=sum_res, period_tolerance=tolerance,
+    )  # fmt: skip
     peaks = _peak_rows(traj, int(num_peaks)) if spectrum else None
     kept = section[..., -min(int(section_points_kept), section.shape[-2]) :, :]
     multipliers = confirmed = None
     if shoot:
         periodic = np.isin(motion, (Motion.synchronous, Motion.periodic))
+        unsettled = motion == Motion.unsettled
+        target = np.where(periodic, period, np.where(unsettled, candidate, 0)).astype(int)
         conf = confirm_periods(
-            model,
-            params,
-            section[..., -1, :],
-            np.where(periodic, period, 0).astype(int),
-            max_period=int(max_period),
+            model, params, section[..., -1, :], target, max_period=int(max_period)
         )
         multipliers = conf.multipliers
-        confirmed = conf.confirmed
+        minimal = np.asarray(conf.minimal_period)
+        settled = unsettled & np.asarray(conf.stable) & (minimal >= 1)
+        motion = np.where(
+            settled, np.where(minimal == 1, Motion.synchronous, Motion.periodic), motion
+        )
+        period = np.where(settled, minimal, period)
+        lead = np.max(np.abs(np.nan_to_num(np.asarray(multipliers), nan=np.inf)), axis=-1)
+        margin = np.where(settled, 1.0 - lead, margin)
+        flags = np.where(settled, (flags & ~int(Flag.disagree)) | int(Flag.shooting), flags)
+        confirmed = jnp.asarray(np.asarray(conf.confirmed) | settled)
     return Analysis(
         motion=jnp.asarray(motion),
         period=jnp.asarray(period),
         period_residual=jnp.asarray(residual),
         margin=jnp.asarray(margin),
+        flags=jnp.asarray(flags),
+        settling_rate=jnp.asarray(rate),
+        period_tolerance=jnp.asarray(tolerance),
         lyapunov=jnp.asarray(exps),
         lyapunov_transient_max=jnp.asarray(tmax),
         sum_residual=jnp.asarray(sum_res),

@@ -69,7 +69,7 @@ def require_x64() -> None:
 
 class Integrator(eqx.Module):
     """Integrator(solver="tsit5", rtol=1e-8, atol=1e-10, max_steps_per_cycle=20000,
-    bound=1e3, backend="fused", chunk_size=None, devices=None, compaction=None)
+    bound=1e3, backend="fused", chunk_size=None, devices=None, compaction=None, bounded=None)
 
     Settings of the engine.
 
@@ -79,6 +79,10 @@ class Integrator(eqx.Module):
     - ``max_steps_per_cycle``: step budget (accepted + rejected) of one forcing cycle; a lane
       that needs more is flagged ``max_steps``.
     - ``bound``: a lane whose state leaves ``max |y| <= bound`` is flagged ``unbounded``.
+    - ``bounded``: how many leading state components the bound applies to (``None``: all).
+      :func:`rotorjax.lyapunov` sets it to the model's state size, so the tangent vectors
+      integrated beside the state (renormalised every cycle, and growing within a cycle by
+      ``exp(2 pi lambda_1)``) never flag a bounded orbit.
     - ``backend``: ``"fused"`` drives the tableau in a lean per-cycle loop (fast);
       ``"diffeqsolve"`` calls ``diffrax.diffeqsolve`` once per cycle (the reference path).
     - ``chunk_size``: lanes per compiled call (``None``: all, up to 8192), rounded up so that
@@ -108,6 +112,7 @@ class Integrator(eqx.Module):
     factormax: float = eqx.field(default=10.0, static=True)
     devices: int | None = eqx.field(default=None, static=True)
     compaction: int | None = eqx.field(default=None, static=True)
+    bounded: int | None = eqx.field(default=None, static=True)
 
     def __check_init__(self):
         if self.solver not in SOLVERS:
@@ -137,6 +142,10 @@ class Integrator(eqx.Module):
             isinstance(self.devices, bool) or not isinstance(self.devices, int) or self.devices < 1
         ):
             raise ValueError(f"devices must be a positive integer or None, got {self.devices!r}")
+        if self.bounded is not None and (
+            isinstance(self.bounded, bool) or not isinstance(self.bounded, int) or self.bounded < 1
+        ):
+            raise ValueError(f"bounded must be a positive integer or None, got {self.bounded!r}")
 
 
 class Trajectory(eqx.Module):
@@ -288,7 +297,7 @@ def _init_lane(field, args, t0, y0, cfg: Integrator) -> _Lane:
     h = _initial_step(field, args, t0, y0, f0, tab.order, cfg)
     zero = jnp.zeros((), jnp.int64 if jax.config.jax_enable_x64 else jnp.int32)
     status = jnp.where(finite, Status.ok, Status.nonfinite).astype(zero.dtype)
-    status = jnp.where(jnp.max(jnp.abs(y0)) > cfg.bound, Status.unbounded, status)
+    status = jnp.where(jnp.max(jnp.abs(y0[: cfg.bounded])) > cfg.bound, Status.unbounded, status)
     return _Lane(
         t=jnp.asarray(t0, float),
         y=y0,
@@ -328,7 +337,7 @@ def _step_lanes(field, args, tab: _Tableau, cfg: Integrator, lane: _Lane, t_end,
     t_new = jnp.where(clipped, t_end, lane.t + h)
     budget = budget - 1
     status = lane.status
-    too_big = jnp.max(jnp.abs(y1), axis=0) > cfg.bound
+    too_big = jnp.max(jnp.abs(y1[: cfg.bounded]), axis=0) > cfg.bound
     status = jnp.where(accept & too_big, Status.unbounded, status)
     tiny = 1e-14 * jnp.maximum(1.0, jnp.abs(lane.t))
     status = jnp.where(~finite & (h_next < tiny), Status.nonfinite, status)
@@ -383,7 +392,9 @@ def _advance_diffeqsolve(field, args, lane: _Lane, t_end, budget, cfg: Integrato
     )
     status = jnp.where(jnp.all(jnp.isfinite(y1)), status, Status.nonfinite)
     status = jnp.where(
-        (status == Status.ok) & (jnp.max(jnp.abs(y1)) > cfg.bound), Status.unbounded, status
+        (status == Status.ok) & (jnp.max(jnp.abs(y1[: cfg.bounded])) > cfg.bound),
+        Status.unbounded,
+        status,
     )
     status = jnp.where(ok, status, lane.status).astype(lane.status.dtype)
     good = status == Status.ok

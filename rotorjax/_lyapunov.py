@@ -5,10 +5,20 @@ differentiation of the model itself: no Jacobian is written by hand. State and t
 integrated together by the engine; once per forcing cycle ``Q`` is re-orthonormalised by a QR
 decomposition and ``log |R_ii|`` accumulated (Benettin et al. 1980; Shimada and Nagashima
 1979), the method of ref. [12] of the seed paper behind its Fig. 8.
+
+The tangent basis starts from :func:`initial_basis`: ``k`` orthonormal columns drawn once from
+a fixed seed, the same for every lane. A start along the coordinate axes (the identity) would
+be wrong for any model whose equations split into independent blocks (``uncoupled``,
+``high_speed``, a user model, the coupled one on an invariant plane): Gram-Schmidt never mixes
+the blocks, so each exponent would be the largest of the block its start vector lies in. A
+generic basis has a component along every Oseledets direction, so the ``j``-th column sees
+the ``j``-th exponent of the whole system. The finite-time estimates are then sorted largest
+first (nearly degenerate exponents can swap places over a finite record).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import equinox as eqx
@@ -41,10 +51,11 @@ class LyapunovResult(eqx.Module):
 
     - ``exponents``: ``(*batch, k)`` the ``k`` largest exponents in units of ``1/tau``,
       averaged over the recorded cycles, largest first;
-    - ``running``: ``(*batch, K, k)`` the running estimate after each recorded cycle (the
-      convergence curve of the seed paper's Fig. 8), or ``None``;
-    - ``transient``: ``(*batch, k)`` the finite-time exponents over the transient (NaN when
-      there was none);
+    - ``running``: ``(*batch, K, k)`` the running estimate after each recorded cycle, sorted
+      largest first at every cycle (the convergence curve of the seed paper's Fig. 8), or
+      ``None``;
+    - ``transient``: ``(*batch, k)`` the finite-time exponents over the transient, largest
+      first (NaN when there was none);
     - ``transient_max``: ``(*batch,)`` the largest finite-time exponent over any window of
       ``window`` transient cycles: a chaotic transient shows as a positive value;
     - ``contraction``: ``(*batch,)`` the orbit-averaged phase-space contraction rate (the
@@ -92,6 +103,35 @@ def tangent_field(field: VectorField, n: int, k: int, divergence: bool):
     return g
 
 
+#: The seed of :func:`initial_basis` (fixed: results are bitwise reproducible across runs,
+#: device counts, chunk sizes and resumes).
+BASIS_SEED = 20_260_216
+
+
+@functools.cache
+def initial_basis(n: int, k: int) -> np.ndarray:
+    """initial_basis(n, k) -> (n, k) float64
+
+    The starting tangent vectors of :func:`lyapunov`: the orthonormalised (QR, positive
+    diagonal) columns of an ``n x k`` standard normal matrix drawn with
+    ``numpy.random.default_rng(BASIS_SEED)``. Generic: with probability one no column, and no
+    span of the first ``j`` columns, is orthogonal to an Oseledets direction of the system, so
+    the method converges to the ``k`` largest exponents for any model, whatever its
+    coordinates. Deterministic, and the same for every lane.
+    """
+    a = np.random.default_rng(BASIS_SEED).standard_normal((n, k))
+    q, r = np.linalg.qr(a)
+    q = q * np.sign(np.diag(r))[None, :]
+    q.setflags(write=False)
+    return q
+
+
+def sort_exponents(x, axis: int = -1) -> np.ndarray:
+    """Exponents sorted largest first along ``axis``, NaN last."""
+    x = np.asarray(x, float)
+    return -np.sort(-x, axis=axis)
+
+
 def _gram_schmidt(Q):
     """The thin QR decomposition ``Q = q R`` of ``n x k`` tangent vectors by modified
     Gram-Schmidt, applied twice ("twice is enough"): returns ``q`` and ``diag(R) > 0``.
@@ -135,7 +175,7 @@ def _lyapunov_lanes(
     g, args, y0, n, k, divergence, transient, record, window, samples_per_cycle, cfg: Integrator
 ):
     B = y0.shape[0]
-    Q0 = jnp.broadcast_to(jnp.eye(n, k, dtype=float).reshape(-1), (B, n * k))
+    Q0 = jnp.broadcast_to(jnp.asarray(initial_basis(n, k)).reshape(-1), (B, n * k))
     parts = [jnp.asarray(y0, float), Q0]
     if divergence:
         parts.append(jnp.zeros((B, 1)))
@@ -231,6 +271,8 @@ def lyapunov(
         raise ValueError(f"num_exponents must be an integer in 1..{n}, got {num_exponents!r}")
     full = k == n
     divergence = full and not _builtin(field)
+    # the bound is on the state, not on the tangents or the divergence integral beside it
+    cfg = dataclasses.replace(cfg, bounded=n)
     g = tangent_field(field, n, k, divergence)
     batch, flat_p, flat_y = _flatten_batch(params, y0, n)
     mesh = lane_mesh(cfg.devices, flat_y.shape[0])
@@ -255,10 +297,16 @@ def lyapunov(
     executed = out[9]
     K = int(record_cycles)
     cum = np.cumsum(logs, axis=1)
-    exps = cum[:, -1, :] / (TWO_PI * K)
-    running = cum / (TWO_PI * np.arange(1, K + 1))[None, :, None] if keep_running else None
+    exps = sort_exponents(cum[:, -1, :] / (TWO_PI * K))
+    running = (
+        sort_exponents(cum / (TWO_PI * np.arange(1, K + 1))[None, :, None])
+        if keep_running
+        else None
+    )
     transient = (
-        tr_sum / (TWO_PI * transient_cycles) if transient_cycles else np.full_like(tr_sum, np.nan)
+        sort_exponents(tr_sum / (TWO_PI * transient_cycles))
+        if transient_cycles
+        else np.full_like(tr_sum, np.nan)
     )
     tr_max = np.where(np.isfinite(tr_max), tr_max, np.nan)
     if divergence:

@@ -64,6 +64,21 @@ def recurrence_scale(section, floor: float = PERIOD_FLOOR, atol: float = PERIOD_
     return section_spread(x) + floor * magnitude + atol
 
 
+def integration_resolution(section, rtol: float, atol: float, floor: float = PERIOD_FLOOR):
+    """integration_resolution(section, rtol, atol, floor=PERIOD_FLOOR) -> resolution (...,)
+
+    The smallest recurrence error :func:`find_period` can resolve in a section integrated at
+    tolerances ``rtol``, ``atol``: the solver's error scale at the section's magnitude,
+    ``rtol * magnitude + atol``, relative to the recurrence scale
+    (:func:`recurrence_scale`). A period test asked for less than this reads integration
+    error as the lack of a period (a synchronous orbit integrated at ``rtol = 1e-5`` recurs
+    only to ``~1e-4`` of its scale).
+    """
+    x = _as_sections(section)
+    magnitude = np.max(np.abs(x), axis=(-2, -1)) if x.shape[-2] else np.nan
+    return (rtol * magnitude + atol) / recurrence_scale(x, floor)
+
+
 def recurrence_errors(section, max_period: int = 32, floor: float = PERIOD_FLOOR):
     """recurrence_errors(section, max_period=32, floor=PERIOD_FLOOR) -> errors (..., max_period)
 
@@ -88,12 +103,20 @@ def recurrence_errors(section, max_period: int = 32, floor: float = PERIOD_FLOOR
     return errs
 
 
-def find_period(section, max_period: int = 32, rtol: float = 1e-5, floor: float = PERIOD_FLOOR):
+def _check_rtol(rtol) -> np.ndarray:
+    r = np.asarray(rtol, dtype=float) if not isinstance(rtol, bool) else np.asarray(np.nan)
+    if r.size == 0 or not np.all(np.isfinite(r) & (r > 0)):
+        raise ValueError(f"rtol must be a positive finite number (or array of them), got {rtol!r}")
+    return r
+
+
+def find_period(section, max_period: int = 32, rtol=1e-5, floor: float = PERIOD_FLOOR):
     """find_period(section, max_period=32, rtol=1e-5, floor=PERIOD_FLOOR) -> (period, residual)
 
     The minimal period of a stroboscopic section ``(..., K, n)``: the smallest ``n`` in
     ``1..max_period`` (and ``K >= 2 n``) whose relative recurrence error (see
-    :func:`recurrence_errors`) is at most ``rtol``; ``0`` when there is none.
+    :func:`recurrence_errors`) is at most ``rtol`` (a number, or an array broadcasting
+    against the batch shape: one tolerance per lane); ``0`` when there is none.
 
     Returns ``period (...,)`` (int) and ``residual (...,)``: the recurrence error of the
     period found, or the smallest error over all tested shifts when none was found (how far
@@ -105,14 +128,13 @@ def find_period(section, max_period: int = 32, rtol: float = 1e-5, floor: float 
     section, whose spread is only the integration error, measurable). Section 4 of the seed
     paper (the periods ``T = n T_s`` of its Figs. 4 and 6).
     """
-    if not (isinstance(rtol, int | float) and math.isfinite(rtol) and rtol > 0):
-        raise ValueError(f"rtol must be a positive finite number, got {rtol!r}")
+    rtol = _check_rtol(rtol)
     if not (isinstance(floor, int | float) and math.isfinite(floor) and floor >= 0):
         raise ValueError(f"floor must be a finite number >= 0, got {floor!r}")
     errs = recurrence_errors(section, max_period, floor)
     if errs.shape[-1] == 0:
         return np.zeros(errs.shape[:-1], int), np.full(errs.shape[:-1], np.nan)
-    ok = errs <= rtol
+    ok = errs <= rtol[..., None]
     found = np.any(ok, axis=-1)
     first = np.argmax(ok, axis=-1)
     period = np.where(found, first + 1, 0)
@@ -123,6 +145,63 @@ def find_period(section, max_period: int = 32, rtol: float = 1e-5, floor: float 
     nan_lane = np.any(np.isnan(errs), axis=-1)
     residual = np.where(nan_lane | ~np.isfinite(residual), np.nan, residual)
     return period.astype(int), residual
+
+
+#: A shift whose recurrence error is within this factor of the smallest one is a candidate
+#: period (:func:`candidate_period`): the smallest such shift is taken, so a period's
+#: multiples, which recur as well, do not win on noise.
+CANDIDATE_FACTOR = 1.5
+
+
+def candidate_period(section, max_period: int = 32, floor: float = PERIOD_FLOOR) -> np.ndarray:
+    """candidate_period(section, max_period=32, floor=PERIOD_FLOOR) -> period (...,)
+
+    The shift that comes closest to a recurrence: the smallest ``n`` whose recurrence error
+    (:func:`recurrence_errors`) is within ``CANDIDATE_FACTOR`` of the smallest error. It is
+    the period a section that has not yet settled is converging to (if it converges to a
+    periodic orbit at all); 0 for a lane with a NaN point.
+    """
+    errs = recurrence_errors(section, max_period, floor)
+    if errs.shape[-1] == 0:
+        return np.zeros(errs.shape[:-1], int)
+    with np.errstate(invalid="ignore"):
+        clean = np.where(np.isnan(errs), np.inf, errs)
+        best = np.min(clean, axis=-1, keepdims=True)
+        close = np.isfinite(clean) & (clean <= CANDIDATE_FACTOR * best)
+    out = np.where(np.any(close, axis=-1), np.argmax(close, axis=-1) + 1, 0)
+    return np.where(np.any(np.isnan(errs), axis=-1), 0, out).astype(int)
+
+
+def settling_rate(section, periods) -> np.ndarray:
+    """settling_rate(section, periods) -> rate (...,) in 1/tau
+
+    How fast the section is still converging onto a recurrence of period ``periods``
+    (``(...,)`` integers, e.g. :func:`candidate_period`): with ``e_k = |x_{k+n} - x_k|_inf``,
+    the median ``e_2`` of ``e_k`` over the second half of the record against the median
+    ``e_1`` over the first half, ``rate = ln(e_2 / e_1) / (2 pi K / 2)`` (medians, not
+    maxima: robust to the few close approaches of a chaotic set).
+
+    A section converging onto a periodic orbit has ``e_k ~ exp(2 pi lambda_1 k)``, so the
+    rate is its leading (negative) exponent; a torus (quasi-periodic) or a chaotic set recurs
+    equally in both halves, rate ``~ 0``. NaN where ``periods < 1``, where the record is too
+    short (``K < 4 n``), for a NaN lane, or where both halves recur exactly. Complements the
+    Lyapunov exponent: it is measured on the orbit itself, needs no tangents, and sees an
+    orbit that is still settling although its exponent lies in the quasi-periodic band.
+    """
+    x = _as_sections(section)
+    K = x.shape[-2]
+    n = np.broadcast_to(np.asarray(periods, dtype=int), x.shape[:-2])
+    out = np.full(x.shape[:-2], np.nan)
+    for p in np.unique(n):
+        if p < 1 or K < 4 * p:
+            continue
+        e = np.max(np.abs(x[..., p:, :] - x[..., :-p, :]), axis=-1)  # (..., K - p)
+        half = e.shape[-1] // 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.log(np.median(e[..., half:], axis=-1) / np.median(e[..., :half], axis=-1))
+        r = r / (2 * math.pi * half)
+        out = np.where(n == p, r, out)
+    return np.where(np.isfinite(out), out, np.nan)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -108,3 +108,118 @@ def test_gram_schmidt_is_a_qr_with_positive_diagonal(k, rng):
     np.testing.assert_allclose(np.asarray(q).T @ np.asarray(q), np.eye(k), atol=1e-14)
     R = np.asarray(q).T @ Q  # upper triangular, with the diagonal d
     np.testing.assert_allclose(np.tril(R, -1), 0, atol=1e-10 * np.abs(Q).max())
+
+
+# A block-diagonal linear system whose most unstable block comes LAST: a forced damped
+# oscillator (-0.15, -0.15), an overdamped one (-0.5, -2) and, in the last two coordinates,
+# an unforced unstable node at rest (+0.2, +0.05). A tangent basis started on the coordinate
+# axes would never see the last block in its first vectors.
+BLOCKS = np.array([0.2, 0.05, -0.15, -0.15, -0.5, -2.0])
+
+
+def blocks(tau, y, p):
+    return jnp.stack(
+        [
+            y[1],
+            jnp.cos(tau) - C1 * y[1] - K1 * y[0],
+            y[3],
+            jnp.cos(tau) - C2 * y[3] - K2 * y[2],
+            0.2 * y[4],
+            0.05 * y[5],
+        ]
+    )
+
+
+@pytest.mark.parametrize("k", [1, 2, 6])
+def test_block_diagonal_system_gives_the_largest_exponents_first(k):
+    y0 = jnp.array([1.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    res = lyapunov(blocks, rj.Params(1.0), y0, record_cycles=300, num_exponents=k)
+    assert res.exponents.shape == (k,)
+    np.testing.assert_allclose(np.asarray(res.exponents), BLOCKS[:k], atol=2e-3)
+    assert np.all(np.diff(np.asarray(res.running), axis=-1) <= 0)  # sorted at every cycle
+    if k == 6:  # the divergence of a user field is integrated beside it: ~rtol
+        assert abs(float(res.sum_residual)) < 1e-6
+
+
+def test_initial_basis_is_generic_orthonormal_and_fixed():
+    from rotorjax._lyapunov import initial_basis
+
+    q = initial_basis(4, 4)
+    np.testing.assert_allclose(q.T @ q, np.eye(4), atol=1e-14)
+    assert np.all(np.abs(q) > 1e-3)  # a component along every coordinate axis
+    np.testing.assert_array_equal(initial_basis(4, 2), initial_basis(4, 2))
+    np.testing.assert_allclose(np.abs(initial_basis(6, 1)).sum() ** 2 > 1.5, True)
+
+
+def _rotated(field, R):
+    """The same model in the coordinates z = R y."""
+    Rj = jnp.asarray(R)
+    return lambda tau, z, p: Rj @ field(tau, Rj.T @ z, p)
+
+
+# The synchronous case (26) with internal damping only: exponents -0.0094 (a pair) and
+# -0.0406 (a pair). A rotation or permutation of the coordinates changes the steps and where
+# the fixed start basis lies in the pairs' planes, not the orbit. Measured after 300 + 300
+# cycles: the single largest exponent moves by 1.4e-4 (1.9e-5 after 1200 cycles: the O(1/T)
+# finite-time error of one vector in a rotating pair), the full spectrum by 1.7e-5, and the
+# pair sums (the growth of the pairs' planes) by < 1e-10.
+@pytest.mark.parametrize("num,atol", [(1, 3e-4), (None, 5e-5)])
+def test_spectrum_does_not_depend_on_the_coordinates(num, atol, rng):
+    from rotorjax import get_model
+
+    p = rj.Params(3.5, 0.0, 0.05, 0.045, 0.179)
+    R, _ = np.linalg.qr(rng.normal(size=(4, 4)))
+    P = np.eye(4)[[2, 3, 0, 1]]  # v first, then u: a permutation
+    y0 = np.array([0.1, 0.0, -0.2, 0.05])
+    kw = dict(transient_cycles=300, record_cycles=300, num_exponents=num)
+    base = np.asarray(lyapunov("coupled", p, y0, **kw).exponents)
+    for M in (R, P):
+        other = np.asarray(lyapunov(_rotated(get_model("coupled"), M), p, M @ y0, **kw).exponents)
+        np.testing.assert_allclose(other, base, atol=atol)
+        if num is None:
+            np.testing.assert_allclose(np.cumsum(other)[1::2], np.cumsum(base)[1::2], atol=1e-9)
+    np.testing.assert_allclose(base[0], -0.0094, atol=5e-4)
+
+
+def _single_block(model, axis):
+    """One equation of eqs. (19)-(22) as a 2-state user model: ``u`` (axis 0) or ``v``."""
+    lin = 0.0 if model == "high_speed" else 1.0
+
+    def f(tau, y, p):
+        force = p.B1 * jnp.cos(tau) if axis == 0 else p.B1 * jnp.sin(tau) - p.B0
+        acc = force - (p.he + p.hi) * y[1] - lin * y[0] / p.r**2 - y[0] ** 3
+        return jnp.stack([y[1], acc])
+
+    return f
+
+
+@pytest.mark.parametrize(
+    "model,params",
+    [
+        ("high_speed", dict(r=3.5, he=0.05, hi=0.0, B0=0.045, B1=0.16)),  # eq. (22) at (23)
+        ("uncoupled", dict(r=3.5, he=0.05, hi=0.0, B0=0.045, B1=0.179)),  # case (26)
+    ],
+)
+def test_split_models_give_the_union_of_their_blocks(model, params):
+    # (19)-(20) and (21)-(22) are two independent oscillators: the spectrum of the pair is
+    # the union of the two 2-state spectra, and each pair sums to -(he + hi) (Liouville).
+    p = rj.Params(**params)
+    y0 = np.array([0.1, 0.0, 0.3, 0.0])
+    kw = dict(transient_cycles=300, record_cycles=700)
+    full = lyapunov(model, p, y0, **kw)
+    u = lyapunov(_single_block(model, 0), p, y0[:2], **kw)
+    v = lyapunov(_single_block(model, 1), p, y0[2:], **kw)
+    h = params["he"] + params["hi"]
+    for block in (u, v):  # user fields: the divergence is integrated, to ~rtol
+        np.testing.assert_allclose(float(block.contraction), -h, rtol=1e-6)
+        assert abs(float(block.sum_residual)) < 1e-6
+    assert abs(float(full.sum_residual)) < 1e-9  # built-in: -2 (he + hi) exactly
+    union = np.sort(np.concatenate([u.exponents, v.exponents]))[::-1]
+    lam = np.asarray(full.exponents)
+    # the v block (eq. 22 / 20) is chaotic: one positive exponent, largest first
+    assert lam[0] > 0.03 and np.all(np.diff(lam) <= 0)
+    # finite-time estimates of one chaotic set along two different step sequences: 1e-2
+    np.testing.assert_allclose(lam, union, atol=1e-2)
+    # the largest-exponent mode sees the largest exponent of the whole system
+    one = lyapunov(model, p, y0, num_exponents=1, **kw)
+    np.testing.assert_allclose(float(one.largest), lam[0], atol=1e-2)

@@ -2,10 +2,14 @@ import numpy as np
 import pytest
 
 from rotorjax._sections import (
+    PERIOD_FLOOR,
+    candidate_period,
     find_period,
+    integration_resolution,
     recurrence_errors,
     section_dimension,
     section_spread,
+    settling_rate,
 )
 
 GOLDEN = (np.sqrt(5) - 1) / 2
@@ -132,3 +136,59 @@ def test_dimension_edge_cases(rng):
         section_dimension(rng.uniform(size=(50, 4)), max_points=3)
     d = section_dimension(rng.uniform(size=(3, 70, 4)))
     assert d.shape == (3,) and np.all(d > 2.5)
+
+
+def _spiral(K, n, rate, rng, noise=0.0):
+    """A period-n orbit approached along a spiral whose distance shrinks as exp(2 pi rate k)."""
+    k = np.arange(K)
+    centres = rng.normal(size=(n, 4))
+    d = 1e-3 * np.exp(2 * np.pi * rate * k)
+    phase = 0.3 * k
+    offset = np.stack([np.cos(phase), np.sin(phase), -np.sin(phase), np.cos(phase)], -1)
+    return centres[k % n] + d[:, None] * offset + noise * rng.normal(size=(K, 4))
+
+
+@pytest.mark.parametrize("n", [1, 3])
+@pytest.mark.parametrize("rate", [-2e-4, -1e-3])
+def test_settling_rate_measures_the_convergence_onto_an_orbit(n, rate, rng):
+    x = _spiral(2000, n, rate, rng)
+    assert find_period(x, 8, 1e-5)[0] == 0  # not settled to period_rtol
+    cand = candidate_period(x, 8)
+    assert cand == n
+    np.testing.assert_allclose(settling_rate(x, cand), rate, rtol=0.02)
+
+
+def test_settling_rate_of_settled_motions_is_zero(rng):
+    K = 2000
+    k = np.arange(K)
+    theta = 2 * np.pi * 0.5 * (np.sqrt(5) - 1) * k  # a torus: a circle, irrational rotation
+    torus = np.stack([np.cos(theta), np.sin(theta), 0.5 * np.cos(theta), 0 * theta], -1)
+    cloud = rng.normal(size=(K, 4))  # no recurrence at all
+    for x in (torus, cloud):
+        assert abs(settling_rate(x, candidate_period(x, 16))) < 1e-5
+    assert np.isnan(settling_rate(torus, 0))  # no candidate
+    assert np.isnan(settling_rate(torus[:20], 8))  # record too short for the shift
+
+
+def test_candidate_period_prefers_the_smallest_of_equal_recurrences(rng):
+    x = _spiral(400, 2, 0.0, rng, noise=1e-9)  # settled: 2, 4, 6 ... recur equally well
+    assert candidate_period(x, 8) == 2
+    bad = x.copy()
+    bad[5, 0] = np.nan
+    assert candidate_period(bad, 8) == 0
+
+
+def test_find_period_takes_one_tolerance_per_lane(rng):
+    x = np.stack([_spiral(400, 2, 0.0, rng, noise=1e-7)] * 2)
+    period, _ = find_period(x, 8, np.array([1e-9, 1e-3]))
+    assert period.tolist() == [0, 2]
+    with pytest.raises(ValueError, match="rtol"):
+        find_period(x, 8, np.array([1e-3, -1.0]))
+
+
+def test_integration_resolution_follows_the_tolerances(rng):
+    sync = np.ones((100, 4)) + 1e-12 * rng.normal(size=(100, 4))
+    # a synchronous section: the recurrence scale is PERIOD_FLOOR times its magnitude
+    r = integration_resolution(sync, rtol=1e-5, atol=1e-10)
+    np.testing.assert_allclose(r, (1e-5 + 1e-10) / PERIOD_FLOOR, rtol=1e-6)
+    assert integration_resolution(sync, 1e-8, 1e-10) < 1e-5  # the default: period_rtol rules
