@@ -10,11 +10,20 @@ spectra of ``u`` and ``v`` (its Figs. 5g-h, 9g-h).
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Complex, Float, Int
 
-from ._classify import INCONSISTENT, ClassifierSettings, Flag, Motion, classify, motion_labels
+from ._classify import (
+    FLAG_REASONS,
+    INCONSISTENT,
+    ClassifierSettings,
+    Flag,
+    Motion,
+    classify,
+    motion_labels,
+)
 from ._engine import Integrator, Trajectory, simulate
 from ._lyapunov import LyapunovResult
 from ._lyapunov import lyapunov as _lyapunov
@@ -107,10 +116,38 @@ class Analysis(eqx.Module):
         return (np.asarray(self.flags) & int(INCONSISTENT)) == 0
 
     def reasons(self, index=()) -> list[str]:
-        """The sentences of the flags of one lane (``index`` into the batch)."""
-        from ._classify import flag_reasons
+        """reasons(index=()) -> list of str
 
-        return flag_reasons(np.asarray(self.flags)[index])
+        Why one lane's verdict (``index`` into the batch) is qualified: one sentence per
+        :class:`~rotorjax.Flag` bit, with the numbers behind it, and for an ``unsettled`` label
+        the evidence that the orbit is still converging. Empty for a clean verdict."""
+        pick = lambda x: np.asarray(x)[index]
+        flags, motion = int(pick(self.flags)), int(pick(self.motion))
+        out = []
+        if flags & Flag.disagree:
+            out.append(f"{FLAG_REASONS[Flag.disagree]}: margin {float(pick(self.margin)):.3g}")
+        if flags & Flag.sum_rule:
+            out.append(
+                f"{FLAG_REASONS[Flag.sum_rule]}: residual {float(pick(self.sum_residual)):.2g}"
+            )
+        if flags & Flag.resolution:
+            out.append(
+                f"{FLAG_REASONS[Flag.resolution]}: the period test ran at relative tolerance "
+                f"{float(pick(self.period_tolerance)):.2g}"
+            )
+        if flags & Flag.shooting:
+            out.append(FLAG_REASONS[Flag.shooting])
+        if motion == Motion.unsettled:
+            rate = float(pick(self.settling_rate))
+            lam = np.asarray(self.lyapunov)[index]
+            l1 = float(lam[0]) if lam.size else np.nan
+            out.append(
+                "still converging at the end of the record (no period within tolerance"
+                + (f"; recurrence error shrinking at {rate:.2g}/tau" if np.isfinite(rate) else "")
+                + (f"; largest exponent {l1:.2g}" if np.isfinite(l1) else "")
+                + "): record longer, or shoot (shoot=True / --shoot) to settle it"
+            )
+        return out
 
     @property
     def batch_shape(self) -> tuple[int, ...]:
@@ -264,11 +301,28 @@ def analyse(
         multipliers = conf.multipliers
         minimal = np.asarray(conf.minimal_period)
         settled = unsettled & np.asarray(conf.stable) & (minimal >= 1)
+        multipliers = np.asarray(multipliers)
+        again = settled & (minimal != target)
+        if np.any(again):  # converged at a multiple of its period: the orbit's own multipliers
+            flat = again.reshape(-1)
+            sub = jax.tree_util.tree_map(
+                lambda x: np.asarray(x).reshape(-1)[flat], params.broadcast(motion.shape)
+            )
+            own = confirm_periods(
+                model,
+                sub,
+                np.asarray(conf.state).reshape(-1, 4)[flat],
+                minimal.reshape(-1)[flat],
+                max_period=int(max_period),
+            )
+            multipliers = multipliers.reshape(-1, 4).copy()
+            multipliers[flat] = np.asarray(own.multipliers)
+            multipliers = multipliers.reshape(*motion.shape, 4)
         motion = np.where(
             settled, np.where(minimal == 1, Motion.synchronous, Motion.periodic), motion
         )
         period = np.where(settled, minimal, period)
-        lead = np.max(np.abs(np.nan_to_num(np.asarray(multipliers), nan=np.inf)), axis=-1)
+        lead = np.max(np.abs(np.nan_to_num(multipliers, nan=np.inf)), axis=-1)
         margin = np.where(settled, 1.0 - lead, margin)
         flags = np.where(settled, (flags & ~int(Flag.disagree)) | int(Flag.shooting), flags)
         confirmed = jnp.asarray(np.asarray(conf.confirmed) | settled)
@@ -290,7 +344,7 @@ def analyse(
         status=traj.status,
         num_steps=traj.num_steps,
         spectrum_peaks=None if peaks is None else jnp.asarray(peaks),
-        multipliers=multipliers,
+        multipliers=None if multipliers is None else jnp.asarray(multipliers),
         period_confirmed=confirmed,
         trajectory=traj if keep_trajectory else None,
         lyapunov_result=res if keep_trajectory else None,

@@ -6,7 +6,7 @@ dimensions, ``ic`` last) and cut into equal chunks; each chunk is one vmapped ca
 ``rotorjax.analyse``; chunks run concurrently on the local devices (or as tasks of a Dask
 cluster) and are committed to one HDF5 file as they finish.
 
-File schema (``format = "rotorjax-atlas"``, ``format_version = 1``)::
+File schema (``format = "rotorjax-atlas"``, ``format_version = 2``)::
 
     /                 attrs: format, format_version, spec (canonical JSON), spec_source (the
                       TOML text, if any), title, model, kind, dims, shape (JSON), num_lanes,
@@ -18,7 +18,9 @@ File schema (``format = "rotorjax-atlas"``, ``format_version = 1``)::
     /params/<p>       r, he, hi, B0, B1, mu on the grid (shape without ic): the dimensionless
                       values; physical grids add /grid/<key> (L, d, m, E, T0, e, omega, ...)
     /results/<field>  (num_lanes, ...) per lane: motion, period, period_residual, margin,
-                      lyapunov (k), lyapunov_transient_max, sum_residual, spread, dimension,
+                      flags, settling_rate, period_tolerance (the verdict's qualifiers,
+                      see rotorjax.Flag), lyapunov (k, largest first),
+                      lyapunov_transient_max, sum_residual, spread, dimension,
                       section (K, 4), final_state (4), status, num_steps, spectrum_peaks
                       (P, 3) if computed
     /done             (num_chunks,) uint8: 1 once the chunk's results are on disk
@@ -49,7 +51,11 @@ from ._params import PARAM_NAMES, Params
 from ._spec import AtlasSpec, load_spec, parse_spec
 
 FORMAT = "rotorjax-atlas"
-FORMAT_VERSION = 1
+#: Version 2 (issue 13): the ``flags``, ``settling_rate`` and ``period_tolerance`` fields, the
+#: ``unsettled`` motion code, exponents from a generic tangent basis. Version 1 files are
+#: read (without those fields) but not resumed: their verdicts came from the old classifier.
+FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 
 #: Per-lane result fields: (name, dtype, fill value, trailing dimension names).
 RESULT_FIELDS = (
@@ -57,6 +63,9 @@ RESULT_FIELDS = (
     ("period", "i8", 0, ()),
     ("period_residual", "f8", np.nan, ()),
     ("margin", "f8", np.nan, ()),
+    ("flags", "i8", 0, ()),
+    ("settling_rate", "f8", np.nan, ()),
+    ("period_tolerance", "f8", np.nan, ()),
     ("lyapunov", "f8", np.nan, ("exponent",)),
     ("lyapunov_transient_max", "f8", np.nan, ()),
     ("sum_residual", "f8", np.nan, ()),
@@ -276,13 +285,19 @@ def _commit(f: h5py.File, index: int, start: int, stop: int, out: dict) -> None:
     _sync(f)
 
 
-def _check_atlas_file(path: str, f: h5py.File) -> None:
+def _check_atlas_file(path: str, f: h5py.File, resume: bool = False) -> None:
     if f.attrs.get("format") != FORMAT:
         raise ValueError(f"{path}: not a rotorjax atlas (no format = {FORMAT!r} attribute)")
     version = int(f.attrs.get("format_version", -1))
-    if version != FORMAT_VERSION:
+    if version not in READABLE_VERSIONS:
         raise ValueError(
-            f"{path}: atlas format version {version}, this rotorjax reads {FORMAT_VERSION}"
+            f"{path}: atlas format version {version}, this rotorjax reads "
+            f"{', '.join(map(str, READABLE_VERSIONS))}"
+        )
+    if resume and version != FORMAT_VERSION:
+        raise ValueError(
+            f"{path}: atlas format version {version} was made by an older rotorjax whose "
+            f"classifier differs; it can be read but not resumed (use --force to start again)"
         )
     for key in ("spec", "num_lanes", "chunk_size", "num_chunks", "complete", "dims", "shape"):
         if key not in f.attrs:
@@ -528,7 +543,7 @@ def run_atlas(
             os.remove(out)
         elif resume:
             with _open_h5(out) as f:
-                _check_atlas_file(out, f)
+                _check_atlas_file(out, f, resume=True)
                 if f.attrs["spec"] != canonical:
                     raise ValueError(
                         f"{out}: the stored spec differs from this one; "
@@ -711,6 +726,18 @@ def atlas_info(path: str) -> dict:
     for lab in labels:
         if lab != NOT_COMPUTED:
             counts[lab] = counts.get(lab, 0) + 1
+    flag_counts: dict[str, int] = {}
+    inconsistent = None
+    if "flags" in ds:
+        from ._classify import INCONSISTENT, Flag
+
+        computed = labels != NOT_COMPUTED
+        flags = np.asarray(ds["flags"].values).reshape(-1)[computed]
+        for bit in Flag:
+            count = int(np.count_nonzero(flags & int(bit)))
+            if count:
+                flag_counts[bit.name] = count
+        inconsistent = int(np.count_nonzero(flags & int(INCONSISTENT)))
     return {
         "path": path,
         "title": ds.attrs.get("title", ""),
@@ -722,6 +749,8 @@ def atlas_info(path: str) -> dict:
         "rotors_done": lanes_done,
         "num_rotors": n,
         "motion_counts": dict(sorted(counts.items(), key=lambda kv: -kv[1])),
+        "inconsistent": inconsistent,
+        "flag_counts": flag_counts,
         "rotorjax_version": ds.attrs.get("rotorjax_version", ""),
         "device": ds.attrs.get("device", ""),
         "created": ds.attrs.get("created", ""),

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 #: Motion codes (rotorjax._classify.Motion) used by the symbol table.
-_SYNCHRONOUS, _PERIODIC, _TRANSIENT, _QUASI, _CHAOTIC, _UNBOUNDED, _FAILED = range(1, 8)
+_SYNCHRONOUS, _PERIODIC, _TRANSIENT, _QUASI, _CHAOTIC, _UNBOUNDED, _FAILED, _UNSETTLED = range(1, 9)
 
 _SYMBOLS = {
     "synchronous": dict(marker="o", s=14, facecolors="k", edgecolors="k"),
@@ -24,6 +24,7 @@ _SYMBOLS = {
     "synchronous-after-chaotic-transient": dict(marker="$\\odot$", s=90, c="k"),
     "quasi-periodic": dict(marker="o", s=70, facecolors="none", edgecolors="k", linewidths=1.2),
     "chaotic": dict(marker="o", s=110, facecolors="k", edgecolors="k"),
+    "unsettled": dict(marker="v", s=45, facecolors="none", edgecolors="tab:purple"),
     "unbounded": dict(marker="^", s=50, facecolors="none", edgecolors="tab:red"),
     "failed": dict(marker="s", s=40, facecolors="none", edgecolors="tab:gray"),
     "not computed": dict(marker=".", s=10, c="0.8"),
@@ -38,6 +39,7 @@ LEGEND = {
     "synchronous-after-chaotic-transient": "synchronous after chaotic transient",
     "quasi-periodic": "quasi-periodic",
     "chaotic": "chaotic",
+    "unsettled": "unsettled (still converging)",
     "unbounded": "unbounded",
     "failed": "integration failed",
     "not computed": "not computed",
@@ -49,7 +51,7 @@ def symbol(code: int, period: int) -> tuple[str, dict]:
 
     The Fig. 4 symbol of a motion: • synchronous, × period 2, * period 4, † period 8,
     ⊙ synchronous after a chaotic transient, O quasi-periodic, ● chaotic; any other period n
-    is drawn as the number n; unbounded and failed lanes get their own markers.
+    is drawn as the number n; unsettled, unbounded and failed lanes get their own markers.
     """
     code, period = int(code), int(period)
     if code == _PERIODIC:
@@ -62,6 +64,7 @@ def symbol(code: int, period: int) -> tuple[str, dict]:
         _TRANSIENT: "synchronous-after-chaotic-transient",
         _QUASI: "quasi-periodic",
         _CHAOTIC: "chaotic",
+        _UNSETTLED: "unsettled",
         _UNBOUNDED: "unbounded",
         _FAILED: "failed",
     }.get(code, "not computed")
@@ -141,12 +144,33 @@ def _figure(n: int, width: float = 5.0, height: float = 4.2):
     return fig, axes
 
 
+#: The ring drawn around a point whose verdict is inconsistent (``rotorjax.INCONSISTENT``).
+INCONSISTENT_RING = dict(marker="o", s=260, facecolors="none", edgecolors="tab:red", linewidths=1)
+INCONSISTENT_LABEL = "inconsistent verdict (tests disagree)"
+
+
+def _mark_inconsistent(ax, sub, x, y):
+    """Ring the points of one panel whose flags make the verdict inconsistent; the handle or
+    None (an atlas without flags, format version 1, marks nothing)."""
+    if "flags" not in sub:
+        return None
+    from ._classify import INCONSISTENT
+
+    xs, ys = np.meshgrid(sub[x].values, sub[y].values)
+    bad = (np.asarray(sub["flags"].values, int) & int(INCONSISTENT)) != 0
+    if not bad.any():
+        return None
+    return ax.scatter(xs[bad], ys[bad], label=INCONSISTENT_LABEL, **INCONSISTENT_RING)
+
+
 def plot_motion_map(atlas, x: str = "B1", y: str = "B0", *, select: dict | None = None, title=None):
     """plot_motion_map(atlas, x="B1", y="B0", *, select=None, title=None) -> Figure
 
     The map of motion kinds over the axes ``x``, ``y`` with the symbols of the seed paper's
     Fig. 4 (see :func:`symbol`) and a legend; one panel per value of every other axis of
     length > 1 left after ``select`` (``{axis or zipped member: value}``, nearest value).
+    Points whose verdict is inconsistent (their tests disagree, or the exponents miss the sum
+    rule: ``rotorjax.INCONSISTENT``) are ringed in red.
     """
     ds = _select(_dataset(atlas), select)
     panels = list(_panels(ds, x, y))
@@ -165,15 +189,21 @@ def plot_motion_map(atlas, x: str = "B1", y: str = "B0", *, select: dict | None 
         for key, (style, gx, gy) in groups.items():
             handle = ax.scatter(gx, gy, label=_legend_label(key), **style)
             seen.setdefault(key, handle)
+        ring = _mark_inconsistent(ax, sub, x, y)
+        if ring is not None:
+            seen.setdefault(INCONSISTENT_LABEL, ring)
         ax.set_xlabel(x)
         ax.set_ylabel(y)
         ax.set_title(label or (title or ""), fontsize=10)
         ax.margins(0.06)
-    order = list(_SYMBOLS) + sorted(k for k in seen if k not in _SYMBOLS)
+    order = list(_SYMBOLS) + sorted(
+        k for k in seen if k not in _SYMBOLS and k != INCONSISTENT_LABEL
+    )
+    order.append(INCONSISTENT_LABEL)
     handles = [seen[k] for k in order if k in seen]
     fig.legend(
         handles,
-        [_legend_label(k) for k in order if k in seen],
+        [k if k == INCONSISTENT_LABEL else _legend_label(k) for k in order if k in seen],
         loc="outside right upper",
         fontsize=8,
         frameon=False,
@@ -209,6 +239,8 @@ def plot_lyapunov_map(
         mesh = ax.pcolormesh(
             sub[x].values, sub[y].values, z, shading="nearest", cmap="RdBu_r", norm=norm
         )
+        if _mark_inconsistent(ax, sub, x, y) is not None:
+            ax.legend(loc="upper right", fontsize=7, frameon=False)
         ax.set_xlabel(x)
         ax.set_ylabel(y)
         ax.set_title(label or (title or ""), fontsize=10)

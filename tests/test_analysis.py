@@ -79,7 +79,9 @@ def test_result_shapes(mixed):
 
 @pytest.mark.slow
 def test_case26_is_chaotic_and_obeys_the_sum_rule(case26):
-    a = analyse("coupled", case26, transient_cycles=500, record_cycles=500, lyapunov="spectrum")
+    # 1000 recorded cycles: the dimension reads the last 400 section points, and along this
+    # trajectory cycles 500-1000 read 1.30 (a thin stretch of the attractor), 1000-1500 2.38
+    a = analyse("coupled", case26, transient_cycles=500, record_cycles=1000, lyapunov="spectrum")
     assert a.labels == "chaotic"
     assert a.lyapunov.shape == (4,)
     assert 0.02 < a.lyapunov[0] < 0.05  # the paper's Fig. 8: about +0.032
@@ -189,3 +191,74 @@ def test_shooting_confirms_periodic_labels_with_multipliers():
     m = np.asarray(a.multipliers)
     assert np.all(np.abs(m[0]) < 1) and np.all(np.isnan(m[1]))
     np.testing.assert_allclose(np.prod(m[0]).real, np.exp(-2 * 0.05 * 2 * np.pi), rtol=1e-6)
+
+
+# The slowly converging stable period-3 orbit of issue 13: multipliers of modulus 0.99636 and
+# 0.75647 (pairs), lambda1 = -1.9e-4, inside the quasi-periodic band; after 2000 + 2000
+# cycles the section is still 1e-3 of its scale away from recurring.
+SLOW_PERIOD_3 = dict(r=3.5, he=0.005, hi=0.01, B0=0.02, B1=0.1)
+
+
+@pytest.fixture(scope="module")
+def slow_period_3():
+    return analyse("coupled", rj.Params(**SLOW_PERIOD_3), shoot=True)
+
+
+def test_a_slowly_converging_orbit_is_not_quasi_periodic(slow_period_3):
+    a = analyse("coupled", rj.Params(**SLOW_PERIOD_3))
+    assert str(a.labels) == "unsettled" and float(a.margin) > 0 and bool(a.consistent)
+    # the settling rate of the section is the leading exponent of the orbit it approaches
+    np.testing.assert_allclose(float(a.settling_rate), np.log(0.99636) / (6 * np.pi), rtol=0.1)
+    assert any("still converging" in r for r in a.reasons())
+
+
+def test_shooting_settles_an_unsettled_orbit(slow_period_3):
+    a = slow_period_3
+    assert str(a.labels) == "period-3" and int(a.period) == 3
+    assert int(a.flags) == rj.Flag.shooting and bool(a.period_confirmed)
+    # the multipliers of the period-3 orbit itself (not of a multiple of it)
+    mods = np.sort(np.abs(np.asarray(a.multipliers)))[::-1]
+    np.testing.assert_allclose(mods, [0.99636, 0.99636, 0.75647, 0.75647], atol=2e-5)
+    np.testing.assert_allclose(float(a.margin), 1 - 0.99636, atol=2e-5)
+
+
+def test_a_loose_tolerance_is_resolved_and_said():
+    """Case (26) with internal damping only is synchronous; at rtol = 1e-5 its section recurs
+    to 1.5e-4 of its scale only, so the period test must run at the integration's
+    resolution, and say so."""
+    p = rj.Params(3.5, 0.0, 0.05, 0.045, 0.179)
+    loose = rj.Integrator(rtol=1e-5)
+    a = analyse("coupled", p, transient_cycles=500, record_cycles=500, integrator=loose)
+    assert str(a.labels) == "synchronous" and float(a.margin) > 0
+    assert int(a.flags) == rj.Flag.resolution and bool(a.consistent)
+    assert float(a.period_tolerance) > 1e-4
+    assert any("resolution" in r for r in a.reasons())
+    tight = analyse("coupled", p, transient_cycles=500, record_cycles=500)
+    assert str(tight.labels) == "synchronous" and int(tight.flags) == 0
+    assert float(tight.period_tolerance) == rj.ClassifierSettings().period_rtol
+
+
+def test_a_very_loose_integration_fails_the_sum_rule():
+    p = rj.Params(3.5, 0.05, 0.0, 0.045, 0.179)
+    a = analyse(
+        "coupled", p, transient_cycles=50, record_cycles=100, lyapunov="spectrum",
+        integrator=rj.Integrator(rtol=1e-2, atol=1e-4),
+    )  # fmt: skip
+    assert abs(float(a.sum_residual)) > rj.ClassifierSettings().sum_rule_tol
+    assert int(a.flags) & rj.Flag.sum_rule and not bool(a.consistent)
+
+
+@pytest.mark.parametrize("model", ["high_speed", "uncoupled"])
+def test_split_models_at_the_papers_chaotic_values_are_chaotic(model):
+    """Eq. (22) at (23) (and eqs. (19)-(20) at case (26)): the v equation is chaotic. Both
+    exponent modes see it, largest first, whatever block it sits in."""
+    B1 = 0.16 if model == "high_speed" else 0.179
+    p = rj.Params(3.5, 0.05, 0.0, 0.045, B1)
+    kw = dict(transient_cycles=500, record_cycles=800)
+    spec = analyse(model, p, lyapunov="spectrum", **kw)
+    one = analyse(model, p, lyapunov="largest", **kw)
+    lam = np.asarray(spec.lyapunov)
+    assert lam[0] > 0.03 and np.all(np.diff(lam) <= 0)
+    for a in (spec, one):
+        assert str(a.labels) == "chaotic" and bool(a.consistent)
+    np.testing.assert_allclose(float(one.lyapunov[0]), lam[0], atol=1e-2)

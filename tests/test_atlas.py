@@ -55,6 +55,7 @@ def fake_analyse(model, params, y0, *, transient_cycles, record_cycles, **kw):
         period=period,
         period_residual=B0 * 1e-9,
         margin=B1 - B0,
+        flags=np.where(B1 < B0, 1, 0),  # Flag.disagree where the margin is negative
         lyapunov=np.tile((B1 - B0 - he)[:, None], (1, k)),
         lyapunov_transient_max=B1 + he,
         sum_residual=np.zeros(n),
@@ -412,3 +413,42 @@ def test_one_thread_per_device_gives_the_same_file(tmp_path):
     report = quiet_run(SPEC, two, chunk_size=16, devices=[device, device])
     assert report.complete
     assert_same_results(one, two)
+
+
+HIGH_SPEED_SPEC = """
+model = "high_speed"
+[grid]
+r = 3.5
+he = 0.05
+hi = 0.0
+B0 = [0.03, 0.045]
+B1 = [0.05, 0.16]
+[integration]
+transient_cycles = 300
+record_cycles = 500
+[analysis]
+lyapunov = "{mode}"
+section_points_kept = 16
+"""
+
+
+@pytest.mark.slow
+def test_largest_mode_agrees_with_the_spectrum_on_a_split_model(tmp_path):
+    """Eq. (22) is chaotic at (23)-(24) (B1 = 0.16): the one-exponent atlas mode must see the
+    v block's positive exponent, like the spectrum's first (the u block is periodic)."""
+    ds = {}
+    for mode in ("largest", "spectrum"):
+        spec = tmp_path / f"{mode}.toml"
+        spec.write_text(HIGH_SPEED_SPEC.format(mode=mode))
+        run_atlas(str(spec), str(tmp_path / f"{mode}.h5"), quiet=True)
+        ds[mode] = open_atlas(str(tmp_path / f"{mode}.h5"))
+    one = ds["largest"]["lyapunov"].values[..., 0]
+    full = ds["spectrum"]["lyapunov"].values
+    assert np.all(np.diff(full, axis=-1) <= 0)  # largest first
+    chaotic = full[..., 0] > 0.03
+    assert chaotic[:, 1].all()  # B1 = 0.16, both B0: chaotic
+    np.testing.assert_allclose(one, full[..., 0], atol=1e-2)
+    labels = ds["largest"]["motion_label"].values[..., 0]
+    assert (labels[chaotic[..., 0]] == "chaotic").all()
+    info = atlas_info(str(tmp_path / "largest.h5"))
+    assert info["inconsistent"] is not None and "flag_counts" in info

@@ -215,3 +215,37 @@ def test_simulate_classify_synchronous(capsys):
     obj = json.loads(out)
     assert code == 0 and obj["motion"] == "synchronous" and obj["period"] == 1
     assert "lyapunov" not in obj and obj["lyapunov_largest"] < 0
+
+
+def test_simulate_eq22_at_23_is_chaotic_largest_first(capsys):
+    """The command of issue 13: the paper's eq. (22) at (23). Its v equation is chaotic; the
+    exponents come largest first and the verdict uses the largest."""
+    code, out, _ = run_cli(
+        capsys,
+        *("simulate", "--model", "high_speed", "--r", "1", "--he", "0.05", "--hi", "0"),
+        *("--B0", "0.045", "--B1", "0.16", "--y0=0,0,0,0", "--transient", "1000"),
+        *("--cycles", "1500", "--lyapunov", "--classify", "--json"),
+    )
+    assert code == 0
+    obj = json.loads(out)
+    lam = obj["lyapunov"]
+    assert lam == sorted(lam, reverse=True) and lam[0] > 0.03
+    assert obj["lyapunov_largest"] == lam[0]
+    assert obj["motion"] == "chaotic" and obj["margin"] > 0
+    assert obj["consistent"] is True and obj["flags"] == [] and obj["reasons"] == []
+
+
+def test_simulate_says_why_a_verdict_is_qualified(capsys):
+    """A loose rtol: the period test runs at the integration's resolution, and the human
+    summary says so under the motion line."""
+    code, out, _ = run_cli(
+        capsys,
+        *("simulate", "--r", "3.5", "--he", "0", "--hi", "0.05", "--B0", "0.045"),
+        *("--B1", "0.179", "--rtol", "1e-5", "--transient", "500", "--cycles", "500"),
+        "--classify",
+    )
+    assert code == 0
+    lines = out.splitlines()
+    i = next(k for k, line in enumerate(lines) if line.startswith("motion synchronous"))
+    assert "INCONSISTENT" not in lines[i]
+    assert lines[i + 1].startswith("  - the integration tolerance limits the period test")

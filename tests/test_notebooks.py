@@ -11,7 +11,13 @@ nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 
 NOTEBOOKS = pathlib.Path(__file__).parent.parent / "notebooks"
-LABELS = {"synchronous", "synchronous-after-chaotic-transient", "quasi-periodic", "chaotic"}
+LABELS = {
+    "synchronous",
+    "synchronous-after-chaotic-transient",
+    "quasi-periodic",
+    "chaotic",
+    "unsettled",  # still converging at these reduced horizons (issue 13)
+}
 
 
 def _valid(label: str) -> bool:

@@ -127,6 +127,13 @@ def format_info(info: dict) -> str:
     ]
     for label, count in info["motion_counts"].items():
         lines.append(f"    {label:<40s} {count}")
+    if info.get("inconsistent") is not None:
+        lines.append(
+            f"  inconsistent verdicts: {info['inconsistent']} (their tests disagree, or the "
+            "exponents miss the sum rule; circled on the maps)"
+        )
+        for name, count in info.get("flag_counts", {}).items():
+            lines.append(f"    flag {name:<35s} {count}")
     return "\n".join(lines)
 
 

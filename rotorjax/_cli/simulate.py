@@ -150,11 +150,18 @@ def run(args) -> int:
 
 def _analysis_json(a, with_spectrum: bool) -> dict:
     """The analysis keys of the ``--json`` object."""
+    from .._classify import Flag
+
     period = int(a.period)
     out = {
         "motion": str(a.labels),
         "period": period if period > 0 else None,
         "margin": float(a.margin),
+        "consistent": bool(a.consistent),
+        "flags": [f.name for f in Flag if int(a.flags) & f],
+        "reasons": a.reasons(),
+        "settling_rate": float(a.settling_rate),
+        "period_tolerance": float(a.period_tolerance),
         "lyapunov_largest": float(np.asarray(a.lyapunov)[0]),
         "lyapunov_transient_max": float(a.lyapunov_transient_max),
     }
@@ -196,9 +203,12 @@ def _summary(result, section, out) -> None:
         period = result["period"]
         print(
             f"motion {result['motion']} (period {period if period else '-'}, margin "
-            f"{result['margin']:.3g})",
+            f"{result['margin']:.3g})"
+            + ("" if result["consistent"] else "  ** INCONSISTENT: the tests disagree **"),
             file=out,
         )
+        for reason in result["reasons"]:
+            print(f"  - {reason}", file=out)
     if "lyapunov" in result:
         lam = ", ".join(f"{x:+.4f}" for x in result["lyapunov"])
         print(
