@@ -311,13 +311,14 @@ def analyse(
             own = confirm_periods(
                 model,
                 sub,
-                np.asarray(conf.state).reshape(-1, 4)[flat],
+                np.asarray(conf.state).reshape(-1, section.shape[-1])[flat],
                 minimal.reshape(-1)[flat],
                 max_period=int(max_period),
             )
-            multipliers = multipliers.reshape(-1, 4).copy()
+            m = section.shape[-1]
+            multipliers = multipliers.reshape(-1, m).copy()
             multipliers[flat] = np.asarray(own.multipliers)
-            multipliers = multipliers.reshape(*motion.shape, 4)
+            multipliers = multipliers.reshape(*motion.shape, m)
         motion = np.where(
             settled, np.where(minimal == 1, Motion.synchronous, Motion.periodic), motion
         )

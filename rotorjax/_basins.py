@@ -5,7 +5,10 @@ batched engine call and its stroboscopic section after the transient identifies 
 attractor. Attractors are told apart by *where* their section points are, not only by their
 kind: two synchronous whirls of different radius are two attractors. A periodic attractor is
 its cycle of ``n`` section points (compared up to a cyclic shift); a non-periodic one
-(quasi-periodic or chaotic) by the bounding box of its points.
+(quasi-periodic or chaotic) by its cloud of section points, compared point by point (each
+point's Euclidean distance to the nearest point of the other cloud): unlike a bounding box
+along the coordinate axes, this tells apart sets that share a box (two tilted ellipses, a
+curve and the cloud around it) and does not change when the coordinates are rotated.
 
 The coexisting attractors of a hardening rotor (the two stable circular whirls between the
 folds of the backbone, and the coexisting motions of the seed paper's Fig. 6) are what a
@@ -30,8 +33,9 @@ class Attractor(eqx.Module):
     """Attractor(period, points, count, kind)
 
     One attractor found on a basin grid: ``period`` (0: not periodic), ``points``
-    (``(n, 4)``: its cycle of section points for a periodic one, the bounding-box corners
-    ``(min, max)`` for a non-periodic one), ``count`` grid points reach it, ``kind`` a label.
+    (``(n, 4)``: its cycle of section points for a periodic one, the recorded section points
+    of its first lane for a non-periodic one), ``count`` grid points reach it, ``kind`` a
+    label.
     """
 
     period: int = eqx.field(static=True)
@@ -103,15 +107,31 @@ def _cycle_distance(a: np.ndarray, b: np.ndarray) -> float:
     return min(float(np.max(np.abs(np.roll(b, s, axis=0) - a))) for s in range(len(a)))
 
 
-def identify_attractors(section, max_period: int = 32, tol: float = 1e-3, box_tol: float = 0.1):
-    """identify_attractors(section, max_period=32, tol=1e-3, box_tol=0.1) -> (label, attractors)
+def _cloud_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """How far two clouds of section points are from being samples of one set: the larger of
+    the two medians of each point's Euclidean distance to the nearest point of the other
+    cloud (medians: two finite samples of one set interleave, so most of their points are
+    close, while a sparse stretch does not decide)."""
+    d = np.sqrt(np.sum((a[:, None, :] - b[None, :, :]) ** 2, axis=-1))
+    return float(max(np.median(d.min(axis=1)), np.median(d.min(axis=0))))
 
-    Group the lanes of ``section (N, K, 4)`` by the attractor their section points lie on.
+
+def _cloud_size(a: np.ndarray) -> float:
+    """The largest Euclidean distance of a point from the cloud's centroid."""
+    return float(np.max(np.sqrt(np.sum((a - a.mean(axis=0)) ** 2, axis=-1))))
+
+
+def identify_attractors(section, max_period: int = 32, tol: float = 1e-3, set_tol: float = 0.1):
+    """identify_attractors(section, max_period=32, tol=1e-3, set_tol=0.1) -> (label, attractors)
+
+    Group the lanes of ``section (N, K, n)`` by the attractor their section points lie on.
     Two periodic lanes share an attractor when their periods agree and their cycles of
     points coincide to ``tol`` (max-norm, up to a cyclic shift); two non-periodic lanes when
-    their bounding boxes agree to ``box_tol`` times the box size (plus ``tol``). Lanes with a
-    NaN point get label -1. Returns ``label (N,)`` and the list of :class:`Attractor`,
-    ordered by decreasing count (labels follow that order).
+    their clouds of points are samples of one set: every point of each cloud lies, in the
+    median, within ``set_tol`` times the cloud's radius (plus ``tol``) of the other cloud
+    (Euclidean: the test does not depend on the coordinates' orientation). Lanes with a NaN
+    point get label -1. Returns ``label (N,)`` and the list of :class:`Attractor`, ordered by
+    decreasing count (labels follow that order).
     """
     sec = np.asarray(section, float)
     if sec.ndim != 3:
@@ -125,10 +145,7 @@ def identify_attractors(section, max_period: int = 32, tol: float = 1e-3, box_to
         if not finite[i]:
             continue
         p = int(period[i])
-        if p > 0:
-            sig = sec[i, -p:]
-        else:
-            sig = np.stack([sec[i].min(0), sec[i].max(0)])
+        sig = sec[i, -p:] if p > 0 else sec[i]
         found = -1
         for j, (q, rep) in enumerate(reps):
             if q != p:
@@ -136,8 +153,8 @@ def identify_attractors(section, max_period: int = 32, tol: float = 1e-3, box_to
             if p > 0:
                 close = _cycle_distance(rep, sig) <= tol
             else:
-                size = np.max(rep[1] - rep[0])
-                close = np.max(np.abs(rep - sig)) <= box_tol * size + tol
+                size = max(_cloud_size(rep), _cloud_size(sig))
+                close = _cloud_distance(rep, sig) <= set_tol * size + tol
             if close:
                 found = j
                 break
@@ -324,7 +341,7 @@ def write_basins(path: str, b: Basins, *, title: str = "", spec_json: str = "") 
     """write_basins(path, basins, *, title="", spec_json="")
 
     Store a basin map in HDF5 (written to ``path + ".part"``, renamed when complete).
-    Attractor points are padded with NaN to the longest cycle.
+    Attractor points are padded with NaN to the longest cycle (or cloud).
     """
     import os
 
@@ -372,7 +389,7 @@ def read_basins(path: str) -> Basins:
         for j in range(len(f["period"])):
             p = int(f["period"][j])
             pts = np.asarray(f["points"][j])
-            pts = pts[: (p if p > 0 else 2)]
+            pts = pts[:p] if p > 0 else pts[np.all(np.isfinite(pts), axis=-1)]
             atts.append(
                 Attractor(
                     period=p, points=pts, count=int(f["count"][j]), kind=f["kind"][j].decode()

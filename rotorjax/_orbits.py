@@ -30,6 +30,7 @@ from ._engine import (
     Status,
     _flatten_batch,
     _init_lane,
+    _state_size,
     map_chunks,
     require_x64,
     run_cycles,
@@ -72,7 +73,7 @@ def _check_period(n) -> int:
 
 
 def map_lane(field, params, y, n: int, cfg: Integrator):
-    """map_lane(field, params, y, n, cfg) -> (P^n(y), orbit (n, 4), status)
+    """map_lane(field, params, y, n, cfg) -> (P^n(y), orbit (n, m), status)
 
     One lane of the Poincare map: integrate from ``tau = 0`` over ``n`` forcing cycles (the
     built-in models are ``2 pi`` periodic in ``tau``, so this is ``P^n`` at any section
@@ -87,7 +88,8 @@ def map_lane(field, params, y, n: int, cfg: Integrator):
 def map_and_jacobian(field, params, y, n: int, cfg: Integrator):
     """map_and_jacobian(field, params, y, n, cfg) -> (P^n(y), DP^n(y), orbit, status)
 
-    ``DP^n`` by ``jax.jacfwd`` through the engine (4 tangent directions, one primal solve).
+    ``DP^n`` by ``jax.jacfwd`` through the engine (one tangent direction per state component,
+    one primal solve: the full Jacobian, no direction privileged).
     """
 
     def fn(z):
@@ -169,11 +171,13 @@ def _shoot_chunk(field, params, y0, n, cfg, tol, max_iter, max_step):
 class ShootingResult(eqx.Module):
     """The result of :func:`shoot` for a batch of shape ``batch`` of candidates.
 
-    - ``state``: ``(*batch, 4)`` the orbit's point on the section ``tau = 0 mod 2 pi`` (the
+    ``m`` is the state size (4 for the built-in models).
+
+    - ``state``: ``(*batch, m)`` the orbit's point on the section ``tau = 0 mod 2 pi`` (the
       last Newton iterate when not converged);
-    - ``orbit``: ``(*batch, n, 4)`` its ``n`` section points ``P^k(state)``;
-    - ``jacobian``: ``(*batch, 4, 4)`` the monodromy ``DP^n(state)``;
-    - ``multipliers``: ``(*batch, 4)`` complex, the Floquet multipliers (eigenvalues of the
+    - ``orbit``: ``(*batch, n, m)`` its ``n`` section points ``P^k(state)``;
+    - ``jacobian``: ``(*batch, m, m)`` the monodromy ``DP^n(state)``;
+    - ``multipliers``: ``(*batch, m)`` complex, the Floquet multipliers (eigenvalues of the
       monodromy), largest modulus first;
     - ``status``: ``(*batch,)`` a :class:`ShootStatus` code; ``converged`` its boolean view;
     - ``iterations``: Newton iterations; ``residual``: ``max |P^n(state) - state|``;
@@ -183,10 +187,10 @@ class ShootingResult(eqx.Module):
     - ``period``: ``n``.
     """
 
-    state: Float[Array, "*batch 4"]
-    orbit: Float[Array, "*batch n 4"]
-    jacobian: Float[Array, "*batch 4 4"]
-    multipliers: Complex[Array, "*batch 4"]
+    state: Float[Array, "*batch m"]
+    orbit: Float[Array, "*batch n m"]
+    jacobian: Float[Array, "*batch m m"]
+    multipliers: Complex[Array, "*batch m"]
     status: Int[Array, "*batch"]
     iterations: Int[Array, "*batch"]
     residual: Float[Array, "*batch"]
@@ -299,7 +303,7 @@ def shoot(
     Newton shooting for period-``n`` orbits ``P^n(y) = y`` of the stroboscopic Poincare map,
     batched over candidates.
 
-    - ``params``: :class:`Params` broadcasting against ``guess`` ``(..., 4)`` (points on the
+    - ``params``: :class:`Params` broadcasting against ``guess`` ``(..., m)`` (points on the
       section ``tau = 0 mod 2 pi``: a section recurrence of a simulation, or user guesses);
     - ``period``: ``n``, the number of forcing cycles of the orbit;
     - ``tol``: convergence when ``max |P^n(y) - y| <= tol`` (absolute, in the state);
@@ -319,7 +323,8 @@ def shoot(
     if isinstance(max_iter, bool) or not isinstance(max_iter, int | np.integer) or max_iter < 0:
         raise ValueError(f"max_iter must be an integer >= 0, got {max_iter!r}")
     field = get_model(model)
-    batch, flat_p, flat_y = _flatten_batch(params, guess, 4)
+    m = _state_size(field, params, guess)
+    batch, flat_p, flat_y = _flatten_batch(params, guess, m)
     count = flat_y.shape[0]
     fn = lambda p, y: _shoot_chunk(field, p, y, n, cfg, float(tol), int(max_iter), float(max_step))
     y, jac, orbit, flag, it, res = map_chunks(fn, (flat_p, flat_y), count, cfg.chunk_size)
@@ -327,10 +332,10 @@ def shoot(
     minimal = _minimal_period(orbit, y, n, period_tol)
     shape = lambda x, *tail: jnp.asarray(np.asarray(x).reshape((*batch, *tail)))
     return ShootingResult(
-        state=shape(y, 4),
-        orbit=shape(orbit, n, 4),
-        jacobian=shape(jac, 4, 4),
-        multipliers=shape(mult, 4),
+        state=shape(y, m),
+        orbit=shape(orbit, n, m),
+        jacobian=shape(jac, m, m),
+        multipliers=shape(mult, m),
         status=shape(flag),
         iterations=shape(it),
         residual=shape(res),
@@ -355,17 +360,18 @@ def poincare_map(
     """poincare_map(model, params, y, period=1, *, integrator=SHOOTING_INTEGRATOR)
     -> (P^n(y), status)
 
-    The ``n``-th iterate of the stroboscopic Poincare map for a batch of states ``(..., 4)``
+    The ``n``-th iterate of the stroboscopic Poincare map for a batch of states ``(..., m)``
     (broadcasting against ``params``), and the engine's :class:`Status` per lane.
     """
     require_x64()
     n = _check_period(period)
     cfg = SHOOTING_INTEGRATOR if integrator is None else integrator
     field = get_model(model)
-    batch, flat_p, flat_y = _flatten_batch(params, y, 4)
+    m = _state_size(field, params, y)
+    batch, flat_p, flat_y = _flatten_batch(params, y, m)
     fn = lambda p, z: _map_chunk(field, p, z, n, cfg)
     y1, _, status = map_chunks(fn, (flat_p, flat_y), flat_y.shape[0], cfg.chunk_size)
-    return jnp.asarray(y1.reshape((*batch, 4))), jnp.asarray(status.reshape(batch))
+    return jnp.asarray(y1.reshape((*batch, m))), jnp.asarray(status.reshape(batch))
 
 
 class ConfirmedPeriods(eqx.Module):
@@ -375,8 +381,8 @@ class ConfirmedPeriods(eqx.Module):
     - ``attempted``: a period-``n`` solve was run; ``converged``: it met the tolerance;
     - ``confirmed``: converged to an orbit whose minimal period is the label;
     - ``minimal_period``: the minimal period of the converged orbit (0 when not attempted);
-    - ``state``: ``(*batch, 4)`` the converged section point (NaN when not attempted);
-    - ``multipliers``: ``(*batch, 4)`` complex Floquet multipliers (NaN when not attempted);
+    - ``state``: ``(*batch, m)`` the converged section point (NaN when not attempted);
+    - ``multipliers``: ``(*batch, m)`` complex Floquet multipliers (NaN when not attempted);
     - ``stable``: all multipliers inside the unit circle; ``residual``: ``max |P^n(y) - y|``.
     """
 
@@ -385,8 +391,8 @@ class ConfirmedPeriods(eqx.Module):
     converged: Bool[Array, "*batch"]
     confirmed: Bool[Array, "*batch"]
     minimal_period: Int[Array, "*batch"]
-    state: Float[Array, "*batch 4"]
-    multipliers: Complex[Array, "*batch 4"]
+    state: Float[Array, "*batch m"]
+    multipliers: Complex[Array, "*batch m"]
     stable: Bool[Array, "*batch"]
     residual: Float[Array, "*batch"]
 
@@ -407,15 +413,20 @@ def confirm_periods(
 
     Confirm the period-``n`` labels of a classifier by shooting (issue 7, section 4): for each
     lane with ``1 <= periods <= max_period``, Newton on ``P^n(y) = y`` from its section point
-    ``points`` (``(..., 4)``, a point of the recorded section), returning the converged state
+    ``points`` (``(..., m)``, a point of the recorded section), returning the converged state
     and its Floquet multipliers. Lanes are grouped by period (one compiled solve per period);
     other lanes are left unattempted (NaN). ``params``, ``points`` and ``periods`` broadcast.
     """
     require_x64()
     points = np.asarray(points, float)
     periods = np.asarray(periods)
-    if points.ndim == 0 or points.shape[-1] != 4:
-        raise ValueError(f"points must have a last axis of length 4, got {points.shape}")
+    if points.ndim == 0 or points.shape[-1] < 1:
+        raise ValueError(f"points must have a last axis (the state), got shape {points.shape}")
+    m = points.shape[-1]
+    try:
+        _state_size(get_model(model), params, points)
+    except ValueError as err:
+        raise ValueError(f"points: {err}".replace("y0 must", "must")) from None
     if not np.issubdtype(periods.dtype, np.integer):
         raise ValueError(f"periods must be integers, got dtype {periods.dtype}")
     try:
@@ -427,10 +438,10 @@ def confirm_periods(
         ) from err
     size = int(np.prod(batch)) if batch else 1
     flat_p = jax.tree_util.tree_map(lambda x: np.asarray(x).reshape(size), params.broadcast(batch))
-    flat_y = np.broadcast_to(points, (*batch, 4)).reshape(size, 4)
+    flat_y = np.broadcast_to(points, (*batch, m)).reshape(size, m)
     flat_n = np.broadcast_to(periods, batch).reshape(size)
-    state = np.full((size, 4), np.nan)
-    mult = np.full((size, 4), np.nan + 0j)
+    state = np.full((size, m), np.nan)
+    mult = np.full((size, m), np.nan + 0j)
     converged = np.zeros(size, bool)
     minimal = np.zeros(size, int)
     residual = np.full(size, np.nan)
@@ -455,8 +466,8 @@ def confirm_periods(
         converged=shape(converged),
         confirmed=shape(converged & (minimal == flat_n)),
         minimal_period=shape(minimal),
-        state=shape(state, 4),
-        multipliers=shape(mult, 4),
+        state=shape(state, m),
+        multipliers=shape(mult, m),
         stable=shape(stable),
         residual=shape(residual),
     )

@@ -156,7 +156,7 @@ def plot_basins(basins, *, path: str | None = None):
             "o",
             mfc=f"C{j % 10}",
             mec="k",
-            ms=7,
+            ms=7 if a.period > 0 else 3,  # a cycle's points, or a non-periodic set's cloud
             label=f"{j}: {a.kind} ({100 * frac:.1f}%)",
         )
     ax.set_xlabel(f"{basins.components[0]}(0)")

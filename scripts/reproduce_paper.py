@@ -775,13 +775,17 @@ def c_6_r4_segments(R, ctx):
     if not ks:
         return ("r = 4 not in this run", "not checked", "reduced r values")
     k = ks[0]
+    # "Gathering densely on two segments": the widest stretch of the v range that holds at
+    # most 5% of the points (a sparse bridge between two dense bands does not fill the gap;
+    # the one-band chaos of r = 3.5 reads 11-12% by this measure)
     parts, ok = [], True
     for ic in ("S1", "S2"):
         lab = _label6(f, k, idx[ic])
         v = np.sort(f["section"][k, idx[ic], :, 2])
-        gap = float(np.max(np.diff(v)) / max(np.ptp(v), 1e-12))
-        parts.append(f"{ic}: {lab}, widest gap in v = {gap:.0%} of its range")
-        ok &= lab == "chaotic" and gap > 0.15
+        m = int(0.05 * len(v))
+        gap = float(np.max(v[m + 1 :] - v[: len(v) - m - 1]) / max(np.ptp(v), 1e-12))
+        parts.append(f"{ic}: {lab}, widest stretch of v holding <= 5% of the points = {gap:.0%}")
+        ok &= lab == "chaotic" and gap > 0.2
     return ("; ".join(parts), *_verdict(ok, ctx, lost_ics=True))
 
 

@@ -54,3 +54,27 @@ def test_basins_validation():
         basins("coupled", p, [0.0], [0.0], components=("u", "w"))
     with pytest.raises(ValueError, match="one rotor"):
         basins("coupled", rj.Params(np.array([1.0, 2.0])), [0.0], [0.0])
+
+
+def _ellipse(tilt, K=200):
+    th = 2 * np.pi * ((np.sqrt(5) - 1) / 2 * np.arange(K) % 1.0)  # an irrational rotation
+    x, y = np.cos(th), 0.1 * np.sin(th)
+    c, s = np.cos(tilt), np.sin(tilt)
+    u, v = c * x - s * y, s * x + c * y
+    return np.stack([u, 0 * u, v, 0 * v], -1)
+
+
+def test_non_periodic_attractors_are_told_apart_by_their_points_not_their_box(rng):
+    """Two tilted invariant curves share one bounding box; so do a curve and a cloud filling
+    its box. Compared point by point they are distinct, in any orientation of the axes; two
+    samples of one curve are one attractor."""
+    A, B = _ellipse(np.pi / 4), _ellipse(-np.pi / 4)
+    C = A.copy()
+    C[:, [0, 2]] = rng.uniform(A[:, [0, 2]].min(0), A[:, [0, 2]].max(0), (len(A), 2))
+    A2 = _ellipse(np.pi / 4, K=260)[60:]  # another sample of the curve of A
+    R, _ = np.linalg.qr(rng.normal(size=(4, 4)))
+    for M in (np.eye(4), R):
+        label, att = identify_attractors(np.stack([A, B, C, A2]) @ M.T)
+        assert label[0] == label[3] and len({label[0], label[1], label[2]}) == 3
+        assert all(a.period == 0 and a.kind == "non-periodic" for a in att)
+        assert att[0].count == 2 and att[0].points.shape == (200, 4)

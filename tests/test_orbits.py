@@ -182,3 +182,23 @@ def test_cli_find_json(capsys):
     assert abs(backbone_residual(a, 1.2, 0.1, 0.05)) < 1e-10
     prod = np.prod([complex(re, im) for re, im in out["multipliers"]])
     assert abs(prod - np.exp(-0.2 * 2 * np.pi)) < 1e-9
+
+
+def test_shooting_takes_a_user_model_of_another_state_size():
+    """A forced damped linear oscillator x'' + c x' + k x = cos(tau), as a 2-state user
+    model: one periodic orbit, multipliers exp(2 pi (-c/2 +- i sqrt(k - c^2/4)))."""
+    c, k = 0.3, 2.0
+
+    def osc(tau, y, p):
+        return jnp.stack([y[1], jnp.cos(tau) - c * y[1] - k * y[0]])
+
+    res = rj.shoot(osc, rj.Params(1.0), np.array([0.1, 0.0]), 1)
+    assert bool(res.converged) and res.state.shape == (2,) and res.jacobian.shape == (2, 2)
+    # the steady response: x = Re(exp(i tau) / (k - 1 + i c)) at tau = 0
+    np.testing.assert_allclose(float(res.state[0]), (k - 1) / ((k - 1) ** 2 + c**2), atol=1e-9)
+    w = np.sqrt(k - c**2 / 4)
+    expected = np.exp(2 * np.pi * (-c / 2)) * np.exp(np.array([1j, -1j]) * 2 * np.pi * w)
+    got = np.asarray(res.multipliers)
+    np.testing.assert_allclose(np.sort_complex(got), np.sort_complex(expected), atol=1e-8)
+    y1, status = rj.poincare_map(osc, rj.Params(1.0), res.state)
+    np.testing.assert_allclose(np.asarray(y1), np.asarray(res.state), atol=1e-9)
