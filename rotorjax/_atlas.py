@@ -25,11 +25,15 @@ File schema (``format = "rotorjax-atlas"``, ``format_version = 2``)::
                       (P, 3) if computed
     /done             (num_chunks,) uint8: 1 once the chunk's results are on disk
 
-Crash safety: the file is created complete in layout (every dataset contiguous and filled,
-written to ``.part`` and renamed), so committing a chunk only overwrites bytes in place:
-results first, flush, then the chunk's ``done`` flag, flush. A process killed at any moment
-(``kill -9`` included) leaves a readable file whose ``done`` chunks are whole; resuming
-recomputes the others. The ``complete`` attribute is set last.
+Crash safety (:mod:`rotorjax._io`): nothing committed is modified in place. While a run
+goes, its layout and each finished chunk are separate files in ``<out>.parts/``, each
+written whole under a temporary name and renamed; at the end the atlas is assembled into
+``<out>.part`` and renamed over ``<out>``. A process killed at any system call (``kill -9``
+included) loses at most the chunk in flight: ``open_atlas`` and ``atlas info`` read an
+unfinished run from its pieces, ``--resume`` computes the rest, and ``<out>`` exists only
+complete. ``--force`` keeps the previous ``<out>`` until the new one replaces it. One process
+at a time writes an output (a ``flock`` on ``<out>.lock``, released by the kernel when the
+process dies); a second is refused at once.
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ import math
 import os
 import sys
 import time
+import uuid
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
@@ -47,6 +52,15 @@ import h5py
 import numpy as np
 
 from ._engine import STATUS_LABELS
+from ._io import (
+    PieceStore,
+    WriterLock,
+    check_input_file,
+    check_output,
+    copy_layout,
+    open_h5,
+    open_result,
+)
 from ._params import PARAM_NAMES, Params
 from ._spec import AtlasSpec, load_spec, parse_spec
 
@@ -209,12 +223,13 @@ def _environment() -> dict[str, str]:
     return environment_attrs()
 
 
-def _create(path: str, spec: AtlasSpec, chunk_size: int, first: dict, source: str) -> None:
-    """Write the whole layout (every dataset filled) to ``path.part`` and rename it."""
-    tmp = f"{path}.part"
-    n = spec.num_lanes
-    bounds = chunk_bounds(n, chunk_size)
-    with h5py.File(tmp, "w") as f:
+def _layout_writer(spec: AtlasSpec, chunk_size: int, first: dict, source: str):
+    """The function writing an atlas's layout: every attribute, coordinate and parameter of
+    the final file, and the schema of its result fields (from the first chunk computed)."""
+
+    def write(f: h5py.File) -> None:
+        n = spec.num_lanes
+        bounds = chunk_bounds(n, chunk_size)
         a = f.attrs
         a["format"] = FORMAT
         a["format_version"] = FORMAT_VERSION
@@ -232,7 +247,11 @@ def _create(path: str, spec: AtlasSpec, chunk_size: int, first: dict, source: st
         a["motion_labels"] = json.dumps(motion_tables())
         a["status_labels"] = json.dumps(STATUS_LABELS)
         a["fields"] = json.dumps(sorted(first))
+        a["result_fields"] = json.dumps(
+            {name: list(arr.shape[1:]) for name, arr in sorted(first.items())}
+        )
         a["created"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+        a["run_id"] = uuid.uuid4().hex  # tells this run's pieces from a later run's
         for k, v in _environment().items():
             a[k] = v
         c = f.create_group("coords")
@@ -253,36 +272,41 @@ def _create(path: str, spec: AtlasSpec, chunk_size: int, first: dict, source: st
             g = f.create_group("grid")
             for k, v in extra.items():
                 g.create_dataset(k, data=v)
-        r = f.create_group("results")
-        for name, arr in first.items():
-            dtype, fill, _ = _FIELD[name]
-            r.create_dataset(name, data=np.full((n, *arr.shape[1:]), fill, dtype=dtype))
-        f.create_dataset("done", data=np.zeros(len(bounds), np.uint8))
-    os.replace(tmp, path)
+
+    return write
 
 
-def _sync(f: h5py.File) -> None:
-    f.flush()
-    try:
-        os.fsync(f.id.get_vfd_handle())
-    except (OSError, TypeError, ValueError):  # a driver without a file descriptor
-        pass
+def _assemble(f: h5py.File, store: PieceStore) -> None:
+    """Write the atlas file from its layout and the chunks committed so far: every result
+    field ``(num_lanes, ...)`` (chunks not done hold the fill value), ``done`` and
+    ``complete``. The same function writes the final file and the in-memory view of an
+    unfinished run."""
+    with store.layout() as layout:
+        copy_layout(layout, f)
+    n, cs, nc = (int(f.attrs[k]) for k in ("num_lanes", "chunk_size", "num_chunks"))
+    schema = json.loads(f.attrs["result_fields"])
+    r = f.create_group("results")
+    for name, tail in schema.items():
+        dtype, fill, _ = _FIELD[name]
+        r.create_dataset(name, shape=(n, *tail), dtype=dtype, fillvalue=fill)
+    done = store.done(nc)
+    for index in np.flatnonzero(done):
+        start, stop = index * cs, min(n, (index + 1) * cs)
+        for name, arr in store.load(int(index)).items():
+            r[name][start:stop] = arr
+    f.create_dataset("done", data=done.astype(np.uint8))
+    f.attrs["complete"] = bool(done.all())
 
 
-def _commit(f: h5py.File, index: int, start: int, stop: int, out: dict) -> None:
-    """Write one chunk's results, flush, then set its ``done`` flag and flush again."""
-    r = f["results"]
+def _check_chunk(path: str, schema: dict, out: dict) -> None:
+    """A chunk must carry exactly the fields, with the row shapes, the layout names."""
     for name, arr in out.items():
-        if name not in r:
-            raise ValueError(f"{f.filename}: no dataset results/{name} for this analysis")
-        if r[name].shape[1:] != arr.shape[1:]:
+        if name not in schema:
+            raise ValueError(f"{path}: no dataset results/{name} for this analysis")
+        if list(arr.shape[1:]) != list(schema[name]):
             raise ValueError(
-                f"{f.filename}: results/{name} has rows {r[name].shape[1:]}, got {arr.shape[1:]}"
+                f"{path}: results/{name} has rows {tuple(schema[name])}, got {arr.shape[1:]}"
             )
-        r[name][start:stop] = arr
-    _sync(f)
-    f["done"][index] = 1
-    _sync(f)
 
 
 def _check_atlas_file(path: str, f: h5py.File, resume: bool = False) -> None:
@@ -313,18 +337,42 @@ def _check_atlas_file(path: str, f: h5py.File, resume: bool = False) -> None:
             raise ValueError(f"{path}: damaged atlas (results/{name} does not have {n} rows)")
 
 
-def _open_h5(path: str, mode: str = "r") -> h5py.File:
-    if not os.path.exists(path):
-        raise FileNotFoundError(f"{path}: no such file")
+def _open_h5(path: str) -> h5py.File:
+    """The atlas (or sweep) at ``path``: the finished file, or the in-memory view of an
+    unfinished run's pieces."""
+    from ._sweeps import assemble_sweep
+
+    return open_result(path, {FORMAT: _assemble, "rotorjax-sweep": assemble_sweep})
+
+
+def _leftover(store: PieceStore, out: str) -> bool:
+    """The pieces are what the finished ``out`` was assembled from (a kill during the
+    clean-up after the final rename), not a new run."""
+    if not (store.started and os.path.exists(out)):
+        return False
     try:
-        if mode == "r":  # no lock, so `atlas info` can read a file a run is writing
-            try:
-                return h5py.File(path, mode, locking=False)
-            except (TypeError, OSError):  # no locking option, or open here with a lock
-                pass
-        return h5py.File(path, mode)
-    except OSError as err:
-        raise ValueError(f"{path}: not a readable HDF5 file ({err})") from None
+        with store.layout() as layout, open_h5(out) as f:
+            return layout.attrs.get("run_id") == f.attrs.get("run_id") is not None
+    except (OSError, ValueError):
+        return False
+
+
+def spec_difference(stored: dict, new: dict, prefix: str = "") -> str | None:
+    """The first key (dotted path) whose value differs between two spec dicts, or None."""
+    for key in sorted(set(stored) | set(new)):
+        name = f"{prefix}{key}"
+        if key not in stored:
+            return f"{name} (not in the stored spec)"
+        if key not in new:
+            return f"{name} (only in the stored spec)"
+        a, b = stored[key], new[key]
+        if isinstance(a, dict) and isinstance(b, dict):
+            inner = spec_difference(a, b, f"{name}.")
+            if inner:
+                return inner
+        elif a != b:
+            return f"{name} (stored {json.dumps(a)[:60]}, now {json.dumps(b)[:60]})"
+    return None
 
 
 # ---------------------------------------------------------------------------------------------
@@ -521,14 +569,17 @@ def run_atlas(
 
     require_x64()
     source = ""
-    if isinstance(spec, str):
-        with open(spec, encoding="utf-8") as fh:
+    spec_path = None
+    if isinstance(spec, str | os.PathLike):
+        spec_path = check_input_file(spec, "spec file")
+        spec = load_spec(spec_path)
+        with open(spec_path, encoding="utf-8", errors="replace") as fh:
             source = fh.read()
-        spec = load_spec(spec)
     elif isinstance(spec, dict):
         spec = parse_spec(spec)
     if not isinstance(spec, AtlasSpec):
         raise ValueError(f"spec must be an AtlasSpec, a dict or a TOML path, got {spec!r}")
+    out = check_output(out, inputs=[spec_path] if spec_path else [])
     if chunk_size is not None and not (
         isinstance(chunk_size, int) and not isinstance(chunk_size, bool) and chunk_size > 0
     ):
@@ -536,36 +587,87 @@ def run_atlas(
     if scheduler is not None:
         _check_dask(scheduler)
     devices = list(jax.local_devices()) if devices is None else list(devices)
-    canonical = json.dumps(spec.to_dict())
+    with WriterLock(out):
+        return _run_locked(
+            spec, out, source, resume, force, chunk_size, scheduler, quiet, stream,
+            analyse_fn, devices,
+        )  # fmt: skip
+
+
+def _run_locked(
+    spec, out, source, resume, force, chunk_size, scheduler, quiet, stream, analyse_fn, devices
+) -> AtlasReport:
+    """:func:`run_atlas` once the output is locked: decide what is left to do, compute it
+    chunk by chunk into the pieces, assemble the file."""
+    canonical = spec.to_dict()
+    store = PieceStore(out)
     done = None
-    if os.path.exists(out):
+    if _leftover(store, out):
+        store.discard()
+    if store.started:  # an unfinished run (or the left-over of a finished one's clean-up)
         if force:
-            os.remove(out)
+            store.discard()
         elif resume:
-            with _open_h5(out) as f:
-                _check_atlas_file(out, f, resume=True)
-                if f.attrs["spec"] != canonical:
-                    raise ValueError(
-                        f"{out}: the stored spec differs from this one; "
-                        "use --force to start again, or another --out"
-                    )
+            with store.layout() as f:
+                stored_spec = json.loads(f.attrs["spec"])
                 stored = int(f.attrs["chunk_size"])
-                if chunk_size is not None and chunk_size != stored:
-                    raise ValueError(
-                        f"chunk_size: the file was started with chunk size {stored}, got "
-                        f"{chunk_size} (leave it out to resume)"
-                    )
-                chunk_size = stored
-                done = np.asarray(f["done"][:], bool)
+                nc = int(f.attrs["num_chunks"])
+            diff = spec_difference(stored_spec, json.loads(json.dumps(canonical)))
+            if diff:
+                raise ValueError(
+                    f"{out}: the unfinished run was started from another spec ({diff}); "
+                    "use --force to start again, or another --out"
+                )
+            if chunk_size is not None and chunk_size != stored:
+                raise ValueError(
+                    f"chunk_size: the run was started with chunk size {stored}, got "
+                    f"{chunk_size} (leave it out to resume)"
+                )
+            chunk_size = stored
+            done = store.done(nc)
         else:
+            k = store.count()
+            raise FileExistsError(
+                f"{out}: an unfinished run of this atlas exists ({store.dir}, {k} chunks "
+                "committed); use --resume to finish it or --force to start again"
+            )
+    if done is None and os.path.exists(out):
+        if resume:
+            with _open_h5(out) as f:
+                _check_atlas_file(out, f)
+                finished = bool(f.attrs["complete"])
+                stored_spec = json.loads(f.attrs["spec"])
+            diff = spec_difference(stored_spec, json.loads(json.dumps(canonical)))
+            if diff:
+                raise ValueError(
+                    f"{out}: the stored spec differs from this one ({diff}); "
+                    "use --force to start again, or another --out"
+                )
+            if not finished:
+                raise ValueError(
+                    f"{out}: an unfinished atlas written in place by an older rotorjax; "
+                    "it can be read but not resumed (use --force to start again)"
+                )
+            with _open_h5(out) as f:
+                n, cs = int(f.attrs["num_lanes"]), int(f.attrs["chunk_size"])
+                nc = int(f.attrs["num_chunks"])
+            if chunk_size is not None and chunk_size != cs:
+                raise ValueError(
+                    f"chunk_size: the file was made with chunk size {cs}, got {chunk_size} "
+                    "(leave it out to resume)"
+                )
+            return AtlasReport(
+                path=out, num_lanes=n, computed=0, num_chunks=nc, chunk_size=cs,
+                seconds=0.0, complete=True,
+            )  # fmt: skip
+        if not force:
             with _open_h5(out) as f:
                 finished = bool(f.attrs.get("complete", False))
             what = "a finished atlas" if finished else "an unfinished atlas"
             raise FileExistsError(
                 f"{out}: {what} exists; use --resume to finish it or --force to overwrite it"
             )
-    if os.path.exists(f"{out}.part"):
-        os.remove(f"{out}.part")
+        # --force: the previous file stays until the new one is complete (the final rename)
     if chunk_size is None:
         chunk_size = auto_chunk_size(spec, 1 if scheduler else len(devices))
     chunk_size = min(chunk_size, spec.num_lanes)
@@ -581,26 +683,26 @@ def run_atlas(
     t0 = time.perf_counter()
     progress = _Progress(spec.num_lanes, initial, len(bounds), quiet, stream)
     computed = 0
-    f = h5py.File(out, "r+") if os.path.exists(out) else None
+    schema = None
+    if store.started:
+        with store.layout() as f:
+            schema = json.loads(f.attrs["result_fields"])
     try:
         for index, result in runner(todo):
             start, stop = bounds[index]
-            if f is None:
-                _create(out, spec, chunk_size, result, source)
-                f = h5py.File(out, "r+")
-            _commit(f, index, start, stop, result)
+            if schema is None:
+                store.start(_layout_writer(spec, chunk_size, result, source))
+                schema = {name: list(arr.shape[1:]) for name, arr in result.items()}
+            _check_chunk(out, schema, result)
+            store.commit(index, result)
+            done[index] = True
             computed += stop - start
             progress.update(stop - start, index)
-        if f is None:  # nothing to compute and no file yet: an empty grid cannot happen
-            raise ValueError(f"{out}: nothing was computed")
-        complete = bool(np.all(f["done"][:]))
-        if complete and not bool(f.attrs["complete"]):
-            f.attrs["complete"] = True
-            _sync(f)
     finally:
         progress.close()
-        if f is not None:
-            f.close()
+    complete = bool(np.all(done))
+    if complete:
+        store.finish(_assemble)
     return AtlasReport(
         path=out,
         num_lanes=spec.num_lanes,
@@ -717,6 +819,12 @@ def atlas_info(path: str) -> dict:
     """
     ds = open_atlas(path)
     n = int(np.prod([ds.sizes[d] for d in ds["motion"].dims]))
+    store = PieceStore(path)
+    running = (
+        store.count()
+        if (store.started and os.path.exists(path) and not _leftover(store, path))
+        else None
+    )
     cs, nc = int(ds.attrs["chunk_size"]), int(ds.attrs["num_chunks"])
     with _open_h5(path) as f:
         done = np.asarray(f["done"][:], bool)
@@ -750,6 +858,7 @@ def atlas_info(path: str) -> dict:
         "num_rotors": n,
         "motion_counts": dict(sorted(counts.items(), key=lambda kv: -kv[1])),
         "inconsistent": inconsistent,
+        "new_run_chunks": running,
         "flag_counts": flag_counts,
         "rotorjax_version": ds.attrs.get("rotorjax_version", ""),
         "device": ds.attrs.get("device", ""),

@@ -340,21 +340,17 @@ def parse_basins_spec(data: dict) -> dict:
 def write_basins(path: str, b: Basins, *, title: str = "", spec_json: str = "") -> None:
     """write_basins(path, basins, *, title="", spec_json="")
 
-    Store a basin map in HDF5 (written to ``path + ".part"``, renamed when complete).
+    Store a basin map in HDF5, whole or not at all (:func:`rotorjax._io.atomic_h5`).
     Attractor points are padded with NaN to the longest cycle (or cloud).
     """
-    import os
-
-    import h5py
-
+    from ._io import atomic_h5
     from ._storage import environment_attrs
 
-    tmp = f"{path}.part"
     n = max([len(a.points) for a in b.attractors] or [1])
     pts = np.full((len(b.attractors), n, 4), np.nan)
     for j, a in enumerate(b.attractors):
         pts[j, : len(a.points)] = a.points
-    with h5py.File(tmp, "w") as f:
+    with atomic_h5(path) as f:
         f.attrs["format"] = BASINS_FORMAT
         f.attrs["format_version"] = 1
         f.attrs["title"] = title
@@ -377,12 +373,11 @@ def write_basins(path: str, b: Basins, *, title: str = "", spec_json: str = "") 
         g = f.create_group("params")
         for k, v in b.params.as_dict().items():
             g.create_dataset(k, data=np.asarray(v, float))
-    os.replace(tmp, path)
 
 
 def read_basins(path: str) -> Basins:
     """read_basins(path) -> Basins: the inverse of :func:`write_basins`."""
-    from ._storage import open_checked
+    from ._io import open_checked
 
     with open_checked(path, BASINS_FORMAT, 1, "basins") as f:
         atts = []

@@ -766,12 +766,12 @@ BRANCH_FORMAT_VERSION = 1
 def write_branch(path: str, branch: Branch, *, extra: dict | None = None) -> None:
     """write_branch(path, branch, *, extra=None)
 
-    Write a :class:`Branch` to HDF5 (as ``path + ".part"``, renamed once complete).
+    Write a :class:`Branch` to HDF5, whole or not at all (:func:`rotorjax._io.atomic_h5`).
     """
+    from ._io import atomic_h5
     from ._storage import environment_attrs
 
-    tmp = f"{path}.part"
-    with h5py.File(tmp, "w") as f:
+    with atomic_h5(path) as f:
         f.attrs["format"] = BRANCH_FORMAT
         f.attrs["format_version"] = BRANCH_FORMAT_VERSION
         for key in ("model", "period", "parameter", "law", "end"):
@@ -802,12 +802,11 @@ def write_branch(path: str, branch: Branch, *, extra: dict | None = None) -> Non
             b.create_dataset(name, data=np.array([getattr(x, name) for x in bifs], int))
         b.create_dataset("test", data=np.array([float(x.test) for x in bifs], float))
         b.create_dataset("ends_branch", data=np.array([x.ends_branch for x in bifs], bool))
-    os.replace(tmp, path)
 
 
 def read_branch(path: str) -> Branch:
     """read_branch(path) -> Branch: the inverse of :func:`write_branch`."""
-    from ._storage import open_checked
+    from ._io import open_checked
 
     with open_checked(path, BRANCH_FORMAT, BRANCH_FORMAT_VERSION, "branch") as f:
         desc = json.loads(f.attrs["path"])

@@ -192,8 +192,14 @@ def read_csv(path: str | os.PathLike, *, units: str | None = None) -> Record:
     path = os.fspath(path)
     if not os.path.exists(path):
         raise FileNotFoundError(f"record file not found: {path}")
-    with open(path, newline="") as fh:
-        rows = [row for row in csv.reader(fh) if row and not row[0].lstrip().startswith("#")]
+    from ._io import check_input_file
+
+    check_input_file(path, "record file")
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            rows = [row for row in csv.reader(fh) if row and not row[0].lstrip().startswith("#")]
+    except UnicodeDecodeError as err:
+        raise ValueError(f"{path}: not UTF-8 text, so not a CSV record ({err.reason})") from None
     if not rows:
         raise ValueError(f"{path}: empty file (a header row naming the columns is required)")
     header = [h.strip() for h in rows[0]]
@@ -237,10 +243,12 @@ def read_hdf5(path: str | os.PathLike, *, group: str = "/", units: str | None = 
     """
     import h5py
 
+    from ._io import open_h5
+
     path = os.fspath(path)
     if not os.path.exists(path):
         raise FileNotFoundError(f"record file not found: {path}")
-    with h5py.File(path, "r") as f:
+    with open_h5(path) as f:
         if group not in f:
             raise ValueError(f"{path}: no group {group!r}")
         g = f[group]

@@ -572,13 +572,16 @@ def load_toml(path: str, parse):
     atlases, sweeps, basins, continuation). A missing file, invalid TOML or a rejected key
     gives an error that names the file (and the key).
     """
+    from ._io import check_input_file
+
+    check_input_file(path, "spec file")
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"{path}: no such spec file") from None
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"{path}: not valid TOML ({err})") from None
+    except UnicodeDecodeError as err:
+        raise ValueError(f"{path}: not UTF-8 text, so not a TOML spec ({err.reason})") from None
     try:
         return parse(data)
     except ValueError as err:

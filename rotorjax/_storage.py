@@ -1,14 +1,13 @@
-"""HDF5 files of single runs: written to a temporary name and renamed when complete."""
+"""HDF5 files of single runs, written whole or not at all (:func:`rotorjax._io.atomic_h5`)."""
 
 from __future__ import annotations
 
 import json
-import os
 
-import h5py
 import numpy as np
 
 from ._engine import STATUS_LABELS, Trajectory
+from ._io import atomic_h5, open_checked
 from ._params import Params
 
 FORMAT = "rotorjax-run"
@@ -37,10 +36,9 @@ def write_run(
     """write_run(path, traj, params, *, model, extra=None)
 
     Write one :class:`Trajectory` (any batch shape) and its parameters to ``path``. The file
-    appears under its name only once complete (written as ``path + ".part"``, then renamed).
+    appears under its name only once complete (:func:`rotorjax._io.atomic_h5`).
     """
-    tmp = f"{path}.part"
-    with h5py.File(tmp, "w") as f:
+    with atomic_h5(path) as f:
         f.attrs["format"] = FORMAT
         f.attrs["format_version"] = FORMAT_VERSION
         f.attrs["model"] = model
@@ -59,30 +57,6 @@ def write_run(
             f.create_dataset("samples", data=np.asarray(traj.samples), compression="gzip")
         for name in ("final_state", "status", "num_steps", "num_rejected"):
             f.create_dataset(name, data=np.asarray(getattr(traj, name)))
-    os.replace(tmp, path)
-
-
-def open_checked(path: str, fmt: str, version: int, what: str) -> h5py.File:
-    """open_checked(path, fmt, version, what) -> h5py.File (read-only)
-
-    Open a rotorjax HDF5 file, checking that it exists, is HDF5, has ``format == fmt`` and a
-    ``format_version`` (if stored) no newer than ``version``; each failure is an error naming
-    the file and what is wrong (``what`` names the kind, e.g. ``"run"``).
-    """
-    if not os.path.exists(path):
-        raise FileNotFoundError(f"{path}: no such file")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as err:
-        raise ValueError(f"{path}: not an HDF5 file ({err})") from None
-    if f.attrs.get("format") != fmt:
-        f.close()
-        raise ValueError(f"{path}: not a rotorjax {what} file")
-    stored = int(f.attrs.get("format_version", version))
-    if stored > version:
-        f.close()
-        raise ValueError(f"{path}: written by a newer rotorjax (format {stored})")
-    return f
 
 
 def read_run(path: str) -> tuple[Trajectory, Params, dict]:

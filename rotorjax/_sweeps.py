@@ -736,27 +736,27 @@ def load_sweep_spec(path: str) -> SweepSpec:
 
 
 class _SweepFile:
-    """The HDF5 store of a sweep: datasets ``(D, V, I, ...)`` pre-allocated, one ``done``
-    flag per step of :func:`sweep_steps`, each step committed (results, flush, flag,
-    flush), so a killed run resumes at the first step not done."""
+    """The durable store of a sweep (:class:`rotorjax._io.PieceStore`): a layout, then one
+    piece per step of :func:`sweep_steps` as it finishes; the final file has datasets
+    ``(D, V, I, ...)`` and a ``done`` flag per step. A killed run resumes at the first step
+    not committed."""
 
     def __init__(self, path: str, spec: SweepSpec, steps):
+        from ._io import PieceStore
+
         self.path, self.spec, self.steps = path, spec, steps
-        self.f = None
+        self.store = PieceStore(path)
+        self._done = self.store.done(len(steps))
 
-    def create(self, first_shapes: dict):
+    def _layout(self, first_shapes: dict):
         import json
-        import os
-
-        import h5py
 
         from ._storage import environment_attrs
 
         spec = self.spec
-        D, V = len(directions_of(spec.mode)), len(spec.values)
-        n_ic = len(spec.initial_conditions)
-        tmp = f"{self.path}.part"
-        with h5py.File(tmp, "w") as f:
+        V = len(spec.values)
+
+        def write(f):
             f.attrs["format"] = SWEEP_FORMAT
             f.attrs["format_version"] = SWEEP_FORMAT_VERSION
             f.attrs["spec"] = json.dumps(_jsonable(spec.data))
@@ -765,6 +765,13 @@ class _SweepFile:
             f.attrs["parameter"] = spec.path.parameter
             f.attrs["mode"] = spec.mode
             f.attrs["complete"] = False
+            f.attrs["result_fields"] = json.dumps(
+                {
+                    k: [list(shape), np.dtype(dtype).str]
+                    for k, (shape, dtype) in first_shapes.items()
+                }
+            )
+            f.attrs["steps"] = json.dumps([[st.d, list(st.values)] for st in self.steps])
             for k, v in environment_attrs().items():
                 f.attrs[k] = v
             f.create_dataset("values", data=spec.values)
@@ -777,44 +784,65 @@ class _SweepFile:
             params = spec.path.params(spec.values).broadcast((V,))
             for k in PARAM_NAMES:
                 g.create_dataset(k, data=np.asarray(getattr(params, k)))
-            r = f.create_group("results")
-            for k, (shape, dtype) in first_shapes.items():
-                fill = np.nan if np.dtype(dtype).kind == "f" else 0
-                r.create_dataset(k, shape=(D, V, n_ic, *shape), dtype=dtype, fillvalue=fill)
-                r[k][...] = fill
-            f.create_dataset("done", data=np.zeros(len(self.steps), np.uint8))
-        os.replace(tmp, self.path)
 
-    def open(self, mode="r+"):
-        import h5py
-
-        self.f = h5py.File(self.path, mode)
-        return self
-
-    def close(self):
-        if self.f is not None:
-            self.f.close()
-            self.f = None
+        return write
 
     def done(self, i: int) -> bool:
-        return self.f is not None and bool(self.f["done"][i])
+        return bool(self._done[i])
+
+    def load(self, i: int) -> dict:
+        return self.store.load(i)
+
+    def commit(self, i: int, step, out: dict):
+        if not self.store.started:
+            shapes = {k: (np.asarray(out[k]).shape[2:], np.asarray(out[k]).dtype) for k in FIELDS}
+            self.store.start(self._layout(shapes))
+        self.store.commit(i, {k: np.asarray(out[k]) for k in FIELDS})
+        self._done[i] = True
+
+    def finish(self):
+        if bool(np.all(self._done)):
+            self.store.finish(assemble_sweep)
+
+
+class _FinishedSweep:
+    """A finished sweep file as a store whose every step is done (a resume of a complete
+    file reads it back)."""
+
+    def __init__(self, path: str, steps):
+        self.path, self.steps = path, steps
+
+    def done(self, i: int) -> bool:
+        return True
 
     def load(self, i: int) -> dict:
         step = self.steps[i]
-        idx = list(step.values)
-        return {k: np.asarray(self.f["results"][k][step.d, idx]) for k in FIELDS}
+        with open_sweep_file(self.path) as f:
+            return {k: np.asarray(f["results"][k][step.d, list(step.values)]) for k in FIELDS}
 
-    def commit(self, i: int, step, out: dict):
-        if self.f is None:
-            shapes = {k: (np.asarray(out[k]).shape[2:], np.asarray(out[k]).dtype) for k in FIELDS}
-            self.create(shapes)
-            self.open()
-        idx = list(step.values)
-        for k in FIELDS:
-            self.f["results"][k][step.d, idx] = np.asarray(out[k])
-        self.f.flush()
-        self.f["done"][i] = 1
-        self.f.flush()
+
+def assemble_sweep(f, store) -> None:
+    """Write a sweep file from its layout and the steps committed so far (steps not done hold
+    NaN / 0): the final file, or the in-memory view of an unfinished run."""
+    import json
+
+    from ._io import copy_layout
+
+    with store.layout() as layout:
+        copy_layout(layout, f)
+    D, V, n_ic = len(f["directions"]), len(f["values"]), len(f["ic"])
+    steps = json.loads(f.attrs["steps"])
+    r = f.create_group("results")
+    for k, (shape, dtype) in json.loads(f.attrs["result_fields"]).items():
+        fill = np.nan if np.dtype(dtype).kind == "f" else 0
+        r.create_dataset(k, shape=(D, V, n_ic, *shape), dtype=dtype, fillvalue=fill)
+    done = store.done(len(steps))
+    for i in np.flatnonzero(done):
+        d, idx = steps[int(i)]
+        for k, arr in store.load(int(i)).items():
+            r[k][d, idx] = arr  # a step's values are increasing (sweep_steps)
+    f.create_dataset("done", data=done.astype(np.uint8))
+    f.attrs["complete"] = bool(done.all())
 
 
 def _jsonable(obj):
@@ -842,46 +870,73 @@ def run_sweep(
     import json
     import os
 
-    if isinstance(spec, str):
-        spec = load_sweep_spec(spec)
+    from ._io import WriterLock, check_input_file, check_output
+
+    spec_path = None
+    if isinstance(spec, str | os.PathLike):
+        spec_path = check_input_file(spec, "spec file")
+        spec = load_sweep_spec(spec_path)
     elif isinstance(spec, dict):
         spec = parse_sweep_spec(spec)
+
+    out = check_output(out, inputs=[spec_path] if spec_path else [])
     steps = sweep_steps(spec.mode, len(spec.values), spec.values_per_step)
-    store = _SweepFile(out, spec, steps)
-    if os.path.exists(out):
-        if force:
-            os.remove(out)
-        elif resume:
-            _check_sweep_file(out)
-            store.open()
-            stored = json.loads(store.f.attrs["spec"])
-            if stored != json.loads(json.dumps(_jsonable(spec.data))):
-                store.close()
-                raise ValueError(f"{out}: made from another spec; use --force to overwrite")
-        else:
-            raise FileExistsError(f"{out}: exists (use --resume to finish it, --force to redo)")
-    try:
+    with WriterLock(out):
+        store = _SweepFile(out, spec, steps)
+        new = json.loads(json.dumps(_jsonable(spec.data)))
+        if store.store.started:
+            if force:
+                store.store.discard()
+                store = _SweepFile(out, spec, steps)
+            elif resume:
+                with store.store.layout() as f:
+                    stored = json.loads(f.attrs["spec"])
+                if stored != new:
+                    raise ValueError(
+                        f"{out}: the unfinished run was made from another spec; "
+                        "use --force to start again"
+                    )
+            else:
+                raise FileExistsError(
+                    f"{out}: an unfinished run exists ({store.store.dir}); use --resume to "
+                    "finish it or --force to start again"
+                )
+        elif os.path.exists(out):
+            if resume:
+                with open_sweep_file(out) as f:
+                    stored = json.loads(f.attrs["spec"])
+                if stored != new:
+                    raise ValueError(f"{out}: made from another spec; use --force to overwrite")
+                return spec.run(store=_FinishedSweep(out, steps), progress=progress)
+            if not force:
+                raise FileExistsError(f"{out}: exists (use --resume to finish it, --force to redo)")
+            # --force: the previous file stays until the new one is complete
         sweep = spec.run(store=store, progress=progress)
-        store.f.attrs["complete"] = True
-    finally:
-        store.close()
+        store.finish()
     return sweep
 
 
-def _check_sweep_file(path: str):
-    import h5py
+def open_sweep_file(path: str):
+    """The sweep file at ``path`` (finished, or an unfinished run's pieces), checked."""
+    from ._io import open_result
 
+    f = open_result(path, {SWEEP_FORMAT: assemble_sweep})
     try:
-        with h5py.File(path, "r") as f:
-            if f.attrs.get("format") != SWEEP_FORMAT:
-                raise ValueError(f"{path}: not a rotorjax sweep file")
-            if int(f.attrs.get("format_version", -1)) != SWEEP_FORMAT_VERSION:
-                raise ValueError(f"{path}: sweep format version {f.attrs.get('format_version')}")
-            for key in ("values", "ic", "results", "done", "params"):
-                if key not in f:
-                    raise ValueError(f"{path}: damaged sweep file ({key!r} missing)")
-    except OSError as err:
-        raise ValueError(f"{path}: not a readable HDF5 file ({err})") from None
+        _check_sweep_file(path, f)
+    except BaseException:
+        f.close()
+        raise
+    return f
+
+
+def _check_sweep_file(path: str, f) -> None:
+    if f.attrs.get("format") != SWEEP_FORMAT:
+        raise ValueError(f"{path}: not a rotorjax sweep file")
+    if int(f.attrs.get("format_version", -1)) != SWEEP_FORMAT_VERSION:
+        raise ValueError(f"{path}: sweep format version {f.attrs.get('format_version')}")
+    for key in ("values", "ic", "results", "done", "params"):
+        if key not in f:
+            raise ValueError(f"{path}: damaged sweep file ({key!r} missing)")
 
 
 def open_sweep(path: str):
@@ -892,15 +947,9 @@ def open_sweep(path: str):
     ``motion``, ``motion_label`` and the parameters along the path (``r, he, hi, B0, B1,
     mu``). Steps not yet computed are NaN / motion 0; ``attrs["complete"]`` tells.
     """
-    import os
-
-    import h5py
     import xarray as xr
 
-    if not os.path.exists(path):
-        raise FileNotFoundError(f"{path}: no such file")
-    _check_sweep_file(path)
-    with h5py.File(path, "r") as f:
+    with open_sweep_file(path) as f:
         p = str(f.attrs["parameter"])
         dirs = [d.decode() for d in f["directions"][:]]
         ics = [d.decode() for d in f["ic"][:]]

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from rotorjax._atlas import (
+    _open_h5,
     atlas_info,
     auto_chunk_size,
     chunk_bounds,
@@ -87,8 +88,9 @@ def failing_after(chunks: int):
 
 
 def read_all(path):
+    """Every dataset of an atlas: the finished file, or an unfinished run's pieces."""
     out = {}
-    with h5py.File(path, "r") as f:
+    with _open_h5(str(path)) as f:
         f.visititems(
             lambda name, obj: (
                 out.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None
@@ -176,7 +178,8 @@ def test_interrupted_then_resumed_equals_uninterrupted(tmp_path):
     quiet_run(SPEC, full, chunk_size=16)
     with pytest.raises(Boom):
         quiet_run(SPEC, part, chunk_size=16, analyse_fn=failing_after(5))
-    with h5py.File(part, "r") as f:
+    assert not part.exists()  # the file appears only complete; the run is in its pieces
+    with _open_h5(str(part)) as f:
         assert not f.attrs["complete"]
         assert f["done"][:].tolist() == [1] * 5 + [0] * 7
     ds = open_atlas(str(part))
@@ -187,7 +190,7 @@ def test_interrupted_then_resumed_equals_uninterrupted(tmp_path):
     info = atlas_info(str(part))
     assert (info["chunks_done"], info["rotors_done"], info["complete"]) == (5, 80, False)
     assert sum(info["motion_counts"].values()) == 80
-    with pytest.raises(FileExistsError, match="unfinished atlas exists"):
+    with pytest.raises(FileExistsError, match="unfinished run of this atlas exists"):
         quiet_run(SPEC, part)
     report = quiet_run(SPEC, part, resume=True)
     assert report.computed == 192 - 80 and report.complete and report.chunk_size == 16

@@ -5,7 +5,12 @@ import pytest
 from test_atlas import SPEC, fake_analyse
 
 from rotorjax._atlas import open_atlas, run_atlas
-from rotorjax._atlas_plot import plot_lyapunov_map, plot_motion_map, symbol
+from rotorjax._atlas_plot import (
+    INCONSISTENT_LABEL,
+    plot_lyapunov_map,
+    plot_motion_map,
+    symbol,
+)
 
 
 @pytest.fixture(scope="module")
@@ -40,9 +45,16 @@ def test_motion_map_panels_and_legend(atlas):
     texts = [t.get_text() for t in fig.legends[0].get_texts()]
     assert "chaotic" in texts and "quasi-periodic" in texts and "period $2T_s$" in texts
     assert "period $6T_s$" in texts
-    # every grid point is drawn once per panel
-    n = sum(len(c.get_offsets()) for c in axes[0].collections)
-    assert n == 4 * 12
+    # every grid point is drawn once per panel; the inconsistent ones (the fake analysis
+    # flags B1 < B0) are ringed besides
+    symbols = [c for c in axes[0].collections if c.get_label() != INCONSISTENT_LABEL]
+    assert sum(len(c.get_offsets()) for c in symbols) == 4 * 12
+    rings = [c for c in axes[0].collections if c.get_label() == INCONSISTENT_LABEL]
+    sub = open_atlas(atlas).isel(damping=0, ic=0)
+    bad = {(float(x), float(y)) for y in sub.B0.values for x in sub.B1.values if x < y}
+    assert len(bad) == 6  # B1 = 0.02, 0.04, 0.06 below B0 = 0.04, 0.06, 0.08
+    assert {tuple(map(float, p)) for c in rings for p in c.get_offsets()} == bad
+    assert INCONSISTENT_LABEL in texts
     assert axes[0].get_xlabel() == "B1" and axes[0].get_ylabel() == "B0"
 
 

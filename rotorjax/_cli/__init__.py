@@ -24,6 +24,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .._io import WriterBusy
+
     parser = build_parser()
     args = parser.parse_args(argv)
     setup_jax()
@@ -32,6 +34,9 @@ def main(argv: list[str] | None = None) -> int:
     except (CLIError, ValueError, FileNotFoundError, FileExistsError) as err:
         print(f"rotorjax {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except WriterBusy as err:  # another process writes the same output
+        print(f"rotorjax {args.command}: error: {err}", file=sys.stderr)
+        return 3
     except BrokenPipeError:  # the reader went away (e.g. `| head`): not an error of ours
         import os
 

@@ -123,6 +123,13 @@ def format_info(info: dict) -> str:
         f"{info['rotors_done']}/{info['num_rotors']} rotors, "
         + ("complete" if info["complete"] else "UNFINISHED (rotorjax atlas run ... --resume)"),
         f"  written by rotorjax {info['rotorjax_version']} on {info['device']}, {info['created']}",
+    ]
+    if info.get("new_run_chunks") is not None:
+        lines.append(
+            f"  a new run of this file is unfinished ({info['new_run_chunks']} chunks committed "
+            f"in {info['path']}.parts): --resume to finish it; this file stays until then"
+        )
+    lines += [
         "  motion counts:",
     ]
     for label, count in info["motion_counts"].items():
