@@ -155,6 +155,24 @@ def auto_chunk_size(spec: AtlasSpec, num_devices: int = 1) -> int:
     return math.ceil(n / chunks)
 
 
+def check_budget(spec: AtlasSpec, out: str) -> None:
+    """Refuse, before any work, an atlas that cannot fit: its grid's inputs in memory, one
+    lane's working set in memory, the file on the disk that will hold ``out``
+    (:mod:`rotorjax._budget`; ``ROTORJAX_ALLOW_LARGE=1`` lifts the limits)."""
+    from ._budget import check_disk, check_memory
+
+    a, it = spec.analysis, spec.integration
+    lanes = float(np.prod(spec.shape, dtype=float))
+    check_memory("grid", f"the inputs of {lanes:.3g} rotors", lanes * 8 * (len(PARAM_NAMES) + 6))
+    samples = a.samples_per_cycle if a.spectrum else 1
+    per_lane = 8.0 * it.record_cycles * (4 * (samples + 1) + a.num_exponents * 2)
+    check_memory("integration.record_cycles", "the working set of one rotor", per_lane)
+    kept = min(a.section_points_kept, it.record_cycles)
+    peaks = 2 * a.num_peaks * 3 if a.spectrum else 0
+    per_row = 8.0 * (kept * 4 + 4 + a.num_exponents + peaks + 16)
+    check_disk("grid", f"the atlas of {lanes:.3g} rotors", lanes * per_row, out)
+
+
 def chunk_bounds(num_lanes: int, chunk_size: int) -> list[tuple[int, int]]:
     """The ``(start, stop)`` lanes of every chunk."""
     return [(s, min(s + chunk_size, num_lanes)) for s in range(0, num_lanes, chunk_size)]
@@ -580,6 +598,7 @@ def run_atlas(
     if not isinstance(spec, AtlasSpec):
         raise ValueError(f"spec must be an AtlasSpec, a dict or a TOML path, got {spec!r}")
     out = check_output(out, inputs=[spec_path] if spec_path else [])
+    check_budget(spec, out)
     if chunk_size is not None and not (
         isinstance(chunk_size, int) and not isinstance(chunk_size, bool) and chunk_size > 0
     ):

@@ -964,13 +964,41 @@ def map_chunks(
 
 
 def _check_cycles(transient_cycles, record_cycles, samples_per_cycle):
-    for name, v, lo in (
-        ("transient_cycles", transient_cycles, 0),
-        ("record_cycles", record_cycles, 1),
-        ("samples_per_cycle", samples_per_cycle, 0),
-    ):
-        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
-            raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+    from ._budget import MAX_CYCLES, check_count
+
+    check_count("transient_cycles", transient_cycles, 0, MAX_CYCLES)
+    check_count("record_cycles", record_cycles, 1, MAX_CYCLES)
+    check_count("samples_per_cycle", samples_per_cycle, 0)
+    if int(transient_cycles) + int(record_cycles) > MAX_CYCLES:
+        raise ValueError(
+            f"transient_cycles + record_cycles must be at most {MAX_CYCLES:.3g}, got "
+            f"{int(transient_cycles) + int(record_cycles)}"
+        )
+
+
+def batch_lanes(params: Params, y0) -> int:
+    """The number of lanes ``params`` and ``y0`` broadcast to (0 when they do not: the caller's
+    own broadcasting then names the problem), without materialising them."""
+    try:
+        shape = np.broadcast_shapes(tuple(params.batch_shape), tuple(np.shape(y0)[:-1]))
+    except ValueError:
+        return 0
+    return int(np.prod(shape, dtype=float)) if shape else 1
+
+
+def check_output_memory(num_lanes: int, record_cycles: int, samples_per_cycle: int, n: int):
+    """Refuse (before any work) a run whose recorded output would not fit in memory: the
+    section ``(lanes, K, n)`` and the samples ``(lanes, K, S, n)`` (float64)."""
+    from ._budget import check_memory
+
+    per_lane = 8 * int(record_cycles) * n * (1 + int(samples_per_cycle))
+    key = "samples_per_cycle" if samples_per_cycle > 1 else "record_cycles"
+    check_memory(
+        key,
+        f"the recorded output of {num_lanes} rotors x {record_cycles} cycles"
+        + (f" x {samples_per_cycle} samples" if samples_per_cycle else ""),
+        float(num_lanes) * per_lane,
+    )
 
 
 def simulate(
@@ -1007,6 +1035,7 @@ def simulate(
     if y0 is None:
         y0 = jnp.zeros(4)
     n_state = _state_size(field, params, y0)
+    check_output_memory(batch_lanes(params, y0), record_cycles, samples_per_cycle, n_state)
     batch, flat_p, flat_y = _flatten_batch(params, y0, n_state)
     n = flat_y.shape[0]
     mesh = lane_mesh(cfg.devices, n)

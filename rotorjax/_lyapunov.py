@@ -36,6 +36,8 @@ from ._engine import (
     _check_cycles,
     _flatten_batch,
     _state_size,
+    batch_lanes,
+    check_output_memory,
     init_lanes,
     lane_steps,
     map_chunks,
@@ -274,6 +276,12 @@ def lyapunov(
     # the bound is on the state, not on the tangents or the divergence integral beside it
     cfg = dataclasses.replace(cfg, bounded=n)
     g = tangent_field(field, n, k, divergence)
+    check_output_memory(
+        batch_lanes(params, y0),
+        record_cycles,
+        samples_per_cycle + (k if keep_running else 0),  # the running estimates: K x k
+        n,
+    )
     batch, flat_p, flat_y = _flatten_batch(params, y0, n)
     mesh = lane_mesh(cfg.devices, flat_y.shape[0])
     fn = lambda p, y: _lyapunov_chunk(

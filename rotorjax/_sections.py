@@ -79,6 +79,19 @@ def integration_resolution(section, rtol: float, atol: float, floor: float = PER
     return (rtol * magnitude + atol) / recurrence_scale(x, floor)
 
 
+def _check_max_period(max_period) -> int:
+    if isinstance(max_period, bool) or not isinstance(max_period, int | np.integer):
+        raise ValueError(f"max_period must be a positive integer, got {max_period!r}")
+    if max_period < 1:
+        raise ValueError(f"max_period must be a positive integer, got {max_period!r}")
+    return int(max_period)
+
+
+def _testable(x: np.ndarray, max_period) -> int:
+    """The shifts worth computing: up to ``max_period`` and ``K // 2`` (at least 1)."""
+    return max(1, min(_check_max_period(max_period), x.shape[-2] // 2))
+
+
 def recurrence_errors(section, max_period: int = 32, floor: float = PERIOD_FLOOR):
     """recurrence_errors(section, max_period=32, floor=PERIOD_FLOOR) -> errors (..., max_period)
 
@@ -88,12 +101,12 @@ def recurrence_errors(section, max_period: int = 32, floor: float = PERIOD_FLOOR
     ``inf``. NaN for a lane with a NaN point.
     """
     x = _as_sections(section)
-    if isinstance(max_period, bool) or not isinstance(max_period, int | np.integer):
-        raise ValueError(f"max_period must be a positive integer, got {max_period!r}")
-    if max_period < 1:
-        raise ValueError(f"max_period must be a positive integer, got {max_period!r}")
+    _check_max_period(max_period)
     K = x.shape[-2]
     scale = recurrence_scale(x, floor)
+    from ._budget import check_memory
+
+    check_memory("max_period", "the recurrence errors", 8.0 * x[..., 0, 0].size * max_period)
     errs = np.full((*x.shape[:-2], int(max_period)), np.inf)
     for n in range(1, min(int(max_period), K // 2) + 1):
         d = np.max(np.abs(x[..., n:, :] - x[..., :-n, :]), axis=(-2, -1))
@@ -131,7 +144,9 @@ def find_period(section, max_period: int = 32, rtol=1e-5, floor: float = PERIOD_
     rtol = _check_rtol(rtol)
     if not (isinstance(floor, int | float) and math.isfinite(floor) and floor >= 0):
         raise ValueError(f"floor must be a finite number >= 0, got {floor!r}")
-    errs = recurrence_errors(section, max_period, floor)
+    # shifts beyond K // 2 are never tested: no need to hold them (max_period may be huge)
+    x = _as_sections(section)
+    errs = recurrence_errors(x, _testable(x, max_period), floor)
     if errs.shape[-1] == 0:
         return np.zeros(errs.shape[:-1], int), np.full(errs.shape[:-1], np.nan)
     ok = errs <= rtol[..., None]
@@ -161,7 +176,8 @@ def candidate_period(section, max_period: int = 32, floor: float = PERIOD_FLOOR)
     the period a section that has not yet settled is converging to (if it converges to a
     periodic orbit at all); 0 for a lane with a NaN point.
     """
-    errs = recurrence_errors(section, max_period, floor)
+    x = _as_sections(section)
+    errs = recurrence_errors(x, _testable(x, max_period), floor)
     if errs.shape[-1] == 0:
         return np.zeros(errs.shape[:-1], int)
     with np.errstate(invalid="ignore"):

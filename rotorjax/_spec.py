@@ -67,11 +67,16 @@ def _number(where: str, value) -> float:
     return value
 
 
-def _integer(where: str, value, lo: int) -> int:
+def _integer(where: str, value, lo: int, hi: int | None = None) -> int:
+    from ._budget import MAX_COUNT
+
+    hi = MAX_COUNT if hi is None else hi
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
         _fail(where, f"must be an integer, got {value!r}")
     if value < lo:
         _fail(where, f"must be >= {lo}, got {value!r}")
+    if value > hi:
+        _fail(where, f"must be at most {hi:.3g}, got {value!r}")
     return int(value)
 
 
@@ -113,6 +118,8 @@ def parse_values(key: str, value) -> np.ndarray:
             num = value["num"]
             if isinstance(num, bool) or not isinstance(num, int) or num < 1:
                 _fail(f"{key}.num", f"must be an integer >= 1 (an empty range), got {num!r}")
+            if num > 10_000_000:
+                _fail(f"{key}.num", f"{num} points (more than 10^7 on one axis)")
             if num == 1 and stop != start:
                 _fail(f"{key}.num", "num = 1 needs start == stop")
             return np.linspace(start, stop, num)
@@ -558,6 +565,11 @@ def parse_spec(data: dict) -> AtlasSpec:
         analysis=parse_analysis(data.get("analysis")),
         title=title,
     )
+    from ._budget import check_memory
+
+    # the parameter check below materialises the grid: refuse one that cannot fit first
+    size = float(np.prod(spec.shape[:-1], dtype=float))
+    check_memory("grid", f"a grid of {size:.3g} points", size * 8 * 2 * (len(spec.fixed) + 8))
     try:
         spec.params()
     except ValueError as err:  # a converted value out of range (e.g. he from zeta_e)

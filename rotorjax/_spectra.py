@@ -98,6 +98,9 @@ def rms_spectrum(
     seed paper's Figs. 5(g, h) and 9(g, h).
     """
     s = _check_int("samples_per_cycle", samples_per_cycle, 2)
+    from ._engine import require_x64
+
+    require_x64()
     x = jnp.asarray(x, dtype=float)
     if x.ndim < 1:
         raise ValueError("x must have a time axis (its last), got a scalar")

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import os
+import re
 import sys
 
 from .._setup import setup_jax
@@ -20,14 +22,52 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
     for module in (simulate, convert, atlas, sweeps, orbits, identify):
         module.register(sub)
+    for leaf in _leaves(parser):
+        leaf.add_argument(
+            "--allow-large",
+            action="store_true",
+            help="run even where the estimated memory or disk exceeds the limits "
+            "(ROTORJAX_ALLOW_LARGE=1)",
+        )
     return parser
+
+
+def _leaves(parser: argparse.ArgumentParser):
+    """The parsers of the commands that run something (those without subcommands)."""
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        yield parser
+        return
+    for action in subs:
+        for child in dict.fromkeys(action.choices.values()):
+            yield from _leaves(child)
+
+
+_NUMBERS = re.compile(r"^-(\d|\.\d)[\d.eE+\-,]*$")
+
+
+def _join_negative_values(argv: list[str]) -> list[str]:
+    """``--rtol -1e-8`` and ``--y0 -1,0,0,0`` as users type them: argparse takes a token
+    starting with ``-`` that is not a plain negative integer or decimal for an option, so a
+    negative number in scientific notation, or a list starting with a minus, is joined to
+    the option before it (``--rtol=-1e-8``)."""
+    out: list[str] = []
+    for tok in argv:
+        prev = out[-1] if out else ""
+        if _NUMBERS.match(tok) and prev.startswith("--") and "=" not in prev:
+            out[-1] = f"{prev}={tok}"
+        else:
+            out.append(tok)
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
     from .._io import WriterBusy
 
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else argv))
+    if getattr(args, "allow_large", False):
+        os.environ["ROTORJAX_ALLOW_LARGE"] = "1"
     setup_jax()
     try:
         return int(args.func(args) or 0)
@@ -38,8 +78,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"rotorjax {args.command}: error: {err}", file=sys.stderr)
         return 3
     except BrokenPipeError:  # the reader went away (e.g. `| head`): not an error of ours
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except KeyboardInterrupt:

@@ -52,6 +52,10 @@ def nonneg_int(name: str):
             raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
         if value < 0:
             raise argparse.ArgumentTypeError(f"{name} must be >= 0, got {text!r}")
+        from .._budget import MAX_CYCLES
+
+        if value > MAX_CYCLES:
+            raise argparse.ArgumentTypeError(f"{name} must be at most {MAX_CYCLES}, got {text}")
         return value
 
     return parse

@@ -60,8 +60,8 @@ def run_find(args) -> int:
     params = params_from_args(args)
     if args.period < 1:
         raise CLIError(f"--period must be >= 1, got {args.period}")
-    if args.max_iter < 0:
-        raise CLIError(f"--max-iter must be >= 0, got {args.max_iter}")
+    if not 1 <= args.max_iter <= 10_000:  # 0 iterations would "find" nothing
+        raise CLIError(f"--max-iter must be an integer in 1..10000, got {args.max_iter}")
     if args.settle < 0:
         raise CLIError(f"--settle must be >= 0, got {args.settle}")
     if args.tol <= 0:
@@ -100,7 +100,9 @@ def run_find(args) -> int:
 
 def run_continue(args) -> int:
     from .._continuation import continue_spec, load_spec, write_branch
+    from .._io import check_output
 
+    check_output(args.out, inputs=[args.spec])
     spec = load_spec(args.spec)
     branch = continue_spec(spec)
     write_branch(args.out, branch, extra={"spec": args.spec})

@@ -70,6 +70,7 @@ def register(sub) -> None:
         help="running Lyapunov exponents (Fig. 8); implies --lyapunov",
     )
     p.add_argument("--out", default=None, help="write the run to this HDF5 file")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --out file")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=run)
 
@@ -77,6 +78,14 @@ def register(sub) -> None:
 def run(args) -> int:
     import rotorjax as rj
 
+    if args.out:
+        import os
+
+        from .._io import check_output
+
+        check_output(args.out)
+        if os.path.exists(args.out) and not args.force:
+            raise CLIError(f"{args.out}: exists (use --force to overwrite it)")
     params = params_from_args(args)
     integrator = integrator_from_args(args)
     spc = args.samples_per_cycle

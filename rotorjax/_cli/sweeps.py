@@ -95,10 +95,12 @@ def _counts(labels) -> dict:
 
 def cmd_basins(args) -> int:
     from .._basins import basins, parse_basins_spec, read_basins, write_basins
+    from .._io import check_output
     from .._spec import load_toml
     from .._sweep_plot import plot_basins
     from ._common import CLIError
 
+    check_output(args.out, inputs=[args.spec])
     kw, data = load_toml(args.spec, lambda d: (parse_basins_spec(d), d))
     title = kw.pop("title")
     if os.path.exists(args.out) and not (args.force or args.resume):
