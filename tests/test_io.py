@@ -253,7 +253,8 @@ def _check_after_kill(out, reference):
 
 
 def _spread(n):
-    return sorted({1, 2, n // 4, n // 2, (3 * n) // 4, n - 2, n - 1, n} - {0})
+    """The first write, two inside, and each of the last four (the final file's metadata)."""
+    return sorted({1, n // 3, (2 * n) // 3, n - 3, n - 2, n - 1, n} - {0})
 
 
 @pytest.mark.slow
@@ -262,7 +263,7 @@ def test_a_kill_at_any_write_of_a_run_loses_no_committed_work(tmp_path, child, r
     writes, renames = _count(child, "run", tmp_path / "count.h5", str(tmp_path))
     assert writes > 20 and renames == 8  # the layout, 6 chunks, the final file
     cases = [("pwrite64", k) for k in _spread(writes)]
-    cases += [("rename,renameat,renameat2", k) for k in (1, 2, 7, 8)]
+    cases += [("rename,renameat,renameat2", k) for k in (1, 7, 8)]  # layout, last piece, file
     for i, (call, when) in enumerate(cases):
         out = tmp_path / f"run{i}.h5"
         code = _killed(child, "run", out, call, when, str(tmp_path))

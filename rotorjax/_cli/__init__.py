@@ -11,10 +11,18 @@ from .._setup import setup_jax
 from ._common import CLIError
 
 
+class _Parser(argparse.ArgumentParser):
+    """Usage errors as one line, ``rotorjax <command>: error: ...`` (exit status 2); the
+    usage itself is one ``--help`` away."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import atlas, convert, identify, orbits, simulate, sweeps
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="rotorjax",
         description="Batched nonlinear dynamics of a Jeffcott rotor on a taut elastic wire.",
     )
@@ -65,7 +73,10 @@ def main(argv: list[str] | None = None) -> int:
     from .._io import WriterBusy
 
     parser = build_parser()
-    args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else argv))
+    try:
+        args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else argv))
+    except SystemExit as stop:  # --help, or a usage error already printed
+        return int(stop.code or 0)
     if getattr(args, "allow_large", False):
         os.environ["ROTORJAX_ALLOW_LARGE"] = "1"
     setup_jax()
