@@ -62,7 +62,7 @@ from ._io import (
     open_result,
 )
 from ._params import PARAM_NAMES, Params
-from ._spec import AtlasSpec, load_spec, parse_spec
+from ._spec import AtlasSpec, load_spec, parse_spec, spec_difference
 
 FORMAT = "rotorjax-atlas"
 #: Version 2 (issue 13): the ``flags``, ``settling_rate`` and ``period_tolerance`` fields, the
@@ -373,24 +373,6 @@ def _leftover(store: PieceStore, out: str) -> bool:
             return layout.attrs.get("run_id") == f.attrs.get("run_id") is not None
     except (OSError, ValueError):
         return False
-
-
-def spec_difference(stored: dict, new: dict, prefix: str = "") -> str | None:
-    """The first key (dotted path) whose value differs between two spec dicts, or None."""
-    for key in sorted(set(stored) | set(new)):
-        name = f"{prefix}{key}"
-        if key not in stored:
-            return f"{name} (not in the stored spec)"
-        if key not in new:
-            return f"{name} (only in the stored spec)"
-        a, b = stored[key], new[key]
-        if isinstance(a, dict) and isinstance(b, dict):
-            inner = spec_difference(a, b, f"{name}.")
-            if inner:
-                return inner
-        elif a != b:
-            return f"{name} (stored {json.dumps(a)[:60]}, now {json.dumps(b)[:60]})"
-    return None
 
 
 # ---------------------------------------------------------------------------------------------

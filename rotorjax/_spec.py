@@ -27,6 +27,7 @@ Every error is a ``ValueError`` naming the key (``grid.B0: ...``), raised before
 
 from __future__ import annotations
 
+import json
 import math
 import tomllib
 from dataclasses import fields, is_dataclass
@@ -611,3 +612,21 @@ def parse_model(data: dict) -> str:
 def load_spec(path: str) -> AtlasSpec:
     """load_spec(path) -> AtlasSpec: read and validate a TOML specification file."""
     return load_toml(path, parse_spec)
+
+
+def spec_difference(stored: dict, new: dict, prefix: str = "") -> str | None:
+    """The first key (dotted path) whose value differs between two spec dicts, or None."""
+    for key in sorted(set(stored) | set(new)):
+        name = f"{prefix}{key}"
+        if key not in stored:
+            return f"{name} (not in the stored spec)"
+        if key not in new:
+            return f"{name} (only in the stored spec)"
+        a, b = stored[key], new[key]
+        if isinstance(a, dict) and isinstance(b, dict):
+            inner = spec_difference(a, b, f"{name}.")
+            if inner:
+                return inner
+        elif a != b:
+            return f"{name} (stored {json.dumps(a)[:60]}, now {json.dumps(b)[:60]})"
+    return None

@@ -871,6 +871,7 @@ def run_sweep(
     import os
 
     from ._io import WriterLock, check_input_file, check_output
+    from ._spec import spec_difference
 
     spec_path = None
     if isinstance(spec, str | os.PathLike):
@@ -891,9 +892,10 @@ def run_sweep(
             elif resume:
                 with store.store.layout() as f:
                     stored = json.loads(f.attrs["spec"])
-                if stored != new:
+                diff = spec_difference(stored, new)
+                if diff:
                     raise ValueError(
-                        f"{out}: the unfinished run was made from another spec; "
+                        f"{out}: the unfinished run was made from another spec ({diff}); "
                         "use --force to start again"
                     )
             else:
@@ -905,8 +907,11 @@ def run_sweep(
             if resume:
                 with open_sweep_file(out) as f:
                     stored = json.loads(f.attrs["spec"])
-                if stored != new:
-                    raise ValueError(f"{out}: made from another spec; use --force to overwrite")
+                diff = spec_difference(stored, new)
+                if diff:
+                    raise ValueError(
+                        f"{out}: made from another spec ({diff}); use --force to overwrite"
+                    )
                 return spec.run(store=_FinishedSweep(out, steps), progress=progress)
             if not force:
                 raise FileExistsError(f"{out}: exists (use --resume to finish it, --force to redo)")

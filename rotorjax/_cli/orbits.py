@@ -100,12 +100,13 @@ def run_find(args) -> int:
 
 def run_continue(args) -> int:
     from .._continuation import continue_spec, load_spec, write_branch
-    from .._io import check_output
+    from .._io import WriterLock, check_output
 
     check_output(args.out, inputs=[args.spec])
     spec = load_spec(args.spec)
-    branch = continue_spec(spec)
-    write_branch(args.out, branch, extra={"spec": args.spec})
+    with WriterLock(args.out):  # one continuation per output at a time
+        branch = continue_spec(spec)
+        write_branch(args.out, branch, extra={"spec": args.spec})
     if args.plot:
         from .._orbit_plot import plot_branches
 

@@ -95,7 +95,7 @@ def _counts(labels) -> dict:
 
 def cmd_basins(args) -> int:
     from .._basins import basins, parse_basins_spec, read_basins, write_basins
-    from .._io import check_output
+    from .._io import WriterLock, check_output
     from .._spec import load_toml
     from .._sweep_plot import plot_basins
     from ._common import CLIError
@@ -109,13 +109,14 @@ def cmd_basins(args) -> int:
         b = read_basins(args.out)
     else:
         n = len(kw["x"]) * len(kw["y"])
-        bar, update = _bar(n, args.quiet, "basins")
-        try:
-            b = basins(progress=update, **kw)
-        finally:
-            if bar is not None:
-                bar.close()
-        write_basins(args.out, b, title=title, spec_json=json.dumps(data, default=str))
+        with WriterLock(args.out):  # one basin map per output at a time
+            bar, update = _bar(n, args.quiet, "basins")
+            try:
+                b = basins(progress=update, **kw)
+            finally:
+                if bar is not None:
+                    bar.close()
+            write_basins(args.out, b, title=title, spec_json=json.dumps(data, default=str))
     if args.plot:
         plot_basins(b, path=args.plot)
     summary = {
