@@ -219,8 +219,10 @@ def test_cli_identify_errors(tmp_path, capsys, cli_main):
     assert "--omega" in capsys.readouterr().err
     assert main(["identify", str(path), "--free", "nope", "--omega", "0"]) == 2
     assert "unknown parameter 'nope'" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        main(["identify", str(path), "--free", "zeta_e", "--fixed", "T0"])
+    # a usage error: one line, exit status 2 (no SystemExit out of main)
+    assert main(["identify", str(path), "--free", "zeta_e", "--fixed", "T0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--fixed: expected name=value pairs" in err and len(err.splitlines()) == 1
 
 
 def test_bad_fit_inputs():

@@ -6,6 +6,7 @@ at a chosen call): the child writes an atlas with a cheap deterministic stand-in
 analysis, so each try costs an interpreter start, not a compilation."""
 
 import os
+import pathlib
 import shutil
 import signal
 import subprocess
@@ -16,43 +17,30 @@ import time
 import h5py
 import numpy as np
 import pytest
+from test_atlas import assert_same_results
 
-from rotorjax._atlas import _open_h5, atlas_info, open_atlas, run_atlas
+from rotorjax._atlas import atlas_info, open_atlas, run_atlas
 from rotorjax._io import WriterBusy, WriterLock, atomic_h5
 
+# The writer killed in these tests: run_atlas with this file's ``spec`` and ``fake`` analysis
+# (argv: mode, out, r, seconds to sleep per chunk).
 CHILD = textwrap.dedent(
-    """
-    import sys, time
-    from types import SimpleNamespace
+    f"""
+    import sys
+    sys.path.insert(0, {str(pathlib.Path(__file__).parent)!r})
     import jax
     jax.config.update("jax_enable_x64", True)
-    import numpy as np
     from rotorjax._atlas import run_atlas
+    import test_io
 
-    def fake(model, params, y0, *, transient_cycles, record_cycles, **kw):
-        B0, B1, he = (np.asarray(getattr(params, n)) for n in ("B0", "B1", "he"))
-        n = B0.shape[0]
-        k = np.arange(4)[None, :, None]
-        sec = np.asarray(y0)[:, None, :] + (B0 + B1 + he)[:, None, None] * k
-        time.sleep(float(sys.argv[4]) if len(sys.argv) > 4 else 0.0)
-        return SimpleNamespace(
-            motion=1 + (np.round(B1 * 50).astype(int) % 5), period=np.ones(n, int),
-            margin=B1 - B0, lyapunov=(B1 - B0)[:, None], section=sec,
-            final_state=sec[:, -1], status=np.zeros(n, int), num_steps=np.full(n, 100),
-        )
-
-    SPEC = {
-        "model": "coupled",
-        "grid": {"r": float(sys.argv[3]), "he": 0.05, "hi": 0.0,
-                 "B0": [0.02, 0.03, 0.04], "B1": [0.1, 0.2, 0.3, 0.4]},
-        "integration": {"transient_cycles": 10, "record_cycles": 4},
-        "analysis": {"lyapunov": "largest", "section_points_kept": 4},
-    }
-    mode, out = sys.argv[1], sys.argv[2]
-    run_atlas(SPEC, out, chunk_size=2, quiet=True, analyse_fn=fake,
+    mode, out, r = sys.argv[1], sys.argv[2], float(sys.argv[3])
+    test_io.DELAY = float(sys.argv[4]) if len(sys.argv) > 4 else 0.0
+    run_atlas(test_io.spec(r), out, chunk_size=2, quiet=True, analyse_fn=test_io.fake,
               resume=mode == "resume", force=mode == "force")
     """
 )
+#: Seconds the fake analysis sleeps per chunk (set in the child, to make runs overlap).
+DELAY = 0.0
 
 ENV = {**os.environ, "JAX_PLATFORMS": "cpu"}
 
@@ -65,7 +53,7 @@ def child(tmp_path_factory):
 
 
 def spec(r=3.5):
-    """The child's spec, for runs in this process."""
+    """The atlas every test here writes: 12 rotors, chunks of 2."""
     return {
         "model": "coupled",
         "grid": {"r": r, "he": 0.05, "hi": 0.0, "B0": [0.02, 0.03, 0.04],
@@ -76,9 +64,10 @@ def spec(r=3.5):
 
 
 def fake(model, params, y0, *, transient_cycles, record_cycles, **kw):
-    """The child's analysis, for runs in this process."""
+    """A cheap deterministic stand-in for rotorjax.analyse."""
     from types import SimpleNamespace
 
+    time.sleep(DELAY)
     B0, B1, he = (np.asarray(getattr(params, n)) for n in ("B0", "B1", "he"))
     n = B0.shape[0]
     k = np.arange(4)[None, :, None]
@@ -92,24 +81,6 @@ def fake(model, params, y0, *, transient_cycles, record_cycles, **kw):
 
 def resume_here(out, r=3.5):
     return run_atlas(spec(r), str(out), chunk_size=2, quiet=True, analyse_fn=fake, resume=True)
-
-
-def datasets(path):
-    out = {}
-    with _open_h5(str(path)) as f:
-        f.visititems(
-            lambda name, obj: (
-                out.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None
-            )
-        )
-    return out
-
-
-def assert_same(a, b):
-    da, db = datasets(a), datasets(b)
-    assert set(da) == set(db)
-    for k in da:
-        np.testing.assert_array_equal(da[k], db[k], err_msg=k)
 
 
 @pytest.fixture(scope="module")
@@ -173,7 +144,7 @@ def test_two_concurrent_runs_one_proceeds_the_other_is_refused(tmp_path, child, 
     finally:
         assert run.wait(timeout=300) == 0, run.stderr.read()
     assert atlas_info(str(out))["complete"]
-    assert_same(reference, out)
+    assert_same_results(reference, out)
 
 
 def test_force_keeps_the_previous_atlas_until_the_new_one_is_complete(tmp_path, child):
@@ -248,7 +219,7 @@ def _check_after_kill(out, reference):
             assert info["complete"]
     report = resume_here(out)
     assert report.complete
-    assert_same(reference, out)
+    assert_same_results(reference, out)
     assert not os.path.exists(f"{out}.parts")
 
 
