@@ -260,3 +260,22 @@ def test_a_kill_at_any_write_of_a_resume_loses_no_committed_work(tmp_path, child
         code = _killed(child, "resume", work / "a.h5", "pwrite64", when, str(work))
         assert code != 0, f"pwrite64 #{when}: the resume was not killed"
         _check_after_kill(work / "a.h5", reference)
+
+
+def test_pieces_left_by_a_half_finished_clean_up_are_never_counted(tmp_path):
+    from rotorjax._io import PieceStore
+
+    out = tmp_path / "a.h5"
+    store = PieceStore(out)
+    store.start(lambda f: f.attrs.__setitem__("format", "test"))
+    for i in range(3):
+        store.commit(i, {"x": np.full(2, i)})
+    os.remove(store.layout_path)  # a discard killed after removing the layout
+    assert not store.started and store.count() == 3
+    store.start(lambda f: f.attrs.__setitem__("format", "test"))  # a new run
+    assert store.started and store.count() == 0 and not store.done(3).any()
+    store.commit(1, {"x": np.full(2, 7)})
+    assert store.done(3).tolist() == [False, True, False]
+    assert store.load(1)["x"].tolist() == [7, 7]
+    store.discard()
+    assert not os.path.exists(store.dir)

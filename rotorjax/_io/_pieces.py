@@ -75,7 +75,13 @@ class PieceStore:
 
     # -- writing ----------------------------------------------------------------------------
     def start(self, write_layout: Callable[[h5py.File], None]) -> None:
-        """Create the directory and commit the layout (``write_layout(f)`` fills it)."""
+        """Create the directory and commit the layout (``write_layout(f)`` fills it).
+
+        Whatever the directory held before belongs to no run (a run is started only once
+        its layout is committed; a clean-up killed half-way can leave pieces behind): it is
+        cleared first, so stale pieces are never counted as this run's."""
+        if os.path.isdir(self.dir):
+            shutil.rmtree(self.dir)
         os.makedirs(self.dir, exist_ok=True)
         fsync_dir(os.path.dirname(os.path.abspath(self.dir)) or ".")
         with atomic_h5(self.layout_path) as f:
@@ -97,7 +103,12 @@ class PieceStore:
         self.discard()
 
     def discard(self) -> None:
-        """Remove the pieces (and any stale temporary files among them)."""
+        """Remove the pieces (and any stale temporary files among them). The layout goes
+        first: a removal killed half-way never leaves something that looks like a run."""
+        with contextlib.suppress(OSError):
+            os.remove(self.layout_path)
+        if os.path.isdir(self.dir):
+            fsync_dir(self.dir)
         shutil.rmtree(self.dir, ignore_errors=True)
         with contextlib.suppress(OSError):
             os.remove(self.path + PART)
