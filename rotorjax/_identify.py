@@ -145,7 +145,14 @@ class FitResult(eqx.Module):
       ``start_costs``: every start's cost;
     - ``segment_states``: ``(segments, 4)`` the initial state of each shooting segment in the
       model's scaled units; ``max_defect``: the largest mismatch at a join, relative to the
-      record's amplitude.
+      record's amplitude;
+    - ``identifiable``: ``{name: bool}``: whether the data determine the parameter (its
+      standard error is ``inf`` where not); ``condition_number``: of the Jacobian in relative
+      units (``inf`` when rank deficient); ``null_space``: the parameter directions the data
+      do not see, each ``{name: weight}`` in natural units (largest weight 1);
+      ``combinations``: what the data do determine among the unidentifiable parameters, each
+      ``{"expression", "value", "stderr"}`` (e.g. ``zeta_e + zeta_i``); see
+      :func:`gauss_newton`.
     """
 
     names: tuple[str, ...] = eqx.field(static=True)
@@ -160,6 +167,24 @@ class FitResult(eqx.Module):
     start_costs: np.ndarray
     segment_states: np.ndarray
     max_defect: float
+    identifiable: dict = eqx.field(default_factory=dict)
+    condition_number: float = math.nan
+    null_space: tuple = ()
+    combinations: tuple = ()
+
+    @property
+    def warnings(self) -> list[str]:
+        """One sentence per parameter (or combination) the data do not determine."""
+        out = []
+        lost = [n for n, ok in self.identifiable.items() if not ok]
+        if lost:
+            text = ", ".join(lost)
+            out.append(f"not identifiable from this record: {text} (standard error inf)")
+        for c in self.combinations:
+            out.append(
+                f"only {c['expression']} is determined: {c['value']:.8g} +- {c['stderr']:.3g}"
+            )
+        return out
 
     def as_dict(self) -> dict:
         """A JSON-ready summary (the keys of ``rotorjax identify --json``)."""
@@ -173,6 +198,11 @@ class FitResult(eqx.Module):
             "converged": self.converged,
             "start_costs": [float(c) for c in self.start_costs],
             "max_defect": self.max_defect,
+            "identifiable": dict(self.identifiable),
+            "condition_number": self.condition_number,
+            "null_space": [dict(v) for v in self.null_space],
+            "combinations": [dict(c) for c in self.combinations],
+            "warnings": self.warnings,
         }
 
 
@@ -521,8 +551,8 @@ class _Problem(eqx.Module):
         return jnp.concatenate([head, self.state_scale * z[p:]])
 
 
-def _fit(problem: _Problem, z0s, n_data: int, cfg: FitSettings):
-    """Levenberg-Marquardt from every start (vmapped); the Gauss-Newton covariance of each."""
+def _fit(problem: _Problem, z0s, cfg: FitSettings):
+    """Levenberg-Marquardt from every start (vmapped); each one's Jacobians at its optimum."""
     solver = optx.LevenbergMarquardt(rtol=cfg.fit_rtol, atol=cfg.fit_atol)
 
     def fn(z, _):
@@ -539,11 +569,13 @@ def _fit(problem: _Problem, z0s, n_data: int, cfg: FitSettings):
             throw=False,
         )
         theta = problem.to_natural(sol.value)
-        cov, res, defect = _covariance(problem, sol.value, n_data)
+        res, defect = problem.residual_parts(theta)
+        jac = jax.jacfwd(lambda zz: problem.residual(problem.to_natural(zz)))(sol.value)
+        dmap = jax.jacfwd(problem.to_natural)(sol.value)
         r = jnp.concatenate([res, problem.weight * defect])
         cost = 0.5 * jnp.sum(r * r)
         ok = sol.result == optx.RESULTS.successful
-        return theta, cost, sol.stats["num_steps"], ok, cov, res, defect
+        return theta, cost, sol.stats["num_steps"], ok, jac, dmap, res, defect
 
     return jax.vmap(one)(z0s)
 
@@ -576,24 +608,105 @@ def _starts(z0, transforms, starts, free, rng_seed: int):
     raise ValueError(f"starts must be None, an int or a dict of arrays, got {starts!r}")
 
 
-def _covariance(problem: _Problem, z, n_data: int):
-    """Gauss-Newton covariance at the free coordinates ``z``, and the residual parts there.
+#: A direction of the scaled Jacobian whose singular value is below this fraction of the
+#: largest is one the data do not determine (forward-mode Jacobians of an exact degeneracy,
+#: such as zeta_e and zeta_i at omega = 0, read ~1e-15; the weakest identifiable directions
+#: of the rig's fits ~1e-5).
+NULL_TOL = 1e-8
 
-    ``s^2 (J_z^T J_z)^-1`` in the (normalised) free coordinates, mapped to the parameters by
-    the Jacobian ``D`` of the reparametrisation: ``D (.) D^T``. An unidentifiable combination
-    shows as a huge (or infinite) variance, not as a truncated one. ``s^2`` is the data
-    residual's variance with ``n_data - p + n_joins`` degrees of freedom (every join of the
-    multiple shooting removes one state's worth of parameters).
+
+class GaussNewton(eqx.Module):
+    """The result of :func:`gauss_newton`."""
+
+    covariance: np.ndarray
+    stderr: np.ndarray
+    identifiable: np.ndarray
+    condition_number: float
+    null_space: np.ndarray  # (k, P) rows in natural units (largest weight 1)
+    pinv_covariance: np.ndarray  # finite: valid for combinations the null space does not touch
+
+
+def gauss_newton(jac, dmap, theta, residual, dof: int, tol: float = NULL_TOL) -> GaussNewton:
+    """gauss_newton(jac, dmap, theta, residual, dof, tol=NULL_TOL) -> GaussNewton
+
+    The Gauss-Newton covariance of a least-squares fit, honest about rank.
+
+    **Arguments:** ``jac`` ``(N, P)`` the residual's Jacobian in the optimiser's coordinates
+    ``z``; ``dmap`` ``(P, P)`` the Jacobian of the map ``z -> theta`` (diagonal: each
+    parameter its own transform); ``theta`` ``(P,)`` the estimate; ``residual`` ``(N,)``;
+    ``dof`` the residual's degrees of freedom (``s^2 = |r|^2 / dof``).
+
+    The Jacobian is taken to relative units, ``J_s = J_z diag(|theta| / dtheta/dz)``, and
+    decomposed, ``J_s = U S V^T``. Directions with ``S_i < tol S_max`` are the null space:
+    the data do not determine them, and every parameter with a component along one gets an
+    infinite standard error (not the truncated or negative variance a plain inverse gives).
+    The covariance ``s^2 V S^-2 V^T`` is taken over the other directions, so combinations
+    orthogonal to the null space keep finite errors. **Returns** the covariance in natural
+    units (``inf`` rows and columns for the unidentifiable parameters), standard errors,
+    the per-parameter mask, the condition number ``S_max / S_min`` and the null directions.
     """
-    theta = problem.to_natural(z)
-    res, defect = problem.residual_parts(theta)
-    jac = jax.jacfwd(lambda zz: problem.residual(problem.to_natural(zz)))(z)
-    dmap = jax.jacfwd(problem.to_natural)(z)
-    n_par = theta.shape[0]
-    dof = max(n_data - n_par + defect.shape[0], 1)
-    s2 = jnp.sum(res * res) / dof
-    cov_z = s2 * jnp.linalg.inv(jac.T @ jac)
-    return dmap @ cov_z @ dmap.T, res, defect
+    jac, dmap, theta = (np.asarray(a, float) for a in (jac, dmap, theta))
+    r = np.asarray(residual, float)
+    P = theta.shape[0]
+    s2 = float(r @ r) / max(int(dof), 1) if dof > 0 else math.nan
+    d = np.diag(dmap).copy()
+    scale = np.where(np.abs(theta) > 1e-12, np.abs(theta), 1.0)
+    with np.errstate(all="ignore"):
+        col = scale / np.where(d != 0, d, np.nan)
+        Js = jac * col[None, :]
+    if not np.all(np.isfinite(Js)):
+        nan = np.full((P, P), np.nan)
+        return GaussNewton(
+            nan, np.full(P, np.nan), np.zeros(P, bool), math.nan, np.zeros((0, P)), nan
+        )
+    _, S, Vt = np.linalg.svd(Js, full_matrices=True)
+    S = np.concatenate([S, np.zeros(max(0, P - S.shape[0]))])
+    keep = S > tol * S[0] if S[0] > 0 else np.zeros(P, bool)
+    cond = float(S[0] / S[keep][-1]) if keep.all() else math.inf
+    V = Vt.T
+    cov_s = (V[:, keep] / S[keep] ** 2) @ V[:, keep].T * s2
+    null = V[:, ~keep].T  # rows: null directions in scaled units
+    in_null = np.any(np.abs(null) > 1e-6, axis=0) if null.size else np.zeros(P, bool)
+    pinv = cov_s * scale[:, None] * scale[None, :]
+    cov = pinv.copy()
+    cov[in_null, :] = np.inf
+    cov[:, in_null] = np.inf
+    err = np.sqrt(np.clip(np.diag(cov), 0, None))
+    err[in_null] = np.inf
+    null_nat = null * scale[None, :]
+    if null_nat.size:
+        null_nat = null_nat / np.max(np.abs(null_nat), axis=1, keepdims=True)
+    return GaussNewton(cov, err, ~in_null, cond, null_nat, pinv)
+
+
+def determined_combinations(gn: GaussNewton, theta, names) -> tuple:
+    """What the data determine among the parameters of one null direction of two: for a null
+    direction ``(a, b)`` of parameters ``i, j`` (natural units) the combination
+    ``b theta_i - a theta_j`` up to scale, printed ``zeta_e + zeta_i`` when ``a = -b``, with
+    its value and standard error (from the pseudo-inverse covariance)."""
+    out = []
+    theta = np.asarray(theta, float)
+    for v in np.asarray(gn.null_space):
+        idx = np.flatnonzero(np.abs(v) > 1e-6)
+        if len(idx) != 2 or max(idx) >= len(names):
+            continue
+        i, j = idx
+        w = np.zeros_like(v)
+        w[i], w[j] = -v[j], v[i]
+        w = w / np.max(np.abs(w))
+        if w[i] < 0:
+            w = -w
+        terms = []
+        for k in (i, j):
+            c = w[k]
+            coef = "" if abs(abs(c) - 1) < 1e-6 else f"{abs(c):.4g} "
+            terms.append(("- " if c < 0 else "+ ") + coef + names[k])
+        expr = " ".join(terms).removeprefix("+ ")
+        value = float(w @ theta)
+        var = float(w @ gn.pinv_covariance @ w)
+        err = math.sqrt(var) if var >= 0 else math.nan
+        out.append({"expression": expr, "value": value, "stderr": err})
+    return tuple(out)
 
 
 def _make_problem(
@@ -706,27 +819,46 @@ def identify(
     z0s = _starts(zp, problem.transforms, starts, free, seed)
     z0s = np.concatenate([z0s, np.repeat(tail[None], len(z0s), axis=0)], axis=1)
     tic = time.perf_counter()
-    out = eqx.filter_jit(_fit)(problem, jnp.asarray(z0s), int(mask.sum()) * 2, settings)
-    theta, cost, steps, result, cov, res, defect = (np.asarray(a) for a in out)
+    out = eqx.filter_jit(_fit)(problem, jnp.asarray(z0s), settings)
+    theta, cost, steps, result, jac, dmap, res, defect = (np.asarray(a) for a in out)
     _log(f"fit: {time.perf_counter() - tic:.1f} s")
     best = int(np.nanargmin(np.where(np.isfinite(cost), cost, np.inf)))
-    theta, cov, res, defect = theta[best], cov[best], res[best], defect[best]
-    return _result(problem, theta, cov, res, defect, cost, best, steps, result, mask)
+    theta, jac, dmap = theta[best], jac[best], dmap[best]
+    res, defect = res[best], defect[best]
+    # s^2 from the data residual, with n_data - P + n_joins degrees of freedom: every join of
+    # the multiple shooting removes one state's worth of parameters
+    dof = int(mask.sum()) * 2 - theta.shape[0] + defect.shape[0]
+    gn = gauss_newton(jac, dmap, theta, res, dof)
+    return _result(problem, theta, gn, res, defect, cost, best, steps, result, mask)
 
 
-def _result(problem, theta, cov, res, defect, cost, best, steps, result, mask) -> FitResult:
-    p = len(problem.free)
+def _identifiability(gn: GaussNewton, theta, names) -> dict:
+    """The FitResult fields of a Gauss-Newton analysis, for the free parameters ``names``."""
+    p = len(names)
+    null = [
+        {n: float(v[i]) for i, n in enumerate(names) if abs(v[i]) > 1e-6}
+        for v in np.asarray(gn.null_space)
+    ]
+    return dict(
+        stderr={n: float(gn.stderr[i]) for i, n in enumerate(names)},
+        covariance=np.asarray(gn.covariance)[:p, :p],
+        identifiable={n: bool(gn.identifiable[i]) for i, n in enumerate(names)},
+        condition_number=float(gn.condition_number),
+        null_space=tuple(v for v in null if v),
+        combinations=determined_combinations(gn, theta, list(names)),
+    )
+
+
+def _result(problem, theta, gn, res, defect, cost, best, steps, result, mask) -> FitResult:
     theta = np.asarray(theta)
     values = {n: float(v) for n, v in problem.values(theta).items()}
-    err = np.sqrt(np.clip(np.diag(cov)[:p], 0, None))
     n_data = 2 * mask.sum()
     seg = np.asarray(problem.initial_states(jnp.asarray(theta))[0])
     return FitResult(
         names=problem.free,
         estimates={n: float(theta[i]) for i, n in enumerate(problem.free)},
-        stderr={n: float(err[i]) for i, n in enumerate(problem.free)},
         values=values,
-        covariance=cov[:p, :p],
+        **_identifiability(gn, theta, problem.free),
         residual=float(np.sqrt(np.sum(res**2) / n_data) * float(problem.scale)),
         cost=float(cost[best]),
         iterations=int(np.asarray(steps)[best]),
@@ -936,23 +1068,14 @@ def identify_features(
 
     z0 = jnp.asarray([transforms[n].to_free(values[n], n) for n in free])
     theta, r, jac, dmap, steps, ok = (np.asarray(a) for a in run(z0))
-    p = len(free)
-    dof = r.shape[0] - p
-    s2 = float(np.sum(r * r) / dof) if dof > 0 else math.nan
-    with np.errstate(all="ignore"):
-        try:
-            cov = dmap @ (s2 * np.linalg.inv(jac.T @ jac)) @ dmap.T
-        except np.linalg.LinAlgError:
-            cov = np.full((len(free), len(free)), np.inf)
-    err = np.sqrt(np.clip(np.diag(cov), 0, None))
+    gn = gauss_newton(jac, dmap, theta, r, r.shape[0] - len(free))
     v = vals(theta)
     cost = 0.5 * float(np.sum(r * r))
     return FitResult(
         names=free,
         estimates={n: float(theta[i]) for i, n in enumerate(free)},
-        stderr={n: float(err[i]) for i, n in enumerate(free)},
         values={n: float(x) for n, x in v.items()},
-        covariance=cov,
+        **_identifiability(gn, theta, free),
         residual=float(np.sqrt(np.mean(r * r)) * scale),
         cost=cost,
         iterations=int(steps),

@@ -304,3 +304,57 @@ def test_feature_fit_recovers_forcing_from_a_steady_record(kind):
     rel = 0.02 if kind == "harmonics" else 0.05
     for n in ("B0", "B1"):
         assert fit.estimates[n] == pytest.approx(truth[n], rel=rel), n
+
+
+def test_gauss_newton_on_a_linear_problem_and_an_exact_degeneracy(rng):
+    """Oracle: for a linear model y = A theta + noise the covariance is s^2 (A^T A)^-1. With a
+    column repeated (two parameters entering only as their sum) both get infinite errors, and
+    their sum keeps the error of the single merged parameter."""
+    from rotorjax._identify import determined_combinations, gauss_newton
+
+    A = rng.normal(size=(200, 3))
+    theta = np.array([0.5, 2.0, -1.0])
+    r = 0.01 * rng.normal(size=200)
+    gn = gauss_newton(A, np.eye(3), theta, r, dof=197)
+    s2 = r @ r / 197
+    np.testing.assert_allclose(gn.covariance, s2 * np.linalg.inv(A.T @ A), rtol=1e-10)
+    assert gn.identifiable.all() and np.isfinite(gn.condition_number)
+    # theta_0 and theta_1 enter only as theta_0 + theta_1
+    B = np.column_stack([A[:, 0], A[:, 0], A[:, 2]])
+    gn = gauss_newton(B, np.eye(3), theta, r, dof=197)
+    assert gn.identifiable.tolist() == [False, False, True]
+    assert np.isinf(gn.stderr[:2]).all() and np.isfinite(gn.stderr[2])
+    assert gn.condition_number == np.inf
+    (combo,) = determined_combinations(gn, theta, ["a", "b", "c"])
+    assert combo["expression"] == "a + b" and combo["value"] == pytest.approx(2.5)
+    merged = np.column_stack([A[:, 0], A[:, 2]])
+    ref = np.sqrt(np.diag(s2 * np.linalg.inv(merged.T @ merged)))
+    assert combo["stderr"] == pytest.approx(ref[0], rel=1e-8)
+    assert gn.stderr[2] == pytest.approx(ref[1], rel=1e-8)
+
+
+@pytest.mark.slow
+def test_a_free_decay_cannot_separate_external_from_internal_damping(tmp_path, capsys, cli_main):
+    """Issue 17: at omega = 0 only zeta_e + zeta_i enters the equations. Both free: neither
+    gets a standard error (no zero, no negative variance), the sum does, and it is right."""
+    rec, truth = _free_decay(4e-3, seed=3)
+    free = ["zeta_e", "zeta_i", "u0", "up0", "v0", "vp0"]
+    fit = identify("coupled", rec, free, omega=0.0, init=dict(zeta_e=1e-3, zeta_i=4e-3))
+    assert fit.identifiable == {n: n not in ("zeta_e", "zeta_i") for n in free}
+    assert np.isinf(fit.stderr["zeta_e"]) and np.isinf(fit.stderr["zeta_i"])
+    assert all(fit.stderr[n] > 0 for n in free)
+    (combo,) = fit.combinations
+    assert combo["expression"] == "zeta_e + zeta_i"
+    assert abs(combo["value"] - truth["zeta_e"]) < 3.5 * combo["stderr"] < 1e-4
+    assert any("zeta_e + zeta_i is determined" in w for w in fit.warnings)
+    path = tmp_path / "decay.csv"
+    write_csv(path, rec)
+    argv = ["identify", str(path), "--free", ",".join(free), "--omega", "0",
+            "--init", "zeta_e=0.001,zeta_i=0.004"]  # fmt: skip
+    assert cli_main(argv + ["--json"]) in (0, 1)
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["identifiable"]["zeta_e"] is False and obj["stderr"]["zeta_e"] is None  # inf
+    assert obj["combinations"][0]["expression"] == "zeta_e + zeta_i"
+    cli_main(argv)
+    out = capsys.readouterr().out
+    assert "(not identifiable)" in out and "warning: only zeta_e + zeta_i is determined" in out

@@ -151,7 +151,11 @@ def run(args) -> int:
             file=out,
         )
         for name in fit.names:
-            print(f"  {name:>7} = {fit.estimates[name]: .8g} +- {fit.stderr[name]:.3g}", file=out)
+            err = fit.stderr[name]
+            tail = "  (not identifiable)" if not fit.identifiable.get(name, True) else ""
+            print(f"  {name:>7} = {fit.estimates[name]: .8g} +- {err:.3g}{tail}", file=out)
+        for warning in fit.warnings:
+            print(f"warning: {warning}", file=out)
         print(
             f"residual {fit.residual:.4g} (RMS, record units), {fit.iterations} iterations, "
             f"{'converged' if fit.converged else 'NOT converged'}",
