@@ -7,14 +7,21 @@ compute, over ``n`` windows of ``k`` cycles::
     zeta_i = ln(a_{1,i} / a_{k+1,i}) / (2 pi k),      zeta_med = (1/n) sum_i zeta_i      (30)
 
 It assumes viscous damping and a linear oscillator. On the wire the free decay is hardening
-(the frequency grows with amplitude), so the estimate carries a relative bias of about
-``-3 a^2 / 8`` (``a`` the amplitude in the scaled units of eq. (15)); and at ``omega = 0`` the
+(the frequency grows with amplitude), so the estimate carries a relative bias growing as
+``a^2`` (``a`` the starting amplitude in the scaled units of eq. (15)): measured with
+``scripts/logdec_bias.py`` (the u equation from ``u = a`` at rest, ``zeta = 0.002``, two
+windows of 5 cycles) it is ``-0.55 a^2`` (``-5.6%`` at ``a = 0.32``, ``-0.6%`` at ``0.1``), more
+than the ``-3 a^2 / 8`` of the frequency shift alone, because the cycle amplitudes of the
+non-harmonic waveform are read from its peaks; and at ``omega = 0`` the
 internal damping acts like external damping (the cross terms ``hi v`` of eq. (18) scale with
 the spin speed), so the estimate is of ``zeta_e + zeta_i``. Eq. (30) measures the decay per
 cycle of the *observed* frequency: under the disk weight the wire sags and stiffens (by
 ``1 + v_s^2`` horizontally, ``1 + 3 v_s^2`` vertically, ``v_s`` the scaled sag), so the paper's
 ``zeta`` (relative to ``omega0 = sqrt(2 T0 / (m L))``, eq. (7)) is
-``zeta_med * frequency / omega0``, i.e. ``LogDecrement.decay_rate / omega0``.
+``zeta_med * frequency / omega0``, i.e. ``LogDecrement.decay_rate / omega0``. That removes the
+frequency shift but not all of the amplitude bias: the same measurement leaves ``-0.25 a^2``
+(``-2.6%`` at ``a = 0.32``). Start the windows where the amplitude is small, or fit the model
+(:func:`rotorjax.identify`), for a damping ratio free of it.
 """
 
 from __future__ import annotations

@@ -80,8 +80,12 @@ def rms_spectrum(
     The one-sided RMS amplitude spectrum of ``N`` equally spaced samples ``x (..., N)``
     (``samples_per_cycle`` of them per forcing cycle, the last axis is time).
 
-    - The mean of each signal is removed first, so the order-0 bin reads (numerically) zero:
-      the static sag of the disk under gravity (``B0``) does not swamp the spectrum.
+    - The mean of each signal is removed first, so the static sag of the disk under gravity
+      (``B0``) does not swamp the spectrum. The order-0 bin is then exactly zero with the
+      ``"boxcar"`` window; with a tapered window it holds the leakage of lines that are not a
+      whole number of periods in the record, not an offset (measured: ``1.1e-4`` for a line of
+      amplitude 0.3 at order 0.4877 over 40 cycles with ``"hann"`` or ``"flattop"``, beside
+      ``0.707`` at the fundamental).
     - ``window``: ``"hann"`` (default), ``"flattop"``, ``"hamming"``, ``"blackman"``,
       ``"boxcar"``/``None`` or an array of ``N`` weights (see :func:`spectral_window`).
     - Amplitudes are RMS values with the window's coherent gain corrected: a sinusoid of
