@@ -171,6 +171,13 @@ class FitResult(eqx.Module):
     condition_number: float = math.nan
     null_space: tuple = ()
     combinations: tuple = ()
+    adequacy: dict = eqx.field(default_factory=dict)
+
+    @property
+    def adequate(self) -> bool:
+        """Whether the residual is the record's noise on every channel (see
+        :func:`residual_diagnostics`; True when not measured)."""
+        return all(d["adequate"] for d in self.adequacy.values())
 
     @property
     def warnings(self) -> list[str]:
@@ -180,6 +187,14 @@ class FitResult(eqx.Module):
         if lost:
             text = ", ".join(lost)
             out.append(f"not identifiable from this record: {text} (standard error inf)")
+        for ch, d in self.adequacy.items():
+            if not d["adequate"]:
+                out.append(
+                    f"the model does not represent the record: the {ch} residual is "
+                    f"{d['ratio']:.3g}x the noise level, lag-1 autocorrelation "
+                    f"{d['autocorrelation']:.2f} (structured, not noise); the estimates and "
+                    "their errors are not to be trusted (another model, e.g. exact?)"
+                )
         for c in self.combinations:
             out.append(
                 f"only {c['expression']} is determined: {c['value']:.8g} +- {c['stderr']:.3g}"
@@ -202,6 +217,8 @@ class FitResult(eqx.Module):
             "condition_number": self.condition_number,
             "null_space": [dict(v) for v in self.null_space],
             "combinations": [dict(c) for c in self.combinations],
+            "adequate": self.adequate,
+            "adequacy": {k: dict(v) for k, v in self.adequacy.items()},
             "warnings": self.warnings,
         }
 
@@ -608,6 +625,54 @@ def _starts(z0, transforms, starts, free, rng_seed: int):
     raise ValueError(f"starts must be None, an int or a dict of arrays, got {starts!r}")
 
 
+#: A fit's residual is structured (the model cannot represent the data) when, on a channel,
+#: its RMS exceeds the record's noise level by this factor ...
+ADEQUACY_RATIO = 1.3
+#: ... or its lag-1 autocorrelation exceeds this many of white noise's standard deviations
+#: ``1/sqrt(N)`` while the RMS is above the noise level (a smooth model error reads close to 1).
+ADEQUACY_AUTOCORRELATION = 5.0
+
+
+def noise_level(x) -> float:
+    """noise_level(x) -> float
+
+    The standard deviation of white noise on a smooth, densely sampled signal, from its fourth
+    differences: ``sqrt(mean(d4^2) / 70)`` (``70 = C(8, 4)``, the variance of the fourth
+    difference of unit white noise). A motion sampled at ``n`` points per period contributes
+    ``(2 pi / n)^4`` of its amplitude, below 1e-4 for ``n >= 60``: the estimate is the
+    noise's wherever the noise is at least that."""
+    x = np.asarray(x, float)
+    if x.shape[0] < 10:
+        return math.nan
+    d4 = np.diff(x, n=4)
+    return float(np.sqrt(np.mean(d4 * d4) / 70.0))
+
+
+def residual_diagnostics(residual, data) -> dict:
+    """residual_diagnostics(residual, data) -> {channel index: {...}}
+
+    Is the fit's residual the record's noise? Per channel (``residual``, ``data``: ``(N, C)``
+    in record units): ``rms`` of the residual, ``noise`` (:func:`noise_level` of the data),
+    ``ratio = rms / noise``, ``autocorrelation`` (lag 1) and ``adequate``: ``ratio <=
+    ADEQUACY_RATIO`` and not (``autocorrelation > ADEQUACY_AUTOCORRELATION / sqrt(N)`` with
+    ``ratio > 1.05``). A model that can represent the data leaves white noise: ratio ~1, correlation
+    ~0; a structured residual says the model cannot (another model, a missing parameter)."""
+    r = np.asarray(residual, float)
+    d = np.asarray(data, float)
+    out = {}
+    for c in range(r.shape[1]):
+        rc = r[:, c] - np.mean(r[:, c])
+        rms = float(np.sqrt(np.mean(r[:, c] ** 2)))
+        noise = noise_level(d[:, c])
+        den = float(rc @ rc)
+        rho = float(rc[1:] @ rc[:-1] / den) if den > 0 else math.nan
+        ratio = rms / noise if noise > 0 else math.inf
+        limit = ADEQUACY_AUTOCORRELATION / math.sqrt(max(r.shape[0], 1))
+        bad = ratio > ADEQUACY_RATIO or (rho > limit and ratio > 1.05)
+        out[c] = dict(rms=rms, noise=noise, ratio=ratio, autocorrelation=rho, adequate=not bad)
+    return out
+
+
 #: A direction of the scaled Jacobian whose singular value is below this fraction of the
 #: largest is one the data do not determine (forward-mode Jacobians of an exact degeneracy,
 #: such as zeta_e and zeta_i at omega = 0, read ~1e-15; the weakest identifiable directions
@@ -851,6 +916,12 @@ def _identifiability(gn: GaussNewton, theta, names) -> dict:
 
 def _result(problem, theta, gn, res, defect, cost, best, steps, result, mask) -> FitResult:
     theta = np.asarray(theta)
+    keep = np.asarray(mask) > 0
+    resid = np.asarray(res).reshape(*keep.shape, 2)[keep] * float(problem.scale)
+    data = np.asarray(problem.data)[keep]
+    names = ("x", "y") if problem.units == "physical" else ("u", "v")
+    diag = residual_diagnostics(resid, data)
+    adequacy = {names[c]: d for c, d in diag.items()}
     values = {n: float(v) for n, v in problem.values(theta).items()}
     n_data = 2 * mask.sum()
     seg = np.asarray(problem.initial_states(jnp.asarray(theta))[0])
@@ -866,6 +937,7 @@ def _result(problem, theta, gn, res, defect, cost, best, steps, result, mask) ->
         start_costs=cost,
         segment_states=seg,
         max_defect=float(np.max(np.abs(defect))) if defect.size else 0.0,
+        adequacy=adequacy,
     )
 
 

@@ -143,6 +143,9 @@ def test_free_decay_recovers_damping_and_tension_from_the_amplitude_dependent_fr
     _within(fit, truth, "T0", rel=0.02)
     _within(fit, truth, "m", rel=0.02)
     assert fit.residual == pytest.approx(NOISE, rel=0.1)  # the fit leaves the noise
+    assert fit.adequate and all(0.9 < d["ratio"] < 1.1 for d in fit.adequacy.values())
+    assert all(abs(d["autocorrelation"]) < 0.1 for d in fit.adequacy.values())
+    assert all(fit.identifiable.values()) and np.isfinite(fit.condition_number)
     small, _ = _free_decay(4e-4, v0=4e-4, g=1e-6)
     weak = identify(
         "coupled",
@@ -358,3 +361,25 @@ def test_a_free_decay_cannot_separate_external_from_internal_damping(tmp_path, c
     cli_main(argv)
     out = capsys.readouterr().out
     assert "(not identifiable)" in out and "warning: only zeta_e + zeta_i is determined" in out
+
+
+def test_residual_diagnostics_tell_noise_from_structure(rng):
+    from rotorjax._identify import noise_level, residual_diagnostics
+
+    t = np.linspace(0, 30, 3000)
+    clean = np.stack([np.cos(2 * t), 0.5 * np.sin(2 * t)], -1)  # 100 samples per period
+    noise = 1e-3 * rng.normal(size=clean.shape)
+    data = clean + noise
+    assert noise_level(data[:, 0]) == pytest.approx(1e-3, rel=0.05)  # the signal drops out
+    white = residual_diagnostics(noise, data)
+    assert all(d["adequate"] for d in white.values())
+    assert all(abs(d["ratio"] - 1) < 0.05 for d in white.values())
+    # a model error of twice the noise, smooth: flagged, by both tests
+    bad = noise + 2e-3 * np.stack([np.sin(4 * t), np.cos(6 * t)], -1)
+    d = residual_diagnostics(bad, data)
+    assert not any(v["adequate"] for v in d.values())
+    assert all(v["ratio"] > 1.5 and v["autocorrelation"] > 0.5 for v in d.values())
+    # a smooth error below the noise but correlated: caught by the autocorrelation
+    weak = noise + 0.8e-3 * np.stack([np.sin(4 * t), np.cos(6 * t)], -1)
+    d = residual_diagnostics(weak, data)
+    assert not any(v["adequate"] for v in d.values())
