@@ -186,8 +186,8 @@ def _lyapunov_lanes(
     qr = _qr_observer(n, k, transient, window)
     acc0 = (jnp.zeros(k), jnp.zeros(()), jnp.full((), -jnp.inf))
     if divergence:
-        # The divergence integral is summed per cycle and reset, so it never grows past the
-        # engine's ``bound`` (which would flag a healthy lane ``unbounded``).
+        # The divergence integral is summed per cycle and reset: it stays of order one, so
+        # the step controller's relative tolerance keeps its absolute error small.
         def observe(cycle, Y, acc):
             inner, div_sum = acc
             Y, inner, out = qr(cycle, Y, inner)
