@@ -172,12 +172,16 @@ class FitResult(eqx.Module):
     null_space: tuple = ()
     combinations: tuple = ()
     adequacy: dict = eqx.field(default_factory=dict)
+    model_check: dict = eqx.field(default_factory=dict)
 
     @property
     def adequate(self) -> bool:
-        """Whether the residual is the record's noise on every channel (see
-        :func:`residual_diagnostics`; True when not measured)."""
-        return all(d["adequate"] for d in self.adequacy.values())
+        """Whether the model represents the record: the residual is the record's noise on
+        every channel (:func:`residual_diagnostics`) and, where the exact model was fitted
+        beside it, the estimates agree with its (:func:`compare_models`). True when not
+        measured."""
+        ok = all(d["adequate"] for d in self.adequacy.values())
+        return ok and bool(self.model_check.get("adequate", True))
 
     @property
     def warnings(self) -> list[str]:
@@ -195,6 +199,16 @@ class FitResult(eqx.Module):
                     f"{d['autocorrelation']:.2f} (structured, not noise); the estimates and "
                     "their errors are not to be trusted (another model, e.g. exact?)"
                 )
+        mc = self.model_check
+        if mc and not mc["adequate"]:
+            worst = max(mc["shifts"], key=lambda n: abs(mc["shifts"][n]))
+            out.append(
+                f"model error: the {mc['reference']} model (eq. 11) moves {worst} by "
+                f"{mc['shifts'][worst]:+.3g} standard errors "
+                f"(to {mc['reference_estimates'][worst]:.8g}): at this record's amplitude the "
+                "approximate model changes the estimates by more than their errors; for a "
+                f"physical rotor fit --model {mc['reference']}"
+            )
         for c in self.combinations:
             out.append(
                 f"only {c['expression']} is determined: {c['value']:.8g} +- {c['stderr']:.3g}"
@@ -219,6 +233,7 @@ class FitResult(eqx.Module):
             "combinations": [dict(c) for c in self.combinations],
             "adequate": self.adequate,
             "adequacy": {k: dict(v) for k, v in self.adequacy.items()},
+            "model_check": dict(self.model_check),
             "warnings": self.warnings,
         }
 
@@ -848,9 +863,11 @@ def identify(
     starts: int | Mapping | None = None,
     seed: int = 0,
     settings: FitSettings | None = None,
+    check_model: bool | None = None,
 ) -> FitResult:
     """identify(model, record, free, *, fixed=None, init=None, bounds=None, omega=None,
-    segments=1, continuity_weight=10.0, starts=None, seed=0, settings=None)
+    segments=1, continuity_weight=10.0, starts=None, seed=0, settings=None,
+    check_model=None)
 
     Fit ``model`` to ``record`` by least squares, point by point, with gradients through the
     diffrax solve (see the module docstring for the time variable, the units and the choice of
@@ -868,7 +885,13 @@ def identify(
     - ``segments``, ``continuity_weight``: multiple shooting, each segment starting from its own
       fitted state, the joins penalised with this weight (relative to a data point);
     - ``starts``: ``None`` (one start), an int ``n`` (the start plus ``n-1`` random perturbations,
-      fixed ``seed``) or ``{name: values}``; all run as one vmapped batch, the best is kept.
+      fixed ``seed``) or ``{name: values}``; all run as one vmapped batch, the best is kept;
+    - ``check_model``: also fit the exact model (eq. 11) from this fit's estimates and compare
+      (``FitResult.model_check``): where a free parameter moves by more than
+      ``MODEL_SHIFT_SIGMA`` of its standard error, this model cannot represent the record (a
+      model error the free parameters absorb, which the residual alone does not show).
+      Default: on for a physical record fitted with an approximate built-in model
+      (``coupled``, ``uncoupled``, ``high_speed``), off otherwise.
 
     Returns a :class:`FitResult`. Section 7 of the seed paper (free oscillations, eq. (30),
     forced runs on the rig of eqs. (29), (31)); models eqs. (11), (18).
@@ -894,7 +917,45 @@ def identify(
     # the multiple shooting removes one state's worth of parameters
     dof = int(mask.sum()) * 2 - theta.shape[0] + defect.shape[0]
     gn = gauss_newton(jac, dmap, theta, res, dof)
-    return _result(problem, theta, gn, res, defect, cost, best, steps, result, mask)
+    fit = _result(problem, theta, gn, res, defect, cost, best, steps, result, mask)
+    approximate = isinstance(model, str) and model in ("coupled", "uncoupled", "high_speed")
+    if check_model is None:
+        check_model = approximate and record.units == "physical"
+    if check_model:
+        reference = identify(
+            "exact", record, free, fixed=fixed, bounds=bounds, omega=omega, segments=segments,
+            continuity_weight=continuity_weight, settings=settings, check_model=False,
+            init={**dict(init or {}), **fit.estimates},
+        )  # fmt: skip
+        fit = eqx.tree_at(lambda f: f.model_check, fit, compare_models(fit, reference))
+    return fit
+
+
+#: A free parameter that moves by more than this many of its standard errors when the exact
+#: model is fitted instead shows a model error (:func:`compare_models`).
+MODEL_SHIFT_SIGMA = 2.0
+
+
+def compare_models(fit: FitResult, reference: FitResult, name: str = "exact") -> dict:
+    """compare_models(fit, reference, name="exact") -> dict
+
+    How far ``fit``'s estimates are from the ``reference`` fit of the same record, in the
+    reference's standard errors: ``{"reference", "shifts": {param: sigma}, "max_shift",
+    "adequate"}`` (``adequate``: every shift within ``MODEL_SHIFT_SIGMA``; parameters the
+    reference cannot determine are left out)."""
+    shifts = {}
+    for n in fit.names:
+        err = reference.stderr.get(n, math.nan)
+        if n in reference.estimates and math.isfinite(err) and err > 0:
+            shifts[n] = (fit.estimates[n] - reference.estimates[n]) / err
+    worst = max((abs(v) for v in shifts.values()), default=0.0)
+    return {
+        "reference": name,
+        "shifts": shifts,
+        "max_shift": worst,
+        "reference_estimates": dict(reference.estimates),
+        "adequate": bool(worst <= MODEL_SHIFT_SIGMA),
+    }
 
 
 def _identifiability(gn: GaussNewton, theta, names) -> dict:

@@ -137,13 +137,15 @@ def test_free_decay_recovers_damping_and_tension_from_the_amplitude_dependent_fr
     the static sag under the disk weight). A weightless rotor oscillating by 0.4 mm is nearly
     linear: there the same fit cannot separate them, T0's standard error grows tenfold."""
     rec, truth = _free_decay(4e-3)
-    fit = identify("coupled", rec, FREE_DECAY, omega=0.0, init=dict(zeta_e=3e-3, T0=160.0))
+    fit = identify(
+        "coupled", rec, FREE_DECAY, omega=0.0, init=dict(zeta_e=3e-3, T0=160.0), check_model=False
+    )
     assert fit.converged and fit.iterations < 200
     _within(fit, truth, "zeta_e", rel=0.02)
     _within(fit, truth, "T0", rel=0.02)
     _within(fit, truth, "m", rel=0.02)
     assert fit.residual == pytest.approx(NOISE, rel=0.1)  # the fit leaves the noise
-    assert fit.adequate and all(0.9 < d["ratio"] < 1.1 for d in fit.adequacy.values())
+    assert all(d["adequate"] and 0.9 < d["ratio"] < 1.1 for d in fit.adequacy.values())
     assert all(abs(d["autocorrelation"]) < 0.1 for d in fit.adequacy.values())
     assert all(fit.identifiable.values()) and np.isfinite(fit.condition_number)
     small, _ = _free_decay(4e-4, v0=4e-4, g=1e-6)
@@ -154,6 +156,7 @@ def test_free_decay_recovers_damping_and_tension_from_the_amplitude_dependent_fr
         omega=0.0,
         fixed={"g": 1e-6},
         init=dict(zeta_e=3e-3, T0=160.0),
+        check_model=False,
     )
     assert weak.converged
     assert weak.stderr["T0"] / weak.estimates["T0"] > 10 * fit.stderr["T0"] / 170.0
@@ -179,6 +182,7 @@ def test_cli_identify_json(tmp_path, capsys, cli_main):
             "--init",
             "zeta_e=0.003,T0=160",
             "--json",
+            "--no-check-model",
         ]
     )
     obj = json.loads(capsys.readouterr().out)
@@ -199,10 +203,12 @@ def test_multiple_shooting_converges_where_a_single_shot_does_not():
     truth = dict(zeta_e=2e-3, T0=170.0, m=0.4, u0=4e-3, v0=-1.5e-3)
     rec = synthesize("coupled", t, truth, omega=0.0, noise=NOISE, seed=1)
     init = dict(zeta_e=3e-3, T0=230.0)
-    single = identify("coupled", rec, FREE_DECAY, omega=0.0, init=init)
+    single = identify("coupled", rec, FREE_DECAY, omega=0.0, init=init, check_model=False)
     assert single.residual > 10 * NOISE
     assert abs(single.estimates["T0"] - 170.0) > 10.0
-    multi = identify("coupled", rec, FREE_DECAY, omega=0.0, init=init, segments=16)
+    multi = identify(
+        "coupled", rec, FREE_DECAY, omega=0.0, init=init, segments=16, check_model=False
+    )
     assert multi.converged and multi.segment_states.shape == (16, 4)
     assert multi.residual == pytest.approx(NOISE, rel=0.1)
     assert multi.max_defect < 0.01
@@ -342,7 +348,9 @@ def test_a_free_decay_cannot_separate_external_from_internal_damping(tmp_path, c
     gets a standard error (no zero, no negative variance), the sum does, and it is right."""
     rec, truth = _free_decay(4e-3, seed=3)
     free = ["zeta_e", "zeta_i", "u0", "up0", "v0", "vp0"]
-    fit = identify("coupled", rec, free, omega=0.0, init=dict(zeta_e=1e-3, zeta_i=4e-3))
+    fit = identify(
+        "coupled", rec, free, omega=0.0, init=dict(zeta_e=1e-3, zeta_i=4e-3), check_model=False
+    )
     assert fit.identifiable == {n: n not in ("zeta_e", "zeta_i") for n in free}
     assert np.isinf(fit.stderr["zeta_e"]) and np.isinf(fit.stderr["zeta_i"])
     assert all(fit.stderr[n] > 0 for n in free)
@@ -353,7 +361,7 @@ def test_a_free_decay_cannot_separate_external_from_internal_damping(tmp_path, c
     path = tmp_path / "decay.csv"
     write_csv(path, rec)
     argv = ["identify", str(path), "--free", ",".join(free), "--omega", "0",
-            "--init", "zeta_e=0.001,zeta_i=0.004"]  # fmt: skip
+            "--init", "zeta_e=0.001,zeta_i=0.004", "--no-check-model"]  # fmt: skip
     assert cli_main(argv + ["--json"]) in (0, 1)
     obj = json.loads(capsys.readouterr().out)
     assert obj["identifiable"]["zeta_e"] is False and obj["stderr"]["zeta_e"] is None  # inf
@@ -383,3 +391,50 @@ def test_residual_diagnostics_tell_noise_from_structure(rng):
     weak = noise + 0.8e-3 * np.stack([np.sin(4 * t), np.cos(6 * t)], -1)
     d = residual_diagnostics(weak, data)
     assert not any(v["adequate"] for v in d.values())
+
+
+@pytest.mark.slow
+def test_a_model_error_the_parameters_absorb_is_flagged():
+    """Issue 17: a free decay of the rig at 4 mm made with the exact model (eq. 11) and
+    fitted with the coupled one (eq. 18): the residual is the noise (the parameters absorb
+    the model error: T0 and m shift by several of their standard errors), so only fitting the
+    exact model beside it can tell. The same record fitted with exact: not flagged, the
+    estimates within 2 standard errors of the truth."""
+    t = np.arange(0.0, 3.0, 1.0 / 500)
+    truth = dict(zeta_e=2e-3, T0=170.0, m=0.4, u0=4e-3, v0=-1.5e-3)
+    rec = synthesize("exact", t, truth, omega=0.0, noise=NOISE, seed=1)
+    init = dict(zeta_e=3e-3, T0=160.0)
+    coupled = identify("coupled", rec, FREE_DECAY, omega=0.0, init=init)
+    assert all(d["adequate"] for d in coupled.adequacy.values())  # the residual cannot tell
+    assert not coupled.adequate and coupled.model_check["max_shift"] > 3
+    assert any(w.startswith("model error: the exact model") for w in coupled.warnings)
+    exact = identify("exact", rec, FREE_DECAY, omega=0.0, init=init)
+    assert exact.adequate and exact.model_check == {}
+    for name in ("zeta_e", "T0", "m"):
+        assert abs(exact.estimates[name] - truth[name]) < 2 * exact.stderr[name], name
+
+
+@pytest.mark.slow
+def test_stated_errors_are_calibrated_over_noise_draws():
+    """Issue 17: 30 noise draws (fixed seeds) of one synthetic free decay: the scatter of each
+    free parameter's estimates is 0.7-1.3x its mean stated standard error, and the mean
+    estimate is within 3 standard errors of the mean of the truth."""
+    t = np.arange(0.0, 3.0, 1.0 / 500)
+    truth = dict(zeta_e=2e-3, T0=170.0, m=0.4, u0=4e-3, v0=-1.5e-3, up0=0.0, vp0=0.0)
+    clean = synthesize("coupled", t, truth, omega=0.0)
+    draws = 30
+    est = {n: [] for n in FREE_DECAY}
+    err = {n: [] for n in FREE_DECAY}
+    for seed in range(draws):
+        noise = NOISE * np.random.default_rng(1000 + seed).standard_normal((len(t), 2))
+        rec = Record(t, clean.x + noise[:, 0], clean.y + noise[:, 1])
+        fit = identify("coupled", rec, FREE_DECAY, omega=0.0, init=dict(zeta_e=3e-3, T0=160.0),
+                       check_model=False)  # fmt: skip
+        assert fit.converged
+        for n in FREE_DECAY:
+            est[n].append(fit.estimates[n])
+            err[n].append(fit.stderr[n])
+    for n in FREE_DECAY:
+        scatter, stated = np.std(est[n], ddof=1), np.mean(err[n])
+        assert 0.7 < scatter / stated < 1.3, (n, scatter, stated)
+        assert abs(np.mean(est[n]) - truth[n]) < 3 * stated / np.sqrt(draws), n

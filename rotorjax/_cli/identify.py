@@ -97,6 +97,13 @@ def register(sub) -> None:
     p.add_argument("--rtol", type=float, default=1e-8, help="ODE relative tolerance (1e-8)")
     p.add_argument("--atol", type=float, default=1e-10, help="ODE absolute tolerance (1e-10)")
     p.add_argument(
+        "--check-model",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="also fit the exact model (eq. 11) and flag estimates it moves by more than 2 "
+        "standard errors (default: on for a physical record fitted with an approximate model)",
+    )
+    p.add_argument(
         "--json",
         action="store_true",
         help="print one JSON object (estimates, stderr, residual, iterations, converged, ...)",
@@ -131,6 +138,7 @@ def run(args) -> int:
         starts=args.starts,
         seed=args.seed,
         settings=settings,
+        check_model=args.check_model,
     )
     result = {
         "data": args.data,
