@@ -173,6 +173,7 @@ class FitResult(eqx.Module):
     combinations: tuple = ()
     adequacy: dict = eqx.field(default_factory=dict)
     model_check: dict = eqx.field(default_factory=dict)
+    intervals: dict = eqx.field(default_factory=dict)
 
     @property
     def adequate(self) -> bool:
@@ -234,6 +235,7 @@ class FitResult(eqx.Module):
             "adequate": self.adequate,
             "adequacy": {k: dict(v) for k, v in self.adequacy.items()},
             "model_check": dict(self.model_check),
+            "intervals": {k: list(v) for k, v in self.intervals.items()},
             "warnings": self.warnings,
         }
 
@@ -864,10 +866,11 @@ def identify(
     seed: int = 0,
     settings: FitSettings | None = None,
     check_model: bool | None = None,
+    bootstrap: int = 0,
 ) -> FitResult:
     """identify(model, record, free, *, fixed=None, init=None, bounds=None, omega=None,
     segments=1, continuity_weight=10.0, starts=None, seed=0, settings=None,
-    check_model=None)
+    check_model=None, bootstrap=0)
 
     Fit ``model`` to ``record`` by least squares, point by point, with gradients through the
     diffrax solve (see the module docstring for the time variable, the units and the choice of
@@ -891,7 +894,11 @@ def identify(
       ``MODEL_SHIFT_SIGMA`` of its standard error, this model cannot represent the record (a
       model error the free parameters absorb, which the residual alone does not show).
       Default: on for a physical record fitted with an approximate built-in model
-      (``coupled``, ``uncoupled``, ``high_speed``), off otherwise.
+      (``coupled``, ``uncoupled``, ``high_speed``), off otherwise;
+    - ``bootstrap``: ``n > 0`` adds 95% intervals that do not lean on the Gauss-Newton
+      linearisation (``FitResult.intervals``): a parametric bootstrap, ``n`` refits of the
+      fitted motion plus fresh Gaussian noise of the residual's standard deviation (seeds
+      ``seed + 1 ...``), the 2.5 and 97.5 percentiles of each parameter's estimates.
 
     Returns a :class:`FitResult`. Section 7 of the seed paper (free oscillations, eq. (30),
     forced runs on the rig of eqs. (29), (31)); models eqs. (11), (18).
@@ -928,6 +935,30 @@ def identify(
             init={**dict(init or {}), **fit.estimates},
         )  # fmt: skip
         fit = eqx.tree_at(lambda f: f.model_check, fit, compare_models(fit, reference))
+    if bootstrap:
+        from ._budget import check_count
+
+        n_boot = check_count("bootstrap", bootstrap, 0, 10_000)
+        ys, _, st = problem.simulate(jnp.asarray(theta))
+        keep = mask > 0
+        pred = np.asarray(ys[..., jnp.array([0, 2])] / st.u_per_x)[keep]
+        sigma = float(np.sqrt(np.mean((np.asarray(res).reshape(*keep.shape, 2)[keep]) ** 2)))
+        sigma *= float(problem.scale)
+        runs = {n: [] for n in free}
+        for b in range(n_boot):
+            noisy = pred + sigma * np.random.default_rng(seed + 1 + b).standard_normal(pred.shape)
+            rec_b = Record(record.time, noisy[:, 0], noisy[:, 1], units=record.units)
+            fb = identify(
+                model, rec_b, free, fixed=fixed, bounds=bounds, omega=omega,
+                segments=segments, continuity_weight=continuity_weight, settings=settings,
+                check_model=False, init={**dict(init or {}), **fit.estimates},
+            )  # fmt: skip
+            for n in free:
+                runs[n].append(fb.estimates[n])
+        intervals = {
+            n: tuple(float(q) for q in np.percentile(v, [2.5, 97.5])) for n, v in runs.items()
+        }
+        fit = eqx.tree_at(lambda f: f.intervals, fit, intervals)
     return fit
 
 

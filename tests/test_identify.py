@@ -438,3 +438,19 @@ def test_stated_errors_are_calibrated_over_noise_draws():
         scatter, stated = np.std(est[n], ddof=1), np.mean(err[n])
         assert 0.7 < scatter / stated < 1.3, (n, scatter, stated)
         assert abs(np.mean(est[n]) - truth[n]) < 3 * stated / np.sqrt(draws), n
+
+
+@pytest.mark.slow
+def test_bootstrap_intervals_cover_the_truth():
+    rec, truth = _free_decay(4e-3, seed=2)
+    fit = identify(
+        "coupled", rec, FREE_DECAY, omega=0.0, init=dict(zeta_e=3e-3, T0=160.0),
+        check_model=False, bootstrap=12, seed=7,
+    )  # fmt: skip
+    assert set(fit.intervals) == set(FREE_DECAY)
+    for name in ("zeta_e", "T0", "m"):
+        lo, hi = fit.intervals[name]
+        assert lo < fit.estimates[name] < hi
+        # 12 refits: the percentile width is a rough 2 x 1.96 sigma
+        assert 0.4 < (hi - lo) / (2 * 1.96 * fit.stderr[name]) < 2.0, name
+        assert lo - 2 * fit.stderr[name] < truth[name] < hi + 2 * fit.stderr[name]

@@ -97,6 +97,13 @@ def register(sub) -> None:
     p.add_argument("--rtol", type=float, default=1e-8, help="ODE relative tolerance (1e-8)")
     p.add_argument("--atol", type=float, default=1e-10, help="ODE absolute tolerance (1e-10)")
     p.add_argument(
+        "--bootstrap",
+        type=int,
+        default=0,
+        metavar="N",
+        help="add 95%% intervals from N parametric-bootstrap refits (0: none)",
+    )
+    p.add_argument(
         "--check-model",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -139,6 +146,7 @@ def run(args) -> int:
         seed=args.seed,
         settings=settings,
         check_model=args.check_model,
+        bootstrap=args.bootstrap,
     )
     result = {
         "data": args.data,
@@ -161,6 +169,9 @@ def run(args) -> int:
         for name in fit.names:
             err = fit.stderr[name]
             tail = "  (not identifiable)" if not fit.identifiable.get(name, True) else ""
+            if name in fit.intervals:
+                lo, hi = fit.intervals[name]
+                tail += f"  95% bootstrap [{lo:.8g}, {hi:.8g}]"
             print(f"  {name:>7} = {fit.estimates[name]: .8g} +- {err:.3g}{tail}", file=out)
         for warning in fit.warnings:
             print(f"warning: {warning}", file=out)
