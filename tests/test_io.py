@@ -271,7 +271,8 @@ def test_pieces_left_by_a_half_finished_clean_up_are_never_counted(tmp_path):
     for i in range(3):
         store.commit(i, {"x": np.full(2, i)})
     os.remove(store.layout_path)  # a discard killed after removing the layout
-    assert not store.started and store.count() == 3
+    assert len([n for n in os.listdir(store.dir) if n.startswith("piece-")]) == 3
+    assert not store.started and store.count() == 0 and not store.done(3).any()  # no run's
     store.start(lambda f: f.attrs.__setitem__("format", "test"))  # a new run
     assert store.started and store.count() == 0 and not store.done(3).any()
     store.commit(1, {"x": np.full(2, 7)})

@@ -215,3 +215,49 @@ def test_spec_file_resume_and_cli(tmp_path):
     rc = args.func(args)
     assert rc == 0 and png.stat().st_size > 0
     assert open_sweep(str(tmp_path / "c.h5"))["B1"].values.tolist() == [0.05, 0.06]
+
+
+@pytest.mark.slow
+def test_an_interrupted_sweep_resumes_to_the_uninterrupted_file(tmp_path):
+    """A continuation sweep stopped after its second step: the file does not exist yet, its
+    pieces read as an unfinished sweep, and the resume (which recomputes nothing done)
+    gives the uninterrupted file, dataset for dataset."""
+    from rotorjax._sweeps import open_sweep, run_sweep
+
+    spec = {
+        "model": "coupled",
+        "sweep": {"parameter": "r", "values": [3.0, 3.25, 3.5], "mode": "continuation-up"},
+        "path": {
+            "law": "fixed_rotor",
+            "reference": {"r": 3.5, "he": 0.05, "B0": 0.045, "B1": 0.179},
+        },
+        "initial_conditions": {"S1": [0.0, 0.0, 0.0, 0.0]},
+        "integration": {"transient_cycles": 20, "record_cycles": 8},
+        "analysis": {"lyapunov": "none", "samples_per_cycle": 4},
+    }
+    full = tmp_path / "full.h5"
+    run_sweep(spec, str(full))
+
+    class Stop(Exception):
+        pass
+
+    def stop_after_two(n, calls=[]):  # noqa: B006  (counts the steps of this one run)
+        calls.append(n)
+        if len(calls) == 2:
+            raise Stop
+
+    part = tmp_path / "part.h5"
+    with pytest.raises(Stop):
+        run_sweep(spec, str(part), progress=stop_after_two)
+    assert not part.exists()
+    ds = open_sweep(str(part))
+    assert not ds.attrs["complete"]
+    assert (ds["motion_label"].values[0, :2] != "not computed").all()
+    assert (ds["motion_label"].values[0, 2] == "not computed").all()
+    with pytest.raises(FileExistsError, match="unfinished run"):
+        run_sweep(spec, str(part))
+    run_sweep(spec, str(part), resume=True)
+    a, b = open_sweep(str(full)), open_sweep(str(part))
+    assert b.attrs["complete"] and not (tmp_path / "part.h5.parts").exists()
+    for name in ("section", "final_state", "status", "period", "motion", "amplitude"):
+        np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)

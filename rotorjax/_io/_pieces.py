@@ -58,15 +58,16 @@ class PieceStore:
         return os.path.join(self.dir, f"piece-{int(index):07d}.h5")
 
     def count(self) -> int:
-        """How many pieces are committed."""
-        if not os.path.isdir(self.dir):
+        """How many pieces are committed (0 without a layout: pieces a half-finished clean-up
+        left behind belong to no run)."""
+        if not self.started:
             return 0
         return sum(1 for name in os.listdir(self.dir) if _PIECE.match(name))
 
     def done(self, count: int) -> np.ndarray:
-        """``(count,)`` bool: which pieces are committed."""
+        """``(count,)`` bool: which pieces are committed (none without a layout)."""
         out = np.zeros(count, bool)
-        if os.path.isdir(self.dir):
+        if self.started:
             for name in os.listdir(self.dir):
                 m = _PIECE.match(name)
                 if m and int(m.group(1)) < count:
