@@ -58,7 +58,6 @@ from ._io import (
     check_input_file,
     check_output,
     copy_layout,
-    open_h5,
     open_result,
 )
 from ._params import PARAM_NAMES, Params
@@ -363,18 +362,6 @@ def _open_h5(path: str) -> h5py.File:
     return open_result(path, {FORMAT: _assemble, "rotorjax-sweep": assemble_sweep})
 
 
-def _leftover(store: PieceStore, out: str) -> bool:
-    """The pieces are what the finished ``out`` was assembled from (a kill during the
-    clean-up after the final rename), not a new run."""
-    if not (store.started and os.path.exists(out)):
-        return False
-    try:
-        with store.layout() as layout, open_h5(out) as f:
-            return layout.attrs.get("run_id") == f.attrs.get("run_id") is not None
-    except (OSError, ValueError):
-        return False
-
-
 # ---------------------------------------------------------------------------------------------
 # Running
 # ---------------------------------------------------------------------------------------------
@@ -603,7 +590,7 @@ def _run_locked(
     canonical = spec.to_dict()
     store = PieceStore(out)
     done = None
-    if _leftover(store, out):
+    if store.leftover():
         store.discard()
     if store.started:  # an unfinished run (or the left-over of a finished one's clean-up)
         if force:
@@ -822,9 +809,7 @@ def atlas_info(path: str) -> dict:
     n = int(np.prod([ds.sizes[d] for d in ds["motion"].dims]))
     store = PieceStore(path)
     running = (
-        store.count()
-        if (store.started and os.path.exists(path) and not _leftover(store, path))
-        else None
+        store.count() if (store.started and os.path.exists(path) and not store.leftover()) else None
     )
     cs, nc = int(ds.attrs["chunk_size"]), int(ds.attrs["num_chunks"])
     with _open_h5(path) as f:

@@ -750,6 +750,7 @@ class _SweepFile:
 
     def _layout(self, first_shapes: dict):
         import json
+        import uuid
 
         from ._storage import environment_attrs
 
@@ -772,6 +773,7 @@ class _SweepFile:
                 }
             )
             f.attrs["steps"] = json.dumps([[st.d, list(st.values)] for st in self.steps])
+            f.attrs["run_id"] = uuid.uuid4().hex  # tells this run's pieces from a later run's
             for k, v in environment_attrs().items():
                 f.attrs[k] = v
             f.create_dataset("values", data=spec.values)
@@ -870,7 +872,7 @@ def run_sweep(
     import json
     import os
 
-    from ._io import WriterLock, check_input_file, check_output
+    from ._io import PieceStore, WriterLock, check_input_file, check_output
     from ._spec import spec_difference
 
     spec_path = None
@@ -883,6 +885,8 @@ def run_sweep(
     out = check_output(out, inputs=[spec_path] if spec_path else [])
     steps = sweep_steps(spec.mode, len(spec.values), spec.values_per_step)
     with WriterLock(out):
+        if PieceStore(out).leftover():
+            PieceStore(out).discard()
         store = _SweepFile(out, spec, steps)
         new = json.loads(json.dumps(_jsonable(spec.data)))
         if store.store.started:

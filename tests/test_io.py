@@ -280,3 +280,24 @@ def test_pieces_left_by_a_half_finished_clean_up_are_never_counted(tmp_path):
     assert store.load(1)["x"].tolist() == [7, 7]
     store.discard()
     assert not os.path.exists(store.dir)
+
+
+def test_the_left_over_of_a_finished_run_is_told_from_a_new_run(tmp_path):
+    """Killed after the final rename, before the clean-up: the file is complete, its pieces
+    are its own (same run_id). A plain run calls it finished and removes them; a new run's
+    pieces (another run_id) are not mistaken for them."""
+    # recreate the state a kill during the clean-up leaves: the pieces of this very file
+    run = tmp_path / "b.h5"
+    run_atlas(spec(), str(run), chunk_size=2, quiet=True, analyse_fn=fake)
+    from rotorjax._io import PieceStore
+
+    store = PieceStore(run)
+    with h5py.File(run, "r") as f:
+        run_id = f.attrs["run_id"]
+    store.start(lambda g: g.attrs.__setitem__("run_id", run_id))
+    assert store.leftover() and atlas_info(str(run))["new_run_chunks"] is None
+    with pytest.raises(FileExistsError, match="finished atlas exists"):
+        run_atlas(spec(), str(run), chunk_size=2, quiet=True, analyse_fn=fake)
+    assert not os.path.exists(f"{run}.parts")  # cleaned up under the lock
+    store.start(lambda g: g.attrs.__setitem__("run_id", "another run"))
+    assert not store.leftover() and atlas_info(str(run))["new_run_chunks"] == 0

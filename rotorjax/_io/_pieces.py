@@ -74,6 +74,21 @@ class PieceStore:
                     out[int(m.group(1))] = True
         return out
 
+    def leftover(self) -> bool:
+        """The pieces are what the finished file was assembled from (a kill during the
+        clean-up after the final rename), not a new run: their layout's ``run_id`` attribute
+        is the file's."""
+        from ._paths import open_h5
+
+        if not (self.started and os.path.exists(self.path)):
+            return False
+        try:
+            with self.layout() as layout, open_h5(self.path) as f:
+                rid = layout.attrs.get("run_id")
+                return rid is not None and rid == f.attrs.get("run_id")
+        except (OSError, ValueError):
+            return False
+
     # -- writing ----------------------------------------------------------------------------
     def start(self, write_layout: Callable[[h5py.File], None]) -> None:
         """Create the directory and commit the layout (``write_layout(f)`` fills it).
