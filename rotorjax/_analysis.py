@@ -10,7 +10,6 @@ spectra of ``u`` and ``v`` (its Figs. 5g-h, 9g-h).
 from __future__ import annotations
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Complex, Float, Int
@@ -298,27 +297,15 @@ def analyse(
         conf = confirm_periods(
             model, params, section[..., -1, :], target, max_period=int(max_period)
         )
-        multipliers = conf.multipliers
+        multipliers = np.asarray(conf.multipliers)
         minimal = np.asarray(conf.minimal_period)
         settled = unsettled & np.asarray(conf.stable) & (minimal >= 1)
-        multipliers = np.asarray(multipliers)
         again = settled & (minimal != target)
         if np.any(again):  # converged at a multiple of its period: the orbit's own multipliers
-            flat = again.reshape(-1)
-            sub = jax.tree_util.tree_map(
-                lambda x: np.asarray(x).reshape(-1)[flat], params.broadcast(motion.shape)
-            )
             own = confirm_periods(
-                model,
-                sub,
-                np.asarray(conf.state).reshape(-1, section.shape[-1])[flat],
-                minimal.reshape(-1)[flat],
-                max_period=int(max_period),
+                model, params, conf.state, np.where(again, minimal, 0), max_period=int(max_period)
             )
-            m = section.shape[-1]
-            multipliers = multipliers.reshape(-1, m).copy()
-            multipliers[flat] = np.asarray(own.multipliers)
-            multipliers = multipliers.reshape(*motion.shape, m)
+            multipliers = np.where(again[..., None], np.asarray(own.multipliers), multipliers)
         motion = np.where(
             settled, np.where(minimal == 1, Motion.synchronous, Motion.periodic), motion
         )

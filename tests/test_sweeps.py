@@ -163,16 +163,11 @@ def test_up_and_down_sweeps_follow_the_backbone_and_jump_at_its_folds():
     assert r[j] < lo < r[j + 1]
 
 
-@pytest.mark.slow
-def test_spec_file_resume_and_cli(tmp_path):
-    import argparse
-
-    from rotorjax._cli import sweeps as sweeps_cli
-    from rotorjax._sweeps import open_sweep, parse_sweep_spec, run_sweep
-
-    spec = {
+def continuation_spec(values):
+    """A short continuation sweep in r along eq. (27), from case (26)."""
+    return {
         "model": "coupled",
-        "sweep": {"parameter": "r", "values": [3.0, 3.25], "mode": "continuation-up"},
+        "sweep": {"parameter": "r", "values": values, "mode": "continuation-up"},
         "path": {
             "law": "fixed_rotor",
             "reference": {"r": 3.5, "he": 0.05, "B0": 0.045, "B1": 0.179},
@@ -181,6 +176,16 @@ def test_spec_file_resume_and_cli(tmp_path):
         "integration": {"transient_cycles": 20, "record_cycles": 8},
         "analysis": {"lyapunov": "none", "samples_per_cycle": 4},
     }
+
+
+@pytest.mark.slow
+def test_spec_file_resume_and_cli(tmp_path):
+    import argparse
+
+    from rotorjax._cli import sweeps as sweeps_cli
+    from rotorjax._sweeps import open_sweep, parse_sweep_spec, run_sweep
+
+    spec = continuation_spec([3.0, 3.25])
     out = str(tmp_path / "b.h5")
     sw = run_sweep(spec, out)
     ds = open_sweep(out)
@@ -224,17 +229,7 @@ def test_an_interrupted_sweep_resumes_to_the_uninterrupted_file(tmp_path):
     gives the uninterrupted file, dataset for dataset."""
     from rotorjax._sweeps import open_sweep, run_sweep
 
-    spec = {
-        "model": "coupled",
-        "sweep": {"parameter": "r", "values": [3.0, 3.25, 3.5], "mode": "continuation-up"},
-        "path": {
-            "law": "fixed_rotor",
-            "reference": {"r": 3.5, "he": 0.05, "B0": 0.045, "B1": 0.179},
-        },
-        "initial_conditions": {"S1": [0.0, 0.0, 0.0, 0.0]},
-        "integration": {"transient_cycles": 20, "record_cycles": 8},
-        "analysis": {"lyapunov": "none", "samples_per_cycle": 4},
-    }
+    spec = continuation_spec([3.0, 3.25, 3.5])
     full = tmp_path / "full.h5"
     run_sweep(spec, str(full))
 
