@@ -86,7 +86,7 @@ def _row_rotorjax(cycles, devices=None, backend="fused", compaction=COMPACTION):
     import numpy as np
 
     import rotorjax as rj
-    from rotorjax._engine import chunk_lanes, lockstep_efficiency
+    from rotorjax._engine.engine import chunk_lanes, lockstep_efficiency
 
     P = _params_rows()
     p = rj.Params(*P.T)
@@ -362,8 +362,8 @@ def _memory_of_chunk(n, cycles):
     import jax.numpy as jnp
 
     import rotorjax as rj
-    from rotorjax._devices import lane_mesh, mesh_size
-    from rotorjax._engine import _simulate_chunk, chunk_lanes
+    from rotorjax._engine.devices import lane_mesh, mesh_size
+    from rotorjax._engine.engine import _simulate_chunk, chunk_lanes
 
     mesh = lane_mesh(None, n)
     size = chunk_lanes(n, None, mesh_size(mesh))

@@ -16,7 +16,7 @@ setup_jax()
 import numpy as np  # noqa: E402
 
 import rotorjax as rj  # noqa: E402
-from rotorjax._logdec import log_decrement  # noqa: E402
+from rotorjax._analysis.logdec import log_decrement  # noqa: E402
 
 ZETA, S, CYCLES = 0.002, 256, 14
 amps = np.array([0.02, 0.05, 0.1, 0.16, 0.24, 0.32])

@@ -22,8 +22,8 @@ setup_jax()  # float64, every core a device, the compilation cache
 import numpy as np  # noqa: E402
 
 import rotorjax as rj  # noqa: E402
-from rotorjax._plotting import eight_panel, lyapunov_plot, orbit_plot  # noqa: E402
-from rotorjax._spectra import spectrum_peaks, trajectory_spectra  # noqa: E402
+from rotorjax._analysis.spectra import spectrum_peaks, trajectory_spectra  # noqa: E402
+from rotorjax.plot._trajectory import eight_panel, lyapunov_plot, orbit_plot  # noqa: E402
 
 CASE_26 = rj.Params(r=3.5, he=0.05, hi=0.0, B0=0.045, B1=0.179)
 CASE_28 = rj.Params(r=2.16, he=0.0015, hi=0.002, B0=0.029, B1=0.02)

@@ -7,7 +7,7 @@ same clipping onto every landing point ``tau = 2 pi k``. ``integrate_batch`` run
 a ``numba.prange`` loop (all cores); ``integrate_batch_serial`` is the one-core build of the
 same code.
 
-This is the one place outside ``rotorjax._models`` where the coupled model (eq. (18) of the
+This is the one place outside ``rotorjax._model.equations`` where the coupled model (eq. (18) of the
 seed paper) is written out: a compiled reference cannot call a JAX function. The benchmark
 checks ``coupled_rhs`` against ``rotorjax.coupled`` before timing anything.
 
@@ -40,7 +40,7 @@ def _jit(parallel: bool):
 
 def tableau_arrays(solver: str = "tsit5"):
     """(c, a, b, e, fsal, order) of a diffrax tableau as numpy arrays (a: lower triangle)."""
-    from rotorjax._engine import _tableau
+    from rotorjax._engine.engine import _tableau
 
     tab = _tableau(solver)
     s = len(tab.c) + 1

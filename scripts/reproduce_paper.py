@@ -41,8 +41,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import rotorjax as rj  # noqa: E402
-from rotorjax._sections import section_dimension  # noqa: E402
-from rotorjax._spectra import spectrum_peaks, trajectory_spectra  # noqa: E402
+from rotorjax._analysis.sections import section_dimension  # noqa: E402
+from rotorjax._analysis.spectra import spectrum_peaks, trajectory_spectra  # noqa: E402
 
 SPECS = Path(__file__).resolve().parent / "specs"
 CASE_26 = dict(r=3.5, he=0.05, hi=0.0, B0=0.045, B1=0.179)

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 import rotorjax as rj
-from rotorjax._analysis import Analysis, analyse
-from rotorjax._classify import ClassifierSettings, Motion
+from rotorjax._analysis.analyse import Analysis, analyse
+from rotorjax._analysis.classify import ClassifierSettings, Motion
 
 #: A start in the basin of the subharmonics on the paper's eq. (27) path (found by a search
 #: over 48 random initial states, seed 1, 800 transient cycles): period 2 at r = 3 (the

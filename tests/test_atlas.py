@@ -14,7 +14,9 @@ import h5py
 import numpy as np
 import pytest
 
-from rotorjax._atlas import (
+from rotorjax._cli import atlas as atlas_cli
+from rotorjax._specs.spec import parse_spec
+from rotorjax._studies.atlas import (
     _open_h5,
     atlas_info,
     auto_chunk_size,
@@ -23,8 +25,6 @@ from rotorjax._atlas import (
     open_atlas,
     run_atlas,
 )
-from rotorjax._cli import atlas as atlas_cli
-from rotorjax._spec import parse_spec
 
 SPEC = {
     "model": "coupled",
@@ -271,7 +271,7 @@ def _parser():
 
 
 def test_cli_run_info_plot(tmp_path, monkeypatch, capsys):
-    import rotorjax._atlas as atlas_mod
+    import rotorjax._studies.atlas as atlas_mod
 
     monkeypatch.setattr(atlas_mod, "_default_analyse", lambda: fake_analyse)
     spec = tmp_path / "s.toml"
@@ -372,7 +372,7 @@ CHILD = """
 import sys
 import jax
 jax.config.update("jax_enable_x64", True)
-from rotorjax._atlas import run_atlas
+from rotorjax._studies.atlas import run_atlas
 run_atlas(sys.argv[1], sys.argv[2], chunk_size=1)
 """
 

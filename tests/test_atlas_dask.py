@@ -6,7 +6,7 @@ pytest.importorskip("distributed")
 
 from test_atlas import assert_same_results  # noqa: E402
 
-from rotorjax._atlas import open_atlas, run_atlas  # noqa: E402
+from rotorjax._studies.atlas import open_atlas, run_atlas  # noqa: E402
 
 SPEC = {
     "model": "coupled",

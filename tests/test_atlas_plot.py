@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from test_atlas import SPEC, fake_analyse
 
-from rotorjax._atlas import open_atlas, run_atlas
-from rotorjax._atlas_plot import (
+from rotorjax._studies.atlas import open_atlas, run_atlas
+from rotorjax.plot._atlas import (
     INCONSISTENT_LABEL,
     plot_lyapunov_map,
     plot_motion_map,

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 import rotorjax as rj
-from rotorjax._basins import basins, identify_attractors
-from rotorjax._sweeps import whirl_branches
+from rotorjax._studies.basins import basins, identify_attractors
+from rotorjax._studies.sweeps import whirl_branches
 
 
 def test_two_coexisting_whirls_are_found_with_their_basins():

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from rotorjax._classify import (
+from rotorjax._analysis.classify import (
     FLAG_REASONS,
     INCONSISTENT,
     MOTION_LABELS,
@@ -13,7 +13,7 @@ from rotorjax._classify import (
     motion_label,
     motion_labels,
 )
-from rotorjax._engine import Status
+from rotorjax._engine.engine import Status
 
 NAN = np.nan
 OK = Status.ok

@@ -63,7 +63,7 @@ def test_zeta_alternative_and_out_file(capsys, tmp_path):
     )
     assert code == 0
     assert json.loads(out)["params"]["he"] == pytest.approx(0.05)
-    from rotorjax._storage import read_run
+    from rotorjax._engine.runfile import read_run
 
     traj, params, attrs = read_run(str(path))
     assert traj.section.shape == (3, 4) and attrs["model"] == "coupled"

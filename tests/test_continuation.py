@@ -1,10 +1,10 @@
-"""Pseudo-arclength continuation of periodic orbits (rotorjax._continuation)."""
+"""Pseudo-arclength continuation of periodic orbits (rotorjax._orbits.continuation)."""
 
 import numpy as np
 import pytest
 
 import rotorjax as rj
-from rotorjax._continuation import (
+from rotorjax._orbits.continuation import (
     ParameterPath,
     continue_orbit,
     continue_spec,
@@ -227,7 +227,7 @@ def test_cli_continue_writes_branch_and_plot(tmp_path, capsys):
 
 
 def test_plot_overlays_a_sweep(backbone_branch):
-    from rotorjax._orbit_plot import plot_branches
+    from rotorjax.plot._orbits import plot_branches
 
     sweep = (np.array([1.0, 1.2]), np.zeros((2, 3, 4)))
     fig = plot_branches(backbone_branch, component="u", sweep=sweep)

@@ -153,11 +153,11 @@ def test_refuses_float32():
 def test_run_cycles_is_the_batched_core_on_one_lane():
     """The one-lane API (used by orbits and the run-up) and the batched core agree (to
     rounding: one lane runs scalar code, a batch vectorised code)."""
-    from rotorjax._engine import _init_lane, run_cycles
+    from rotorjax._engine.engine import init_lane, run_cycles
 
     p = rj.Params(3.5, 0.05, 0.0, 0.045, 0.179)
     cfg = rj.Integrator()
-    lane = _init_lane(rj.coupled, p, 0.0, jnp.zeros(4), cfg)
+    lane = init_lane(rj.coupled, p, 0.0, jnp.zeros(4), cfg)
     lane, _, (samples, _, steps) = jax.jit(
         lambda ln: run_cycles(rj.coupled, p, ln, 0, 6, 0, cfg, count_steps=True)
     )(lane)
@@ -198,7 +198,7 @@ def test_efficiency_counts_the_lanes_waiting_at_the_end():
 
 
 def test_stage_sizes_halve_down_to_the_narrowest_stage():
-    from rotorjax._engine import LANE_ALIGN, MIN_STAGE, _stage_sizes
+    from rotorjax._engine.engine import LANE_ALIGN, MIN_STAGE, _stage_sizes
 
     assert _stage_sizes(1, 3) == [1]
     assert _stage_sizes(MIN_STAGE, 3) == [MIN_STAGE]

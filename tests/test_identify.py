@@ -1,4 +1,4 @@
-"""Tests of rotorjax._identify (and the ``identify`` command): recovery of known parameters
+"""Tests of rotorjax._identify.identify (and the ``identify`` command): recovery of known parameters
 from synthetic records with noise, Gauss-Newton standard errors, gradients through the solve,
 multiple shooting, multi-start, validation.
 
@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from rotorjax._identify import (
+from rotorjax._identify.identify import (
     PAPER_RIG,
     FitSettings,
     _make_problem,
@@ -23,8 +23,8 @@ from rotorjax._identify import (
     initial_velocity,
     synthesize,
 )
-from rotorjax._physical import PhysicalRotor
-from rotorjax._records import Record, write_csv
+from rotorjax._io.records import Record, write_csv
+from rotorjax._model.physical import PhysicalRotor
 
 FREE_DECAY = ["zeta_e", "T0", "m", "u0", "up0", "v0", "vp0"]
 #: 20 micrometres of probe noise on a few millimetres of motion.
@@ -290,7 +290,7 @@ def test_feature_fit_recovers_forcing_from_a_steady_record(kind):
     """A steady forced orbit (scaled units, r = 2.16) whose start is unknown: the weight B0 and
     the unbalance B1 from the steady features (harmonic amplitudes, or section statistics),
     independent of the phase the record starts at."""
-    from rotorjax._identify import Features, identify_features
+    from rotorjax._identify.identify import Features, identify_features
 
     spc = 32
     tau = 2 * np.pi * np.arange(130 * spc) / spc
@@ -319,7 +319,7 @@ def test_gauss_newton_on_a_linear_problem_and_an_exact_degeneracy(rng):
     """Oracle: for a linear model y = A theta + noise the covariance is s^2 (A^T A)^-1. With a
     column repeated (two parameters entering only as their sum) both get infinite errors, and
     their sum keeps the error of the single merged parameter."""
-    from rotorjax._identify import determined_combinations, gauss_newton
+    from rotorjax._identify.identify import determined_combinations, gauss_newton
 
     A = rng.normal(size=(200, 3))
     theta = np.array([0.5, 2.0, -1.0])
@@ -372,7 +372,7 @@ def test_a_free_decay_cannot_separate_external_from_internal_damping(tmp_path, c
 
 
 def test_residual_diagnostics_tell_noise_from_structure(rng):
-    from rotorjax._identify import noise_level, residual_diagnostics
+    from rotorjax._identify.identify import noise_level, residual_diagnostics
 
     t = np.linspace(0, 30, 3000)
     clean = np.stack([np.cos(2 * t), 0.5 * np.sin(2 * t)], -1)  # 100 samples per period

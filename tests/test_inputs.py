@@ -170,8 +170,8 @@ def test_a_changed_spec_names_the_key_on_resume(tmp_path):
 
     from test_atlas import fake_analyse
 
-    from rotorjax._atlas import run_atlas
-    from rotorjax._spec import parse_spec
+    from rotorjax._specs.spec import parse_spec
+    from rotorjax._studies.atlas import run_atlas
 
     data = tomllib.loads(SMALL)
     out = tmp_path / "a.h5"
@@ -211,7 +211,7 @@ def test_a_bounded_rotor_is_bounded_with_or_without_exponents():
 
 def test_rms_spectrum_refuses_float32():
     code = (
-        "import numpy as np\nfrom rotorjax._spectra import rms_spectrum\n"
+        "import numpy as np\nfrom rotorjax._analysis.spectra import rms_spectrum\n"
         "rms_spectrum(np.sin(np.linspace(0, 20, 64)), 8)"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 from test_atlas import assert_same_results
 
-from rotorjax._atlas import atlas_info, open_atlas, run_atlas
 from rotorjax._io import WriterBusy, WriterLock, atomic_h5
+from rotorjax._studies.atlas import atlas_info, open_atlas, run_atlas
 
 # The writer killed in these tests: run_atlas with this file's ``spec`` and ``fake`` analysis
 # (argv: mode, out, r, seconds to sleep per chunk).
@@ -30,7 +30,7 @@ CHILD = textwrap.dedent(
     sys.path.insert(0, {str(pathlib.Path(__file__).parent)!r})
     import jax
     jax.config.update("jax_enable_x64", True)
-    from rotorjax._atlas import run_atlas
+    from rotorjax._studies.atlas import run_atlas
     import test_io
 
     mode, out, r = sys.argv[1], sys.argv[2], float(sys.argv[3])

@@ -1,10 +1,10 @@
-"""Tests of rotorjax._logdec: eq. (30) on exact damped oscillations and on the wire's free decay."""
+"""Tests of rotorjax._analysis.logdec: eq. (30) on exact damped oscillations, the free decay."""
 
 import numpy as np
 import pytest
 
-from rotorjax._logdec import cycle_amplitudes, log_decrement, record_log_decrement
-from rotorjax._records import Record
+from rotorjax._analysis.logdec import cycle_amplitudes, log_decrement, record_log_decrement
+from rotorjax._io.records import Record
 
 
 def _damped(zeta, omega_n=53.3, a=1e-3, offset=0.0, fs=2000.0, duration=3.0, noise=0.0, seed=0):
@@ -64,7 +64,7 @@ def test_weakly_nonlinear_free_decay_of_the_wire_gives_the_known_zeta(g):
     (at omega = 0 both act alike), 1 % noise. Without weight (g ~ 0) eq. (30) gives zeta itself;
     with it the sag stiffens the wire and eq. (30) refers zeta to the observed frequency, so
     the decay rate zeta_med * frequency is zeta * omega0."""
-    from rotorjax._identify import synthesize
+    from rotorjax._identify.identify import synthesize
 
     omega0 = np.sqrt(2 * 170 / (0.4 * 0.3))
     sag = -3.25e-3 if g > 1 else 0.0

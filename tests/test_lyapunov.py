@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import rotorjax as rj
-from rotorjax._lyapunov import lyapunov
+from rotorjax._analysis.lyapunov import lyapunov
 
 # Two forced linear oscillators, x'' + c x' + k x = cos(tau): one underdamped (c1 = 0.3,
 # k1 = 1: both exponents -c1/2), one overdamped (c2 = 2.5, k2 = 1: exponents
@@ -99,7 +99,7 @@ def test_bad_arguments(case26):
 
 @pytest.mark.parametrize("k", [1, 2, 4])
 def test_gram_schmidt_is_a_qr_with_positive_diagonal(k, rng):
-    from rotorjax._lyapunov import _gram_schmidt
+    from rotorjax._analysis.lyapunov import _gram_schmidt
 
     Q = rng.normal(size=(4, k)) * np.array([1e3, 1.0, 1e-2, 10.0])[:, None]
     q, d = _gram_schmidt(jnp.asarray(Q))
@@ -142,7 +142,7 @@ def test_block_diagonal_system_gives_the_largest_exponents_first(k):
 
 
 def test_initial_basis_is_generic_orthonormal_and_fixed():
-    from rotorjax._lyapunov import initial_basis
+    from rotorjax._analysis.lyapunov import initial_basis
 
     q = initial_basis(4, 4)
     np.testing.assert_allclose(q.T @ q, np.eye(4), atol=1e-14)

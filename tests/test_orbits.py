@@ -1,4 +1,4 @@
-"""Shooting, Floquet multipliers and period confirmation (rotorjax._orbits)."""
+"""Shooting, Floquet multipliers and period confirmation (rotorjax._orbits.shooting)."""
 
 import math
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import rotorjax as rj
-from rotorjax._orbits import (
+from rotorjax._orbits.shooting import (
     ShootStatus,
     bifurcation_hint,
     confirm_periods,

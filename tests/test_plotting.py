@@ -12,8 +12,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 import rotorjax as rj
-from rotorjax._plotting import eight_panel, lyapunov_plot, orbit_plot
-from rotorjax._spectra import rms_spectrum
+from rotorjax._analysis.spectra import rms_spectrum
+from rotorjax.plot._trajectory import eight_panel, lyapunov_plot, orbit_plot
 
 CASE_26 = dict(r=3.5, he=0.05, hi=0.0, B0=0.045, B1=0.179)
 CASE_28 = dict(r=2.16, he=0.0015, hi=0.002, B0=0.029, B1=0.02)

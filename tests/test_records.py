@@ -1,9 +1,9 @@
-"""Tests of rotorjax._records: CSV/HDF5 readers, validation with messages naming file and column."""
+"""Tests of rotorjax._io.records: CSV/HDF5 readers, validation naming the file and column."""
 
 import numpy as np
 import pytest
 
-from rotorjax._records import (
+from rotorjax._io.records import (
     Record,
     pulse_times,
     read_csv,

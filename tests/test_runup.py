@@ -3,7 +3,7 @@ import pytest
 from scipy.integrate import quad, solve_ivp
 
 import rotorjax as rj
-from rotorjax._runup import SpeedProfile, run_up, wire_stiffness
+from rotorjax._studies.runup import SpeedProfile, run_up, wire_stiffness
 
 RIG = dict(L=0.3, d=1.2e-3, m=0.4, E=206e9, T0=170.0, e=0.2e-3, zeta_e=0.01, zeta_i=0.005)
 TIGHT = rj.Integrator(rtol=1e-10, atol=1e-12)

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from rotorjax._sections import (
+from rotorjax._analysis.sections import (
     PERIOD_FLOOR,
     candidate_period,
     find_period,

@@ -8,8 +8,8 @@ import textwrap
 import numpy as np
 import pytest
 
-from rotorjax._devices import lane_mesh, local_devices, mesh_size
-from rotorjax._engine import Integrator, chunk_lanes, lockstep_efficiency
+from rotorjax._engine.devices import lane_mesh, local_devices, mesh_size
+from rotorjax._engine.engine import Integrator, chunk_lanes, lockstep_efficiency
 
 _SCRIPT = textwrap.dedent(
     """

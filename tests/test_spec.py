@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import rotorjax as rj
-from rotorjax._spec import (
+from rotorjax._specs.spec import (
     AtlasSpec,
     load_spec,
     parse_analysis,

@@ -5,7 +5,7 @@ import pytest
 import scipy.signal
 
 import rotorjax as rj
-from rotorjax._spectra import (
+from rotorjax._analysis.spectra import (
     WINDOWS,
     rms_spectrum,
     spectral_window,

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 import rotorjax as rj
-from rotorjax._analysis import analyse
-from rotorjax._sweeps import (
+from rotorjax._analysis.analyse import analyse
+from rotorjax._studies.sweeps import (
     SweepPath,
     backbone_folds,
     bifurcation,
@@ -183,7 +183,7 @@ def test_spec_file_resume_and_cli(tmp_path):
     import argparse
 
     from rotorjax._cli import sweeps as sweeps_cli
-    from rotorjax._sweeps import open_sweep, parse_sweep_spec, run_sweep
+    from rotorjax._studies.sweeps import open_sweep, parse_sweep_spec, run_sweep
 
     spec = continuation_spec([3.0, 3.25])
     out = str(tmp_path / "b.h5")
@@ -227,7 +227,7 @@ def test_an_interrupted_sweep_resumes_to_the_uninterrupted_file(tmp_path):
     """A continuation sweep stopped after its second step: the file does not exist yet, its
     pieces read as an unfinished sweep, and the resume (which recomputes nothing done)
     gives the uninterrupted file, dataset for dataset."""
-    from rotorjax._sweeps import open_sweep, run_sweep
+    from rotorjax._studies.sweeps import open_sweep, run_sweep
 
     spec = continuation_spec([3.0, 3.25, 3.5])
     full = tmp_path / "full.h5"

@@ -3,7 +3,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from rotorjax._trig import _P1, _P2, _P3, _P4, _PI_2, sincos
+from rotorjax._model.trig import _P1, _P2, _P3, _P4, _PI_2, sincos
 
 
 @pytest.mark.parametrize("lo, hi", [(-10.0, 10.0), (0.0, 1e4), (1e4, 1e6), (1e6, 1e8)])

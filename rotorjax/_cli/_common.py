@@ -52,7 +52,7 @@ def nonneg_int(name: str):
             raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
         if value < 0:
             raise argparse.ArgumentTypeError(f"{name} must be >= 0, got {text!r}")
-        from .._budget import MAX_CYCLES
+        from .._io import MAX_CYCLES
 
         if value > MAX_CYCLES:
             raise argparse.ArgumentTypeError(f"{name} must be at most {MAX_CYCLES}, got {text}")
@@ -92,8 +92,7 @@ def add_params(parser: argparse.ArgumentParser) -> None:
 
 
 def params_from_args(args):
-    from .._models import MODELS
-    from .._params import DEFAULT_MU, Params
+    from .._model import DEFAULT_MU, MODELS, Params
 
     if args.model not in MODELS:
         raise CLIError(f"--model: unknown model {args.model!r}, choose one of {', '.join(MODELS)}")

@@ -81,7 +81,7 @@ def register(sub) -> None:
 
 
 def cmd_run(args) -> int:
-    from .._atlas import run_atlas
+    from .._studies import run_atlas
 
     if args.scheduler is not None and not (args.scheduler == "local" or "://" in args.scheduler):
         raise CLIError(f"--scheduler must be 'local' or tcp://HOST:PORT, got {args.scheduler!r}")
@@ -145,7 +145,7 @@ def format_info(info: dict) -> str:
 
 
 def cmd_info(args) -> int:
-    from .._atlas import atlas_info
+    from .._studies import atlas_info
 
     info = atlas_info(args.atlas)
     print(dump_json(info) if args.json else format_info(info))
@@ -163,8 +163,8 @@ def _parse_select(pairs) -> dict:
 
 
 def cmd_plot(args) -> int:
-    from .._atlas import open_atlas
-    from .._atlas_plot import plot_lyapunov_map, plot_motion_map
+    from .._studies import open_atlas
+    from ..plot import plot_lyapunov_map, plot_motion_map
 
     ds = open_atlas(args.atlas)
     select = _parse_select(args.select)

@@ -31,7 +31,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from .._physical import PhysicalRotor
+    from .._model import PhysicalRotor
 
     rotor = PhysicalRotor(
         L=args.L,

@@ -120,8 +120,8 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from .._identify import FitSettings, identify
-    from .._models import MODELS
-    from .._records import read_record
+    from .._io import read_record
+    from .._model import MODELS
 
     if args.model not in MODELS:
         raise CLIError(f"--model: unknown model {args.model!r}, choose one of {', '.join(MODELS)}")

@@ -99,8 +99,8 @@ def run_find(args) -> int:
 
 
 def run_continue(args) -> int:
-    from .._continuation import continue_spec, load_spec, write_branch
     from .._io import WriterLock, check_output
+    from .._orbits import continue_spec, load_spec, write_branch
 
     check_output(args.out, inputs=[args.spec])
     spec = load_spec(args.spec)
@@ -108,7 +108,7 @@ def run_continue(args) -> int:
         branch = continue_spec(spec)
         write_branch(args.out, branch, extra={"spec": args.spec})
     if args.plot:
-        from .._orbit_plot import plot_branches
+        from ..plot import plot_branches
 
         fig = plot_branches(branch, component=args.component)
         fig.savefig(args.plot, dpi=120)

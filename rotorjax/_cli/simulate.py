@@ -135,19 +135,19 @@ def run(args) -> int:
     if analysis is not None:
         result.update(_analysis_json(analysis, want_lyap))
     if args.plot:
-        from .._plotting import eight_panel
+        from ..plot import eight_panel
 
         eight_panel(traj).savefig(args.plot, dpi=110)
     if args.plot_orbit:
-        from .._plotting import orbit_plot
+        from ..plot import orbit_plot
 
         orbit_plot(traj).savefig(args.plot_orbit, dpi=110)
     if args.plot_lyapunov:
-        from .._plotting import lyapunov_plot
+        from ..plot import lyapunov_plot
 
         lyapunov_plot(analysis.lyapunov_result).savefig(args.plot_lyapunov, dpi=110)
     if args.out:
-        from .._storage import write_run
+        from .._engine import write_run
 
         write_run(args.out, traj, params, model=args.model, extra={"status": result["status"]})
     if args.json:
@@ -159,7 +159,7 @@ def run(args) -> int:
 
 def _analysis_json(a, with_spectrum: bool) -> dict:
     """The analysis keys of the ``--json`` object."""
-    from .._classify import Flag
+    from .._analysis import Flag
 
     period = int(a.period)
     out = {

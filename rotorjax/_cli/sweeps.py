@@ -54,8 +54,8 @@ def _bar(total: int, quiet: bool, desc: str):
 
 
 def cmd_bifurcation(args) -> int:
-    from .._sweep_plot import plot_bifurcation, plot_frequency_response
-    from .._sweeps import directions_of, load_sweep_spec, open_sweep, run_sweep
+    from .._studies import directions_of, load_sweep_spec, open_sweep, run_sweep
+    from ..plot import plot_bifurcation, plot_frequency_response
 
     spec = load_sweep_spec(args.spec)
     total = len(directions_of(spec.mode)) * len(spec.values) * len(spec.initial_conditions)
@@ -94,10 +94,9 @@ def _counts(labels) -> dict:
 
 
 def cmd_basins(args) -> int:
-    from .._basins import basins, parse_basins_spec, read_basins, write_basins
-    from .._io import WriterLock, check_output
-    from .._spec import load_toml
-    from .._sweep_plot import plot_basins
+    from .._io import WriterLock, check_output, load_toml
+    from .._studies import basins, parse_basins_spec, read_basins, write_basins
+    from ..plot import plot_basins
     from ._common import CLIError
 
     check_output(args.out, inputs=[args.spec])

@@ -14,14 +14,26 @@ arrays, the atlas/sweep/basin/branch modules lay them out, this package puts the
   :func:`open_checked` opens a rotorjax file and checks its format and version.
 """
 
-from ._atomic import atomic_h5 as atomic_h5
-from ._atomic import fsync_dir as fsync_dir
-from ._lock import WriterBusy as WriterBusy
-from ._lock import WriterLock as WriterLock
-from ._paths import check_input_file as check_input_file
-from ._paths import check_output as check_output
-from ._paths import open_checked as open_checked
-from ._paths import open_h5 as open_h5
-from ._pieces import PieceStore as PieceStore
-from ._pieces import copy_layout as copy_layout
-from ._pieces import open_result as open_result
+from .atomic import atomic_h5 as atomic_h5
+from .atomic import fsync_dir as fsync_dir
+from .budget import MAX_COUNT as MAX_COUNT
+from .budget import MAX_CYCLES as MAX_CYCLES
+from .budget import check_count as check_count
+from .budget import check_disk as check_disk
+from .budget import check_memory as check_memory
+from .environment import environment_attrs as environment_attrs
+from .lock import WriterBusy as WriterBusy
+from .lock import WriterLock as WriterLock
+from .paths import check_input_file as check_input_file
+from .paths import check_output as check_output
+from .paths import open_checked as open_checked
+from .paths import open_h5 as open_h5
+from .pieces import PieceStore as PieceStore
+from .pieces import copy_layout as copy_layout
+from .pieces import open_result as open_result
+from .records import Record as Record
+from .records import pulse_times as pulse_times
+from .records import read_record as read_record
+from .records import write_csv as write_csv
+from .records import write_hdf5 as write_hdf5
+from .toml import load_toml as load_toml

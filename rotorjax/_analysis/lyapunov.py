@@ -1,0 +1,350 @@
+"""Lyapunov exponents from the tangent dynamics of the same vector field (jax.linearize).
+
+The tangent vectors ``Q`` obey ``Q' = J(tau, y) Q`` with ``J Q`` computed by forward-mode
+differentiation of the model itself: no Jacobian is written by hand. State and tangents are
+integrated together by the engine; once per forcing cycle ``Q`` is re-orthonormalised by a QR
+decomposition and ``log |R_ii|`` accumulated (Benettin et al. 1980; Shimada and Nagashima
+1979), the method of ref. [12] of the seed paper behind its Fig. 8.
+
+The tangent basis starts from :func:`initial_basis`: ``k`` orthonormal columns drawn once from
+a fixed seed, the same for every lane. A start along the coordinate axes (the identity) would
+be wrong for any model whose equations split into independent blocks (``uncoupled``,
+``high_speed``, a user model, the coupled one on an invariant plane): Gram-Schmidt never mixes
+the blocks, so each exponent would be the largest of the block its start vector lies in. A
+generic basis has a component along every Oseledets direction, so the ``j``-th column sees
+the ``j``-th exponent of the whole system. The finite-time estimates are then sorted largest
+first (nearly degenerate exponents can swap places over a finite record).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from .._engine import (
+    TWO_PI,
+    Integrator,
+    Status,
+    Trajectory,
+    batch_lanes,
+    check_cycles,
+    check_output_memory,
+    flatten_batch,
+    init_lanes,
+    lane_mesh,
+    lane_steps,
+    map_chunks,
+    mesh_devices,
+    require_x64,
+    run_lanes,
+    shard_lanes,
+    state_size,
+)
+from .._model import MODELS, Params, VectorField, get_model
+
+
+class LyapunovResult(eqx.Module):
+    """The result of :func:`lyapunov`, for a batch of shape ``batch``.
+
+    - ``exponents``: ``(*batch, k)`` the ``k`` largest exponents in units of ``1/tau``,
+      averaged over the recorded cycles, largest first;
+    - ``running``: ``(*batch, K, k)`` the running estimate after each recorded cycle, sorted
+      largest first at every cycle (the convergence curve of the seed paper's Fig. 8), or
+      ``None``;
+    - ``transient``: ``(*batch, k)`` the finite-time exponents over the transient, largest
+      first (NaN when there was none);
+    - ``transient_max``: ``(*batch,)`` the largest finite-time exponent over any window of
+      ``window`` transient cycles: a chaotic transient shows as a positive value;
+    - ``contraction``: ``(*batch,)`` the orbit-averaged phase-space contraction rate (the
+      divergence of the vector field, ``-2 (he + hi)`` for the built-in models);
+    - ``sum_residual``: ``(*batch,)`` ``sum(exponents) - contraction`` (NaN unless ``k``
+      equals the state size), the check of the sum rule;
+    - ``trajectory``: the :class:`Trajectory` of the base state, integrated alongside.
+    """
+
+    exponents: Float[Array, "*batch k"]
+    running: Float[Array, "*batch K k"] | None
+    transient: Float[Array, "*batch k"]
+    transient_max: Float[Array, "*batch"]
+    contraction: Float[Array, "*batch"]
+    sum_residual: Float[Array, "*batch"]
+    trajectory: Trajectory
+
+    @property
+    def largest(self) -> Array:
+        """The largest exponent, ``(*batch,)``."""
+        return self.exponents[..., 0]
+
+
+@functools.cache  # one closure per (field, n, k, divergence): the chunk compiles once
+def tangent_field(field: VectorField, n: int, k: int, divergence: bool):
+    """tangent_field(field, n, k, divergence)
+
+    The vector field of the state, ``k`` tangent vectors and (when ``divergence``) the
+    integral of the divergence ``tr J``, on the flat state ``[y (n), Q (n*k), (int div)]``.
+    ``J Q`` comes from ``jax.linearize`` of ``field``; ``tr J`` from its action on the unit
+    vectors.
+    """
+
+    def g(t, Y, args):
+        y = Y[:n]
+        Q = Y[n : n + n * k].reshape(n, k)
+        fy, jvp = jax.linearize(lambda z: field(t, z, args), y)
+        JQ = jax.vmap(jvp, in_axes=1, out_axes=1)(Q)
+        parts = [fy, JQ.reshape(-1)]
+        if divergence:
+            J = jax.vmap(jvp, in_axes=1, out_axes=1)(jnp.eye(n, dtype=y.dtype))
+            parts.append(jnp.trace(J)[None])
+        return jnp.concatenate(parts)
+
+    return g
+
+
+#: The seed of :func:`initial_basis` (fixed: results are bitwise reproducible across runs,
+#: device counts, chunk sizes and resumes).
+BASIS_SEED = 20_260_216
+
+
+@functools.cache
+def initial_basis(n: int, k: int) -> np.ndarray:
+    """initial_basis(n, k) -> (n, k) float64
+
+    The starting tangent vectors of :func:`lyapunov`: the orthonormalised (QR, positive
+    diagonal) columns of an ``n x k`` standard normal matrix drawn with
+    ``numpy.random.default_rng(BASIS_SEED)``. Generic: with probability one no column, and no
+    span of the first ``j`` columns, is orthogonal to an Oseledets direction of the system, so
+    the method converges to the ``k`` largest exponents for any model, whatever its
+    coordinates. Deterministic, and the same for every lane.
+    """
+    a = np.random.default_rng(BASIS_SEED).standard_normal((n, k))
+    q, r = np.linalg.qr(a)
+    q = q * np.sign(np.diag(r))[None, :]
+    q.setflags(write=False)
+    return q
+
+
+def sort_exponents(x, axis: int = -1) -> np.ndarray:
+    """Exponents sorted largest first along ``axis``, NaN last."""
+    x = np.asarray(x, float)
+    return -np.sort(-x, axis=axis)
+
+
+def _gram_schmidt(Q):
+    """The thin QR decomposition ``Q = q R`` of ``n x k`` tangent vectors by modified
+    Gram-Schmidt, applied twice ("twice is enough"): returns ``q`` and ``diag(R) > 0``.
+
+    Plain elementwise arithmetic (``k`` is at most the state size), so the engine vectorises
+    it over the lanes; the same ``R`` diagonal as a Householder QR with positive diagonal.
+    """
+    cols, diag = [], []
+    for i in range(Q.shape[1]):
+        v = Q[:, i]
+        for _ in range(2):
+            for c in cols:
+                v = v - jnp.dot(c, v) * c
+        norm = jnp.sqrt(jnp.dot(v, v))
+        cols.append(v / norm)
+        diag.append(norm)
+    return jnp.stack(cols, axis=1), jnp.stack(diag)
+
+
+def _qr_observer(n: int, k: int, transient: int, window: int):
+    """Per-cycle QR re-orthonormalisation, accumulating ``log |R_ii|``."""
+
+    def observe(cycle, Y, acc):
+        Q = Y[n : n + n * k].reshape(n, k)
+        q, d = _gram_schmidt(Q)
+        logs = jnp.log(d)
+        tr_sum, win_sum, win_max = acc
+        in_transient = cycle < transient
+        tr_sum = tr_sum + jnp.where(in_transient, logs, 0.0)
+        win_sum = jnp.where(in_transient, win_sum + logs[0], win_sum)
+        closes = in_transient & ((cycle + 1) % window == 0)
+        win_max = jnp.where(closes, jnp.maximum(win_max, win_sum / (TWO_PI * window)), win_max)
+        win_sum = jnp.where(closes, 0.0, win_sum)
+        Y = Y.at[n : n + n * k].set(q.reshape(-1))
+        return Y, (tr_sum, win_sum, win_max), logs
+
+    return observe
+
+
+def _lyapunov_lanes(
+    g, args, y0, n, k, divergence, transient, record, window, samples_per_cycle, cfg: Integrator
+):
+    B = y0.shape[0]
+    Q0 = jnp.broadcast_to(jnp.asarray(initial_basis(n, k)).reshape(-1), (B, n * k))
+    parts = [jnp.asarray(y0, float), Q0]
+    if divergence:
+        parts.append(jnp.zeros((B, 1)))
+    Y0 = jnp.concatenate(parts, axis=1)
+    lane = init_lanes(g, args, Y0, cfg)
+    qr = _qr_observer(n, k, transient, window)
+    acc0 = (jnp.zeros(k), jnp.zeros(()), jnp.full((), -jnp.inf))
+    if divergence:
+        # The divergence integral is summed per cycle and reset: it stays of order one, so
+        # the step controller's relative tolerance keeps its absolute error small.
+        def observe(cycle, Y, acc):
+            inner, div_sum = acc
+            Y, inner, out = qr(cycle, Y, inner)
+            div_sum = div_sum + jnp.where(cycle >= transient, Y[-1], 0.0)
+            return Y.at[-1].set(0.0), (inner, div_sum), out
+
+        acc0 = (acc0, jnp.zeros(()))
+    else:
+        observe = qr
+    acc0 = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (B, *jnp.shape(x))), acc0)
+    project = lambda Y: Y[:n]
+    lane, acc, (samples, logs, _, executed) = run_lanes(
+        g, args, lane, 0, transient + record, samples_per_cycle, cfg, observe, acc0,
+        record_from=transient, project=project,
+    )  # fmt: skip
+    if divergence:
+        acc, div_sum = acc
+        div = div_sum / (TWO_PI * record)
+    else:
+        div = jnp.full(B, jnp.nan)
+    ok = lane.status == Status.ok
+    final = jnp.where(ok, lane.y[:n], jnp.nan).T
+    section = samples[:, :, 0, :]
+    executed = lane_steps(executed, B)
+    return (logs, acc, div, section, samples, final, lane.status, lane.n_acc, lane.n_rej, executed)
+
+
+@eqx.filter_jit
+def _lyapunov_chunk(
+    g, params, y0, n, k, divergence, transient, record, window, samples_per_cycle, cfg, mesh=None
+):
+    fn = lambda p, y: _lyapunov_lanes(
+        g, p, y, n, k, divergence, transient, record, window, samples_per_cycle, cfg
+    )
+    return shard_lanes(fn, mesh)(params, y0)
+
+
+def _builtin(field) -> bool:
+    return any(field is f for f in MODELS.values())
+
+
+def lyapunov(
+    model: str | VectorField,
+    params: Params,
+    y0=None,
+    *,
+    transient_cycles: int = 0,
+    record_cycles: int = 1000,
+    num_exponents: int | None = None,
+    window: int = 50,
+    samples_per_cycle: int = 0,
+    keep_running: bool = True,
+    integrator: Integrator | None = None,
+    progress=None,
+) -> LyapunovResult:
+    """lyapunov(model, params, y0=None, *, transient_cycles=0, record_cycles=1000,
+    num_exponents=None, window=50, samples_per_cycle=0, keep_running=True,
+    integrator=Integrator(), progress=None)
+
+    Lyapunov exponents of a batch of rotors by the Benettin / Shimada-Nagashima method.
+
+    - ``num_exponents``: how many (default: all, i.e. the state size; ``1`` is the cheaper
+      largest-exponent option);
+    - ``window``: length in cycles of the finite-time windows over the transient;
+    - ``keep_running``: keep the per-cycle running estimate (memory ``K * k`` per rotor).
+
+    The other arguments are those of :func:`rotorjax.simulate`. Exponents are in units of
+    ``1/tau`` (per radian of the forcing phase). The sum rule ``sum(lambda) = <div f>`` holds
+    for the full spectrum; for models (18)-(22) ``div f = -2 (he + hi)`` (Fig. 8 of the seed
+    paper).
+    """
+    require_x64()
+    cfg = Integrator() if integrator is None else integrator
+    field = get_model(model)
+    check_cycles(transient_cycles, record_cycles, samples_per_cycle)
+    if not (isinstance(window, int) and window >= 1):
+        raise ValueError(f"window must be a positive integer, got {window!r}")
+    if y0 is None:
+        y0 = jnp.zeros(4)
+    n = state_size(field, params, y0)
+    k = n if num_exponents is None else num_exponents
+    if not (isinstance(k, int) and 1 <= k <= n):
+        raise ValueError(f"num_exponents must be an integer in 1..{n}, got {num_exponents!r}")
+    full = k == n
+    divergence = full and not _builtin(field)
+    # the bound is on the state, not on the tangents or the divergence integral beside it
+    cfg = dataclasses.replace(cfg, bounded=n)
+    g = tangent_field(field, n, k, divergence)
+    check_output_memory(
+        batch_lanes(params, y0),
+        record_cycles,
+        samples_per_cycle + (k if keep_running else 0),  # the running estimates: K x k
+        n,
+    )
+    batch, flat_p, flat_y = flatten_batch(params, y0, n)
+    mesh = lane_mesh(cfg.devices, flat_y.shape[0])
+    fn = lambda p, y: _lyapunov_chunk(
+        g,
+        p,
+        y,
+        n,
+        k,
+        divergence,
+        int(transient_cycles),
+        int(record_cycles),
+        window,
+        int(samples_per_cycle),
+        cfg,
+    )
+    out = map_chunks(
+        fn, (flat_p, flat_y), flat_y.shape[0], cfg.chunk_size, progress,
+        devices=mesh_devices(mesh), fill=(None, np.nan),
+    )  # fmt: skip
+    (logs, (tr_sum, _, tr_max), div, section, samples, final, status, n_acc, n_rej) = out[:9]
+    executed = out[9]
+    K = int(record_cycles)
+    cum = np.cumsum(logs, axis=1)
+    exps = sort_exponents(cum[:, -1, :] / (TWO_PI * K))
+    running = (
+        sort_exponents(cum / (TWO_PI * np.arange(1, K + 1))[None, :, None])
+        if keep_running
+        else None
+    )
+    transient = (
+        sort_exponents(tr_sum / (TWO_PI * transient_cycles))
+        if transient_cycles
+        else np.full_like(tr_sum, np.nan)
+    )
+    tr_max = np.where(np.isfinite(tr_max), tr_max, np.nan)
+    if divergence:
+        contraction = np.asarray(div)
+    elif _builtin(field):
+        contraction = np.asarray(flat_p.contraction_rate())
+    else:
+        contraction = np.full(exps.shape[0], np.nan)
+    residual = exps.sum(axis=1) - contraction if full else np.full(exps.shape[0], np.nan)
+    bad = status != Status.ok
+    exps = np.where(bad[:, None], np.nan, exps)
+    shape = lambda x, *tail: jnp.asarray(np.reshape(x, (*batch, *tail)))
+    traj = Trajectory(
+        section=shape(section, K, n),
+        samples=shape(samples, *samples.shape[1:]) if samples_per_cycle else None,
+        final_state=shape(final, n),
+        status=shape(status),
+        num_steps=shape(n_acc),
+        num_rejected=shape(n_rej),
+        transient_cycles=int(transient_cycles),
+        samples_per_cycle=int(samples_per_cycle),
+        lane_steps=shape(executed),
+    )
+    return LyapunovResult(
+        exponents=shape(exps, k),
+        running=shape(running, K, k) if keep_running else None,
+        transient=shape(transient, k),
+        transient_max=shape(tr_max),
+        contraction=shape(contraction),
+        sum_residual=shape(np.where(bad, np.nan, residual)),
+        trajectory=traj,
+    )

@@ -1,0 +1,303 @@
+"""Poincare sections: minimal period, spread and dimension of the stroboscopic points.
+
+The section of a forced rotor is its state at ``tau = 2 pi k`` (what :func:`rotorjax.simulate`
+returns as ``Trajectory.section``). A periodic motion of period ``n T_s`` shows ``n`` distinct
+points, a quasi-periodic one a closed invariant curve, a chaotic one a fractal cloud: the kinds
+of motion of the seed paper's Fig. 4, read from its Poincare sections (section 4, Figs. 5e-f,
+7 and 10).
+
+Every function takes sections of shape ``(..., K, n)`` (any leading batch axes, ``K`` points
+of an ``n``-dimensional state) and returns one value per lane. A lane with a NaN anywhere in
+its section (a lane the engine flagged) gets period 0 and NaN residual, spread and dimension.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+#: Relative floor of the recurrence scale of :func:`find_period`: a period-1 section has no
+#: spread, so its recurrence error is measured against this fraction of the orbit's magnitude.
+PERIOD_FLOOR = 1e-2
+#: Relative floor of the length scale of :func:`section_dimension` (small: a small invariant
+#: curve must keep its shape; a synchronous section's integration noise stays far below it).
+DIMENSION_FLOOR = 1e-4
+#: Absolute floor of the recurrence scale (a section resting at the origin).
+PERIOD_ATOL = 1e-12
+
+
+def _as_sections(section) -> np.ndarray:
+    x = np.asarray(section, dtype=float)
+    if x.ndim < 2:
+        raise ValueError(
+            f"section must have shape (..., K, n) (K points of an n-dimensional state), "
+            f"got shape {x.shape}"
+        )
+    return x
+
+
+def section_spread(section) -> np.ndarray:
+    """section_spread(section) -> spread (...,)
+
+    The extent of the section points: the largest peak-to-peak range of one state component
+    over the ``K`` points (the side of the bounding box in the max-norm). About zero for a
+    synchronous motion; NaN for a lane with a NaN point.
+    """
+    x = _as_sections(section)
+    if x.shape[-2] == 0:
+        return np.full(x.shape[:-2], np.nan)
+    return np.max(np.max(x, axis=-2) - np.min(x, axis=-2), axis=-1)
+
+
+def recurrence_scale(section, floor: float = PERIOD_FLOOR, atol: float = PERIOD_ATOL):
+    """recurrence_scale(section, floor=PERIOD_FLOOR, atol=PERIOD_ATOL) -> scale (...,)
+
+    The length that :func:`find_period` and :func:`section_dimension` measure distances
+    against: ``spread + floor * magnitude + atol``, with ``spread`` from
+    :func:`section_spread` and ``magnitude`` the largest max-norm of a section point.
+    """
+    x = _as_sections(section)
+    magnitude = np.max(np.abs(x), axis=(-2, -1)) if x.shape[-2] else np.nan
+    return section_spread(x) + floor * magnitude + atol
+
+
+def integration_resolution(section, rtol: float, atol: float, floor: float = PERIOD_FLOOR):
+    """integration_resolution(section, rtol, atol, floor=PERIOD_FLOOR) -> resolution (...,)
+
+    The smallest recurrence error :func:`find_period` can resolve in a section integrated at
+    tolerances ``rtol``, ``atol``: the solver's error scale at the section's magnitude,
+    ``rtol * magnitude + atol``, relative to the recurrence scale
+    (:func:`recurrence_scale`). A period test asked for less than this reads integration
+    error as the lack of a period (a synchronous orbit integrated at ``rtol = 1e-5`` recurs
+    only to ``~1e-4`` of its scale).
+    """
+    x = _as_sections(section)
+    magnitude = np.max(np.abs(x), axis=(-2, -1)) if x.shape[-2] else np.nan
+    return (rtol * magnitude + atol) / recurrence_scale(x, floor)
+
+
+def _check_max_period(max_period) -> int:
+    if isinstance(max_period, bool) or not isinstance(max_period, int | np.integer):
+        raise ValueError(f"max_period must be a positive integer, got {max_period!r}")
+    if max_period < 1:
+        raise ValueError(f"max_period must be a positive integer, got {max_period!r}")
+    return int(max_period)
+
+
+def _testable(x: np.ndarray, max_period) -> int:
+    """The shifts worth computing: up to ``max_period`` and ``K // 2`` (at least 1)."""
+    return max(1, min(_check_max_period(max_period), x.shape[-2] // 2))
+
+
+def recurrence_errors(section, max_period: int = 32, floor: float = PERIOD_FLOOR):
+    """recurrence_errors(section, max_period=32, floor=PERIOD_FLOOR) -> errors (..., max_period)
+
+    ``errors[..., n-1] = max_k |x_{k+n} - x_k|_inf / scale`` for ``n = 1..max_period``, over
+    all available pairs, with ``scale`` from :func:`recurrence_scale`. A shift ``n`` is only
+    tested when every phase of the cycle recurs at least once (``K >= 2 n``); others are
+    ``inf``. NaN for a lane with a NaN point.
+    """
+    x = _as_sections(section)
+    _check_max_period(max_period)
+    K = x.shape[-2]
+    scale = recurrence_scale(x, floor)
+    from .._io import check_memory
+
+    check_memory("max_period", "the recurrence errors", 8.0 * x[..., 0, 0].size * max_period)
+    errs = np.full((*x.shape[:-2], int(max_period)), np.inf)
+    for n in range(1, min(int(max_period), K // 2) + 1):
+        d = np.max(np.abs(x[..., n:, :] - x[..., :-n, :]), axis=(-2, -1))
+        errs[..., n - 1] = d / scale
+    bad = ~np.all(np.isfinite(x), axis=(-2, -1))
+    errs[bad] = np.nan
+    return errs
+
+
+def _check_rtol(rtol) -> np.ndarray:
+    r = np.asarray(rtol, dtype=float) if not isinstance(rtol, bool) else np.asarray(np.nan)
+    if r.size == 0 or not np.all(np.isfinite(r) & (r > 0)):
+        raise ValueError(f"rtol must be a positive finite number (or array of them), got {rtol!r}")
+    return r
+
+
+def find_period(section, max_period: int = 32, rtol=1e-5, floor: float = PERIOD_FLOOR):
+    """find_period(section, max_period=32, rtol=1e-5, floor=PERIOD_FLOOR) -> (period, residual)
+
+    The minimal period of a stroboscopic section ``(..., K, n)``: the smallest ``n`` in
+    ``1..max_period`` (and ``K >= 2 n``) whose relative recurrence error (see
+    :func:`recurrence_errors`) is at most ``rtol`` (a number, or an array broadcasting
+    against the batch shape: one tolerance per lane); ``0`` when there is none.
+
+    Returns ``period (...,)`` (int) and ``residual (...,)``: the recurrence error of the
+    period found, or the smallest error over all tested shifts when none was found (how far
+    the section is from periodic: the margin of the periodicity test). NaN sections give
+    period 0 and residual NaN.
+
+    The recurrence error is ``max_k |x_{k+n} - x_k|_inf`` over the section, relative to the
+    section's spread plus ``floor`` times its magnitude (the floor makes a synchronous
+    section, whose spread is only the integration error, measurable). Section 4 of the seed
+    paper (the periods ``T = n T_s`` of its Figs. 4 and 6).
+    """
+    rtol = _check_rtol(rtol)
+    if not (isinstance(floor, int | float) and math.isfinite(floor) and floor >= 0):
+        raise ValueError(f"floor must be a finite number >= 0, got {floor!r}")
+    # shifts beyond K // 2 are never tested: no need to hold them (max_period may be huge)
+    x = _as_sections(section)
+    errs = recurrence_errors(x, _testable(x, max_period), floor)
+    if errs.shape[-1] == 0:
+        return np.zeros(errs.shape[:-1], int), np.full(errs.shape[:-1], np.nan)
+    ok = errs <= rtol[..., None]
+    found = np.any(ok, axis=-1)
+    first = np.argmax(ok, axis=-1)
+    period = np.where(found, first + 1, 0)
+    with np.errstate(invalid="ignore"):
+        best = np.min(np.where(np.isnan(errs), np.inf, errs), axis=-1)
+    at_first = np.take_along_axis(errs, first[..., None], axis=-1)[..., 0]
+    residual = np.where(found, at_first, best)
+    nan_lane = np.any(np.isnan(errs), axis=-1)
+    residual = np.where(nan_lane | ~np.isfinite(residual), np.nan, residual)
+    return period.astype(int), residual
+
+
+#: A shift whose recurrence error is within this factor of the smallest one is a candidate
+#: period (:func:`candidate_period`): the smallest such shift is taken, so a period's
+#: multiples, which recur as well, do not win on noise.
+CANDIDATE_FACTOR = 1.5
+
+
+def candidate_period(section, max_period: int = 32, floor: float = PERIOD_FLOOR) -> np.ndarray:
+    """candidate_period(section, max_period=32, floor=PERIOD_FLOOR) -> period (...,)
+
+    The shift that comes closest to a recurrence: the smallest ``n`` whose recurrence error
+    (:func:`recurrence_errors`) is within ``CANDIDATE_FACTOR`` of the smallest error. It is
+    the period a section that has not yet settled is converging to (if it converges to a
+    periodic orbit at all); 0 for a lane with a NaN point.
+    """
+    x = _as_sections(section)
+    errs = recurrence_errors(x, _testable(x, max_period), floor)
+    if errs.shape[-1] == 0:
+        return np.zeros(errs.shape[:-1], int)
+    with np.errstate(invalid="ignore"):
+        clean = np.where(np.isnan(errs), np.inf, errs)
+        best = np.min(clean, axis=-1, keepdims=True)
+        close = np.isfinite(clean) & (clean <= CANDIDATE_FACTOR * best)
+    out = np.where(np.any(close, axis=-1), np.argmax(close, axis=-1) + 1, 0)
+    return np.where(np.any(np.isnan(errs), axis=-1), 0, out).astype(int)
+
+
+def settling_rate(section, periods) -> np.ndarray:
+    """settling_rate(section, periods) -> rate (...,) in 1/tau
+
+    How fast the section is still converging onto a recurrence of period ``periods``
+    (``(...,)`` integers, e.g. :func:`candidate_period`): with ``e_k = |x_{k+n} - x_k|_inf``,
+    the median ``e_2`` of ``e_k`` over the second half of the record against the median
+    ``e_1`` over the first half, ``rate = ln(e_2 / e_1) / (2 pi K / 2)`` (medians, not
+    maxima: robust to the few close approaches of a chaotic set).
+
+    A section converging onto a periodic orbit has ``e_k ~ exp(2 pi lambda_1 k)``, so the
+    rate is its leading (negative) exponent; a torus (quasi-periodic) or a chaotic set recurs
+    equally in both halves, rate ``~ 0``. NaN where ``periods < 1``, where the record is too
+    short (``K < 4 n``), for a NaN lane, or where both halves recur exactly. Complements the
+    Lyapunov exponent: it is measured on the orbit itself, needs no tangents, and sees an
+    orbit that is still settling although its exponent lies in the quasi-periodic band.
+    """
+    x = _as_sections(section)
+    K = x.shape[-2]
+    n = np.broadcast_to(np.asarray(periods, dtype=int), x.shape[:-2])
+    out = np.full(x.shape[:-2], np.nan)
+    for p in np.unique(n):
+        if p < 1 or K < 4 * p:
+            continue
+        e = np.max(np.abs(x[..., p:, :] - x[..., :-p, :]), axis=-1)  # (..., K - p)
+        half = e.shape[-1] // 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.log(np.median(e[..., half:], axis=-1) / np.median(e[..., :half], axis=-1))
+        r = r / (2 * math.pi * half)
+        out = np.where(n == p, r, out)
+    return np.where(np.isfinite(out), out, np.nan)
+
+
+# ---------------------------------------------------------------------------------------------
+# Correlation dimension (Grassberger and Procaccia 1983).
+# ---------------------------------------------------------------------------------------------
+
+
+def _log_correlation_sums(points, scale, eps):
+    """``log C(eps)`` for one lane: the fraction of point pairs closer than ``eps * scale``."""
+    P = points.shape[0]
+    d = jnp.max(jnp.abs(points[:, None, :] - points[None, :, :]), axis=-1) / scale
+    iu = jnp.triu_indices(P, k=1)
+    d = d[iu]
+    counts = jnp.sum(d[None, :] < eps[:, None], axis=1)
+    return jnp.log(counts / d.shape[0])
+
+
+_batched_log_correlation_sums = jax.jit(jax.vmap(_log_correlation_sums, in_axes=(0, 0, None)))
+
+
+def section_dimension(
+    section,
+    max_points: int = 400,
+    eps_range: tuple[float, float] = (0.02, 0.2),
+    num_eps: int = 8,
+    floor: float = DIMENSION_FLOOR,
+    chunk_size: int = 64,
+):
+    """section_dimension(section, max_points=400, eps_range=(0.02, 0.2), num_eps=8,
+    floor=DIMENSION_FLOOR, chunk_size=64) -> dimension (...,)
+
+    A correlation-dimension estimate of the section (Grassberger and Procaccia 1983): the
+    slope of ``log C(eps)`` against ``log eps``, where ``C(eps)`` is the fraction of pairs of
+    section points closer than ``eps`` (max-norm), fitted by least squares at ``num_eps``
+    log-spaced ``eps`` in ``eps_range``, measured in units of the section's scale (its spread
+    plus ``floor`` times its magnitude, cf. :func:`find_period`). The last ``max_points``
+    points are used (``P (P-1) / 2`` pairs per lane; lanes are processed ``chunk_size`` at a
+    time).
+
+    It reads ``~0`` for periodic points (every pair is either much closer or much farther
+    than any ``eps``), ``~1`` for points on a closed invariant curve (quasi-periodic motion),
+    and a larger, usually non-integer value for a chaotic (fractal) cloud.
+
+    Limits: it is a coarse-scale estimate from a few hundred points. A curve needs points
+    spaced below ``eps_range[0]`` times the spread (a few hundred points on a simple curve);
+    the slope of a fractal set is biased low at these sizes and depends on ``eps_range``; a
+    section that is still drifting (an unsettled transient) looks like a curve. NaN for a lane
+    with a NaN point or with fewer than 10 points, or when fewer than two ``eps`` have a pair
+    below them (an ``eps`` with no pair below it is left out of the fit).
+    """
+    x = _as_sections(section)
+    lo, hi = eps_range
+    if not (0 < lo < hi):
+        raise ValueError(f"eps_range must be (lo, hi) with 0 < lo < hi, got {eps_range!r}")
+    for name, v, least in (("max_points", max_points, 10), ("num_eps", num_eps, 2)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < least:
+            raise ValueError(f"{name} must be an integer >= {least}, got {v!r}")
+    batch = x.shape[:-2]
+    K, n = x.shape[-2:]
+    if K < 10:
+        return np.full(batch, np.nan)
+    pts = x[..., -min(K, max_points) :, :].reshape(-1, min(K, max_points), n)
+    scale = recurrence_scale(pts, floor)
+    eps = jnp.asarray(np.geomspace(lo, hi, num_eps))
+    logc = []
+    for start in range(0, pts.shape[0], chunk_size):
+        stop = start + chunk_size
+        logc.append(
+            np.asarray(_batched_log_correlation_sums(pts[start:stop], scale[start:stop], eps))
+        )
+    logc = np.concatenate(logc, axis=0) if logc else np.zeros((0, num_eps))
+    loge = np.broadcast_to(np.log(np.asarray(eps)), logc.shape)
+    w = np.isfinite(logc)  # an eps below every pair distance gives log 0: left out of the fit
+    cnt = w.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        xm = np.where(w, loge, 0.0).sum(axis=1) / cnt
+        ym = np.where(w, logc, 0.0).sum(axis=1) / cnt
+        dx = np.where(w, loge - xm[:, None], 0.0)
+        dy = np.where(w, logc - ym[:, None], 0.0)
+        slope = (dx * dy).sum(axis=1) / (dx * dx).sum(axis=1)
+    usable = (cnt >= 2) & np.all(np.isfinite(pts), axis=(-2, -1))
+    slope = np.where(usable, slope, np.nan)
+    return slope.reshape(batch)

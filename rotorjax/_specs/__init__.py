@@ -1,0 +1,22 @@
+"""The TOML layer: the validators every spec parser uses, and the atlas spec. Depends on
+``_model``, ``_engine``, ``_analysis`` and ``_io``.
+
+Only the names below are used by other subpackages; everything else here is internal.
+"""
+
+from .spec import AtlasSpec as AtlasSpec
+from .spec import check_integer as check_integer
+from .spec import check_number as check_number
+from .spec import check_table as check_table
+from .spec import load_spec as load_spec
+from .spec import params_from_table as params_from_table
+from .spec import parse_analysis as parse_analysis
+from .spec import parse_grid as parse_grid
+from .spec import parse_initial_conditions as parse_initial_conditions
+from .spec import parse_integration as parse_integration
+from .spec import parse_model as parse_model
+from .spec import parse_spec as parse_spec
+from .spec import parse_values as parse_values
+from .spec import reject_unknown as reject_unknown
+from .spec import spec_difference as spec_difference
+from .spec import spec_error as spec_error

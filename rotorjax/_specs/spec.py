@@ -1,0 +1,613 @@
+"""Run specifications: TOML files (or plain dicts) describing grids of rotors and how to run them.
+
+The format, shared by atlases and bifurcation sweeps::
+
+    model = "coupled"            # coupled / exact / uncoupled / high_speed
+    title = "Fig. 4a"            # optional, free text
+    [grid]                       # every model parameter: a value, a list or a range
+    r  = 3.5                                             # a value: fixed, not an axis
+    he = [0.05, 0.0]                                     # a list: an axis
+    B0 = { start = 0.02, stop = 0.08, step = 0.01 }      # a range, inclusive of stop
+    B1 = { start = 0.02, stop = 0.24, num = 12 }         # num points, both ends included
+    damping = { he = [0.05, 0.0], hi = [0.0, 0.05] }     # a zipped axis named "damping"
+    [initial_conditions]         # named states (u, u', v, v'); the names form the axis "ic"
+    S1 = [0.0, 0.0, 0.0, 0.0]
+    [integration]                # transient_cycles, record_cycles, solver, rtol, atol, ...
+    [analysis]                   # lyapunov, max_period, section_points_kept, ...
+
+A grid is *dimensionless* (keys ``r, he, hi, zeta_e, zeta_i, B0, B1, mu``; damping as ``he``/
+``hi`` or as ``zeta_e``/``zeta_i``, converted with each point's ``r``: eq. 17 of the seed
+paper) or *physical* (keys ``L, d, m, E, T0, e, zeta_e, zeta_i, omega, g`` of
+:class:`rotorjax.PhysicalRotor`, SI units, converted by eqs. 14 and 17). The grid axes are
+the listed and ranged keys in the order written, then ``ic``. A zipped axis is a table whose
+keys are parameters, each a list or range of the same length: its members move together.
+
+Every error is a ``ValueError`` naming the key (``grid.B0: ...``), raised before any work.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import fields, is_dataclass
+from typing import Any
+
+import equinox as eqx
+import numpy as np
+
+from .._engine import SOLVERS, Integrator
+from .._io import load_toml
+from .._model import DEFAULT_MU, G_STANDARD, MODELS, Params, PhysicalRotor
+
+DIMENSIONLESS_KEYS = ("r", "he", "hi", "zeta_e", "zeta_i", "B0", "B1", "mu")
+PHYSICAL_KEYS = ("L", "d", "m", "E", "T0", "e", "zeta_e", "zeta_i", "omega", "g")
+_PHYSICAL_ONLY = ("L", "d", "m", "E", "T0", "e", "omega", "g")
+_POSITIVE = ("r", "mu", "L", "d", "m", "E", "T0", "omega", "g")
+_NONNEGATIVE = ("he", "hi", "zeta_e", "zeta_i", "e")
+_DEFAULTS = {
+    "dimensionless": {"he": 0.0, "hi": 0.0, "B0": 0.0, "B1": 0.0, "mu": DEFAULT_MU},
+    "physical": {"e": 0.0, "zeta_e": 0.0, "zeta_i": 0.0, "g": G_STANDARD},
+}
+_REQUIRED = {"dimensionless": ("r",), "physical": ("L", "d", "m", "E", "T0", "omega")}
+TOP_KEYS = ("model", "title", "grid", "initial_conditions", "integration", "analysis")
+LYAPUNOV_MODES = ("none", "largest", "spectrum")
+
+
+def spec_error(where: str, message: str):
+    raise ValueError(f"{where}: {message}")
+
+
+def check_number(where: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        spec_error(where, f"must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        spec_error(where, f"must be finite, got {value!r}")
+    return value
+
+
+def check_integer(where: str, value, lo: int, hi: int | None = None) -> int:
+    from .._io import MAX_COUNT
+
+    hi = MAX_COUNT if hi is None else hi
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        spec_error(where, f"must be an integer, got {value!r}")
+    if value < lo:
+        spec_error(where, f"must be >= {lo}, got {value!r}")
+    if value > hi:
+        spec_error(where, f"must be at most {hi:.3g}, got {value!r}")
+    return int(value)
+
+
+def check_table(where: str, value) -> dict:
+    if not isinstance(value, dict):
+        spec_error(where, f"must be a table, got {value!r}")
+    return value
+
+
+def reject_unknown(where: str, table: dict, allowed) -> None:
+    for key in table:
+        if key not in allowed:
+            spec_error(
+                f"{where}.{key}" if where else str(key),
+                f"unknown key (allowed: {', '.join(allowed)})",
+            )
+
+
+def parse_values(key: str, value) -> np.ndarray:
+    """parse_values(key, value) -> numpy array
+
+    One grid entry: a number (returned 0-d: a fixed value), a non-empty list of numbers (1-d)
+    or a range table ``{start, stop, step}`` (inclusive of ``stop`` when it falls on the
+    step, to 1e-9 of a step) or ``{start, stop, num}`` (``num`` points, both ends included).
+    Empty, descending and zero-step ranges are rejected. ``key`` names the entry in errors.
+    """
+    if isinstance(value, dict):
+        reject_unknown(key, value, ("start", "stop", "step", "num"))
+        for k in ("start", "stop"):
+            if k not in value:
+                spec_error(key, f"a range needs 'start' and 'stop' (missing {k!r})")
+        if ("step" in value) == ("num" in value):
+            spec_error(key, "a range needs exactly one of 'step' or 'num'")
+        start = check_number(f"{key}.start", value["start"])
+        stop = check_number(f"{key}.stop", value["stop"])
+        if stop < start:
+            spec_error(key, f"descending range (start={start} > stop={stop})")
+        if "num" in value:
+            num = value["num"]
+            if isinstance(num, bool) or not isinstance(num, int) or num < 1:
+                spec_error(f"{key}.num", f"must be an integer >= 1 (an empty range), got {num!r}")
+            if num > 10_000_000:
+                spec_error(f"{key}.num", f"{num} points (more than 10^7 on one axis)")
+            if num == 1 and stop != start:
+                spec_error(f"{key}.num", "num = 1 needs start == stop")
+            return np.linspace(start, stop, num)
+        step = check_number(f"{key}.step", value["step"])
+        if step <= 0:
+            spec_error(f"{key}.step", f"must be > 0, got {step}")
+        count = int(math.floor((stop - start) / step + 1e-9)) + 1
+        if count > 10_000_000:
+            spec_error(key, f"range has {count} points (more than 10^7)")
+        # Rounded to 12 significant decimals so 0.02 + 3 * 0.01 is stored as 0.05.
+        return np.array([float(f"{start + i * step:.12g}") for i in range(count)])
+    if isinstance(value, list):
+        if not value:
+            spec_error(key, "empty list")
+        return np.array([check_number(f"{key}[{i}]", v) for i, v in enumerate(value)])
+    return np.asarray(check_number(key, value))
+
+
+class Axis(eqx.Module):
+    """Axis(name, members, values)
+
+    One grid axis: ``members`` (parameter names; one for a plain axis, several for a zipped
+    axis) and their ``values`` (one tuple of floats per member, all of the axis length).
+    """
+
+    name: str = eqx.field(static=True)
+    members: tuple[str, ...] = eqx.field(static=True)
+    values: tuple[tuple[float, ...], ...] = eqx.field(static=True)
+
+    @property
+    def zipped(self) -> bool:
+        return len(self.members) > 1 or self.members[0] != self.name
+
+    def __len__(self) -> int:
+        return len(self.values[0])
+
+    def labels(self) -> list[str]:
+        """Labels of the points of a zipped axis, e.g. ``"he=0.05,hi=0"``."""
+        return [
+            ",".join(f"{m}={v[i]:g}" for m, v in zip(self.members, self.values, strict=True))
+            for i in range(len(self))
+        ]
+
+
+class IntegrationSettings(eqx.Module):
+    """IntegrationSettings(transient_cycles=2000, record_cycles=2000, solver="tsit5",
+    rtol=1e-8, atol=1e-10, max_steps_per_cycle=20000, bound=1e3, backend="fused")
+
+    The ``[integration]`` table: the horizon (section 4 of the seed paper: 2000 transient and
+    2000 recorded cycles) and the :class:`rotorjax.Integrator` settings.
+    """
+
+    transient_cycles: int = eqx.field(default=2000, static=True)
+    record_cycles: int = eqx.field(default=2000, static=True)
+    solver: str = eqx.field(default="tsit5", static=True)
+    rtol: float = eqx.field(default=1e-8, static=True)
+    atol: float = eqx.field(default=1e-10, static=True)
+    max_steps_per_cycle: int = eqx.field(default=20000, static=True)
+    bound: float = eqx.field(default=1e3, static=True)
+    backend: str = eqx.field(default="fused", static=True)
+
+    def integrator(self, chunk_size: int | None = None) -> Integrator:
+        """The engine settings, with an optional ``chunk_size``."""
+        return Integrator(
+            solver=self.solver,
+            rtol=self.rtol,
+            atol=self.atol,
+            max_steps_per_cycle=self.max_steps_per_cycle,
+            bound=self.bound,
+            backend=self.backend,
+            chunk_size=chunk_size,
+        )
+
+    def to_dict(self) -> dict:
+        return {f: getattr(self, f) for f in _INTEGRATION_KEYS}
+
+
+_INTEGRATION_KEYS = (
+    "transient_cycles",
+    "record_cycles",
+    "solver",
+    "rtol",
+    "atol",
+    "max_steps_per_cycle",
+    "bound",
+    "backend",
+)
+
+
+def parse_integration(table: dict | None, where: str = "integration") -> IntegrationSettings:
+    """parse_integration(table, where="integration") -> IntegrationSettings
+
+    Validate an ``[integration]`` table (keys: those of :class:`IntegrationSettings`); every
+    key is optional. Errors name ``where.key``.
+    """
+    table = check_table(where, {} if table is None else table)
+    reject_unknown(where, table, _INTEGRATION_KEYS)
+    out: dict[str, Any] = {}
+    for key, lo in (("transient_cycles", 0), ("record_cycles", 1), ("max_steps_per_cycle", 1)):
+        if key in table:
+            out[key] = check_integer(f"{where}.{key}", table[key], lo)
+    for key in ("rtol", "atol", "bound"):
+        if key in table:
+            v = check_number(f"{where}.{key}", table[key])
+            if v <= 0:
+                spec_error(f"{where}.{key}", f"must be > 0, got {v}")
+            out[key] = v
+    if "solver" in table:
+        if table["solver"] not in SOLVERS:
+            spec_error(
+                f"{where}.solver", f"unknown solver {table['solver']!r} (one of {list(SOLVERS)})"
+            )
+        out["solver"] = table["solver"]
+    if "backend" in table:
+        if table["backend"] not in ("fused", "diffeqsolve"):
+            spec_error(
+                f"{where}.backend", f"must be 'fused' or 'diffeqsolve', got {table['backend']!r}"
+            )
+        out["backend"] = table["backend"]
+    return IntegrationSettings(**out)
+
+
+class AnalysisSettings(eqx.Module):
+    """AnalysisSettings(lyapunov="largest", max_period=32, section_points_kept=64,
+    spectrum=False, samples_per_cycle=32, num_peaks=5, classifier=())
+
+    The ``[analysis]`` table: the keyword arguments of ``rotorjax.analyse`` (the optional
+    ``[analysis.classifier]`` sub-table gives ``ClassifierSettings`` fields).
+    """
+
+    lyapunov: str = eqx.field(default="largest", static=True)
+    max_period: int = eqx.field(default=32, static=True)
+    section_points_kept: int = eqx.field(default=64, static=True)
+    spectrum: bool = eqx.field(default=False, static=True)
+    samples_per_cycle: int = eqx.field(default=32, static=True)
+    num_peaks: int = eqx.field(default=5, static=True)
+    classifier: tuple[tuple[str, Any], ...] = eqx.field(default=(), static=True)
+
+    def kwargs(self) -> dict:
+        """Keyword arguments for ``analyse`` (``settings`` built from ``classifier``)."""
+        out = {
+            "lyapunov": self.lyapunov,
+            "max_period": self.max_period,
+            "section_points_kept": self.section_points_kept,
+            "spectrum": self.spectrum,
+            "samples_per_cycle": self.samples_per_cycle,
+            "num_peaks": self.num_peaks,
+        }
+        if self.classifier:
+            from .._analysis import ClassifierSettings
+
+            out["settings"] = ClassifierSettings(**dict(self.classifier))
+        return out
+
+    @property
+    def num_exponents(self) -> int:
+        return {"none": 1, "largest": 1, "spectrum": 4}[self.lyapunov]
+
+    def to_dict(self) -> dict:
+        out = {
+            "lyapunov": self.lyapunov,
+            "max_period": self.max_period,
+            "section_points_kept": self.section_points_kept,
+            "spectrum": self.spectrum,
+            "samples_per_cycle": self.samples_per_cycle,
+            "num_peaks": self.num_peaks,
+        }
+        if self.classifier:
+            out["classifier"] = dict(self.classifier)
+        return out
+
+
+def _classifier_fields() -> dict[str, Any] | None:
+    try:
+        from .._analysis import ClassifierSettings
+    except ImportError:  # the classifier module is not available in this build
+        return None
+    if is_dataclass(ClassifierSettings):
+        return {f.name: f.default for f in fields(ClassifierSettings)}
+    return {}
+
+
+def parse_analysis(table: dict | None, where: str = "analysis") -> AnalysisSettings:
+    """parse_analysis(table, where="analysis") -> AnalysisSettings
+
+    Validate an ``[analysis]`` table: ``lyapunov`` (``"none"``, ``"largest"``, ``"spectrum"``),
+    ``max_period`` (>= 1), ``section_points_kept`` (>= 1), ``spectrum`` (bool),
+    ``samples_per_cycle`` (>= 2), ``num_peaks`` (>= 1) and an optional ``classifier`` table.
+    Errors name the key.
+    """
+    table = check_table(where, {} if table is None else table)
+    allowed = (
+        "lyapunov",
+        "max_period",
+        "section_points_kept",
+        "spectrum",
+        "samples_per_cycle",
+        "num_peaks",
+        "classifier",
+    )
+    reject_unknown(where, table, allowed)
+    out: dict[str, Any] = {}
+    if "lyapunov" in table:
+        if table["lyapunov"] not in LYAPUNOV_MODES:
+            got = table["lyapunov"]
+            spec_error(f"{where}.lyapunov", f"must be one of {LYAPUNOV_MODES}, got {got!r}")
+        out["lyapunov"] = table["lyapunov"]
+    for key in ("max_period", "section_points_kept", "num_peaks"):
+        if key in table:
+            out[key] = check_integer(f"{where}.{key}", table[key], 1)
+    if "samples_per_cycle" in table:
+        out["samples_per_cycle"] = check_integer(
+            f"{where}.samples_per_cycle", table["samples_per_cycle"], 2
+        )
+    if "spectrum" in table:
+        if not isinstance(table["spectrum"], bool):
+            spec_error(f"{where}.spectrum", f"must be true or false, got {table['spectrum']!r}")
+        out["spectrum"] = table["spectrum"]
+    if "classifier" in table:
+        sub = check_table(f"{where}.classifier", table["classifier"])
+        known = _classifier_fields()
+        if known is None:
+            spec_error(f"{where}.classifier", "the classifier is not available in this build")
+        if known:
+            reject_unknown(f"{where}.classifier", sub, tuple(known))
+        for k, v in sub.items():
+            default = known.get(k) if known else None
+            if isinstance(default, bool) and not isinstance(v, bool):
+                spec_error(f"{where}.classifier.{k}", f"must be true or false, got {v!r}")
+            if isinstance(default, int | float) and not isinstance(default, bool):
+                check_number(f"{where}.classifier.{k}", v)
+        out["classifier"] = tuple(sorted(sub.items()))
+    return AnalysisSettings(**out)
+
+
+def parse_initial_conditions(
+    table: dict | None, where: str = "initial_conditions"
+) -> tuple[tuple[str, tuple[float, ...]], ...]:
+    """parse_initial_conditions(table, where="initial_conditions") -> ((name, state), ...)
+
+    Named initial states ``(u, u', v, v')``, four finite numbers each, in the order written.
+    No table (or an empty one) means the rotor starts at rest: ``(("rest", (0, 0, 0, 0)),)``.
+    """
+    table = check_table(where, {} if table is None else table)
+    if not table:
+        return (("rest", (0.0, 0.0, 0.0, 0.0)),)
+    out = []
+    for name, state in table.items():
+        key = f"{where}.{name}"
+        if not isinstance(state, list) or len(state) != 4:
+            spec_error(key, f"must be a list of 4 numbers (u, u', v, v'), got {state!r}")
+        out.append((str(name), tuple(check_number(f"{key}[{i}]", v) for i, v in enumerate(state))))
+    return tuple(out)
+
+
+class AtlasSpec(eqx.Module):
+    """AtlasSpec(model, kind, axes, fixed, initial_conditions, integration, analysis, title)
+
+    A validated run specification (see the module docstring for the format); build it with
+    :func:`parse_spec`, :func:`load_spec` or :meth:`AtlasSpec.from_dict`. ``kind`` is
+    ``"dimensionless"`` or ``"physical"``; ``axes`` the grid axes in order; ``fixed`` the
+    ``(name, value)`` of the fixed parameters (defaults filled in).
+    """
+
+    model: str = eqx.field(static=True)
+    kind: str = eqx.field(static=True)
+    axes: tuple[Axis, ...] = eqx.field(static=True)
+    fixed: tuple[tuple[str, float], ...] = eqx.field(static=True)
+    initial_conditions: tuple[tuple[str, tuple[float, ...]], ...] = eqx.field(static=True)
+    integration: IntegrationSettings = eqx.field(static=True)
+    analysis: AnalysisSettings = eqx.field(static=True)
+    title: str = eqx.field(default="", static=True)
+
+    @property
+    def dims(self) -> tuple[str, ...]:
+        """The names of the dimensions: the grid axes, then ``"ic"``."""
+        return (*(a.name for a in self.axes), "ic")
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """The grid shape, ``ic`` last."""
+        return (*(len(a) for a in self.axes), len(self.initial_conditions))
+
+    @property
+    def num_lanes(self) -> int:
+        return int(np.prod(self.shape))
+
+    def grid_values(self) -> dict[str, np.ndarray]:
+        """Every grid key (given or defaulted) as an array of the grid shape without ``ic``."""
+        shape = self.shape[:-1]
+        out = {k: np.full(shape, v) for k, v in self.fixed}
+        for i, axis in enumerate(self.axes):
+            view = [1] * len(shape)
+            view[i] = len(axis)
+            for m, v in zip(axis.members, axis.values, strict=True):
+                out[m] = np.broadcast_to(np.reshape(np.array(v), view), shape).copy()
+        return out
+
+    def params(self) -> Params:
+        """The dimensionless parameters of the grid (shape without ``ic``), eqs. (14), (17)."""
+        return params_from_table(self.kind, self.grid_values())
+
+    def initial_states(self) -> np.ndarray:
+        """The initial states, ``(num_ic, 4)``."""
+        return np.array([s for _, s in self.initial_conditions], float)
+
+    def to_dict(self) -> dict:
+        """The canonical plain-data form (ranges expanded): JSON/TOML-able, and
+        ``AtlasSpec.from_dict(spec.to_dict()) == spec``."""
+        grid: dict[str, Any] = {k: v for k, v in self.fixed}
+        for a in self.axes:
+            if a.zipped:
+                grid[a.name] = {m: list(v) for m, v in zip(a.members, a.values, strict=True)}
+            else:
+                grid[a.name] = list(a.values[0])
+        out = {
+            "model": self.model,
+            "grid": grid,
+            "initial_conditions": {n: list(s) for n, s in self.initial_conditions},
+            "integration": self.integration.to_dict(),
+            "analysis": self.analysis.to_dict(),
+        }
+        if self.title:
+            out["title"] = self.title
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict) -> AtlasSpec:
+        return parse_spec(data)
+
+
+def params_from_table(kind: str, values: dict[str, np.ndarray]) -> Params:
+    if kind == "physical":
+        rotor = PhysicalRotor(**{k: values[k] for k in PHYSICAL_KEYS if k != "omega"})
+        return rotor.params(values["omega"])
+    if "zeta_e" in values or "zeta_i" in values:
+        r = values["r"]
+        he = 2 * values["zeta_e"] / r if "zeta_e" in values else values["he"]
+        hi = 2 * values["zeta_i"] / r if "zeta_i" in values else values["hi"]
+    else:
+        he, hi = values["he"], values["hi"]
+    return Params(r=values["r"], he=he, hi=hi, B0=values["B0"], B1=values["B1"], mu=values["mu"])
+
+
+def _check_value(where: str, name: str, values: np.ndarray) -> None:
+    if name in _POSITIVE and not np.all(values > 0):
+        spec_error(where, f"must be > 0, got {values.min():g}")
+    if name in _NONNEGATIVE and not np.all(values >= 0):
+        spec_error(where, f"must be >= 0, got {values.min():g}")
+
+
+def parse_grid(table: dict, where: str = "grid"):
+    """parse_grid(table, where="grid") -> (kind, axes, fixed)
+
+    Validate a ``[grid]`` table: decide dimensionless or physical, parse every entry with
+    :func:`parse_values`, check each parameter's range and fill in the defaults.
+    """
+    table = check_table(where, table)
+    if not table:
+        spec_error(where, "empty grid")
+    if "ic" in table:
+        spec_error(f"{where}.ic", "'ic' is reserved for the initial conditions axis")
+    members: dict[str, str] = {}  # parameter -> the key it came from
+    for key, value in table.items():
+        if isinstance(value, dict) and not ({"start", "stop", "step", "num"} & set(value)):
+            for m in value:
+                if m in members:
+                    spec_error(f"{where}.{key}.{m}", f"parameter {m!r} given twice")
+                members[m] = f"{where}.{key}.{m}"
+        else:
+            members[key] = f"{where}.{key}"
+    physical = any(m in _PHYSICAL_ONLY for m in members)
+    kind = "physical" if physical else "dimensionless"
+    allowed = PHYSICAL_KEYS if physical else DIMENSIONLESS_KEYS
+    for m, where_m in members.items():
+        if m not in allowed:
+            other = DIMENSIONLESS_KEYS if physical else PHYSICAL_KEYS
+            hint = f" (not allowed in a {kind} grid)" if m in other else ""
+            spec_error(where_m, f"unknown parameter{hint}; allowed: {', '.join(allowed)}")
+    for m in _REQUIRED[kind]:
+        if m not in members:
+            spec_error(where, f"missing required parameter {m!r} for a {kind} grid")
+    if not physical:
+        for a, b in (("he", "zeta_e"), ("hi", "zeta_i")):
+            if a in members and b in members:
+                spec_error(members[b], f"give either {a!r} or {b!r}, not both")
+    axes: list[Axis] = []
+    fixed: dict[str, float] = {}
+    for key, value in table.items():
+        if isinstance(value, dict) and not ({"start", "stop", "step", "num"} & set(value)):
+            if key in allowed:
+                spec_error(f"{where}.{key}", "a zipped axis may not be named after a parameter")
+            if not value:
+                spec_error(f"{where}.{key}", "empty zipped axis")
+            vals = []
+            for m, v in value.items():
+                arr = parse_values(f"{where}.{key}.{m}", v)
+                if arr.ndim == 0:
+                    spec_error(
+                        f"{where}.{key}.{m}", "a zipped axis member must be a list or a range"
+                    )
+                _check_value(f"{where}.{key}.{m}", m, arr)
+                vals.append(arr)
+            lengths = {len(v) for v in vals}
+            if len(lengths) != 1:
+                spec_error(
+                    f"{where}.{key}",
+                    f"zipped members have different lengths {[len(v) for v in vals]}",
+                )
+            axes.append(Axis(key, tuple(value), tuple(tuple(map(float, v)) for v in vals)))
+            continue
+        arr = parse_values(f"{where}.{key}", value)
+        _check_value(f"{where}.{key}", key, arr)
+        if arr.ndim == 0:
+            fixed[key] = float(arr)
+        else:
+            axes.append(Axis(key, (key,), (tuple(map(float, arr)),)))
+    for m, v in _DEFAULTS[kind].items():
+        if m not in members:
+            if not physical and m in ("he", "hi") and f"zeta_{m[1]}" in members:
+                continue
+            fixed[m] = v
+    return kind, tuple(axes), tuple(fixed.items())
+
+
+def parse_spec(data: dict) -> AtlasSpec:
+    """parse_spec(data) -> AtlasSpec
+
+    Validate a specification given as a plain dict (the parsed TOML). Every check (keys,
+    types, ranges, parameter values after conversion) runs here, before any work; errors are
+    ``ValueError`` naming the key.
+    """
+    data = check_table("spec", data)
+    reject_unknown("", data, TOP_KEYS)
+    model = parse_model(data)
+    title = data.get("title", "")
+    if not isinstance(title, str):
+        spec_error("title", f"must be a string, got {title!r}")
+    if "grid" not in data:
+        spec_error("grid", "missing table")
+    kind, axes, fixed = parse_grid(data["grid"])
+    spec = AtlasSpec(
+        model=model,
+        kind=kind,
+        axes=axes,
+        fixed=fixed,
+        initial_conditions=parse_initial_conditions(data.get("initial_conditions")),
+        integration=parse_integration(data.get("integration")),
+        analysis=parse_analysis(data.get("analysis")),
+        title=title,
+    )
+    from .._io import check_memory
+
+    # the parameter check below materialises the grid: refuse one that cannot fit first
+    size = float(np.prod(spec.shape[:-1], dtype=float))
+    check_memory("grid", f"a grid of {size:.3g} points", size * 8 * 2 * (len(spec.fixed) + 8))
+    try:
+        spec.params()
+    except ValueError as err:  # a converted value out of range (e.g. he from zeta_e)
+        spec_error("grid", f"invalid parameters after conversion: {err}")
+    return spec
+
+
+def parse_model(data: dict) -> str:
+    """The spec's ``model`` key (default ``"coupled"``), checked against the built-in models."""
+    model = data.get("model", "coupled")
+    if model not in MODELS:
+        spec_error("model", f"unknown model {model!r} (one of {', '.join(MODELS)})")
+    return model
+
+
+def load_spec(path: str) -> AtlasSpec:
+    """load_spec(path) -> AtlasSpec: read and validate a TOML specification file."""
+    return load_toml(path, parse_spec)
+
+
+def spec_difference(stored: dict, new: dict, prefix: str = "") -> str | None:
+    """The first key (dotted path) whose value differs between two spec dicts, or None."""
+    for key in sorted(set(stored) | set(new)):
+        name = f"{prefix}{key}"
+        if key not in stored:
+            return f"{name} (not in the stored spec)"
+        if key not in new:
+            return f"{name} (only in the stored spec)"
+        a, b = stored[key], new[key]
+        if isinstance(a, dict) and isinstance(b, dict):
+            inner = spec_difference(a, b, f"{name}.")
+            if inner:
+                return inner
+        elif a != b:
+            return f"{name} (stored {json.dumps(a)[:60]}, now {json.dumps(b)[:60]})"
+    return None

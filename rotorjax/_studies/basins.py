@@ -1,0 +1,404 @@
+"""Basins of attraction: a grid of initial states, each labelled by the attractor it reaches.
+
+Two state components span the grid (the others fixed); every grid point is integrated in one
+batched engine call and its stroboscopic section after the transient identifies its
+attractor. Attractors are told apart by *where* their section points are, not only by their
+kind: two synchronous whirls of different radius are two attractors. A periodic attractor is
+its cycle of ``n`` section points (compared up to a cyclic shift); a non-periodic one
+(quasi-periodic or chaotic) by its cloud of section points, compared point by point (each
+point's Euclidean distance to the nearest point of the other cloud): unlike a bounding box
+along the coordinate axes, this tells apart sets that share a box (two tilted ellipses, a
+curve and the cloud around it) and does not change when the coordinates are rotated.
+
+The coexisting attractors of a hardening rotor (the two stable circular whirls between the
+folds of the backbone, and the coexisting motions of the seed paper's Fig. 6) are what a
+basin map shows.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import numpy as np
+from jaxtyping import Array, Float, Int
+
+from .._analysis import find_period
+from .._engine import Integrator, Status, require_x64, simulate
+from .._model import Params, VectorField, model_name
+
+COMPONENTS = {"u": 0, "u'": 1, "v": 2, "v'": 3}
+
+
+class Attractor(eqx.Module):
+    """Attractor(period, points, count, kind)
+
+    One attractor found on a basin grid: ``period`` (0: not periodic), ``points``
+    (``(n, 4)``: its cycle of section points for a periodic one, the recorded section points
+    of its first lane for a non-periodic one), ``count`` grid points reach it, ``kind`` a
+    label.
+    """
+
+    period: int = eqx.field(static=True)
+    points: np.ndarray
+    count: int = eqx.field(static=True)
+    kind: str = eqx.field(static=True)
+
+
+class Basins(eqx.Module):
+    """The result of :func:`basins`.
+
+    - ``x``, ``y``: the grid values of the two components named ``components``;
+    - ``label``: ``(Ny, Nx)`` the index of the attractor each grid point reaches (-1: the
+      integration failed); ``attractors``: the :class:`Attractor` list, largest basin first;
+    - ``fractions``: ``(A,)`` the fraction of the grid each attractor holds (with the failed
+      fraction ``failed_fraction``, they sum to 1);
+    - ``final_section``: ``(Ny, Nx, 4)`` the last section point of each grid point.
+    """
+
+    components: tuple[str, str] = eqx.field(static=True)
+    x: Float[Array, " Nx"]
+    y: Float[Array, " Ny"]
+    label: Int[Array, "Ny Nx"]
+    attractors: tuple[Attractor, ...]
+    fractions: Float[Array, " A"]
+    failed_fraction: float
+    final_section: Float[Array, "Ny Nx 4"]
+    params: Params
+    model: str = eqx.field(static=True)
+
+    def to_dataset(self):
+        """The basin map as an ``xarray.Dataset`` (dims ``y_value``, ``x_value``, ``attractor``)."""
+        import xarray as xr
+
+        cx, cy = self.components
+        ds = xr.Dataset(
+            {
+                "label": (("y_value", "x_value"), np.asarray(self.label)),
+                "fraction": (("attractor",), np.asarray(self.fractions)),
+                "period": (("attractor",), np.array([a.period for a in self.attractors], int)),
+                "kind": (("attractor",), np.array([a.kind for a in self.attractors], dtype=str)),
+                "final_section": (
+                    ("y_value", "x_value", "component"),
+                    np.asarray(self.final_section),
+                ),
+            },
+            coords={
+                "x_value": np.asarray(self.x),
+                "y_value": np.asarray(self.y),
+                "attractor": np.arange(len(self.attractors)),
+                "component": list(COMPONENTS),
+            },
+        )
+        ds.attrs.update(kind="basins", x_component=cx, y_component=cy, model=self.model)
+        ds.attrs["failed_fraction"] = float(self.failed_fraction)
+        return ds
+
+
+def _component(name) -> int:
+    if isinstance(name, int) and 0 <= name < 4:
+        return name
+    if name not in COMPONENTS:
+        raise ValueError(f"component {name!r} unknown: choose one of {', '.join(COMPONENTS)}")
+    return COMPONENTS[name]
+
+
+def _cycle_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Smallest max-norm distance between two cycles of points over cyclic shifts."""
+    return min(float(np.max(np.abs(np.roll(b, s, axis=0) - a))) for s in range(len(a)))
+
+
+def _cloud_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """How far two clouds of section points are from being samples of one set: the larger of
+    the two medians of each point's Euclidean distance to the nearest point of the other
+    cloud (medians: two finite samples of one set interleave, so most of their points are
+    close, while a sparse stretch does not decide)."""
+    d = np.sqrt(np.sum((a[:, None, :] - b[None, :, :]) ** 2, axis=-1))
+    return float(max(np.median(d.min(axis=1)), np.median(d.min(axis=0))))
+
+
+def _cloud_size(a: np.ndarray) -> float:
+    """The largest Euclidean distance of a point from the cloud's centroid."""
+    return float(np.max(np.sqrt(np.sum((a - a.mean(axis=0)) ** 2, axis=-1))))
+
+
+def identify_attractors(section, max_period: int = 32, tol: float = 1e-3, set_tol: float = 0.1):
+    """identify_attractors(section, max_period=32, tol=1e-3, set_tol=0.1) -> (label, attractors)
+
+    Group the lanes of ``section (N, K, n)`` by the attractor their section points lie on.
+    Two periodic lanes share an attractor when their periods agree and their cycles of
+    points coincide to ``tol`` (max-norm, up to a cyclic shift); two non-periodic lanes when
+    their clouds of points are samples of one set: every point of each cloud lies, in the
+    median, within ``set_tol`` times the cloud's radius (plus ``tol``) of the other cloud
+    (Euclidean: the test does not depend on the coordinates' orientation). Lanes with a NaN
+    point get label -1. Returns ``label (N,)`` and the list of :class:`Attractor`, ordered by
+    decreasing count (labels follow that order).
+    """
+    sec = np.asarray(section, float)
+    if sec.ndim != 3:
+        raise ValueError(f"section must have shape (N, K, n), got {sec.shape}")
+    period, _ = find_period(sec, max_period=max_period)
+    finite = np.all(np.isfinite(sec), axis=(-2, -1))
+    label = np.full(len(sec), -1)
+    reps: list[tuple[int, np.ndarray]] = []
+    counts: list[int] = []
+    for i in range(len(sec)):
+        if not finite[i]:
+            continue
+        p = int(period[i])
+        sig = sec[i, -p:] if p > 0 else sec[i]
+        found = -1
+        for j, (q, rep) in enumerate(reps):
+            if q != p:
+                continue
+            if p > 0:
+                close = _cycle_distance(rep, sig) <= tol
+            else:
+                size = max(_cloud_size(rep), _cloud_size(sig))
+                close = _cloud_distance(rep, sig) <= set_tol * size + tol
+            if close:
+                found = j
+                break
+        if found < 0:
+            reps.append((p, sig))
+            counts.append(0)
+            found = len(reps) - 1
+        label[i] = found
+        counts[found] += 1
+    order = np.argsort(-np.array(counts, int), kind="stable")
+    remap = np.full(len(reps) + 1, -1)
+    remap[order] = np.arange(len(reps))
+    label = np.where(label >= 0, remap[label], -1)
+    attractors = []
+    for j in order:
+        p, rep = reps[j]
+        kind = "synchronous" if p == 1 else (f"period-{p}" if p > 1 else "non-periodic")
+        attractors.append(Attractor(period=p, points=rep, count=int(counts[j]), kind=kind))
+    return label, attractors
+
+
+def basins(
+    model: str | VectorField,
+    params: Params,
+    x,
+    y,
+    *,
+    components: tuple[str, str] = ("u", "v"),
+    base_state=(0.0, 0.0, 0.0, 0.0),
+    transient_cycles: int = 500,
+    record_cycles: int = 64,
+    max_period: int = 16,
+    tol: float = 1e-3,
+    integrator: Integrator | None = None,
+    progress=None,
+) -> Basins:
+    """basins(model, params, x, y, *, components=("u", "v"), base_state=(0, 0, 0, 0),
+    transient_cycles=500, record_cycles=64, max_period=16, tol=1e-3,
+    integrator=Integrator(), progress=None) -> Basins
+
+    Integrate the initial states ``base_state`` with component ``components[0]`` set to each
+    of ``x`` and ``components[1]`` to each of ``y`` (one batched call over the whole grid),
+    and label each by the attractor its section reaches (:func:`identify_attractors`).
+    ``params`` must be one rotor (scalar fields).
+    """
+    require_x64()
+    if params.batch_shape != ():
+        raise ValueError("params of a basin map must be one rotor (scalar fields)")
+    ix, iy = _component(components[0]), _component(components[1])
+    if ix == iy:
+        raise ValueError(f"components must differ, got {components!r}")
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    for name, v in (("x", x), ("y", y)):
+        if v.ndim != 1 or len(v) == 0 or not np.all(np.isfinite(v)):
+            raise ValueError(f"{name} must be a non-empty 1-d array of finite numbers")
+    base = np.asarray(base_state, float)
+    if base.shape != (4,):
+        raise ValueError(f"base_state must be 4 numbers (u, u', v, v'), got shape {base.shape}")
+    grid = np.broadcast_to(base, (len(y), len(x), 4)).copy()
+    grid[..., ix] = x[None, :]
+    grid[..., iy] = y[:, None]
+    traj = simulate(
+        model,
+        params,
+        grid,
+        transient_cycles=transient_cycles,
+        record_cycles=record_cycles,
+        integrator=integrator,
+        progress=progress,
+    )
+    sec = np.asarray(traj.section)
+    status = np.asarray(traj.status)
+    flat = sec.reshape(-1, *sec.shape[-2:])
+    flat = np.where((status.reshape(-1) == Status.ok)[:, None, None], flat, np.nan)
+    label, attractors = identify_attractors(flat, max_period=max_period, tol=tol)
+    n = label.size
+    fractions = np.array([a.count / n for a in attractors])
+    return Basins(
+        components=(list(COMPONENTS)[ix], list(COMPONENTS)[iy]),
+        x=x,
+        y=y,
+        label=label.reshape(len(y), len(x)),
+        attractors=tuple(attractors),
+        fractions=fractions,
+        failed_fraction=float(np.mean(label < 0)),
+        final_section=sec[..., -1, :],
+        params=params,
+        model=model_name(model),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Specs and files: ``rotorjax basins SPEC.toml --out C.h5``.
+# ---------------------------------------------------------------------------------------------
+
+BASINS_FORMAT = "rotorjax-basins"
+BASINS_TOP_KEYS = ("model", "title", "grid", "basins", "integration", "analysis")
+
+
+def parse_basins_spec(data: dict) -> dict:
+    """parse_basins_spec(data) -> dict of :func:`basins` arguments (plus ``title``)
+
+    A basin specification (parsed TOML)::
+
+        model = "coupled"
+        [grid]                 # one rotor: scalar parameters (dimensionless or physical)
+        r = 1.3
+        he = 0.1
+        B1 = 0.07
+        [basins]
+        x = { component = "u", values = { start = -0.9, stop = 0.9, num = 41 } }
+        y = { component = "v", values = { start = -0.9, stop = 0.9, num = 41 } }
+        base_state = [0.0, 0.0, 0.0, 0.0]    # the components not on the grid
+        tol = 1e-3
+        [integration]          # transient_cycles, record_cycles, solver, rtol, ...
+        [analysis]             # max_period
+
+    Errors are ``ValueError`` naming the key.
+    """
+    from .._specs import (
+        check_number,
+        check_table,
+        params_from_table,
+        parse_analysis,
+        parse_grid,
+        parse_integration,
+        parse_model,
+        parse_values,
+        reject_unknown,
+        spec_error,
+    )
+
+    data = check_table("spec", data)
+    reject_unknown("", data, BASINS_TOP_KEYS)
+    model = parse_model(data)
+    if "grid" not in data:
+        spec_error("grid", "missing table")
+    kind, axes, fixed = parse_grid(data["grid"])
+    if axes:
+        spec_error(f"grid.{axes[0].name}", "a basin map is for one rotor: give scalar values")
+    params = params_from_table(kind, {k: np.asarray(v) for k, v in fixed})
+    b = check_table("basins", data.get("basins"))
+    reject_unknown("basins", b, ("x", "y", "base_state", "tol"))
+    out = {}
+    comps = []
+    for axis in ("x", "y"):
+        t = check_table(f"basins.{axis}", b.get(axis))
+        reject_unknown(f"basins.{axis}", t, ("component", "values"))
+        comp = t.get("component")
+        if comp not in COMPONENTS:
+            spec_error(
+                f"basins.{axis}.component", f"must be one of {list(COMPONENTS)}, got {comp!r}"
+            )
+        comps.append(comp)
+        if "values" not in t:
+            spec_error(f"basins.{axis}.values", "missing")
+        out[axis] = np.atleast_1d(parse_values(f"basins.{axis}.values", t["values"]))
+    if comps[0] == comps[1]:
+        spec_error("basins.y.component", "must differ from basins.x.component")
+    base = b.get("base_state", [0.0, 0.0, 0.0, 0.0])
+    if not isinstance(base, list) or len(base) != 4:
+        spec_error("basins.base_state", f"must be 4 numbers, got {base!r}")
+    base = [check_number(f"basins.base_state[{i}]", v) for i, v in enumerate(base)]
+    tol = check_number("basins.tol", b.get("tol", 1e-3))
+    if tol <= 0:
+        spec_error("basins.tol", f"must be > 0, got {tol}")
+    integ = parse_integration(data.get("integration"))
+    ana = parse_analysis(data.get("analysis"))
+    return dict(
+        model=model,
+        params=params,
+        components=tuple(comps),
+        base_state=tuple(base),
+        tol=tol,
+        transient_cycles=integ.transient_cycles,
+        record_cycles=integ.record_cycles,
+        max_period=ana.max_period,
+        integrator=integ.integrator(),
+        title=data.get("title", ""),
+        **out,
+    )
+
+
+def write_basins(path: str, b: Basins, *, title: str = "", spec_json: str = "") -> None:
+    """write_basins(path, basins, *, title="", spec_json="")
+
+    Store a basin map in HDF5, whole or not at all (:func:`rotorjax._io.atomic_h5`).
+    Attractor points are padded with NaN to the longest cycle (or cloud).
+    """
+    from .._io import atomic_h5, environment_attrs
+
+    n = max([len(a.points) for a in b.attractors] or [1])
+    pts = np.full((len(b.attractors), n, 4), np.nan)
+    for j, a in enumerate(b.attractors):
+        pts[j, : len(a.points)] = a.points
+    with atomic_h5(path) as f:
+        f.attrs["format"] = BASINS_FORMAT
+        f.attrs["format_version"] = 1
+        f.attrs["title"] = title
+        f.attrs["spec"] = spec_json
+        f.attrs["model"] = b.model
+        f.attrs["components"] = ",".join(b.components)
+        f.attrs["failed_fraction"] = b.failed_fraction
+        f.attrs["complete"] = True
+        for k, v in environment_attrs().items():
+            f.attrs[k] = v
+        f.create_dataset("x", data=np.asarray(b.x))
+        f.create_dataset("y", data=np.asarray(b.y))
+        f.create_dataset("label", data=np.asarray(b.label), compression="gzip")
+        f.create_dataset("fractions", data=np.asarray(b.fractions))
+        f.create_dataset("period", data=np.array([a.period for a in b.attractors], int))
+        f.create_dataset("count", data=np.array([a.count for a in b.attractors], int))
+        f.create_dataset("kind", data=np.array([a.kind for a in b.attractors], dtype="S"))
+        f.create_dataset("points", data=pts)
+        f.create_dataset("final_section", data=np.asarray(b.final_section), compression="gzip")
+        g = f.create_group("params")
+        for k, v in b.params.as_dict().items():
+            g.create_dataset(k, data=np.asarray(v, float))
+
+
+def read_basins(path: str) -> Basins:
+    """read_basins(path) -> Basins: the inverse of :func:`write_basins`."""
+    from .._io import open_checked
+
+    with open_checked(path, BASINS_FORMAT, 1, "basins") as f:
+        atts = []
+        for j in range(len(f["period"])):
+            p = int(f["period"][j])
+            pts = np.asarray(f["points"][j])
+            pts = pts[:p] if p > 0 else pts[np.all(np.isfinite(pts), axis=-1)]
+            atts.append(
+                Attractor(
+                    period=p, points=pts, count=int(f["count"][j]), kind=f["kind"][j].decode()
+                )
+            )
+        return Basins(
+            components=tuple(str(f.attrs["components"]).split(",")),
+            x=np.asarray(f["x"]),
+            y=np.asarray(f["y"]),
+            label=np.asarray(f["label"]),
+            attractors=tuple(atts),
+            fractions=np.asarray(f["fractions"]),
+            failed_fraction=float(f.attrs["failed_fraction"]),
+            final_section=np.asarray(f["final_section"]),
+            params=Params(**{k: float(f["params"][k][()]) for k in f["params"]}),
+            model=str(f.attrs["model"]),
+        )

@@ -1,0 +1,250 @@
+"""Maps of an atlas: the symbols of the seed paper's Fig. 4 and a colour map of lambda_1.
+
+Both take an atlas (an ``open_atlas`` Dataset or a file path), the two grid axes to plot
+(``x``, ``y``) and a selection of the other axes; one panel is drawn per value of every
+remaining axis of length > 1. They return a :class:`matplotlib.figure.Figure` (no pyplot
+state is touched; ``fig.savefig(path)`` writes it).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+#: Motion codes (rotorjax._classify.Motion) used by the symbol table.
+_SYNCHRONOUS, _PERIODIC, _TRANSIENT, _QUASI, _CHAOTIC, _UNBOUNDED, _FAILED, _UNSETTLED = range(1, 9)
+
+_SYMBOLS = {
+    "synchronous": dict(marker="o", s=14, facecolors="k", edgecolors="k"),
+    "period-2": dict(marker="x", s=40, c="k", linewidths=1.2),
+    "period-4": dict(marker="$\\ast$", s=70, c="k"),
+    "period-8": dict(marker="$\\dagger$", s=70, c="k"),
+    "synchronous-after-chaotic-transient": dict(marker="$\\odot$", s=90, c="k"),
+    "quasi-periodic": dict(marker="o", s=70, facecolors="none", edgecolors="k", linewidths=1.2),
+    "chaotic": dict(marker="o", s=110, facecolors="k", edgecolors="k"),
+    "unsettled": dict(marker="v", s=45, facecolors="none", edgecolors="tab:purple"),
+    "unbounded": dict(marker="^", s=50, facecolors="none", edgecolors="tab:red"),
+    "failed": dict(marker="s", s=40, facecolors="none", edgecolors="tab:gray"),
+    "not computed": dict(marker=".", s=10, c="0.8"),
+}
+
+#: How the legend names each symbol (the captions of the paper's Fig. 4).
+LEGEND = {
+    "synchronous": "synchronous (period $T_s$)",
+    "period-2": "period $2T_s$",
+    "period-4": "period $4T_s$",
+    "period-8": "period $8T_s$",
+    "synchronous-after-chaotic-transient": "synchronous after chaotic transient",
+    "quasi-periodic": "quasi-periodic",
+    "chaotic": "chaotic",
+    "unsettled": "unsettled (still converging)",
+    "unbounded": "unbounded",
+    "failed": "integration failed",
+    "not computed": "not computed",
+}
+
+
+def symbol(code: int, period: int) -> tuple[str, dict]:
+    """symbol(code, period) -> (key, scatter keyword arguments)
+
+    The Fig. 4 symbol of a motion: • synchronous, × period 2, * period 4, † period 8,
+    ⊙ synchronous after a chaotic transient, O quasi-periodic, ● chaotic; any other period n
+    is drawn as the number n; unsettled, unbounded and failed lanes get their own markers.
+    """
+    code, period = int(code), int(period)
+    if code == _PERIODIC:
+        key = f"period-{period}"
+        if key in _SYMBOLS:
+            return key, _SYMBOLS[key]
+        return key, dict(marker=f"${period}$", s=60 + 30 * len(str(period)), c="tab:blue")
+    key = {
+        _SYNCHRONOUS: "synchronous",
+        _TRANSIENT: "synchronous-after-chaotic-transient",
+        _QUASI: "quasi-periodic",
+        _CHAOTIC: "chaotic",
+        _UNSETTLED: "unsettled",
+        _UNBOUNDED: "unbounded",
+        _FAILED: "failed",
+    }.get(code, "not computed")
+    return key, _SYMBOLS[key]
+
+
+def _legend_label(key: str) -> str:
+    if key in LEGEND:
+        return LEGEND[key]
+    return f"period ${key.split('-')[1]}T_s$"
+
+
+def _dataset(atlas):
+    if isinstance(atlas, str):
+        from .._studies import open_atlas
+
+        return open_atlas(atlas)
+    return atlas
+
+
+def _select(ds, select: dict | None):
+    """Apply ``{name: value}`` selections: dims by value (nearest for numbers), members of
+    a zipped axis (e.g. ``he`` of ``damping``) by their nearest value."""
+    for name, value in (select or {}).items():
+        if name in ds.dims:
+            if np.issubdtype(ds[name].dtype, np.number):
+                ds = ds.sel({name: [float(value)]}, method="nearest")
+            else:
+                if str(value) not in [str(v) for v in ds[name].values]:
+                    raise ValueError(
+                        f"select {name}={value}: no such value "
+                        f"(have {', '.join(map(str, ds[name].values))})"
+                    )
+                ds = ds.sel({name: [str(value)]})
+        elif name in ds.coords and ds[name].ndim == 1:
+            dim = ds[name].dims[0]
+            coord = np.asarray(ds[name].values, float)
+            dist = np.abs(coord - float(value))
+            idx = np.flatnonzero(dist <= dist.min() + 1e-12 * max(1.0, abs(float(value))))
+            ds = ds.isel({dim: idx})
+        else:
+            raise ValueError(f"select {name}: not an axis of this atlas (axes: {_axes(ds)})")
+    return ds
+
+
+def _axes(ds) -> str:
+    return ", ".join(ds["motion"].dims)
+
+
+def _panels(ds, x: str, y: str):
+    for name in (x, y):
+        if name not in ds["motion"].dims:
+            raise ValueError(f"--x/--y {name}: not an axis of this atlas (axes: {_axes(ds)})")
+    if x == y:
+        raise ValueError(f"--x and --y are both {x}")
+    rest = [d for d in ds["motion"].dims if d not in (x, y) and ds.sizes[d] > 1]
+    combos = list(itertools.product(*(range(ds.sizes[d]) for d in rest))) or [()]
+    for combo in combos:
+        sub = ds.isel(dict(zip(rest, combo, strict=True)))
+        sub = sub.isel({d: 0 for d in sub["motion"].dims if d not in (x, y)})
+        parts = []
+        for d, i in zip(rest, combo, strict=True):
+            value = ds[d].values[i]
+            parts.append(f"{d}={value:g}" if isinstance(value, float | np.floating) else str(value))
+        yield sub.transpose(y, x, ...), ", ".join(parts)
+
+
+def _figure(n: int, width: float = 5.0, height: float = 4.2):
+    from matplotlib.figure import Figure
+
+    cols = min(n, 3)
+    rows = math.ceil(n / cols)
+    fig = Figure(figsize=(width * cols + (2.6 if n else 0), height * rows), layout="constrained")
+    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    return fig, axes
+
+
+#: The ring drawn around a point whose verdict is inconsistent (``rotorjax.INCONSISTENT``).
+INCONSISTENT_RING = dict(marker="o", s=260, facecolors="none", edgecolors="tab:red", linewidths=1)
+INCONSISTENT_LABEL = "inconsistent verdict (tests disagree)"
+
+
+def _mark_inconsistent(ax, sub, x, y):
+    """Ring the points of one panel whose flags make the verdict inconsistent; the handle or
+    None (an atlas without flags, format version 1, marks nothing)."""
+    if "flags" not in sub:
+        return None
+    from .._analysis import INCONSISTENT
+
+    xs, ys = np.meshgrid(sub[x].values, sub[y].values)
+    bad = (np.asarray(sub["flags"].values, int) & int(INCONSISTENT)) != 0
+    if not bad.any():
+        return None
+    return ax.scatter(xs[bad], ys[bad], label=INCONSISTENT_LABEL, **INCONSISTENT_RING)
+
+
+def plot_motion_map(atlas, x: str = "B1", y: str = "B0", *, select: dict | None = None, title=None):
+    """plot_motion_map(atlas, x="B1", y="B0", *, select=None, title=None) -> Figure
+
+    The map of motion kinds over the axes ``x``, ``y`` with the symbols of the seed paper's
+    Fig. 4 (see :func:`symbol`) and a legend; one panel per value of every other axis of
+    length > 1 left after ``select`` (``{axis or zipped member: value}``, nearest value).
+    Points whose verdict is inconsistent (their tests disagree, or the exponents miss the sum
+    rule: ``rotorjax.INCONSISTENT``) are ringed in red.
+    """
+    ds = _select(_dataset(atlas), select)
+    panels = list(_panels(ds, x, y))
+    fig, axes = _figure(len(panels))
+    seen: dict[str, object] = {}
+    for ax, (sub, label) in zip(axes, panels, strict=False):
+        xs, ys = np.meshgrid(sub[x].values, sub[y].values)
+        codes = np.asarray(sub["motion"].values, int)
+        periods = np.asarray(sub["period"].values, int)
+        groups: dict[str, list] = {}
+        for idx in np.ndindex(codes.shape):
+            key, style = symbol(codes[idx], periods[idx])
+            groups.setdefault(key, [style, [], []])
+            groups[key][1].append(xs[idx])
+            groups[key][2].append(ys[idx])
+        for key, (style, gx, gy) in groups.items():
+            handle = ax.scatter(gx, gy, label=_legend_label(key), **style)
+            seen.setdefault(key, handle)
+        ring = _mark_inconsistent(ax, sub, x, y)
+        if ring is not None:
+            seen.setdefault(INCONSISTENT_LABEL, ring)
+        ax.set_xlabel(x)
+        ax.set_ylabel(y)
+        ax.set_title(label or (title or ""), fontsize=10)
+        ax.margins(0.06)
+    order = list(_SYMBOLS) + sorted(
+        k for k in seen if k not in _SYMBOLS and k != INCONSISTENT_LABEL
+    )
+    order.append(INCONSISTENT_LABEL)
+    handles = [seen[k] for k in order if k in seen]
+    fig.legend(
+        handles,
+        [k if k == INCONSISTENT_LABEL else _legend_label(k) for k in order if k in seen],
+        loc="outside right upper",
+        fontsize=8,
+        frameon=False,
+    )
+    if title and panels[0][1]:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_lyapunov_map(
+    atlas, x: str = "B1", y: str = "B0", *, select: dict | None = None, title=None
+):
+    """plot_lyapunov_map(atlas, x="B1", y="B0", *, select=None, title=None) -> Figure
+
+    A colour map of the largest Lyapunov exponent ``lambda_1`` (1/tau) over ``x``, ``y``
+    (diverging colours centred on 0: red chaotic, blue stable), panels as in
+    :func:`plot_motion_map`.
+    """
+    from matplotlib.colors import TwoSlopeNorm
+
+    ds = _select(_dataset(atlas), select)
+    if "lyapunov" not in ds:
+        raise ValueError(f"{ds.attrs.get('source_file', 'atlas')}: no lyapunov results")
+    panels = list(_panels(ds, x, y))
+    fig, axes = _figure(len(panels))
+    values = np.asarray(ds["lyapunov"].isel(exponent=0).values, float)
+    finite = values[np.isfinite(values)]
+    span = max(float(np.max(np.abs(finite))) if finite.size else 1.0, 1e-12)
+    norm = TwoSlopeNorm(vcenter=0.0, vmin=-span, vmax=span)
+    mesh = None
+    for ax, (sub, label) in zip(axes, panels, strict=False):
+        z = np.asarray(sub["lyapunov"].isel(exponent=0).values, float)
+        mesh = ax.pcolormesh(
+            sub[x].values, sub[y].values, z, shading="nearest", cmap="RdBu_r", norm=norm
+        )
+        if _mark_inconsistent(ax, sub, x, y) is not None:
+            ax.legend(loc="upper right", fontsize=7, frameon=False)
+        ax.set_xlabel(x)
+        ax.set_ylabel(y)
+        ax.set_title(label or (title or ""), fontsize=10)
+    fig.colorbar(mesh, ax=list(axes[: len(panels)]), label="$\\lambda_1$ (1/$\\tau$)")
+    if title and panels[0][1]:
+        fig.suptitle(title)
+    return fig

@@ -1,0 +1,216 @@
+"""Figures of sweeps: bifurcation diagrams (Fig. 6), frequency response with the backbone, the
+basin map and the transient run-up. Each function takes a result (or the Dataset a file
+opens to) and returns the matplotlib ``Figure``; nothing is shown or saved unless asked."""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: One marker per initial-condition set, as the seed paper's Fig. 6 uses ', -, |'.
+IC_MARKERS = ("4", "_", "|", "x", "+", "1", ".")
+
+
+def _plt():
+    import matplotlib
+
+    if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
+        try:
+            matplotlib.use("Agg")
+        except Exception:  # noqa: BLE001 - an interactive backend already running
+            pass
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _as_dataset(sweep):
+    return sweep if hasattr(sweep, "data_vars") else sweep.to_dataset()
+
+
+def plot_bifurcation(sweep, *, components=("u", "v"), direction=None, path: str | None = None):
+    """plot_bifurcation(sweep, *, components=("u", "v"), direction=None, path=None) -> Figure
+
+    The bifurcation diagrams of the seed paper's Fig. 6: the section points projected on each
+    of ``components`` against the swept parameter, one marker per initial-condition set (a
+    :class:`~rotorjax._sweeps.Sweep` or the Dataset of ``open_sweep``). ``direction``: which
+    sweep direction to draw (default: every one, the down sweep in a lighter shade).
+    ``path``: also save the figure there.
+    """
+    plt = _plt()
+    ds = _as_dataset(sweep)
+    p = ds.attrs.get("parameter", ds["section"].dims[1])
+    dirs = list(ds["direction"].values) if direction is None else [direction]
+    fig, axes = plt.subplots(len(components), 1, figsize=(8, 3.2 * len(components)), sharex=True)
+    axes = np.atleast_1d(axes)
+    x = ds[p].values
+    for ax, comp in zip(axes, components, strict=True):
+        for di, d in enumerate(dirs):
+            for i, ic in enumerate(ds["ic"].values):
+                pts = ds["section"].sel(direction=d, ic=ic, component=comp).values  # (V, K)
+                xx = np.broadcast_to(x[:, None], pts.shape)
+                ax.plot(
+                    xx.ravel(),
+                    pts.ravel(),
+                    IC_MARKERS[i % len(IC_MARKERS)],
+                    ms=6,
+                    color=f"C{i}",
+                    alpha=1.0 if di == 0 else 0.45,
+                    label=f"{ic}" + ("" if len(dirs) == 1 else f" ({d})"),
+                    linestyle="none",
+                )
+        ax.set_ylabel(f"{comp} (section)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8, markerscale=1.5)
+    axes[-1].set_xlabel(p)
+    title = ds.attrs.get("title", "")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    if path:
+        fig.savefig(path, dpi=130)
+    return fig
+
+
+def plot_frequency_response(sweep, *, backbone: bool = True, path: str | None = None):
+    """plot_frequency_response(sweep, *, backbone=True, path=None) -> Figure
+
+    The steady amplitude ``max sqrt(u^2 + v^2)`` against the swept parameter for each
+    direction (up / down) and IC set, with every branch of the circular whirl of
+    :func:`~rotorjax._sweeps.whirl_branches` (solid: stable, dashed: unstable) when
+    ``backbone`` and the sweep is in ``r`` with ``B0 = 0``.
+    """
+    from .._studies import whirl_branches
+
+    plt = _plt()
+    ds = _as_dataset(sweep)
+    p = ds.attrs.get("parameter", ds["section"].dims[1])
+    x = ds[p].values
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    if backbone and p == "r" and np.allclose(ds["B0"].values, 0.0):
+        fine = np.linspace(x.min(), x.max(), 600)
+        he = np.interp(fine, x, np.broadcast_to(ds["he"].values, x.shape))
+        hi = np.interp(fine, x, np.broadcast_to(ds["hi"].values, x.shape))
+        B1 = np.interp(fine, x, np.broadcast_to(ds["B1"].values, x.shape))
+        w = whirl_branches(fine, he, B1, hi)
+        count = np.sum(np.isfinite(np.asarray(w.radius)), axis=-1)
+        cut = np.r_[False, np.diff(count) != 0]  # branches are re-indexed at a fold
+        for b in range(3):
+            a = np.where(cut, np.nan, np.asarray(w.radius)[:, b])
+            st = np.asarray(w.stable)[:, b]
+            ax.plot(
+                fine,
+                np.where(st, a, np.nan),
+                "k-",
+                lw=1.2,
+                label="whirl, stable" if b == 0 else None,
+            )
+            ax.plot(
+                fine,
+                np.where(~st, a, np.nan),
+                "k--",
+                lw=0.8,
+                label="whirl, unstable" if b == 1 else None,
+            )
+    markers = {"up": ">", "down": "<", "independent": "o"}
+    for d in ds["direction"].values:
+        for i, ic in enumerate(ds["ic"].values):
+            amp = ds["amplitude"].sel(direction=d, ic=ic).values
+            ax.plot(x, amp, markers.get(str(d), "o"), color=f"C{i}", ms=5, label=f"{ic} {d}")
+    ax.set_xlabel(p)
+    ax.set_ylabel("amplitude  max sqrt(u² + v²)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    if path:
+        fig.savefig(path, dpi=130)
+    return fig
+
+
+def plot_basins(basins, *, path: str | None = None):
+    """plot_basins(basins, *, path=None) -> Figure
+
+    The basin map: each grid point of a :class:`~rotorjax._basins.Basins` coloured by the
+    attractor it reaches (legend: kind and fraction), failed points grey, and each
+    attractor's section points marked where they fall in the plane.
+    """
+    from matplotlib.colors import ListedColormap
+
+    plt = _plt()
+    lab = np.asarray(basins.label)
+    n = len(basins.attractors)
+    colors = ["0.6"] + [f"C{i % 10}" for i in range(n)]
+    fig, ax = plt.subplots(figsize=(6, 5.2))
+    x, y = np.asarray(basins.x), np.asarray(basins.y)
+    ax.pcolormesh(
+        x, y, lab + 1, cmap=ListedColormap(colors), vmin=-0.5, vmax=n + 0.5, shading="nearest"
+    )
+    from .._studies import COMPONENTS
+
+    ix, iy = COMPONENTS[basins.components[0]], COMPONENTS[basins.components[1]]
+    for j, a in enumerate(basins.attractors):
+        pts = np.asarray(a.points)
+        frac = float(basins.fractions[j])
+        ax.plot(
+            pts[:, ix],
+            pts[:, iy],
+            "o",
+            mfc=f"C{j % 10}",
+            mec="k",
+            ms=7 if a.period > 0 else 3,  # a cycle's points, or a non-periodic set's cloud
+            label=f"{j}: {a.kind} ({100 * frac:.1f}%)",
+        )
+    ax.set_xlabel(f"{basins.components[0]}(0)")
+    ax.set_ylabel(f"{basins.components[1]}(0)")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.set_title("basins of attraction")
+    fig.tight_layout()
+    if path:
+        fig.savefig(path, dpi=130)
+    return fig
+
+
+def plot_runup(runup, *, window: int | None = None, path: str | None = None):
+    """plot_runup(runup, *, window=None, path=None) -> Figure
+
+    A test-bench run-up / coast-down (:class:`~rotorjax._runup.RunUp`): the whirl radius
+    [mm] against the instantaneous speed [rad/s] (the raw trace, light) and its envelope
+    over ``window`` samples (default: one natural period), run-up and coast-down in two
+    colours. Batches draw one line per lane.
+    """
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    om = np.asarray(runup.omega).reshape(-1, np.shape(runup.omega)[-1])
+    rad = runup.radius.reshape(om.shape)
+    w = window or max(1, int(np.round(np.shape(runup.t)[-1] / max(1, _periods(runup)))))
+    env_om, env_amp, env_od = (a.reshape(om.shape[0], -1) for a in runup.envelope(w))
+    for k in range(om.shape[0]):
+        ax.plot(om[k], 1e3 * rad[k], color="0.8", lw=0.5)
+        up = env_od[k] >= 0
+        ax.plot(
+            np.where(up, env_om[k], np.nan),
+            1e3 * env_amp[k],
+            "C3-",
+            lw=1.4,
+            label="run-up" if k == 0 else None,
+        )
+        ax.plot(
+            np.where(~up, env_om[k], np.nan),
+            1e3 * env_amp[k],
+            "C0-",
+            lw=1.4,
+            label="coast-down" if k == 0 else None,
+        )
+    ax.set_xlabel("speed  omega [rad/s]")
+    ax.set_ylabel("whirl radius [mm]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    if path:
+        fig.savefig(path, dpi=130)
+    return fig
+
+
+def _periods(runup) -> int:
+    t = np.asarray(runup.t).reshape(-1, np.shape(runup.t)[-1])[0]
+    omega0 = float(np.asarray(runup.omega0).reshape(-1)[0])
+    return int(round(t[-1] * omega0 / (2 * np.pi))) + 1

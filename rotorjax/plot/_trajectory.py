@@ -1,0 +1,324 @@
+"""The seed paper's single-rotor figures: the eight-panel layout, uv orbits, Lyapunov curves.
+
+Each function returns a :class:`matplotlib.figure.Figure` built without ``pyplot`` (no global
+state, no backend switch, nothing shown): save it with ``fig.savefig("name.png")``. They take
+one rotor: select a lane of a batched result first, e.g.
+``jax.tree.map(lambda a: a[i], trajectory)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from .._analysis import spectrum_peaks, trajectory_spectra
+from .._engine import STATUS_LABELS, TWO_PI, Status
+from .._io import check_count
+
+#: Above this many section points they are not numbered.
+NUMBER_LIMIT = 30
+
+
+def _one_rotor(traj, what: str = "trajectory"):
+    """The samples ``(K, S, n)`` and section ``(K, n)`` of a single-rotor trajectory."""
+    samples = getattr(traj, "samples", None)
+    if samples is None:
+        raise ValueError(
+            f"{what} has no samples: simulate with samples_per_cycle >= 2 (e.g. 32) to plot it"
+        )
+    samples = np.asarray(samples)
+    if samples.ndim != 3:
+        raise ValueError(
+            f"{what} holds a batch of shape {samples.shape[:-3]}: plot one rotor, "
+            "e.g. jax.tree.map(lambda a: a[i], trajectory)"
+        )
+    if samples.shape[1] < 2:
+        raise ValueError(f"{what} needs samples_per_cycle >= 2, got {samples.shape[1]}")
+    return samples, np.asarray(traj.section)
+
+
+def _status_note(traj) -> str:
+    status = int(np.asarray(traj.status))
+    return "" if status == Status.ok else f" [status: {STATUS_LABELS.get(status, status)}]"
+
+
+def _curve(traj, samples, section, first: int, last: int):
+    """``tau`` and states over cycles ``first..last-1``, closed by the next section point."""
+    tau = np.asarray(traj.sample_tau)[first:last].ravel()
+    y = samples[first:last].reshape(-1, samples.shape[-1])
+    if last < section.shape[0]:
+        tau = np.append(tau, TWO_PI * (traj.transient_cycles + last))
+        y = np.vstack([y, section[last]])
+    return tau, y
+
+
+def _linear(factor: float):
+    """The pair of conversions ``a -> a / factor`` and back, for secondary axes."""
+    factor = float(factor)
+    return (lambda a: np.asarray(a) / factor, lambda b: np.asarray(b) * factor)
+
+
+def _dimensional(ax, scales, x: tuple[float, str] | None, y: tuple[float, str] | None):
+    """Add secondary axes (top for x, right for y) of the physical quantities."""
+    if scales is None:
+        return
+    if x is not None:
+        sec = ax.secondary_xaxis("top", functions=_linear(x[0]))
+        sec.set_xlabel(x[1], fontsize="small")
+        sec.tick_params(labelsize="x-small")
+    if y is not None:
+        sec = ax.secondary_yaxis("right", functions=_linear(y[0]))
+        sec.set_ylabel(y[1], fontsize="small")
+        sec.tick_params(labelsize="x-small")
+
+
+def _scale_factors(scales):
+    """``(u_per_x, uprime_per_xdot, tau_per_t)`` as floats, or ``None``."""
+    if scales is None:
+        return None
+    out = []
+    for name in ("u_per_x", "uprime_per_xdot", "tau_per_t"):
+        v = getattr(scales, name, None)
+        try:
+            f = float(np.asarray(v))
+        except (TypeError, ValueError):
+            f = float("nan")
+        if not (math.isfinite(f) and f > 0):
+            raise ValueError(f"scales.{name} must be a positive number, got {v!r}")
+        out.append(f)
+    return tuple(out)
+
+
+def _section_marker(n_points: int) -> dict:
+    size = 4.0 if n_points <= 100 else (2.0 if n_points <= 1000 else 1.0)
+    return dict(linestyle="none", marker="o", markersize=size, markeredgewidth=0)
+
+
+def eight_panel(
+    traj,
+    *,
+    cycles: int = 20,
+    scales=None,
+    title: str | None = None,
+    max_order: float = 3.0,
+    window: str = "hann",
+    num_peaks: int = 3,
+) -> Figure:
+    """eight_panel(traj, *, cycles=20, scales=None, title=None, max_order=3.0, window="hann",
+    num_peaks=3) -> Figure
+
+    The layout of the seed paper's Figs. 5 and 9 for one rotor's :class:`~rotorjax.Trajectory`
+    recorded with samples: (a) ``u(tau)`` and (b) ``v(tau)`` over the first ``cycles``
+    recorded cycles; (c) ``u u'`` and (d) ``v v'`` phase planes over those cycles; (e), (f)
+    the Poincare section (every recorded cycle) projected onto ``u u'`` and ``v v'``;
+    (g), (h) the RMS amplitude spectra of ``u`` and ``v`` over all recorded cycles
+    (:func:`~rotorjax._spectra.rms_spectrum`, window ``window``), on an axis of orders up to
+    ``max_order``, the ``num_peaks`` strongest lines labelled with their order.
+
+    With ``scales`` (a :class:`~rotorjax.Scales`, from ``PhysicalRotor.scales(omega)``) each
+    panel also carries dimensional axes, top and right: ``x, y`` [m], ``xdot, ydot`` [m/s],
+    ``t`` [s], frequency [Hz] and RMS [m], as in Fig. 9 (section 7 of the paper).
+    """
+    samples, section = _one_rotor(traj)
+    cycles = check_count("cycles", cycles, 1)
+    factors = _scale_factors(scales)
+    k_total, s = samples.shape[0], samples.shape[1]
+    c = min(cycles, k_total)
+    tau, y = _curve(traj, samples, section, 0, c)
+    orders, rms = trajectory_spectra(traj, components=(0, 2), window=window)
+    orders, rms = np.asarray(orders), np.asarray(rms)
+    peaks = np.asarray(spectrum_peaks(orders, rms, num_peaks=num_peaks))
+
+    fig = Figure(figsize=(11, 13.5), layout="constrained")
+    axes = fig.subplots(4, 2)
+    names = ("u", "v")
+    letters = "abcdefgh"
+    for j, (name, i) in enumerate(zip(names, (0, 2), strict=True)):
+        xf = yf = None
+        phys = "xy"[j]
+        if factors is not None:
+            xf, yf = factors[0], factors[1]
+        # (a), (b): time series
+        ax = axes[0, j]
+        ax.plot(tau, y[:, i], lw=0.8, color="C0")
+        ax.set_xlabel("τ [rad]")
+        ax.set_ylabel(name)
+        ax.set_xlim(tau[0], tau[-1])
+        if factors is not None:
+            _dimensional(ax, scales, (factors[2], "t [s]"), (xf, f"{phys} [m]"))
+        # (c), (d): phase planes
+        ax = axes[1, j]
+        ax.plot(y[:, i], y[:, i + 1], lw=0.6, color="C0")
+        ax.set_xlabel(name)
+        ax.set_ylabel(f"{name}′")
+        if factors is not None:
+            _dimensional(ax, scales, (xf, f"{phys} [m]"), (yf, rf"$\dot{{{phys}}}$ [m/s]"))
+        # (e), (f): the section
+        ax = axes[2, j]
+        ax.plot(section[:, i], section[:, i + 1], color="C3", **_section_marker(k_total))
+        ax.set_xlabel(name)
+        ax.set_ylabel(f"{name}′")
+        if factors is not None:
+            _dimensional(ax, scales, (xf, f"{phys} [m]"), (yf, rf"$\dot{{{phys}}}$ [m/s]"))
+        # (g), (h): RMS spectra
+        ax = axes[3, j]
+        shown = orders <= max_order
+        ax.plot(orders[shown], rms[j, shown], lw=0.8, color="C2")
+        ax.set_xlim(0, min(max_order, orders[-1]))
+        ax.set_ylim(bottom=0)
+        ax.set_xlabel("order (multiples of the rotation speed)")
+        ax.set_ylabel(f"RMS {name}")
+        labelled = []
+        for order, value in peaks[j]:
+            # one label per cluster of lines (a broad band holds many neighbouring maxima)
+            near = any(abs(order - o) < 0.04 * max_order for o in labelled)
+            if np.isfinite(order) and order <= max_order and not near:
+                labelled.append(order)
+                ax.annotate(
+                    f"{order:.3g}",
+                    (order, value),
+                    xytext=(3, 3),
+                    textcoords="offset points",
+                    fontsize="small",
+                )
+        if factors is not None:
+            _dimensional(ax, scales, (TWO_PI / factors[2], "f [Hz]"), (xf, f"RMS {phys} [m]"))
+    captions = (
+        f"{c} cycles",
+        f"{c} cycles",
+        f"phase plane, {c} cycles",
+        f"phase plane, {c} cycles",
+        f"Poincaré section, {k_total} points",
+        f"Poincaré section, {k_total} points",
+        f"RMS spectrum, {k_total} cycles × {s}",
+        f"RMS spectrum, {k_total} cycles × {s}",
+    )
+    for ax, letter, caption in zip(axes.ravel(), letters, captions, strict=True):
+        ax.set_title(f"({letter}) {caption}", fontsize="medium", loc="left")
+    if title is None:
+        title = f"after {traj.transient_cycles} transient cycles"
+    fig.suptitle(title + _status_note(traj))
+    return fig
+
+
+def orbit_plot(
+    traj,
+    *,
+    cycles: int = 20,
+    per_panel: int | None = None,
+    scales=None,
+    title: str | None = None,
+    number_limit: int = NUMBER_LIMIT,
+) -> Figure:
+    """orbit_plot(traj, *, cycles=20, per_panel=None, scales=None, title=None,
+    number_limit=30) -> Figure
+
+    Orbits of the disk centre in the ``uv`` plane over the first ``cycles`` recorded cycles,
+    with the section points on them (the state at ``tau = 2 pi (T + k)``), followed by a
+    panel of the whole Poincare section projected onto ``uv``: the seed paper's Fig. 10.
+    With ``per_panel``, the orbits are split into sequential panels of ``per_panel`` cycles
+    each, as in Fig. 7 (groups of three). Section points are numbered ``1, 2, ...`` (point
+    ``i`` is ``section[i - 1]``) when a panel holds at most ``number_limit`` of them. With
+    ``scales``, dimensional axes ``x, y`` [m] as in Fig. 9.
+    """
+    samples, section = _one_rotor(traj)
+    cycles = check_count("cycles", cycles, 1)
+    number_limit = check_count("number_limit", number_limit, 0)
+    factors = _scale_factors(scales)
+    k_total = samples.shape[0]
+    c = min(cycles, k_total)
+    if per_panel is None:
+        per_panel = c
+    per_panel = check_count("per_panel", per_panel, 1)
+    starts = list(range(0, c, per_panel))
+    n_axes = len(starts) + 1
+    ncols = math.ceil(math.sqrt(n_axes)) if n_axes > 3 else n_axes
+    nrows = math.ceil(n_axes / ncols)
+    side = 4.6 if n_axes <= 3 else 3.6
+    fig = Figure(figsize=(side * ncols + 0.6, side * nrows + 0.6), layout="constrained")
+    grid = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
+    for ax in grid[n_axes:]:
+        ax.remove()
+
+    def numbers(ax, points, first):
+        if len(points) <= number_limit:
+            for i, (u, v) in enumerate(points):
+                ax.annotate(
+                    str(first + i + 1),
+                    (u, v),
+                    xytext=(2, 2),
+                    textcoords="offset points",
+                    fontsize="x-small",
+                    color="C3",
+                )
+
+    for n, first in enumerate(starts):
+        last = min(first + per_panel, c)
+        ax = grid[n]
+        _, y = _curve(traj, samples, section, first, last)
+        ax.plot(y[:, 0], y[:, 2], lw=0.7 if last - first <= 20 else 0.3, color="C0")
+        points = section[first : min(last + 1, k_total), :][:, [0, 2]]
+        ax.plot(points[:, 0], points[:, 1], color="C3", **_section_marker(len(points)))
+        numbers(ax, points, first)
+        ax.set_title(f"orbit, cycles {first + 1}-{last}", fontsize="medium", loc="left")
+    ax = grid[n_axes - 1]
+    ax.plot(section[:, 0], section[:, 2], color="C3", **_section_marker(k_total))
+    numbers(ax, section[:, [0, 2]], 0)
+    ax.set_title(f"Poincaré section, {k_total} points", fontsize="medium", loc="left")
+    for ax in grid[:n_axes]:
+        ax.set_xlabel("u")
+        ax.set_ylabel("v")
+        ax.set_aspect("equal", adjustable="datalim")
+        if factors is not None:
+            _dimensional(ax, scales, (factors[0], "x [m]"), (factors[0], "y [m]"))
+    if title is None:
+        title = f"disk centre in the uv plane, after {traj.transient_cycles} transient cycles"
+    fig.suptitle(title + _status_note(traj))
+    return fig
+
+
+def lyapunov_plot(result, *, title: str | None = None) -> Figure:
+    """lyapunov_plot(result, *, title=None) -> Figure
+
+    The running estimates of the Lyapunov exponents of one rotor's
+    :class:`~rotorjax.LyapunovResult` (computed with ``keep_running=True``) against the
+    number of recorded cycles: the convergence plot of the seed paper's Fig. 8. The legend
+    gives the final values (``1/tau``); the title the sum-rule residual
+    ``sum(lambda) + 2 (he + hi)``. The vertical range is fitted to the estimates after the
+    first 5% of the cycles (the earliest ones swing widely).
+    """
+    running = getattr(result, "running", None)
+    if running is None:
+        raise ValueError("result has no running estimates: call lyapunov(..., keep_running=True)")
+    running = np.asarray(running)
+    if running.ndim != 2:
+        raise ValueError(
+            f"result holds a batch of shape {running.shape[:-2]}: plot one rotor, "
+            "e.g. jax.tree.map(lambda a: a[i], result)"
+        )
+    exps = np.asarray(result.exponents).reshape(-1)
+    residual = float(np.asarray(result.sum_residual))
+    k_total, k = running.shape
+    cycles = np.arange(1, k_total + 1)
+    fig = Figure(figsize=(8, 5), layout="constrained")
+    ax = fig.subplots()
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    for i in range(k):
+        ax.plot(cycles, running[:, i], lw=1.0, label=f"λ{i + 1} = {exps[i]:+.4f}")
+    tail = running[k_total // 20 :]
+    tail = tail[np.isfinite(tail)]
+    if tail.size:
+        lo, hi = float(min(tail.min(), 0.0)), float(max(tail.max(), 0.0))
+        pad = 0.08 * (hi - lo) or 1e-3
+        ax.set_ylim(lo - pad, hi + pad)
+    ax.set_xlim(1, max(k_total, 2))
+    ax.set_xlabel(f"recorded cycles (after {result.trajectory.transient_cycles} transient)")
+    ax.set_ylabel("running estimate of λ [1/τ]")
+    ax.legend(loc="best", fontsize="small")
+    res = "n/a" if not math.isfinite(residual) else f"{residual:.1e}"
+    if title is None:
+        title = "Lyapunov exponents"
+    ax.set_title(f"{title} (sum-rule residual {res})" + _status_note(result.trajectory))
+    return fig
