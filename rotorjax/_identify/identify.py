@@ -60,21 +60,10 @@ import optimistix as optx
 
 from .._engine import SOLVERS, require_x64
 from .._io import Record
-from .._model import DEFAULT_MU, G_STANDARD, Params, VectorField, get_model
+from .._model import DEFAULT_MU, Params, VectorField, get_model
+from ..paper import PAPER_RIG
 
 #: The rig of section 7 of the seed paper (eqs. 29, 31): the defaults of a physical fit.
-PAPER_RIG = {
-    "L": 0.3,
-    "d": 1.2e-3,
-    "m": 0.4,
-    "E": 206e9,
-    "T0": 170.0,
-    "e": 5e-4,
-    "zeta_e": 0.0,
-    "zeta_i": 0.0,
-    "g": G_STANDARD,
-    "phase": 0.0,
-}
 #: The defaults of a scaled fit (``r`` has none: it must be given).
 SCALED_DEFAULTS = {"he": 0.0, "hi": 0.0, "B0": 0.0, "B1": 0.0, "mu": DEFAULT_MU}
 STATE_NAMES = ("u0", "up0", "v0", "vp0")
