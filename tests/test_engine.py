@@ -260,7 +260,7 @@ def test_compaction_carries_the_observer_state_along():
 
 def test_automatic_compaction_only_for_long_runs():
     """``compaction=None`` compacts when lanes x cycles reach the threshold."""
-    from rotorjax import _engine
+    from rotorjax._engine import engine as _engine
 
     p = rj.Params(3.5, 0.05, 0.0, 0.045, np.linspace(0.03, 0.24, 24))
     cfg = rj.Integrator(devices=1)
