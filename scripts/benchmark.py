@@ -86,7 +86,8 @@ def _row_rotorjax(cycles, devices=None, backend="fused", compaction=COMPACTION):
     import numpy as np
 
     import rotorjax as rj
-    from rotorjax._engine.engine import chunk_lanes, lockstep_efficiency
+    from rotorjax._engine.chunks import chunk_lanes
+    from rotorjax._engine.trajectory import lockstep_efficiency
 
     P = _params_rows()
     p = rj.Params(*P.T)
@@ -362,8 +363,9 @@ def _memory_of_chunk(n, cycles):
     import jax.numpy as jnp
 
     import rotorjax as rj
+    from rotorjax._engine.chunks import chunk_lanes
     from rotorjax._engine.devices import lane_mesh, mesh_size
-    from rotorjax._engine.engine import _simulate_chunk, chunk_lanes
+    from rotorjax._engine.simulate import _simulate_chunk
 
     mesh = lane_mesh(None, n)
     size = chunk_lanes(n, None, mesh_size(mesh))

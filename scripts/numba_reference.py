@@ -1,7 +1,7 @@
 """A compiled per-rotor reference integrator for the benchmark (numba; benchmark-only).
 
 The same method as the rotorjax fused engine, written as a plain scalar loop per rotor: the
-Tsit5 tableau taken from diffrax (through ``rotorjax._engine._tableau``), the same starting
+Tsit5 tableau taken from diffrax (through ``rotorjax._engine.step.tableau``), the same starting
 step, RMS error norm ``err / (atol + rtol max(|y0|, |y1|))``, PID-controller constants and the
 same clipping onto every landing point ``tau = 2 pi k``. ``integrate_batch`` runs rotors in
 a ``numba.prange`` loop (all cores); ``integrate_batch_serial`` is the one-core build of the
@@ -40,9 +40,9 @@ def _jit(parallel: bool):
 
 def tableau_arrays(solver: str = "tsit5"):
     """(c, a, b, e, fsal, order) of a diffrax tableau as numpy arrays (a: lower triangle)."""
-    from rotorjax._engine.engine import _tableau
+    from rotorjax._engine.step import tableau
 
-    tab = _tableau(solver)
+    tab = tableau(solver)
     s = len(tab.c) + 1
     a = np.zeros((s, s))
     for i, row in enumerate(tab.a):

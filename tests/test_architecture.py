@@ -39,8 +39,6 @@ STILL_LONG = {
     "analyse",
     "classify",
     "lyapunov",
-    "_run_fused",
-    "stage",
     "identify_features",
     "continue_orbit",
     "parse_spec",

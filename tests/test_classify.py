@@ -13,7 +13,7 @@ from rotorjax._analysis.classify import (
     motion_label,
     motion_labels,
 )
-from rotorjax._engine.engine import Status
+from rotorjax._engine import Status
 
 NAN = np.nan
 OK = Status.ok

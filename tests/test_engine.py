@@ -153,14 +153,14 @@ def test_refuses_float32():
 def test_run_cycles_is_the_batched_core_on_one_lane():
     """The one-lane API (used by orbits and the run-up) and the batched core agree (to
     rounding: one lane runs scalar code, a batch vectorised code)."""
-    from rotorjax._engine.engine import init_lane, run_cycles
+    from rotorjax._engine import Recording, init_lane, run_cycles
 
     p = rj.Params(3.5, 0.05, 0.0, 0.045, 0.179)
     cfg = rj.Integrator()
     lane = init_lane(rj.coupled, p, 0.0, jnp.zeros(4), cfg)
-    lane, _, (samples, _, steps) = jax.jit(
-        lambda ln: run_cycles(rj.coupled, p, ln, 0, 6, 0, cfg, count_steps=True)
-    )(lane)
+    rec = Recording(count_steps=True)
+    out = jax.jit(lambda ln: run_cycles(rj.coupled, p, ln, 0, 6, cfg, recording=rec))(lane)
+    lane, samples, steps = out.lane, out.samples, out.steps
     traj = rj.simulate("coupled", p, record_cycles=6)
     np.testing.assert_allclose(np.asarray(samples[:, 0, :]), traj.section, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(np.asarray(steps), np.asarray(traj.cycle_steps))
@@ -198,7 +198,9 @@ def test_efficiency_counts_the_lanes_waiting_at_the_end():
 
 
 def test_stage_sizes_halve_down_to_the_narrowest_stage():
-    from rotorjax._engine.engine import LANE_ALIGN, MIN_STAGE, _stage_sizes
+    from rotorjax._engine.chunks import LANE_ALIGN
+    from rotorjax._engine.loop import MIN_STAGE
+    from rotorjax._engine.loop import stage_sizes as _stage_sizes
 
     assert _stage_sizes(1, 3) == [1]
     assert _stage_sizes(MIN_STAGE, 3) == [MIN_STAGE]
@@ -260,7 +262,7 @@ def test_compaction_carries_the_observer_state_along():
 
 def test_automatic_compaction_only_for_long_runs():
     """``compaction=None`` compacts when lanes x cycles reach the threshold."""
-    from rotorjax._engine import engine as _engine
+    from rotorjax._engine import loop as _engine
 
     p = rj.Params(3.5, 0.05, 0.0, 0.045, np.linspace(0.03, 0.24, 24))
     cfg = rj.Integrator(devices=1)

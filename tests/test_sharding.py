@@ -8,8 +8,10 @@ import textwrap
 import numpy as np
 import pytest
 
+from rotorjax._engine import Integrator
+from rotorjax._engine.chunks import chunk_lanes
 from rotorjax._engine.devices import lane_mesh, local_devices, mesh_size
-from rotorjax._engine.engine import Integrator, chunk_lanes, lockstep_efficiency
+from rotorjax._engine.trajectory import lockstep_efficiency
 
 _SCRIPT = textwrap.dedent(
     """

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from typing import Any, NamedTuple
 
 import equinox as eqx
 import jax
@@ -30,6 +31,7 @@ from jaxtyping import Array, Float
 from .._engine import (
     TWO_PI,
     Integrator,
+    Recording,
     Status,
     Trajectory,
     batch_lanes,
@@ -174,16 +176,24 @@ def _qr_observer(n: int, k: int, transient: int, window: int):
     return observe
 
 
-def _lyapunov_lanes(
-    g, args, y0, n, k, divergence, transient, record, window, samples_per_cycle, cfg: Integrator
-):
-    B = y0.shape[0]
-    Q0 = jnp.broadcast_to(jnp.asarray(initial_basis(n, k)).reshape(-1), (B, n * k))
-    parts = [jnp.asarray(y0, float), Q0]
-    if divergence:
-        parts.append(jnp.zeros((B, 1)))
-    Y0 = jnp.concatenate(parts, axis=1)
-    lane = init_lanes(g, args, Y0, cfg)
+class _ChunkOutputs(NamedTuple):
+    """What one chunk of :func:`lyapunov` gives, lanes first."""
+
+    logs: Array  # (B, K, k) log |R_ii| of each recorded cycle
+    acc: Any  # the QR observer's (transient sum, window sum, window max)
+    div: Array  # (B,) the mean divergence over the record (NaN unless integrated)
+    section: Array  # (B, K, n)
+    samples: Array  # (B, K, max(S, 1), n)
+    final: Array  # (B, n), NaN for a failed lane
+    status: Array
+    n_acc: Array
+    n_rej: Array
+    executed: Array  # (B,) lane-steps, NaN for the diffeqsolve backend
+
+
+def _tangent_observer(n, k, divergence, transient, window, B):
+    """The per-cycle observer of the tangent run and its initial state (lanes first): the
+    QR step, and the per-cycle sum and reset of the divergence integral when it is run."""
     qr = _qr_observer(n, k, transient, window)
     acc0 = (jnp.zeros(k), jnp.zeros(()), jnp.full((), -jnp.inf))
     if divergence:
@@ -199,11 +209,26 @@ def _lyapunov_lanes(
     else:
         observe = qr
     acc0 = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (B, *jnp.shape(x))), acc0)
+    return observe, acc0
+
+
+def _lyapunov_lanes(
+    g, args, y0, n, k, divergence, transient, record, window, samples_per_cycle, cfg: Integrator
+) -> _ChunkOutputs:
+    B = y0.shape[0]
+    Q0 = jnp.broadcast_to(jnp.asarray(initial_basis(n, k)).reshape(-1), (B, n * k))
+    parts = [jnp.asarray(y0, float), Q0]
+    if divergence:
+        parts.append(jnp.zeros((B, 1)))
+    Y0 = jnp.concatenate(parts, axis=1)
+    lane = init_lanes(g, args, Y0, cfg)
+    observe, acc0 = _tangent_observer(n, k, divergence, transient, window, B)
     project = lambda Y: Y[:n]
-    lane, acc, (samples, logs, _, executed) = run_lanes(
-        g, args, lane, 0, transient + record, samples_per_cycle, cfg, observe, acc0,
-        record_from=transient, project=project,
-    )  # fmt: skip
+    rec = Recording(samples_per_cycle=samples_per_cycle, record_from=transient, project=project)
+    out = run_lanes(
+        g, args, lane, 0, transient + record, cfg, recording=rec, observe=observe, obs_state=acc0
+    )
+    lane, acc, samples = out.lane, out.obs_state, out.samples
     if divergence:
         acc, div_sum = acc
         div = div_sum / (TWO_PI * record)
@@ -212,8 +237,11 @@ def _lyapunov_lanes(
     ok = lane.status == Status.ok
     final = jnp.where(ok, lane.y[:n], jnp.nan).T
     section = samples[:, :, 0, :]
-    executed = lane_steps(executed, B)
-    return (logs, acc, div, section, samples, final, lane.status, lane.n_acc, lane.n_rej, executed)
+    executed = lane_steps(out.executed, B)
+    return _ChunkOutputs(
+        out.observed, acc, div, section, samples, final, lane.status, lane.n_acc, lane.n_rej,
+        executed,
+    )  # fmt: skip
 
 
 @eqx.filter_jit

@@ -8,7 +8,8 @@ import numpy as np
 
 from .._io import atomic_h5, environment_attrs, open_checked
 from .._model import Params
-from .engine import STATUS_LABELS, Trajectory
+from .settings import STATUS_LABELS
+from .trajectory import Trajectory
 
 FORMAT = "rotorjax-run"
 FORMAT_VERSION = 1

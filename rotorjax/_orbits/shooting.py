@@ -80,8 +80,8 @@ def map_lane(field, params, y, n: int, cfg: Integrator):
     with respect to ``y`` and ``params``.
     """
     lane = init_lane(field, params, 0.0, y, cfg)
-    lane, _, (samples, _) = run_cycles(field, params, lane, 0, n, 0, cfg)
-    return lane.y, samples[:, 0, :], lane.status
+    out = run_cycles(field, params, lane, 0, n, cfg)
+    return out.lane.y, out.samples[:, 0, :], out.lane.status
 
 
 def map_and_jacobian(field, params, y, n: int, cfg: Integrator):

@@ -30,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
 
-from .._engine import TWO_PI, Integrator, init_lane, map_chunks, require_x64, run_cycles
+from .._engine import TWO_PI, Integrator, Recording, init_lane, map_chunks, require_x64, run_cycles
 from .._model import PhysicalRotor, sincos
 
 FORCES = ("exact", "cubic")
@@ -199,8 +199,8 @@ class RunUp(eqx.Module):
 
 def _run_lane(field, args, y0, n_cycles, samples, cfg):
     lane = init_lane(field, args, 0.0, y0, cfg)
-    lane, _, (out, _) = run_cycles(field, args, lane, 0, n_cycles, samples, cfg)
-    return out, lane.status
+    out = run_cycles(field, args, lane, 0, n_cycles, cfg, recording=Recording(samples))
+    return out.samples, out.lane.status
 
 
 def run_up(

@@ -1,0 +1,181 @@
+"""One lane of the engine: its state, the explicit Runge-Kutta step of a diffrax tableau, the
+starting step and the step-size controller.
+
+Every function here is written for the lanes-last layout (state ``(n, B)``, counters
+``(B,)``), which a single lane ``(n,)`` is a special case of: the reductions run over axis 0.
+The tableau is unrolled at trace time from plain Python floats, and the controller follows
+diffrax's ``PIDController`` semantics (as an I controller), so that the fused loop takes
+steps like ``diffrax.diffeqsolve`` (the reference backend agrees to the tolerance). The
+order of the floating-point operations here is part of the engine's contract: results are
+bitwise equal across batches, chunks, devices, compaction and resumes.
+"""
+
+from __future__ import annotations
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array
+
+from .settings import SOLVERS, Integrator, Status
+
+
+class Lane(eqx.Module):
+    """The state of one lane (or, lanes last, of a batch: ``y``, ``f`` ``(n, B)``, the rest
+    ``(B,)``) between two attempted steps."""
+
+    t: Array
+    y: Array
+    f: Array  # the vector field at (t, y) (first-same-as-last)
+    h: Array  # proposed next step
+    n_acc: Array
+    n_rej: Array
+    status: Array
+
+
+class Tableau(eqx.Module):
+    """A diffrax Butcher tableau as plain numbers, so the stages unroll at trace time."""
+
+    c: tuple = eqx.field(static=True)
+    a: tuple = eqx.field(static=True)
+    b: tuple = eqx.field(static=True)
+    e: tuple = eqx.field(static=True)
+    fsal: bool = eqx.field(static=True)
+    order: int = eqx.field(static=True)
+
+
+def tableau(name: str) -> Tableau:
+    """The Butcher tableau and error order of the solver ``SOLVERS[name]``."""
+    solver = SOLVERS[name]()
+    tab = solver.tableau
+    order = solver.error_order(diffrax.ODETerm(lambda t, y, a: y))
+    return Tableau(
+        c=tuple(float(x) for x in tab.c),
+        a=tuple(tuple(float(x) for x in row) for row in tab.a_lower),
+        b=tuple(float(x) for x in tab.b_sol),
+        e=tuple(float(x) for x in tab.b_error),
+        fsal=bool(tab.fsal),
+        order=int(order),
+    )
+
+
+def _combo(y, h, coeffs, ks):
+    acc = None
+    for c, k in zip(coeffs, ks, strict=False):
+        if c != 0.0:
+            acc = c * k if acc is None else acc + c * k
+    return y if acc is None else y + h * acc
+
+
+def _rk_step(field, args, tab: Tableau, t, y, f0, h):
+    """One explicit Runge-Kutta step: the solution, its error estimate and f at the end."""
+    ks = [f0]
+    for ci, ai in zip(tab.c, tab.a, strict=True):
+        ks.append(field(t + ci * h, _combo(y, h, ai, ks), args))
+    y1 = _combo(y, h, tab.b, ks)
+    err = _combo(jnp.zeros_like(y), h, tab.e, ks)
+    f1 = ks[-1] if tab.fsal else field(t + h, y1, args)
+    return y1, err, f1
+
+
+def _rms(x):
+    """RMS over the state axis (axis 0: one lane ``(n,)`` or lanes last ``(n, B)``)."""
+    return jnp.sqrt(jnp.mean(x * x, axis=0))
+
+
+def _initial_step(field, args, t0, y0, f0, order, cfg: Integrator):
+    """Hairer's starting step, as diffrax's ``PIDController`` chooses it."""
+    scale = cfg.atol + jnp.abs(y0) * cfg.rtol
+    d0 = _rms(y0 / scale)
+    d1 = _rms(f0 / scale)
+    small = (d0 < 1e-5) | (d1 < 1e-5)
+    h0 = jnp.where(small, 1e-6, 0.01 * d0 / jnp.where(small, 1.0, d1))
+    f1 = field(t0 + h0, y0 + h0 * f0, args)
+    d2 = _rms((f1 - f0) / scale) / h0
+    max_d = jnp.maximum(d1, d2)
+    h1 = jnp.where(
+        max_d <= 1e-15,
+        jnp.maximum(1e-6, h0 * 1e-3),
+        (0.01 / jnp.maximum(max_d, 1e-300)) ** (1.0 / order),
+    )
+    return jnp.minimum(100 * h0, h1)
+
+
+def init_lane(field, args, t0, y0, cfg: Integrator) -> Lane:
+    """The starting lane of one rotor: its state, the field there and the first step.
+
+    **Arguments:** the vector field ``field(t, y, args)`` and its ``args``, the start time
+    ``t0`` and state ``y0`` ``(n,)``, the :class:`Integrator` ``cfg``.
+
+    **Returns:** a :class:`Lane` with no steps taken, flagged ``nonfinite`` or ``unbounded``
+    already when its start is.
+    """
+    tab = tableau(cfg.solver)
+    y0 = jnp.asarray(y0, float)
+    f0 = field(t0, y0, args)
+    finite = jnp.all(jnp.isfinite(y0)) & jnp.all(jnp.isfinite(f0))
+    h = _initial_step(field, args, t0, y0, f0, tab.order, cfg)
+    zero = jnp.zeros((), jnp.int64 if jax.config.jax_enable_x64 else jnp.int32)
+    status = jnp.where(finite, Status.ok, Status.nonfinite).astype(zero.dtype)
+    status = jnp.where(jnp.max(jnp.abs(y0[: cfg.bounded])) > cfg.bound, Status.unbounded, status)
+    return Lane(
+        t=jnp.asarray(t0, float),
+        y=y0,
+        f=f0,
+        h=jnp.where(finite, h, 1.0),
+        n_acc=zero,
+        n_rej=zero,
+        status=status.astype(zero.dtype),
+    )
+
+
+def step_lanes(field, args, tab: Tableau, cfg: Integrator, lane: Lane, t_end, budget):
+    """One attempted step of every lane towards its ``t_end`` (lanes last: ``y`` is ``(n, B)``).
+
+    Returns the stepped lane (for every lane, active or not: the caller masks), the new
+    budget and whether the step was accepted and landed on ``t_end``.
+    """
+    expo = -1.0 / tab.order
+    clipped = lane.t + lane.h >= t_end
+    h = jnp.where(clipped, t_end - lane.t, lane.h)
+    y1, err, f1 = _rk_step(field, args, tab, lane.t, lane.y, lane.f, h)
+    scale = cfg.atol + cfg.rtol * jnp.maximum(jnp.abs(lane.y), jnp.abs(y1))
+    e = _rms(err / scale)
+    finite = jnp.all(jnp.isfinite(y1), axis=0) & jnp.isfinite(e)
+    accept = finite & (e < 1.0)
+    # exp(expo log e), not e ** expo: XLA vectorises exp and log on the CPU, not pow
+    factor = cfg.safety * jnp.exp(expo * jnp.log(jnp.where(finite, e, 1.0)))
+    factor = jnp.where(
+        accept,
+        jnp.clip(factor, 1.0, cfg.factormax),
+        jnp.clip(factor, cfg.factormin, cfg.safety),
+    )
+    factor = jnp.where(finite, factor, cfg.factormin)
+    h_next = h * factor
+    landed = accept & clipped
+    h_next = jnp.where(landed, jnp.maximum(h_next, lane.h), h_next)
+    t_new = jnp.where(clipped, t_end, lane.t + h)
+    budget = budget - 1
+    status = lane.status
+    too_big = jnp.max(jnp.abs(y1[: cfg.bounded]), axis=0) > cfg.bound
+    status = jnp.where(accept & too_big, Status.unbounded, status)
+    tiny = 1e-14 * jnp.maximum(1.0, jnp.abs(lane.t))
+    status = jnp.where(~finite & (h_next < tiny), Status.nonfinite, status)
+    status = jnp.where((status == Status.ok) & (budget <= 0) & ~landed, Status.max_steps, status)
+    new = Lane(
+        t=jnp.where(accept, t_new, lane.t),
+        y=jnp.where(accept, y1, lane.y),
+        f=jnp.where(accept, f1, lane.f),
+        h=h_next,
+        n_acc=lane.n_acc + accept,
+        n_rej=lane.n_rej + (~accept),
+        status=status.astype(lane.status.dtype),
+    )
+    return new, budget, landed
+
+
+def lanes_first(lane: Lane) -> Lane:
+    """``lane`` with its state axes swapped: lanes last ``(n, B)`` <-> lanes first ``(B, n)``
+    (the transpose is its own inverse)."""
+    return eqx.tree_at(lambda s: (s.y, s.f), lane, (lane.y.T, lane.f.T))
