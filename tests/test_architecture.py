@@ -38,7 +38,6 @@ MAX_FUNCTION_LINES = 80
 STILL_LONG = {
     "analyse",
     "classify",
-    "lyapunov",
     "identify_features",
     "continue_orbit",
     "parse_spec",

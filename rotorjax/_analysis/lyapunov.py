@@ -258,6 +258,110 @@ def _builtin(field) -> bool:
     return any(field is f for f in MODELS.values())
 
 
+class _Problem(NamedTuple):
+    """A checked :func:`lyapunov` problem."""
+
+    field: VectorField
+    g: VectorField  # the tangent field of ``field``
+    n: int  # the state size
+    k: int  # the exponents
+    divergence: bool  # whether the divergence integral rides along (full spectrum, user model)
+    cfg: Integrator  # bounded to the state
+
+
+def _problem(field, params, y0, num_exponents, cfg: Integrator) -> _Problem:
+    """The tangent problem of ``field``, its arguments checked."""
+    n = state_size(field, params, y0)
+    k = n if num_exponents is None else num_exponents
+    if not (isinstance(k, int) and 1 <= k <= n):
+        raise ValueError(f"num_exponents must be an integer in 1..{n}, got {num_exponents!r}")
+    divergence = k == n and not _builtin(field)
+    # the bound is on the state, not on the tangents or the divergence integral beside it
+    cfg = dataclasses.replace(cfg, bounded=n)
+    g = tangent_field(field, n, k, divergence)
+    return _Problem(field, g, n, k, divergence, cfg)
+
+
+def _run(prob: _Problem, flat_p, flat_y, transient, record, window, samples, progress):
+    """The tangent run of the flat lanes, chunk by chunk: their :class:`_ChunkOutputs`."""
+    cfg = prob.cfg
+    mesh = lane_mesh(cfg.devices, flat_y.shape[0])
+    fn = lambda p, y: _lyapunov_chunk(
+        prob.g, p, y, prob.n, prob.k, prob.divergence, transient, record, window, samples, cfg
+    )
+    return map_chunks(
+        fn, (flat_p, flat_y), flat_y.shape[0], cfg.chunk_size, progress,
+        devices=mesh_devices(mesh), fill=(None, np.nan),
+    )  # fmt: skip
+
+
+class _Exponents(NamedTuple):
+    """The flat estimates of a run, lanes first (before reshaping to the batch)."""
+
+    exponents: np.ndarray  # (B, k), NaN for a failed lane
+    running: np.ndarray | None  # (B, K, k)
+    transient: np.ndarray  # (B, k)
+    transient_max: np.ndarray  # (B,)
+    contraction: np.ndarray  # (B,)
+    sum_residual: np.ndarray  # (B,), NaN for a failed lane
+
+
+def _exponents(prob: _Problem, out: _ChunkOutputs, flat_p, transient_cycles, K, keep_running):
+    """The exponents and the checks on them from the accumulated ``log |R_ii|``."""
+    tr_sum, _, tr_max = out.acc
+    cum = np.cumsum(out.logs, axis=1)
+    exps = sort_exponents(cum[:, -1, :] / (TWO_PI * K))
+    running = (
+        sort_exponents(cum / (TWO_PI * np.arange(1, K + 1))[None, :, None])
+        if keep_running
+        else None
+    )
+    transient = (
+        sort_exponents(tr_sum / (TWO_PI * transient_cycles))
+        if transient_cycles
+        else np.full_like(tr_sum, np.nan)
+    )
+    tr_max = np.where(np.isfinite(tr_max), tr_max, np.nan)
+    if prob.divergence:
+        contraction = np.asarray(out.div)
+    elif _builtin(prob.field):
+        contraction = np.asarray(flat_p.contraction_rate())
+    else:
+        contraction = np.full(exps.shape[0], np.nan)
+    full = prob.k == prob.n
+    residual = exps.sum(axis=1) - contraction if full else np.full(exps.shape[0], np.nan)
+    bad = out.status != Status.ok
+    exps = np.where(bad[:, None], np.nan, exps)
+    residual = np.where(bad, np.nan, residual)
+    return _Exponents(exps, running, transient, tr_max, contraction, residual)
+
+
+def _result(prob, out: _ChunkOutputs, est: _Exponents, batch, K, transient_cycles, samples):
+    """The :class:`LyapunovResult` of batch shape ``batch``."""
+    n, k = prob.n, prob.k
+    shape = lambda x, *tail: jnp.asarray(np.reshape(x, (*batch, *tail)))
+    traj = Trajectory(
+        section=shape(out.section, K, n),
+        samples=shape(out.samples, *out.samples.shape[1:]) if samples else None,
+        final_state=shape(out.final, n),
+        status=shape(out.status),
+        num_steps=shape(out.n_acc),
+        num_rejected=shape(out.n_rej),
+        transient_cycles=transient_cycles,
+        samples_per_cycle=samples,
+        lane_steps=shape(out.executed),
+    )
+    return LyapunovResult(
+        exponents=shape(est.exponents, k),
+        running=shape(est.running, K, k) if est.running is not None else None,
+        transient=shape(est.transient, k),
+        transient_max=shape(est.transient_max),
+        contraction=shape(est.contraction),
+        sum_residual=shape(est.sum_residual),
+        trajectory=traj,
+    )
+
+
 def lyapunov(
     model: str | VectorField,
     params: Params,
@@ -272,21 +376,25 @@ def lyapunov(
     integrator: Integrator | None = None,
     progress=None,
 ) -> LyapunovResult:
-    """lyapunov(model, params, y0=None, *, transient_cycles=0, record_cycles=1000,
-    num_exponents=None, window=50, samples_per_cycle=0, keep_running=True,
-    integrator=Integrator(), progress=None)
+    """Lyapunov exponents of a batch of rotors by the Benettin / Shimada-Nagashima method.
 
-    Lyapunov exponents of a batch of rotors by the Benettin / Shimada-Nagashima method.
+    Exponents are in units of ``1/tau`` (per radian of the forcing phase). The sum rule
+    ``sum(lambda) = <div f>`` holds for the full spectrum; for models (18)-(22)
+    ``div f = -2 (he + hi)`` (Fig. 8 of the seed paper).
 
+    **Arguments:**
+
+    - ``model``, ``params``, ``y0``, ``transient_cycles``, ``record_cycles``,
+      ``samples_per_cycle``, ``integrator``, ``progress``: as for :func:`rotorjax.simulate`;
     - ``num_exponents``: how many (default: all, i.e. the state size; ``1`` is the cheaper
       largest-exponent option);
     - ``window``: length in cycles of the finite-time windows over the transient;
     - ``keep_running``: keep the per-cycle running estimate (memory ``K * k`` per rotor).
 
-    The other arguments are those of :func:`rotorjax.simulate`. Exponents are in units of
-    ``1/tau`` (per radian of the forcing phase). The sum rule ``sum(lambda) = <div f>`` holds
-    for the full spectrum; for models (18)-(22) ``div f = -2 (he + hi)`` (Fig. 8 of the seed
-    paper).
+    **Returns:** a :class:`LyapunovResult` whose leading axes are the broadcast batch shape.
+
+    **Raises:** ``RuntimeError`` in float32; ``ValueError`` for counts out of range, a
+    ``y0`` that does not fit the model or the params, or an output too large for memory.
     """
     require_x64()
     cfg = Integrator() if integrator is None else integrator
@@ -296,83 +404,15 @@ def lyapunov(
         raise ValueError(f"window must be a positive integer, got {window!r}")
     if y0 is None:
         y0 = jnp.zeros(4)
-    n = state_size(field, params, y0)
-    k = n if num_exponents is None else num_exponents
-    if not (isinstance(k, int) and 1 <= k <= n):
-        raise ValueError(f"num_exponents must be an integer in 1..{n}, got {num_exponents!r}")
-    full = k == n
-    divergence = full and not _builtin(field)
-    # the bound is on the state, not on the tangents or the divergence integral beside it
-    cfg = dataclasses.replace(cfg, bounded=n)
-    g = tangent_field(field, n, k, divergence)
+    prob = _problem(field, params, y0, num_exponents, cfg)
     check_output_memory(
         batch_lanes(params, y0),
         record_cycles,
-        samples_per_cycle + (k if keep_running else 0),  # the running estimates: K x k
-        n,
+        samples_per_cycle + (prob.k if keep_running else 0),  # the running estimates: K x k
+        prob.n,
     )
-    batch, flat_p, flat_y = flatten_batch(params, y0, n)
-    mesh = lane_mesh(cfg.devices, flat_y.shape[0])
-    fn = lambda p, y: _lyapunov_chunk(
-        g,
-        p,
-        y,
-        n,
-        k,
-        divergence,
-        int(transient_cycles),
-        int(record_cycles),
-        window,
-        int(samples_per_cycle),
-        cfg,
-    )
-    out = map_chunks(
-        fn, (flat_p, flat_y), flat_y.shape[0], cfg.chunk_size, progress,
-        devices=mesh_devices(mesh), fill=(None, np.nan),
-    )  # fmt: skip
-    (logs, (tr_sum, _, tr_max), div, section, samples, final, status, n_acc, n_rej) = out[:9]
-    executed = out[9]
-    K = int(record_cycles)
-    cum = np.cumsum(logs, axis=1)
-    exps = sort_exponents(cum[:, -1, :] / (TWO_PI * K))
-    running = (
-        sort_exponents(cum / (TWO_PI * np.arange(1, K + 1))[None, :, None])
-        if keep_running
-        else None
-    )
-    transient = (
-        sort_exponents(tr_sum / (TWO_PI * transient_cycles))
-        if transient_cycles
-        else np.full_like(tr_sum, np.nan)
-    )
-    tr_max = np.where(np.isfinite(tr_max), tr_max, np.nan)
-    if divergence:
-        contraction = np.asarray(div)
-    elif _builtin(field):
-        contraction = np.asarray(flat_p.contraction_rate())
-    else:
-        contraction = np.full(exps.shape[0], np.nan)
-    residual = exps.sum(axis=1) - contraction if full else np.full(exps.shape[0], np.nan)
-    bad = status != Status.ok
-    exps = np.where(bad[:, None], np.nan, exps)
-    shape = lambda x, *tail: jnp.asarray(np.reshape(x, (*batch, *tail)))
-    traj = Trajectory(
-        section=shape(section, K, n),
-        samples=shape(samples, *samples.shape[1:]) if samples_per_cycle else None,
-        final_state=shape(final, n),
-        status=shape(status),
-        num_steps=shape(n_acc),
-        num_rejected=shape(n_rej),
-        transient_cycles=int(transient_cycles),
-        samples_per_cycle=int(samples_per_cycle),
-        lane_steps=shape(executed),
-    )
-    return LyapunovResult(
-        exponents=shape(exps, k),
-        running=shape(running, K, k) if keep_running else None,
-        transient=shape(transient, k),
-        transient_max=shape(tr_max),
-        contraction=shape(contraction),
-        sum_residual=shape(np.where(bad, np.nan, residual)),
-        trajectory=traj,
-    )
+    batch, flat_p, flat_y = flatten_batch(params, y0, prob.n)
+    T, K, S = int(transient_cycles), int(record_cycles), int(samples_per_cycle)
+    out = _run(prob, flat_p, flat_y, T, K, window, S, progress)
+    est = _exponents(prob, out, flat_p, transient_cycles, K, keep_running)
+    return _result(prob, out, est, batch, K, T, S)
