@@ -167,6 +167,31 @@ def test_run_cycles_is_the_batched_core_on_one_lane():
     assert int(lane.n_acc) == int(traj.num_steps)
 
 
+def test_run_lanes_names_what_it_records_on_both_backends():
+    """A :class:`Recording` says what to keep; :class:`LaneOutputs` names what came back."""
+    from rotorjax._engine import Recording, init_lanes, run_lanes
+
+    p = rj.Params(3.5, 0.05, 0.0, np.array([0.03, 0.045]), 0.179).broadcast((2,))
+    rec = Recording(samples_per_cycle=2, record_from=1, count_steps=True)
+    bare_rec = Recording(samples_per_cycle=2, record_from=1, save=False)
+    outs = {}
+    for backend in ("fused", "diffeqsolve"):
+        cfg = rj.Integrator(backend=backend)
+        lane = init_lanes(rj.coupled, p, jnp.zeros((2, 4)), cfg)
+        outs[backend] = out = jax.jit(
+            lambda ln, cfg=cfg: run_lanes(rj.coupled, p, ln, 0, 3, cfg, recording=rec)
+        )(lane)
+        assert out.samples.shape == (2, 2, 2, 4) and out.steps.shape == (2, 2)
+        assert out.observed is None and out.obs_state is None
+        assert (out.executed is None) == (backend == "diffeqsolve")
+        bare = jax.jit(
+            lambda ln, cfg=cfg: run_lanes(rj.coupled, p, ln, 0, 3, cfg, recording=bare_rec)
+        )(lane)
+        assert bare.samples is None and bare.steps is None and bare.executed is None
+        np.testing.assert_array_equal(bare.lane.y, out.lane.y)  # the same landing points
+    np.testing.assert_allclose(outs["fused"].samples, outs["diffeqsolve"].samples, atol=1e-6)
+
+
 def test_samples_continue_through_the_cycles():
     """samples[k, 0] is the section point; the last sample of a cycle leads into the next."""
     p = rj.Params(3.5, 0.05, 0.0, 0.045, 0.179)
@@ -199,16 +224,15 @@ def test_efficiency_counts_the_lanes_waiting_at_the_end():
 
 def test_stage_sizes_halve_down_to_the_narrowest_stage():
     from rotorjax._engine.chunks import LANE_ALIGN
-    from rotorjax._engine.loop import MIN_STAGE
-    from rotorjax._engine.loop import stage_sizes as _stage_sizes
+    from rotorjax._engine.loop import MIN_STAGE, stage_sizes
 
-    assert _stage_sizes(1, 3) == [1]
-    assert _stage_sizes(MIN_STAGE, 3) == [MIN_STAGE]
-    assert _stage_sizes(48, 3) == [48, 24, 16]
-    assert _stage_sizes(4096, 3) == [4096, 2048, 1024, 512]
-    assert _stage_sizes(4096, 0) == [4096]
+    assert stage_sizes(1, 3) == [1]
+    assert stage_sizes(MIN_STAGE, 3) == [MIN_STAGE]
+    assert stage_sizes(48, 3) == [48, 24, 16]
+    assert stage_sizes(4096, 3) == [4096, 2048, 1024, 512]
+    assert stage_sizes(4096, 0) == [4096]
     for lanes in (24, 40, 96, 1000):
-        sizes = _stage_sizes(lanes, 5)
+        sizes = stage_sizes(lanes, 5)
         assert all(a > b for a, b in zip(sizes, sizes[1:], strict=False))
         assert all(s % LANE_ALIGN == 0 and s >= MIN_STAGE for s in sizes[1:])
 
@@ -262,19 +286,19 @@ def test_compaction_carries_the_observer_state_along():
 
 def test_automatic_compaction_only_for_long_runs():
     """``compaction=None`` compacts when lanes x cycles reach the threshold."""
-    from rotorjax._engine import loop as _engine
+    from rotorjax._engine import loop
 
     p = rj.Params(3.5, 0.05, 0.0, 0.045, np.linspace(0.03, 0.24, 24))
     cfg = rj.Integrator(devices=1)
     short = rj.simulate("coupled", p, record_cycles=4, integrator=cfg)
     assert np.all(np.asarray(short.lane_steps) == float(np.max(short.lane_steps)))  # one stage
-    old = _engine.AUTO_COMPACTION_LANE_CYCLES
+    old = loop.AUTO_COMPACTION_LANE_CYCLES
     try:
-        _engine.AUTO_COMPACTION_LANE_CYCLES = 24 * 4
+        loop.AUTO_COMPACTION_LANE_CYCLES = 24 * 4
         jax.clear_caches()  # the threshold is read when the loop is traced
         long = rj.simulate("coupled", p, record_cycles=4, integrator=cfg)
     finally:
-        _engine.AUTO_COMPACTION_LANE_CYCLES = old
+        loop.AUTO_COMPACTION_LANE_CYCLES = old
         jax.clear_caches()
     np.testing.assert_array_equal(long.section, short.section)
     assert float(np.sum(long.lane_steps)) < float(np.sum(short.lane_steps))
