@@ -81,7 +81,7 @@ class LaneOutputs(eqx.Module):
     - ``executed``: ``(B,)`` the lane-steps the fused loop ran for each lane (the iterations
       of every compaction stage it was in), ``None`` for the ``diffeqsolve`` backend.
 
-    Without ``save`` only ``lane``, ``obs_state`` (and ``executed``) are set.
+    Without ``save`` only ``lane`` and ``obs_state`` are set.
     """
 
     lane: Lane
