@@ -38,9 +38,6 @@ MAX_FUNCTION_LINES = 80
 STILL_LONG = {
     "analyse",
     "classify",
-    "lyapunov",
-    "_run_fused",
-    "stage",
     "identify_features",
     "continue_orbit",
     "parse_spec",
