@@ -11,7 +11,8 @@ arrays, the atlas/sweep/basin/branch modules lay them out, this package puts the
   the final file is assembled from them and renamed into place at the end;
 - :class:`WriterLock` lets one process at a time write an output;
 - :func:`check_output` and :func:`check_input_file` refuse bad paths before any work;
-  :func:`open_checked` opens a rotorjax file and checks its format and version.
+- :func:`open_checked` opens a rotorjax file (or an unfinished job's pieces) and checks its
+  format and version by one policy (:func:`check_format`), one wording per refusal.
 """
 
 from .atomic import atomic_h5 as atomic_h5
@@ -24,13 +25,14 @@ from .budget import check_memory as check_memory
 from .environment import environment_attrs as environment_attrs
 from .lock import WriterBusy as WriterBusy
 from .lock import WriterLock as WriterLock
+from .opening import check_format as check_format
+from .opening import open_checked as open_checked
+from .opening import open_result as open_result
 from .paths import check_input_file as check_input_file
 from .paths import check_output as check_output
-from .paths import open_checked as open_checked
 from .paths import open_h5 as open_h5
 from .pieces import PieceStore as PieceStore
 from .pieces import copy_layout as copy_layout
-from .pieces import open_result as open_result
 from .records import Record as Record
 from .records import pulse_times as pulse_times
 from .records import read_record as read_record

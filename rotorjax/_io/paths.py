@@ -1,4 +1,8 @@
-"""Paths checked before any work, and rotorjax files opened with a clear error."""
+"""Paths checked before any work, and HDF5 files opened with a clear error.
+
+The checks here are about the file system only (exists, is a directory, writable, is HDF5);
+what a rotorjax file must contain (its format and version) is :mod:`rotorjax._io.opening`.
+"""
 
 from __future__ import annotations
 
@@ -65,21 +69,3 @@ def open_h5(path, mode: str = "r") -> h5py.File:
         return h5py.File(path, mode)
     except OSError as err:
         raise ValueError(f"{path}: not a readable HDF5 file ({err})") from None
-
-
-def open_checked(path, fmt: str, version: int, what: str) -> h5py.File:
-    """open_checked(path, fmt, version, what) -> h5py.File (read-only)
-
-    Open a rotorjax HDF5 file, checking that it exists, is HDF5, has ``format == fmt`` and a
-    ``format_version`` (if stored) no newer than ``version``; each failure is an error naming
-    the file and what is wrong (``what`` names the kind, e.g. ``"run"``).
-    """
-    f = open_h5(path)
-    if f.attrs.get("format") != fmt:
-        f.close()
-        raise ValueError(f"{os.fspath(path)}: not a rotorjax {what} file")
-    stored = int(f.attrs.get("format_version", version))
-    if stored > version:
-        f.close()
-        raise ValueError(f"{os.fspath(path)}: written by a newer rotorjax (format {stored})")
-    return f

@@ -34,6 +34,7 @@ import h5py
 import numpy as np
 
 from .atomic import PART, atomic_h5, fsync_dir
+from .paths import open_h5
 
 SUFFIX = ".parts"
 LAYOUT = "layout.h5"
@@ -78,8 +79,6 @@ class PieceStore:
         """The pieces are what the finished file was assembled from (a kill during the
         clean-up after the final rename), not a new run: their layout's ``run_id`` attribute
         is the file's."""
-        from .paths import open_h5
-
         if not (self.started and os.path.exists(self.path)):
             return False
         try:
@@ -133,15 +132,11 @@ class PieceStore:
     @contextlib.contextmanager
     def layout(self):
         """The layout file, read-only."""
-        from .paths import open_h5
-
         with open_h5(self.layout_path) as f:
             yield f
 
     def load(self, index: int) -> dict[str, np.ndarray]:
         """The arrays of one committed piece."""
-        from .paths import open_h5
-
         with open_h5(self.piece_path(index)) as f:
             return {name: np.asarray(f[name][()]) for name in f}
 
@@ -164,25 +159,3 @@ def copy_layout(layout: h5py.File, f: h5py.File) -> None:
         f.attrs[k] = v
     for name in layout:
         layout.copy(name, f)
-
-
-def open_result(path, assemblers: dict[str, Callable[[h5py.File, PieceStore], None]]):
-    """open_result(path, assemblers) -> h5py.File (read-only, or in memory)
-
-    The finished file ``path`` if there is one; else, for a job still being made, the
-    in-memory assembly of its pieces (``assemblers`` maps the layout's ``format`` attribute
-    to its assemble function); else ``FileNotFoundError``. A directory, or a file that is
-    not HDF5, is a ``ValueError`` naming it."""
-    from .paths import open_h5
-
-    path = os.fspath(path)
-    if os.path.exists(path):
-        return open_h5(path)
-    store = PieceStore(path)
-    if store.started:
-        with store.layout() as layout:
-            fmt = layout.attrs.get("format")
-        if fmt not in assemblers:
-            raise ValueError(f"{store.dir}: pieces of an unknown kind of file ({fmt!r})")
-        return store.partial(assemblers[fmt])
-    raise FileNotFoundError(f"{path}: no such file")
