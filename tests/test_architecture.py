@@ -44,8 +44,6 @@ STILL_LONG = {
     "identify_features",
     "continue_orbit",
     "parse_spec",
-    "_run_locked",
-    "parse_sweep_spec",
     "eight_panel",
 }
 

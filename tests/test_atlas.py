@@ -17,7 +17,6 @@ import pytest
 from rotorjax._cli import atlas as atlas_cli
 from rotorjax._specs.spec import parse_spec
 from rotorjax._studies.atlas import (
-    _open_h5,
     atlas_info,
     auto_chunk_size,
     chunk_bounds,
@@ -25,6 +24,7 @@ from rotorjax._studies.atlas import (
     open_atlas,
     run_atlas,
 )
+from rotorjax._studies.atlas.file import open_file
 
 SPEC = {
     "model": "coupled",
@@ -90,7 +90,7 @@ def failing_after(chunks: int):
 def read_all(path):
     """Every dataset of an atlas: the finished file, or an unfinished run's pieces."""
     out = {}
-    with _open_h5(str(path)) as f:
+    with open_file(str(path)) as f:
         f.visititems(
             lambda name, obj: (
                 out.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None
@@ -179,7 +179,7 @@ def test_interrupted_then_resumed_equals_uninterrupted(tmp_path):
     with pytest.raises(Boom):
         quiet_run(SPEC, part, chunk_size=16, analyse_fn=failing_after(5))
     assert not part.exists()  # the file appears only complete; the run is in its pieces
-    with _open_h5(str(part)) as f:
+    with open_file(str(part)) as f:
         assert not f.attrs["complete"]
         assert f["done"][:].tolist() == [1] * 5 + [0] * 7
     ds = open_atlas(str(part))
@@ -271,9 +271,9 @@ def _parser():
 
 
 def test_cli_run_info_plot(tmp_path, monkeypatch, capsys):
-    import rotorjax._studies.atlas as atlas_mod
+    import rotorjax._studies.atlas.lanes as lanes_mod
 
-    monkeypatch.setattr(atlas_mod, "_default_analyse", lambda: fake_analyse)
+    monkeypatch.setattr(lanes_mod, "_default_analyse", lambda: fake_analyse)
     spec = tmp_path / "s.toml"
     spec.write_text(
         textwrap.dedent("""

@@ -5,6 +5,7 @@ Only the names below are used by other subpackages; everything else here is inte
 """
 
 from .spec import AtlasSpec as AtlasSpec
+from .spec import check_choice as check_choice
 from .spec import check_integer as check_integer
 from .spec import check_number as check_number
 from .spec import check_table as check_table
@@ -16,6 +17,7 @@ from .spec import parse_initial_conditions as parse_initial_conditions
 from .spec import parse_integration as parse_integration
 from .spec import parse_model as parse_model
 from .spec import parse_spec as parse_spec
+from .spec import parse_title as parse_title
 from .spec import parse_values as parse_values
 from .spec import reject_unknown as reject_unknown
 from .spec import spec_difference as spec_difference

@@ -27,6 +27,7 @@ Every error is a ``ValueError`` naming the key (``grid.B0: ...``), raised before
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import fields, is_dataclass
@@ -35,7 +36,7 @@ from typing import Any
 import equinox as eqx
 import numpy as np
 
-from .._engine import SOLVERS, Integrator
+from .._engine import Integrator
 from .._io import load_toml
 from .._model import DEFAULT_MU, G_STANDARD, MODELS, Params, PhysicalRotor
 
@@ -77,6 +78,21 @@ def check_integer(where: str, value, lo: int, hi: int | None = None) -> int:
     if value > hi:
         spec_error(where, f"must be at most {hi:.3g}, got {value!r}")
     return int(value)
+
+
+def check_choice(where: str, value, choices):
+    """``value`` if it is one of ``choices``, else a ``ValueError`` naming ``where``."""
+    if value not in choices:
+        spec_error(where, f"must be one of {choices}, got {value!r}")
+    return value
+
+
+def parse_title(data: dict) -> str:
+    """The spec's optional ``title`` (free text, default ``""``)."""
+    title = data.get("title", "")
+    if not isinstance(title, str):
+        spec_error("title", f"must be a string, got {title!r}")
+    return title
 
 
 def check_table(where: str, value) -> dict:
@@ -163,82 +179,116 @@ class Axis(eqx.Module):
         ]
 
 
-class IntegrationSettings(eqx.Module):
-    """IntegrationSettings(transient_cycles=2000, record_cycles=2000, solver="tsit5",
-    rtol=1e-8, atol=1e-10, max_steps_per_cycle=20000, bound=1e3, backend="fused")
+#: The :class:`rotorjax.Integrator` fields an ``[integration]`` table may not set: the code
+#: that runs the lanes decides them (an atlas its chunk size, :func:`rotorjax.lyapunov` the
+#: bounded components), or they describe this machine, not the computation.
+RUNNER_FIELDS = ("chunk_size", "devices", "bounded")
+#: Every key of an ``[integration]`` table: the horizon, then the :class:`Integrator` fields.
+CYCLE_KEYS = ("transient_cycles", "record_cycles")
+INTEGRATOR_KEYS = tuple(f.name for f in fields(Integrator) if f.name not in RUNNER_FIELDS)
+_INTEGRATION_KEYS = (*CYCLE_KEYS, *INTEGRATOR_KEYS)
+#: The integrator keys every stored spec carries (atlas format 2); the other fields appear
+#: in a stored spec only when they differ from the :class:`Integrator` default.
+_ALWAYS_STORED = ("solver", "rtol", "atol", "max_steps_per_cycle", "bound", "backend")
+#: How TOML gives the keys whose checks read as the spec's own: (kind, lower bound).
+_TOML_RULES = {
+    "transient_cycles": ("integer", 0),
+    "record_cycles": ("integer", 1),
+    "max_steps_per_cycle": ("integer", 1),
+    "rtol": ("positive", None),
+    "atol": ("positive", None),
+    "bound": ("positive", None),
+}
 
-    The ``[integration]`` table: the horizon (section 4 of the seed paper: 2000 transient and
-    2000 recorded cycles) and the :class:`rotorjax.Integrator` settings.
+
+class IntegrationSettings(eqx.Module):
+    """The ``[integration]`` table: the horizon and the engine's settings.
+
+    - ``transient_cycles``, ``record_cycles``: the horizon (section 4 of the seed paper:
+      2000 transient and 2000 recorded cycles);
+    - ``engine``: the :class:`rotorjax.Integrator` the table describes (every key other than
+      the horizon is one of its fields, with its default; ``spec.integration.rtol`` reads
+      the engine's).
+
+    Build it with :func:`parse_integration`.
     """
 
     transient_cycles: int = eqx.field(default=2000, static=True)
     record_cycles: int = eqx.field(default=2000, static=True)
-    solver: str = eqx.field(default="tsit5", static=True)
-    rtol: float = eqx.field(default=1e-8, static=True)
-    atol: float = eqx.field(default=1e-10, static=True)
-    max_steps_per_cycle: int = eqx.field(default=20000, static=True)
-    bound: float = eqx.field(default=1e3, static=True)
-    backend: str = eqx.field(default="fused", static=True)
+    engine: Integrator = eqx.field(default_factory=Integrator, static=True)
+
+    def __getattr__(self, name: str):
+        if name in INTEGRATOR_KEYS:  # spec.integration.solver: the engine's setting
+            return getattr(object.__getattribute__(self, "engine"), name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def integrator(self, chunk_size: int | None = None) -> Integrator:
         """The engine settings, with an optional ``chunk_size``."""
-        return Integrator(
-            solver=self.solver,
-            rtol=self.rtol,
-            atol=self.atol,
-            max_steps_per_cycle=self.max_steps_per_cycle,
-            bound=self.bound,
-            backend=self.backend,
-            chunk_size=chunk_size,
-        )
+        return dataclasses.replace(self.engine, chunk_size=chunk_size)
 
     def to_dict(self) -> dict:
-        return {f: getattr(self, f) for f in _INTEGRATION_KEYS}
+        """The canonical plain-data form (stored with an atlas, compared on resume)."""
+        default = Integrator()
+        out = {k: getattr(self, k) for k in CYCLE_KEYS}
+        for k in INTEGRATOR_KEYS:
+            v = getattr(self.engine, k)
+            if k in _ALWAYS_STORED or v != getattr(default, k):
+                out[k] = v
+        return out
 
 
-_INTEGRATION_KEYS = (
-    "transient_cycles",
-    "record_cycles",
-    "solver",
-    "rtol",
-    "atol",
-    "max_steps_per_cycle",
-    "bound",
-    "backend",
-)
+def _check_integration_key(where: str, key: str, value):
+    """One ``[integration]`` value checked as TOML gives it (its type, and the bounds whose
+    messages the spec states itself); the :class:`Integrator` checks the rest."""
+    kind, lo = _TOML_RULES.get(key, (None, None))
+    default = getattr(Integrator(), key, None)
+    if kind == "integer" or (kind is None and isinstance(default, int)):
+        return check_integer(f"{where}.{key}", value, 0 if lo is None else lo)
+    if kind == "positive" or isinstance(default, float):
+        v = check_number(f"{where}.{key}", value)
+        if kind == "positive" and v <= 0:
+            spec_error(f"{where}.{key}", f"must be > 0, got {v}")
+        return v
+    if isinstance(default, str) and not isinstance(value, str):
+        spec_error(f"{where}.{key}", f"must be a string, got {value!r}")
+    if default is None:  # an optional count (e.g. compaction)
+        return check_integer(f"{where}.{key}", value, 0)
+    return value
 
 
 def parse_integration(table: dict | None, where: str = "integration") -> IntegrationSettings:
-    """parse_integration(table, where="integration") -> IntegrationSettings
+    """Validate an ``[integration]`` table.
 
-    Validate an ``[integration]`` table (keys: those of :class:`IntegrationSettings`); every
-    key is optional. Errors name ``where.key``.
+    **Arguments:**
+
+    - `table`: the table (``None``: every default). Its keys: ``transient_cycles``,
+      ``record_cycles`` and the :class:`rotorjax.Integrator` fields (``solver``, ``rtol``,
+      ``atol``, ``max_steps_per_cycle``, ``bound``, ``backend``, ``safety``, ...) but
+      those the runner decides (:data:`RUNNER_FIELDS`); every key is optional.
+    - `where`: the table's name in errors.
+
+    **Returns:**
+
+    An :class:`IntegrationSettings`.
+
+    **Raises:**
+
+    ``ValueError`` naming ``where.key``: an unknown key, a value of the wrong type or out of
+    range (the :class:`Integrator`'s own check, e.g. an unknown solver).
     """
     table = check_table(where, {} if table is None else table)
     reject_unknown(where, table, _INTEGRATION_KEYS)
-    out: dict[str, Any] = {}
-    for key, lo in (("transient_cycles", 0), ("record_cycles", 1), ("max_steps_per_cycle", 1)):
-        if key in table:
-            out[key] = check_integer(f"{where}.{key}", table[key], lo)
-    for key in ("rtol", "atol", "bound"):
-        if key in table:
-            v = check_number(f"{where}.{key}", table[key])
-            if v <= 0:
-                spec_error(f"{where}.{key}", f"must be > 0, got {v}")
-            out[key] = v
-    if "solver" in table:
-        if table["solver"] not in SOLVERS:
-            spec_error(
-                f"{where}.solver", f"unknown solver {table['solver']!r} (one of {list(SOLVERS)})"
-            )
-        out["solver"] = table["solver"]
-    if "backend" in table:
-        if table["backend"] not in ("fused", "diffeqsolve"):
-            spec_error(
-                f"{where}.backend", f"must be 'fused' or 'diffeqsolve', got {table['backend']!r}"
-            )
-        out["backend"] = table["backend"]
-    return IntegrationSettings(**out)
+    checked = {k: _check_integration_key(where, k, v) for k, v in table.items()}
+    engine = {k: v for k, v in checked.items() if k in INTEGRATOR_KEYS}
+    for key, value in engine.items():  # one field at a time: the error is that field's
+        try:
+            Integrator(**{key: value})
+        except ValueError as err:
+            message = str(err)
+            message = message[len(key) :].lstrip() if message.startswith(key) else message
+            spec_error(f"{where}.{key}", message)
+    cycles = {k: v for k, v in checked.items() if k in CYCLE_KEYS}
+    return IntegrationSettings(**cycles, engine=Integrator(**engine))
 
 
 class AnalysisSettings(eqx.Module):
@@ -322,10 +372,7 @@ def parse_analysis(table: dict | None, where: str = "analysis") -> AnalysisSetti
     reject_unknown(where, table, allowed)
     out: dict[str, Any] = {}
     if "lyapunov" in table:
-        if table["lyapunov"] not in LYAPUNOV_MODES:
-            got = table["lyapunov"]
-            spec_error(f"{where}.lyapunov", f"must be one of {LYAPUNOV_MODES}, got {got!r}")
-        out["lyapunov"] = table["lyapunov"]
+        out["lyapunov"] = check_choice(f"{where}.lyapunov", table["lyapunov"], LYAPUNOV_MODES)
     for key in ("max_period", "section_points_kept", "num_peaks"):
         if key in table:
             out[key] = check_integer(f"{where}.{key}", table[key], 1)
@@ -554,9 +601,7 @@ def parse_spec(data: dict) -> AtlasSpec:
     data = check_table("spec", data)
     reject_unknown("", data, TOP_KEYS)
     model = parse_model(data)
-    title = data.get("title", "")
-    if not isinstance(title, str):
-        spec_error("title", f"must be a string, got {title!r}")
+    title = parse_title(data)
     if "grid" not in data:
         spec_error("grid", "missing table")
     kind, axes, fixed = parse_grid(data["grid"])

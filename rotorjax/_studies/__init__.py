@@ -1,6 +1,9 @@
 """Studies of many rotors: atlases (grids of parameters and initial states), bifurcation and
 frequency-response sweeps, basins of attraction, run-ups. Depends on everything below it.
 
+``atlas/`` and ``sweeps/`` are packages of one concept per module (see their docstrings);
+``basins.py`` and ``runup.py`` are one concept each.
+
 Only the names below are used by other subpackages; everything else here is internal.
 """
 

@@ -23,7 +23,22 @@ from jaxtyping import Array, Float, Int
 
 from .._analysis import find_period
 from .._engine import Integrator, Status, require_x64, simulate
+from .._io import atomic_h5, environment_attrs, open_checked
 from .._model import Params, VectorField, model_name
+from .._specs import (
+    check_choice,
+    check_number,
+    check_table,
+    params_from_table,
+    parse_analysis,
+    parse_grid,
+    parse_integration,
+    parse_model,
+    parse_title,
+    parse_values,
+    reject_unknown,
+    spec_error,
+)
 
 COMPONENTS = {"u": 0, "u'": 1, "v": 2, "v'": 3}
 
@@ -251,6 +266,7 @@ def basins(
 # ---------------------------------------------------------------------------------------------
 
 BASINS_FORMAT = "rotorjax-basins"
+BASINS_FORMAT_VERSION = 1
 BASINS_TOP_KEYS = ("model", "title", "grid", "basins", "integration", "analysis")
 
 
@@ -274,22 +290,10 @@ def parse_basins_spec(data: dict) -> dict:
 
     Errors are ``ValueError`` naming the key.
     """
-    from .._specs import (
-        check_number,
-        check_table,
-        params_from_table,
-        parse_analysis,
-        parse_grid,
-        parse_integration,
-        parse_model,
-        parse_values,
-        reject_unknown,
-        spec_error,
-    )
-
     data = check_table("spec", data)
     reject_unknown("", data, BASINS_TOP_KEYS)
     model = parse_model(data)
+    title = parse_title(data)
     if "grid" not in data:
         spec_error("grid", "missing table")
     kind, axes, fixed = parse_grid(data["grid"])
@@ -303,12 +307,7 @@ def parse_basins_spec(data: dict) -> dict:
     for axis in ("x", "y"):
         t = check_table(f"basins.{axis}", b.get(axis))
         reject_unknown(f"basins.{axis}", t, ("component", "values"))
-        comp = t.get("component")
-        if comp not in COMPONENTS:
-            spec_error(
-                f"basins.{axis}.component", f"must be one of {list(COMPONENTS)}, got {comp!r}"
-            )
-        comps.append(comp)
+        comps.append(check_choice(f"basins.{axis}.component", t.get("component"), list(COMPONENTS)))
         if "values" not in t:
             spec_error(f"basins.{axis}.values", "missing")
         out[axis] = np.atleast_1d(parse_values(f"basins.{axis}.values", t["values"]))
@@ -333,7 +332,7 @@ def parse_basins_spec(data: dict) -> dict:
         record_cycles=integ.record_cycles,
         max_period=ana.max_period,
         integrator=integ.integrator(),
-        title=data.get("title", ""),
+        title=title,
         **out,
     )
 
@@ -344,15 +343,13 @@ def write_basins(path: str, b: Basins, *, title: str = "", spec_json: str = "") 
     Store a basin map in HDF5, whole or not at all (:func:`rotorjax._io.atomic_h5`).
     Attractor points are padded with NaN to the longest cycle (or cloud).
     """
-    from .._io import atomic_h5, environment_attrs
-
     n = max([len(a.points) for a in b.attractors] or [1])
     pts = np.full((len(b.attractors), n, 4), np.nan)
     for j, a in enumerate(b.attractors):
         pts[j, : len(a.points)] = a.points
     with atomic_h5(path) as f:
         f.attrs["format"] = BASINS_FORMAT
-        f.attrs["format_version"] = 1
+        f.attrs["format_version"] = BASINS_FORMAT_VERSION
         f.attrs["title"] = title
         f.attrs["spec"] = spec_json
         f.attrs["model"] = b.model
@@ -377,9 +374,7 @@ def write_basins(path: str, b: Basins, *, title: str = "", spec_json: str = "") 
 
 def read_basins(path: str) -> Basins:
     """read_basins(path) -> Basins: the inverse of :func:`write_basins`."""
-    from .._io import open_checked
-
-    with open_checked(path, BASINS_FORMAT, 1, "basins") as f:
+    with open_checked(path, BASINS_FORMAT, BASINS_FORMAT_VERSION, "basins") as f:
         atts = []
         for j in range(len(f["period"])):
             p = int(f["period"][j])

@@ -1,0 +1,235 @@
+"""Sweep specifications: the TOML (or dict) form of a sweep, ``rotorjax bifurcation
+SPEC.toml``, validated before any work with the validators of :mod:`rotorjax._specs`."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import equinox as eqx
+import numpy as np
+
+from ..._io import load_toml
+from ..._model import PARAM_NAMES, Params, PhysicalRotor
+from ..._specs import (
+    check_choice,
+    check_integer,
+    check_number,
+    check_table,
+    parse_analysis,
+    parse_initial_conditions,
+    parse_integration,
+    parse_model,
+    parse_title,
+    parse_values,
+    reject_unknown,
+    spec_error,
+)
+from .bifurcation import MODES, Sweep, bifurcation
+from .path import PATH_LAWS, SweepPath
+
+SWEEP_TOP_KEYS = (
+    "model",
+    "title",
+    "sweep",
+    "path",
+    "grid",
+    "initial_conditions",
+    "integration",
+    "analysis",
+)
+
+
+class SweepSpec(eqx.Module):
+    """A validated sweep specification: what :func:`run_sweep` runs.
+
+    Built by :func:`parse_sweep_spec` or :func:`load_sweep_spec`. ``path`` is the
+    :class:`SweepPath` the parameters follow, ``values`` the swept values (increasing),
+    ``mode`` one of :data:`MODES`; ``initial_conditions``, ``integration`` and ``analysis``
+    are the parsed tables of :mod:`rotorjax._specs`; ``data`` keeps the plain dict it came
+    from (stored with the results, compared on resume). :meth:`run` runs it in memory.
+    """
+
+    model: str = eqx.field(static=True)
+    path: SweepPath
+    values: np.ndarray
+    mode: str = eqx.field(static=True)
+    initial_conditions: tuple = eqx.field(static=True)
+    integration: object = eqx.field(static=True)
+    analysis: object = eqx.field(static=True)
+    title: str = eqx.field(default="", static=True)
+    values_per_step: int | None = eqx.field(default=None, static=True)
+    data: dict | None = eqx.field(default=None, static=True)
+
+    def run(self, *, store=None, progress=None) -> Sweep:
+        """Run the sweep in memory (or into ``store``): :func:`bifurcation`."""
+        a = self.analysis
+        settings = a.kwargs().get("settings")
+        return bifurcation(
+            self.model,
+            self.path,
+            self.values,
+            {n: s for n, s in self.initial_conditions},
+            mode=self.mode,
+            transient_cycles=self.integration.transient_cycles,
+            record_cycles=self.integration.record_cycles,
+            samples_per_cycle=a.samples_per_cycle,
+            lyapunov=a.lyapunov != "none",
+            max_period=a.max_period,
+            settings=settings,
+            integrator=self.integration.integrator(),
+            values_per_step=self.values_per_step,
+            store=store,
+            progress=progress,
+        )
+
+
+def _params_table(where: str, table, required=("r",)) -> Params:
+    """Scalar dimensionless parameters from a table (every key a field of ``Params``)."""
+    table = check_table(where, table)
+    reject_unknown(where, table, PARAM_NAMES)
+    for key in required:
+        if key not in table:
+            spec_error(where, f"missing {key!r}")
+    try:
+        return Params(**{k: check_number(f"{where}.{k}", v) for k, v in table.items()})
+    except ValueError as err:
+        spec_error(where, str(err))
+
+
+class _SweepTable(NamedTuple):
+    """The ``[sweep]`` table, validated."""
+
+    parameter: str
+    values: np.ndarray
+    mode: str
+    values_per_step: int | None
+
+
+def parse_sweep_spec(data: dict) -> SweepSpec:
+    """Validate a sweep specification given as a plain dict (parsed TOML), before any work.
+
+    The format (the ``[initial_conditions]``, ``[integration]`` and ``[analysis]`` tables
+    are those of atlas specs, :mod:`rotorjax._specs`)::
+
+        model = "coupled"
+        [sweep]
+        parameter = "r"                  # a field of Params, or "omega" on a physical path
+        values = { start = 0.5, stop = 10.0, step = 0.25 }   # or a list
+        mode = "independent"             # or continuation-up / -down / -both
+        values_per_step = 8              # optional: independent values per batched call
+        [path]                           # optional
+        law = "fixed_rotor"              # or "physical" (with rotor = {L, d, m, E, T0, ...})
+        reference = { r = 3.5, he = 0.05, hi = 0.0, B0 = 0.045, B1 = 0.179 }
+        [grid]                           # law "none": the fixed parameters (scalars)
+        [initial_conditions]  [integration]  [analysis]
+
+    **Arguments:**
+
+    - `data`: the specification.
+
+    **Returns:**
+
+    A :class:`SweepSpec` (``data`` kept in it, stored with the results).
+
+    **Raises:**
+
+    ``ValueError`` naming the key (``sweep.values: must be strictly increasing``).
+    """
+    data = check_table("spec", data)
+    reject_unknown("", data, SWEEP_TOP_KEYS)
+    model = parse_model(data)
+    title = parse_title(data)
+    sweep = _parse_sweep_table(data)
+    return SweepSpec(
+        model=model,
+        path=_parse_path(data, sweep.parameter, sweep.values),
+        values=sweep.values,
+        mode=sweep.mode,
+        initial_conditions=parse_initial_conditions(data.get("initial_conditions")),
+        integration=parse_integration(data.get("integration")),
+        analysis=parse_analysis(data.get("analysis")),
+        title=title,
+        values_per_step=sweep.values_per_step,
+        data=data,
+    )
+
+
+def _parse_sweep_table(data: dict) -> _SweepTable:
+    """The ``[sweep]`` table: the swept parameter, its strictly increasing values, the mode
+    and the optional number of independent values per batched call."""
+    if "sweep" not in data:
+        spec_error("sweep", "missing table")
+    sweep = check_table("sweep", data["sweep"])
+    reject_unknown("sweep", sweep, ("parameter", "values", "mode", "values_per_step"))
+    for key in ("parameter", "values"):
+        if key not in sweep:
+            spec_error("sweep", f"missing {key!r}")
+    values = parse_values("sweep.values", sweep["values"])
+    values = np.atleast_1d(values)
+    if len(values) > 1 and not np.all(np.diff(values) > 0):
+        spec_error("sweep.values", "must be strictly increasing")
+    mode = check_choice("sweep.mode", sweep.get("mode", "independent"), MODES)
+    vps = sweep.get("values_per_step")
+    if vps is not None:
+        vps = check_integer("sweep.values_per_step", vps, 1)
+    return _SweepTable(sweep["parameter"], values, mode, vps)
+
+
+def _parse_path(data: dict, parameter, values: np.ndarray) -> SweepPath:
+    """The ``[path]`` table (with ``[grid]`` for the law ``"none"``): how the parameters
+    follow the swept value, checked on every value."""
+    path_t = check_table("path", data.get("path", {"law": "none"}))
+    reject_unknown("path", path_t, ("law", "reference", "rotor"))
+    law = check_choice("path.law", path_t.get("law", "none"), PATH_LAWS)
+    base = rotor = None
+    if law == "fixed_rotor":
+        if "reference" not in path_t:
+            spec_error("path.reference", "the fixed_rotor law needs a reference point")
+        if "grid" in data:
+            spec_error("grid", "not used with the fixed_rotor law (give path.reference)")
+        base = _params_table("path.reference", path_t["reference"])
+    elif law == "physical":
+        rotor = _parse_rotor(path_t.get("rotor"))
+    else:
+        grid = check_table("grid", data.get("grid", {}))
+        fixed = {k: v for k, v in grid.items()}
+        fixed.setdefault(parameter, float(values[0]))
+        base = _params_table("grid", fixed, required=())
+    try:
+        path = SweepPath(parameter, law, base, rotor)
+        path.params(values)
+    except ValueError as err:
+        spec_error("sweep.parameter" if "parameter" in str(err) else "sweep.values", str(err))
+    return path
+
+
+def _parse_rotor(table) -> PhysicalRotor:
+    """The ``path.rotor`` table of a physical path: a :class:`rotorjax.PhysicalRotor`."""
+    rt = check_table("path.rotor", table)
+    allowed = ("L", "d", "m", "E", "T0", "e", "zeta_e", "zeta_i", "g")
+    reject_unknown("path.rotor", rt, allowed)
+    try:
+        return PhysicalRotor(**{k: check_number(f"path.rotor.{k}", v) for k, v in rt.items()})
+    except TypeError as err:
+        spec_error("path.rotor", f"incomplete rotor ({err})")
+    except ValueError as err:
+        spec_error("path.rotor", str(err))
+
+
+def load_sweep_spec(path: str) -> SweepSpec:
+    """Read and validate a TOML sweep specification file (:func:`parse_sweep_spec`).
+
+    **Arguments:**
+
+    - `path`: the TOML file.
+
+    **Returns:**
+
+    A :class:`SweepSpec`.
+
+    **Raises:**
+
+    ``FileNotFoundError`` for a missing file; ``ValueError`` naming the file for one that
+    is not valid TOML, or naming the key for an invalid specification.
+    """
+    return load_toml(path, parse_sweep_spec)
