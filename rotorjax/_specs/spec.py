@@ -422,12 +422,18 @@ def parse_initial_conditions(
 
 
 class AtlasSpec(eqx.Module):
-    """AtlasSpec(model, kind, axes, fixed, initial_conditions, integration, analysis, title)
+    """A validated atlas specification: the grid of rotors :func:`rotorjax.run_atlas` runs.
 
-    A validated run specification (see the module docstring for the format); build it with
-    :func:`parse_spec`, :func:`load_spec` or :meth:`AtlasSpec.from_dict`. ``kind`` is
-    ``"dimensionless"`` or ``"physical"``; ``axes`` the grid axes in order; ``fixed`` the
-    ``(name, value)`` of the fixed parameters (defaults filled in).
+    Build it with :func:`parse_spec`, :func:`load_spec` or :meth:`AtlasSpec.from_dict` (the
+    format is in the module docstring).
+
+    - ``model``: the model name; ``title``: free text;
+    - ``kind``: ``"dimensionless"`` or ``"physical"`` (the keys of the grid);
+    - ``axes``: the grid :class:`Axis` in order; ``fixed``: the ``(name, value)`` of the
+      fixed parameters (defaults filled in);
+    - ``initial_conditions``: the named states, the last axis ``ic``;
+    - ``integration``, ``analysis``: the :class:`IntegrationSettings` and
+      :class:`AnalysisSettings` of the run.
     """
 
     model: str = eqx.field(static=True)
@@ -592,11 +598,23 @@ def parse_grid(table: dict, where: str = "grid"):
 
 
 def parse_spec(data: dict) -> AtlasSpec:
-    """parse_spec(data) -> AtlasSpec
+    """Validate an atlas specification given as a plain dict (the parsed TOML).
 
-    Validate a specification given as a plain dict (the parsed TOML). Every check (keys,
-    types, ranges, parameter values after conversion) runs here, before any work; errors are
-    ``ValueError`` naming the key.
+    Every check (keys, types, ranges, parameter values after conversion) runs here, before
+    any work.
+
+    **Arguments:**
+
+    - `data`: the specification (the format is in the module docstring).
+
+    **Returns:**
+
+    An :class:`AtlasSpec`.
+
+    **Raises:**
+
+    ``ValueError`` naming the key (``grid.B0: must be a number, got '0.05'``); a grid too
+    large for the memory is refused by name too (``ROTORJAX_ALLOW_LARGE=1`` lifts it).
     """
     data = check_table("spec", data)
     reject_unknown("", data, TOP_KEYS)
@@ -636,7 +654,21 @@ def parse_model(data: dict) -> str:
 
 
 def load_spec(path: str) -> AtlasSpec:
-    """load_spec(path) -> AtlasSpec: read and validate a TOML specification file."""
+    """Read and validate a TOML atlas specification file (:func:`parse_spec`).
+
+    **Arguments:**
+
+    - `path`: the TOML file.
+
+    **Returns:**
+
+    An :class:`AtlasSpec`.
+
+    **Raises:**
+
+    ``FileNotFoundError`` for a missing file; ``ValueError`` naming the file for one that
+    is not valid TOML, or naming the key for an invalid specification.
+    """
     return load_toml(path, parse_spec)
 
 

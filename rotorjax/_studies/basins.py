@@ -59,7 +59,8 @@ class Attractor(eqx.Module):
 
 
 class Basins(eqx.Module):
-    """The result of :func:`basins`.
+    """A basin map: which attractor each initial state of a grid reaches (the result of
+    :func:`basins`, or of :func:`read_basins`).
 
     - ``x``, ``y``: the grid values of the two components named ``components``;
     - ``label``: ``(Ny, Nx)`` the index of the attractor each grid point reaches (-1: the
@@ -136,16 +137,31 @@ def _cloud_size(a: np.ndarray) -> float:
 
 
 def identify_attractors(section, max_period: int = 32, tol: float = 1e-3, set_tol: float = 0.1):
-    """identify_attractors(section, max_period=32, tol=1e-3, set_tol=0.1) -> (label, attractors)
+    """Group lanes by the attractor their stroboscopic section points lie on.
 
-    Group the lanes of ``section (N, K, n)`` by the attractor their section points lie on.
     Two periodic lanes share an attractor when their periods agree and their cycles of
     points coincide to ``tol`` (max-norm, up to a cyclic shift); two non-periodic lanes when
     their clouds of points are samples of one set: every point of each cloud lies, in the
     median, within ``set_tol`` times the cloud's radius (plus ``tol``) of the other cloud
     (Euclidean: the test does not depend on the coordinates' orientation). Lanes with a NaN
-    point get label -1. Returns ``label (N,)`` and the list of :class:`Attractor`, ordered by
-    decreasing count (labels follow that order).
+    point get label -1.
+
+    **Arguments:**
+
+    - `section`: ``(N, K, n)`` the section points of ``N`` lanes.
+    - `max_period`: the longest period looked for (:func:`rotorjax.find_period`).
+    - `tol`: the distance within which two cycles are one (max-norm).
+    - `set_tol`: for non-periodic lanes, the share of the clouds' radius within which
+      two clouds are samples of one set.
+
+    **Returns:**
+
+    ``(label, attractors)``: ``label (N,)`` the attractor index of each lane, and the list
+    of :class:`Attractor`, ordered by decreasing count (labels follow that order).
+
+    **Raises:**
+
+    ``ValueError`` for a ``section`` that is not 3-d.
     """
     sec = np.asarray(section, float)
     if sec.ndim != 3:
@@ -205,14 +221,34 @@ def basins(
     integrator: Integrator | None = None,
     progress=None,
 ) -> Basins:
-    """basins(model, params, x, y, *, components=("u", "v"), base_state=(0, 0, 0, 0),
-    transient_cycles=500, record_cycles=64, max_period=16, tol=1e-3,
-    integrator=Integrator(), progress=None) -> Basins
+    """Map the basins of attraction of one rotor over a grid of two state components.
 
-    Integrate the initial states ``base_state`` with component ``components[0]`` set to each
-    of ``x`` and ``components[1]`` to each of ``y`` (one batched call over the whole grid),
-    and label each by the attractor its section reaches (:func:`identify_attractors`).
-    ``params`` must be one rotor (scalar fields).
+    The initial states ``base_state`` with component ``components[0]`` set to each of ``x``
+    and ``components[1]`` to each of ``y`` are integrated in one batched call over the
+    whole grid, and each is labelled by the attractor its section reaches
+    (:func:`identify_attractors`): the coexisting attractors of a hardening rotor.
+
+    **Arguments:**
+
+    - `model`: a model name or vector field.
+    - `params`: one rotor (scalar fields).
+    - `x`, `y`: the values of the two components (non-empty 1-d, finite).
+    - `components`: the two components spanned, of ``"u", "u'", "v", "v'"``.
+    - `base_state`: the other components of every initial state.
+    - `transient_cycles`, `record_cycles`: the horizon.
+    - `max_period`, `tol`: the period search and the distance within which two attractors
+      are one.
+    - `integrator`: the engine settings (default :class:`rotorjax.Integrator`).
+    - `progress`: the engine's progress callback.
+
+    **Returns:**
+
+    A :class:`Basins`.
+
+    **Raises:**
+
+    ``ValueError`` for batched ``params``, unknown or equal components, grid values that are
+    not a non-empty 1-d finite array, or a ``base_state`` that is not four numbers.
     """
     require_x64()
     if params.batch_shape != ():
@@ -373,7 +409,22 @@ def write_basins(path: str, b: Basins, *, title: str = "", spec_json: str = "") 
 
 
 def read_basins(path: str) -> Basins:
-    """read_basins(path) -> Basins: the inverse of :func:`write_basins`."""
+    """Read a basin map written by :func:`write_basins` (``rotorjax basins --out``).
+
+    **Arguments:**
+
+    - `path`: the HDF5 file.
+
+    **Returns:**
+
+    The :class:`Basins`.
+
+    **Raises:**
+
+    ``FileNotFoundError`` for a missing file; ``ValueError`` naming the file for one that is
+    not HDF5, not a basin map, or of a format version this rotorjax does not read
+    (:func:`rotorjax._io.check_format`).
+    """
     with open_checked(path, BASINS_FORMAT, BASINS_FORMAT_VERSION, "basins") as f:
         atts = []
         for j in range(len(f["period"])):

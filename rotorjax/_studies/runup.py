@@ -52,13 +52,23 @@ def wire_stiffness(rho2, mu, force: str = "exact"):
 
 
 class SpeedProfile(eqx.Module):
-    """SpeedProfile(times, speeds)
+    """A speed schedule for :func:`run_up`: piecewise linear in time.
 
-    A piecewise-linear speed schedule: ``omega(t)`` [rad/s] through the knots
+    ``omega(t)`` [rad/s] runs through the knots
     ``(times[i], speeds[i])`` (``times`` in s, strictly increasing, starting at 0), held at
     the last speed after the last knot. ``theta = int_0^t omega`` is exact (quadratic per
     segment) and ``omegadot`` is the slope of the segment. Use :meth:`ramp` for the common
     cases. Arrays of knots with a leading batch axis describe a batch of schedules.
+
+    **Arguments:**
+
+    - `times`: ``(*batch, n)`` knot times [s], strictly increasing, starting at 0.
+    - `speeds`: ``(*batch, n)`` the speeds there [rad/s], ``>= 0``.
+
+    **Raises:**
+
+    ``ValueError`` for knots of different shapes, not finite, not starting at 0, not
+    increasing, or a negative speed.
     """
 
     times: Float[Array, "*batch n"]
@@ -81,11 +91,23 @@ class SpeedProfile(eqx.Module):
 
     @classmethod
     def ramp(cls, omega_start, omega_end, duration, *, back: bool = False) -> SpeedProfile:
-        """SpeedProfile.ramp(omega_start, omega_end, duration, *, back=False)
+        """A constant-acceleration ramp (run-up, or run-up then coast-down).
 
-        A constant-acceleration ramp from ``omega_start`` to ``omega_end`` in ``duration``
-        seconds; with ``back``, followed by the mirror ramp back to ``omega_start`` (run-up
-        then coast-down in one integration).
+        **Arguments:**
+
+        - `omega_start`, `omega_end`: the speeds at both ends [rad/s] (broadcast).
+        - `duration`: the time of the ramp [s], ``> 0``.
+        - `back`: follow it with the mirror ramp back to ``omega_start`` (run-up then
+          coast-down in one integration).
+
+        **Returns:**
+
+        A :class:`SpeedProfile`.
+
+        **Raises:**
+
+        ``ValueError`` for a duration that is not ``> 0`` (or knots :class:`SpeedProfile`
+        refuses).
         """
         if not (np.all(np.asarray(duration) > 0)):
             raise ValueError(f"duration must be > 0, got {duration!r}")
@@ -164,7 +186,8 @@ def make_field(force: str = "exact"):
 
 
 class RunUp(eqx.Module):
-    """The result of :func:`run_up`, for a batch of shape ``batch`` and ``N`` samples.
+    """A run-up's motion: the result of :func:`run_up`, for a batch of shape ``batch`` and
+    ``N`` samples.
 
     - ``t``: ``(*batch, N)`` sample times [s]; ``omega``, ``omega_dot``: the speed [rad/s]
       and its rate [rad/s^2] there;
@@ -212,19 +235,31 @@ def run_up(
     samples_per_period: int = 16,
     integrator: Integrator | None = None,
 ) -> RunUp:
-    """run_up(rotor, profile, y0=(0, 0, 0, 0), *, force="exact", samples_per_period=16,
-    integrator=Integrator()) -> RunUp
+    """Integrate a physical rotor through a speed schedule: a bench run-up or coast-down.
 
-    Integrate the dimensional equations (9) of the seed paper for ``rotor`` with its speed
-    following ``profile`` (one integration through the whole schedule), from the disk-centre
-    state ``y0 = (x, xdot, y, ydot)`` [m, m/s] at ``t = 0``.
-
-    - ``force``: ``"exact"`` (the wire force of eq. 9) or ``"cubic"`` (that of eq. 18);
-    - ``samples_per_period``: samples per natural period ``2 pi / omega0`` of the output.
-
+    The dimensional equations (9) of the seed paper with the speed following ``profile``
+    (one integration through the whole schedule; the module docstring gives the equations).
     The rotor and the schedule may be batches (their leading axes broadcast); every lane is
     integrated for the longest schedule (shorter ones hold their last speed). The engine's
     tolerances apply to the state scaled by ``L`` (``x/L``).
+
+    **Arguments:**
+
+    - `rotor`: the :class:`rotorjax.PhysicalRotor`.
+    - `profile`: the :class:`SpeedProfile`.
+    - `y0`: the disk-centre state ``(x, xdot, y, ydot)`` [m, m/s] at ``t = 0``.
+    - `force`: ``"exact"`` (the wire force of eq. 9) or ``"cubic"`` (that of eq. 18).
+    - `samples_per_period`: samples per natural period ``2 pi / omega0`` of the output.
+    - `integrator`: the engine settings (default :class:`rotorjax.Integrator`).
+
+    **Returns:**
+
+    A :class:`RunUp`.
+
+    **Raises:**
+
+    ``ValueError`` for an unknown ``force``, a ``samples_per_period`` that is not a
+    positive integer or a ``y0`` that is not four components.
     """
     require_x64()
     cfg = Integrator() if integrator is None else integrator

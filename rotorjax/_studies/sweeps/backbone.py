@@ -56,15 +56,23 @@ def _whirl_jacobian(p, q, c, he, h):
 
 
 def whirl_branches(r, he, B1, hi=0.0) -> WhirlBranches:
-    """whirl_branches(r, he, B1, hi=0.0) -> WhirlBranches
+    """The exact synchronous circular whirls of the coupled model and their stability.
 
-    Every synchronous circular whirl ``u = a cos(tau - phi)``, ``v = a sin(tau - phi)`` of the
-    coupled model, eq. (18) of the seed paper, with ``B0 = 0``: substituting gives
+    Every whirl ``u = a cos(tau - phi)``, ``v = a sin(tau - phi)`` of the coupled model,
+    eq. (18) of the seed paper, with ``B0 = 0``: substituting gives
     ``a [(1/r^2 + a^2 - 1) + i he] = B1 e^{i phi}``, so ``a^2`` solves the cubic
     ``s [(1/r^2 + s - 1)^2 + he^2] = B1^2`` (up to three branches; internal damping drops
     out of the radius) and ``tan phi = he / (1/r^2 + a^2 - 1)``. Stability does depend on
     ``hi``: it is read from the eigenvalues of the linearisation in the rotating frame.
-    ``r, he, B1, hi`` broadcast; the result has shape ``(*batch, 3)``.
+
+    **Arguments:**
+
+    - `r`, `he`, `B1`, `hi`: the speed ratio, damping and forcing (broadcast to ``batch``).
+
+    **Returns:**
+
+    A :class:`WhirlBranches` of ``(*batch, 3)`` arrays (branches sorted by radius, NaN
+    where a branch does not exist).
     """
     r, he, B1, hi = np.broadcast_arrays(*(np.asarray(x, float) for x in (r, he, B1, hi)))
     shape = r.shape
@@ -98,11 +106,20 @@ def whirl_branches(r, he, B1, hi=0.0) -> WhirlBranches:
 
 
 def backbone_folds(r, he, B1) -> np.ndarray:
-    """backbone_folds(r, he, B1) -> r values
+    """Locate the folds of the backbone: where an up or down sweep jumps.
 
-    The speed ratios in the sorted, finely spaced ``r`` where the number of circular-whirl
-    branches changes (the saddle-node folds where an up or down sweep jumps), located by
-    linear interpolation of the branch count.
+    The saddle-node folds are where the number of circular-whirl branches
+    (:func:`whirl_branches`) changes along ``r``; each is placed half-way between the two
+    neighbouring values of ``r`` whose counts differ.
+
+    **Arguments:**
+
+    - `r`: the speed ratios, sorted and finely spaced (the resolution of the result).
+    - `he`, `B1`: the damping and forcing (scalars, or broadcast with ``r``).
+
+    **Returns:**
+
+    A 1-d array of the speed ratios of the folds.
     """
     r = np.asarray(r, float)
     count = np.sum(np.isfinite(whirl_branches(r, he, B1).radius), axis=-1)

@@ -27,8 +27,8 @@ MODES = ("independent", "continuation-up", "continuation-down", "continuation-bo
 
 
 class Sweep(eqx.Module):
-    """The result of :func:`bifurcation`: arrays of shape ``(D, V, I, ...)`` for ``D``
-    directions (1, or 2 for ``"continuation-both"``: up then down), ``V`` swept values and
+    """A sweep's motions: the result of :func:`bifurcation`, arrays of shape ``(D, V, I, ...)``
+    for ``D`` directions (1, or 2 for ``"continuation-both"``: up then down), ``V`` swept values and
     ``I`` initial-condition sets.
 
     - ``section``: ``(D, V, I, K, 4)`` the section points after the transient;
@@ -247,31 +247,44 @@ def bifurcation(
     store=None,
     progress: Callable[[int], None] | None = None,
 ) -> Sweep:
-    """bifurcation(model, path, values, initial_conditions, *, mode="independent",
-    transient_cycles=2000, record_cycles=200, samples_per_cycle=16, lyapunov=True,
-    max_period=16, settings=ClassifierSettings(), integrator=Integrator(),
-    values_per_step=None, store=None, progress=None) -> Sweep
+    """Sweep one parameter (along a path) against the motion: a bifurcation diagram.
 
-    Sweep ``path.parameter`` over ``values`` (1-d, strictly increasing) for every named
-    initial state and keep ``record_cycles`` section points after ``transient_cycles``.
+    ``path.parameter`` runs over ``values`` for every named initial state, and
+    ``record_cycles`` section points are kept after ``transient_cycles``; each
+    classification is that of :func:`rotorjax._analysis.analyse`. The bifurcation diagrams
+    of section 5 (Fig. 6) of the seed paper.
 
-    - ``initial_conditions``: ``{name: (u, u', v, v')}`` or an ``(I, 4)`` array;
-    - ``mode``: ``"independent"`` (values x ICs in one batched call, or in blocks of
+    **Arguments:**
+
+    - `model`: a model name or vector field.
+    - `path`: the :class:`SweepPath` the parameters follow.
+    - `values`: the swept values (non-empty 1-d, finite, strictly increasing).
+    - `initial_conditions`: ``{name: (u, u', v, v')}`` or an ``(I, 4)`` array.
+    - `mode`: ``"independent"`` (values x ICs in one batched call, or in blocks of
       ``values_per_step`` values) or ``"continuation-up"``, ``"continuation-down"``,
       ``"continuation-both"`` (each value starts from the previous value's final state, IC
       by IC, one batched call over the ICs per value; the first value from the given
-      states; a lane that failed restarts the next value from its initial state);
-    - ``samples_per_cycle``: samples per cycle for the amplitude (0: no amplitude);
-    - ``lyapunov``: compute the largest exponent (tells chaos from quasi-periodicity);
-      ``max_period``, ``settings``: the period search and classifier thresholds of
-      :func:`rotorjax._analysis.analyse`;
-    - ``store``: optional object with ``done(i) -> bool``, ``load(i) -> dict`` and
-      ``commit(i, step, out)`` for each step ``i`` of :func:`sweep_steps` (how a file-backed
-      run resumes: done steps are loaded, not recomputed);
-    - ``progress``: ``callable(n)`` called with the number of lanes finished.
+      states; a lane that failed restarts the next value from its initial state).
+    - `transient_cycles`, `record_cycles`: the horizon.
+    - `samples_per_cycle`: samples per cycle for the amplitude (0: no amplitude).
+    - `lyapunov`: compute the largest exponent (tells chaos from quasi-periodicity).
+    - `max_period`, `settings`: the period search and the classifier thresholds
+      (:class:`rotorjax.ClassifierSettings`).
+    - `integrator`: the engine settings (default :class:`rotorjax.Integrator`).
+    - `values_per_step`: independent values per batched call (default all).
+    - `store`: optional object with ``done(i) -> bool``, ``load(i) -> dict`` and
+      ``commit(i, step, out)`` for each step ``i`` of :func:`sweep_steps` (how a
+      file-backed run resumes: done steps are loaded, not recomputed).
+    - `progress`: ``callable(n)`` called with the number of lanes finished.
 
-    Each classification is that of :func:`rotorjax._analysis.analyse`. The bifurcation
-    diagrams of section 5 (Fig. 6) of the seed paper.
+    **Returns:**
+
+    A :class:`Sweep`.
+
+    **Raises:**
+
+    ``ValueError`` for an unknown mode, values that are not non-empty, finite and strictly
+    increasing, or initial conditions that are not named states of four finite numbers.
     """
     require_x64()
     directions = directions_of(mode)
@@ -347,14 +360,29 @@ def frequency_response(
     integrator: Integrator | None = None,
     progress=None,
 ) -> Sweep:
-    """frequency_response(model, path, values, initial_state=(0, 0, 0, 0), *,
-    transient_cycles=300, record_cycles=20, samples_per_cycle=16, integrator=Integrator(),
-    progress=None) -> Sweep
+    """The steady amplitude against the swept value, swept up then down: a frequency response.
 
-    The steady amplitude against the swept value, swept up then down with continuation
-    (``mode="continuation-both"``, one IC set named ``"start"``): the run-up / coast-down of
-    a hardening rotor, with its jumps. ``Sweep.amplitude[0]`` is the up sweep,
-    ``amplitude[1]`` the down sweep. Compare with :func:`whirl_branches` when ``B0 = 0``.
+    The run-up / coast-down of a hardening rotor, with its jumps: :func:`bifurcation` with
+    ``mode="continuation-both"`` from one initial state named ``"start"``, no exponent.
+    ``Sweep.amplitude[0]`` is the up sweep, ``amplitude[1]`` the down sweep. Compare with
+    :func:`whirl_branches` when ``B0 = 0``.
+
+    **Arguments:**
+
+    - `model`, `path`, `values`: as for :func:`bifurcation`.
+    - `initial_state`: the state ``(u, u', v, v')`` the up sweep starts from.
+    - `transient_cycles`, `record_cycles`, `samples_per_cycle`: the horizon and the samples
+      per cycle the amplitude is measured on.
+    - `integrator`: the engine settings (default :class:`rotorjax.Integrator`).
+    - `progress`: ``callable(n)`` called with the number of lanes finished.
+
+    **Returns:**
+
+    A :class:`Sweep` with two directions, ``("up", "down")``.
+
+    **Raises:**
+
+    As :func:`bifurcation`.
     """
     return bifurcation(
         model,
