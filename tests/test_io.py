@@ -301,3 +301,64 @@ def test_the_left_over_of_a_finished_run_is_told_from_a_new_run(tmp_path):
     assert not os.path.exists(f"{run}.parts")  # cleaned up under the lock
     store.start(lambda g: g.attrs.__setitem__("run_id", "another run"))
     assert not store.leftover() and atlas_info(str(run))["new_run_chunks"] == 0
+
+
+# ---------------------------------------------------------------------------------------------
+# One opener, one version policy (rotorjax._io.opening)
+# ---------------------------------------------------------------------------------------------
+
+
+def _tagged(path, **attrs):
+    with h5py.File(path, "w") as f:
+        for k, v in attrs.items():
+            f.attrs[k] = v
+    return str(path)
+
+
+def test_one_version_policy_names_the_file_and_the_problem(tmp_path):
+    from rotorjax._io import open_checked
+
+    other = _tagged(tmp_path / "other.h5", format="rotorjax-run", format_version=1)
+    with pytest.raises(ValueError, match=r"other.h5: not a rotorjax sweep file \(format "):
+        open_checked(other, "rotorjax-sweep", what="sweep", readable=(1,))
+    bare = _tagged(tmp_path / "bare.h5", format="rotorjax-sweep")
+    with pytest.raises(ValueError, match="bare.h5: damaged sweep file .no format_version"):
+        open_checked(bare, "rotorjax-sweep", what="sweep", readable=(1,))
+    newer = _tagged(tmp_path / "newer.h5", format="rotorjax-atlas", format_version=3)
+    with pytest.raises(ValueError, match=r"atlas format version 3, this rotorjax reads 1, 2 \("):
+        open_checked(newer, "rotorjax-atlas", what="atlas", readable=(1, 2))
+    old = _tagged(tmp_path / "old.h5", format="rotorjax-atlas", format_version=1)
+    with pytest.raises(ValueError, match=r"old.h5: atlas format version 1, this rotorjax reads 2$"):
+        open_checked(old, "rotorjax-atlas", what="atlas", readable=(2,))
+    with open_checked(old, "rotorjax-atlas", what="atlas", readable=(1, 2)) as f:
+        assert int(f.attrs["format_version"]) == 1
+
+
+def test_open_checked_keeps_its_positional_form(tmp_path):
+    """``open_checked(path, fmt, version, what)`` reads every version up to ``version``."""
+    from rotorjax._io import open_checked
+
+    path = _tagged(tmp_path / "b.h5", format="rotorjax-branch", format_version=1)
+    with open_checked(path, "rotorjax-branch", 2, "branch") as f:
+        assert f.attrs["format"] == "rotorjax-branch"
+    newer = _tagged(tmp_path / "n.h5", format="rotorjax-branch", format_version=3)
+    with pytest.raises(
+        ValueError, match=r"version 3, this rotorjax reads 1, 2 \(written by a newer"
+    ):
+        open_checked(newer, "rotorjax-branch", 2, "branch")
+
+
+def test_every_reader_uses_the_policy(tmp_path):
+    """Runs, atlases, sweeps and basin maps refuse a newer file in the same words."""
+    import rotorjax as rj
+
+    readers = {
+        "rotorjax-run": (rj.read_run, "run"),
+        "rotorjax-atlas": (open_atlas, "atlas"),
+        "rotorjax-sweep": (rj.open_sweep, "sweep"),
+        "rotorjax-basins": (rj.read_basins, "basins"),
+    }
+    for fmt, (read, what) in readers.items():
+        path = _tagged(tmp_path / f"{what}.h5", format=fmt, format_version=99)
+        with pytest.raises(ValueError, match=f"{what}.h5: {what} format version 99, this rotorjax"):
+            read(path)

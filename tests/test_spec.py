@@ -185,6 +185,25 @@ def test_tables_for_reuse():
     assert ics == (("S1", (0.0, 0.0, 0.0, 0.0)), ("S2", (0.1, 0.0, -0.1, 0.0)))
 
 
+def test_the_integration_table_is_the_integrators_fields():
+    """``[integration]`` = the horizon + every ``Integrator`` field but those the runner
+    decides; its defaults are ``Integrator()``'s, and the canonical form stored with an
+    atlas keeps its old keys (extra fields appear only when set)."""
+    default = parse_integration(None)
+    assert default.integrator() == rj.Integrator()
+    assert list(default.to_dict()) == [
+        "transient_cycles", "record_cycles", "solver", "rtol", "atol",
+        "max_steps_per_cycle", "bound", "backend",
+    ]  # fmt: skip
+    it = parse_integration({"safety": 0.8, "compaction": 0, "solver": "dopri5"})
+    assert it.solver == "dopri5" and it.safety == 0.8
+    cfg = it.integrator(chunk_size=8)
+    assert (cfg.safety, cfg.compaction, cfg.chunk_size) == (0.8, 0, 8)
+    stored = it.to_dict()
+    assert stored["safety"] == 0.8 and stored["compaction"] == 0 and "factormin" not in stored
+    assert parse_integration(stored) == it
+
+
 # Every rejection: (where to change, new value, the key the message must name).
 REJECTIONS = [
     (("colour",), "red", "colour: unknown key"),
@@ -223,6 +242,10 @@ REJECTIONS = [
     (("integration", "solver"), "euler", "integration.solver: unknown solver"),
     (("integration", "rtol"), -1e-8, "integration.rtol: must be > 0"),
     (("integration", "step"), 0.1, "integration.step: unknown key"),
+    (("integration", "chunk_size"), 8, "integration.chunk_size: unknown key"),
+    (("integration", "backend"), "euler", "integration.backend: unknown backend 'euler'"),
+    (("integration", "safety"), "high", "integration.safety: must be a number"),
+    (("integration", "compaction"), -1, "integration.compaction: must be >= 0"),
     (("integration",), [1], "integration: must be a table"),
     (("analysis", "lyapunov"), "all", "analysis.lyapunov: must be one of"),
     (("analysis", "spectrum"), "yes", "analysis.spectrum: must be true or false"),

@@ -57,7 +57,7 @@ def check_format(path, f: h5py.File, fmt: str, what: str, readable) -> int:
     version = int(f.attrs["format_version"])
     readable = tuple(int(v) for v in readable)
     if version not in readable:
-        newer = " (written by a newer rotorjax)" if version > max(readable) else ""
+        newer = " (written by a newer rotorjax)" if version > max(readable, default=0) else ""
         raise ValueError(
             f"{path}: {what} format version {version}, this rotorjax reads "
             f"{', '.join(map(str, readable))}{newer}"
