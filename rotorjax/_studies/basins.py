@@ -23,7 +23,22 @@ from jaxtyping import Array, Float, Int
 
 from .._analysis import find_period
 from .._engine import Integrator, Status, require_x64, simulate
+from .._io import atomic_h5, environment_attrs, open_checked
 from .._model import Params, VectorField, model_name
+from .._specs import (
+    check_choice,
+    check_number,
+    check_table,
+    params_from_table,
+    parse_analysis,
+    parse_grid,
+    parse_integration,
+    parse_model,
+    parse_title,
+    parse_values,
+    reject_unknown,
+    spec_error,
+)
 
 COMPONENTS = {"u": 0, "u'": 1, "v": 2, "v'": 3}
 
@@ -44,7 +59,8 @@ class Attractor(eqx.Module):
 
 
 class Basins(eqx.Module):
-    """The result of :func:`basins`.
+    """A basin map: which attractor each initial state of a grid reaches (the result of
+    :func:`basins`, or of :func:`read_basins`).
 
     - ``x``, ``y``: the grid values of the two components named ``components``;
     - ``label``: ``(Ny, Nx)`` the index of the attractor each grid point reaches (-1: the
@@ -121,16 +137,31 @@ def _cloud_size(a: np.ndarray) -> float:
 
 
 def identify_attractors(section, max_period: int = 32, tol: float = 1e-3, set_tol: float = 0.1):
-    """identify_attractors(section, max_period=32, tol=1e-3, set_tol=0.1) -> (label, attractors)
+    """Group lanes by the attractor their stroboscopic section points lie on.
 
-    Group the lanes of ``section (N, K, n)`` by the attractor their section points lie on.
     Two periodic lanes share an attractor when their periods agree and their cycles of
     points coincide to ``tol`` (max-norm, up to a cyclic shift); two non-periodic lanes when
     their clouds of points are samples of one set: every point of each cloud lies, in the
     median, within ``set_tol`` times the cloud's radius (plus ``tol``) of the other cloud
     (Euclidean: the test does not depend on the coordinates' orientation). Lanes with a NaN
-    point get label -1. Returns ``label (N,)`` and the list of :class:`Attractor`, ordered by
-    decreasing count (labels follow that order).
+    point get label -1.
+
+    **Arguments:**
+
+    - `section`: ``(N, K, n)`` the section points of ``N`` lanes.
+    - `max_period`: the longest period looked for (:func:`rotorjax.find_period`).
+    - `tol`: the distance within which two cycles are one (max-norm).
+    - `set_tol`: for non-periodic lanes, the share of the clouds' radius within which
+      two clouds are samples of one set.
+
+    **Returns:**
+
+    ``(label, attractors)``: ``label (N,)`` the attractor index of each lane, and the list
+    of :class:`Attractor`, ordered by decreasing count (labels follow that order).
+
+    **Raises:**
+
+    ``ValueError`` for a ``section`` that is not 3-d.
     """
     sec = np.asarray(section, float)
     if sec.ndim != 3:
@@ -190,14 +221,34 @@ def basins(
     integrator: Integrator | None = None,
     progress=None,
 ) -> Basins:
-    """basins(model, params, x, y, *, components=("u", "v"), base_state=(0, 0, 0, 0),
-    transient_cycles=500, record_cycles=64, max_period=16, tol=1e-3,
-    integrator=Integrator(), progress=None) -> Basins
+    """Map the basins of attraction of one rotor over a grid of two state components.
 
-    Integrate the initial states ``base_state`` with component ``components[0]`` set to each
-    of ``x`` and ``components[1]`` to each of ``y`` (one batched call over the whole grid),
-    and label each by the attractor its section reaches (:func:`identify_attractors`).
-    ``params`` must be one rotor (scalar fields).
+    The initial states ``base_state`` with component ``components[0]`` set to each of ``x``
+    and ``components[1]`` to each of ``y`` are integrated in one batched call over the
+    whole grid, and each is labelled by the attractor its section reaches
+    (:func:`identify_attractors`): the coexisting attractors of a hardening rotor.
+
+    **Arguments:**
+
+    - `model`: a model name or vector field.
+    - `params`: one rotor (scalar fields).
+    - `x`, `y`: the values of the two components (non-empty 1-d, finite).
+    - `components`: the two components spanned, of ``"u", "u'", "v", "v'"``.
+    - `base_state`: the other components of every initial state.
+    - `transient_cycles`, `record_cycles`: the horizon.
+    - `max_period`, `tol`: the period search and the distance within which two attractors
+      are one.
+    - `integrator`: the engine settings (default :class:`rotorjax.Integrator`).
+    - `progress`: the engine's progress callback.
+
+    **Returns:**
+
+    A :class:`Basins`.
+
+    **Raises:**
+
+    ``ValueError`` for batched ``params``, unknown or equal components, grid values that are
+    not a non-empty 1-d finite array, or a ``base_state`` that is not four numbers.
     """
     require_x64()
     if params.batch_shape != ():
@@ -251,6 +302,7 @@ def basins(
 # ---------------------------------------------------------------------------------------------
 
 BASINS_FORMAT = "rotorjax-basins"
+BASINS_FORMAT_VERSION = 1
 BASINS_TOP_KEYS = ("model", "title", "grid", "basins", "integration", "analysis")
 
 
@@ -274,22 +326,10 @@ def parse_basins_spec(data: dict) -> dict:
 
     Errors are ``ValueError`` naming the key.
     """
-    from .._specs import (
-        check_number,
-        check_table,
-        params_from_table,
-        parse_analysis,
-        parse_grid,
-        parse_integration,
-        parse_model,
-        parse_values,
-        reject_unknown,
-        spec_error,
-    )
-
     data = check_table("spec", data)
     reject_unknown("", data, BASINS_TOP_KEYS)
     model = parse_model(data)
+    title = parse_title(data)
     if "grid" not in data:
         spec_error("grid", "missing table")
     kind, axes, fixed = parse_grid(data["grid"])
@@ -303,12 +343,7 @@ def parse_basins_spec(data: dict) -> dict:
     for axis in ("x", "y"):
         t = check_table(f"basins.{axis}", b.get(axis))
         reject_unknown(f"basins.{axis}", t, ("component", "values"))
-        comp = t.get("component")
-        if comp not in COMPONENTS:
-            spec_error(
-                f"basins.{axis}.component", f"must be one of {list(COMPONENTS)}, got {comp!r}"
-            )
-        comps.append(comp)
+        comps.append(check_choice(f"basins.{axis}.component", t.get("component"), list(COMPONENTS)))
         if "values" not in t:
             spec_error(f"basins.{axis}.values", "missing")
         out[axis] = np.atleast_1d(parse_values(f"basins.{axis}.values", t["values"]))
@@ -333,7 +368,7 @@ def parse_basins_spec(data: dict) -> dict:
         record_cycles=integ.record_cycles,
         max_period=ana.max_period,
         integrator=integ.integrator(),
-        title=data.get("title", ""),
+        title=title,
         **out,
     )
 
@@ -344,15 +379,13 @@ def write_basins(path: str, b: Basins, *, title: str = "", spec_json: str = "") 
     Store a basin map in HDF5, whole or not at all (:func:`rotorjax._io.atomic_h5`).
     Attractor points are padded with NaN to the longest cycle (or cloud).
     """
-    from .._io import atomic_h5, environment_attrs
-
     n = max([len(a.points) for a in b.attractors] or [1])
     pts = np.full((len(b.attractors), n, 4), np.nan)
     for j, a in enumerate(b.attractors):
         pts[j, : len(a.points)] = a.points
     with atomic_h5(path) as f:
         f.attrs["format"] = BASINS_FORMAT
-        f.attrs["format_version"] = 1
+        f.attrs["format_version"] = BASINS_FORMAT_VERSION
         f.attrs["title"] = title
         f.attrs["spec"] = spec_json
         f.attrs["model"] = b.model
@@ -376,10 +409,23 @@ def write_basins(path: str, b: Basins, *, title: str = "", spec_json: str = "") 
 
 
 def read_basins(path: str) -> Basins:
-    """read_basins(path) -> Basins: the inverse of :func:`write_basins`."""
-    from .._io import open_checked
+    """Read a basin map written by :func:`write_basins` (``rotorjax basins --out``).
 
-    with open_checked(path, BASINS_FORMAT, 1, "basins") as f:
+    **Arguments:**
+
+    - `path`: the HDF5 file.
+
+    **Returns:**
+
+    The :class:`Basins`.
+
+    **Raises:**
+
+    ``FileNotFoundError`` for a missing file; ``ValueError`` naming the file for one that is
+    not HDF5, not a basin map, or of a format version this rotorjax does not read
+    (:func:`rotorjax._io.check_format`).
+    """
+    with open_checked(path, BASINS_FORMAT, BASINS_FORMAT_VERSION, "basins") as f:
         atts = []
         for j in range(len(f["period"])):
             p = int(f["period"][j])
