@@ -200,7 +200,7 @@ def test_interrupted_then_resumed_equals_uninterrupted(tmp_path):
 def test_refusals_force_and_spec_check(tmp_path):
     out = tmp_path / "a.h5"
     quiet_run(SPEC, out, chunk_size=50)
-    with pytest.raises(FileExistsError, match="finished atlas exists.*--resume.*--force"):
+    with pytest.raises(FileExistsError, match="finished atlas exists.*resume=True.*force=True"):
         quiet_run(SPEC, out)
     assert quiet_run(SPEC, out, resume=True).computed == 0
     other = json.loads(json.dumps(SPEC))

@@ -27,5 +27,5 @@ def test_local_cluster_matches_local_run(tmp_path):
 
 
 def test_bad_scheduler_address_is_a_clear_error(tmp_path):
-    with pytest.raises(ValueError, match="--scheduler tcp://127.0.0.1:1: cannot connect"):
+    with pytest.raises(ValueError, match="scheduler tcp://127.0.0.1:1: cannot connect"):
         run_atlas(SPEC, str(tmp_path / "x.h5"), quiet=True, scheduler="tcp://127.0.0.1:1")

@@ -79,7 +79,7 @@ def test_selection_by_zipped_member_and_dim(atlas):
         plot_motion_map(ds, "B1", "B0", select={"zz": 1})
     with pytest.raises(ValueError, match="select ic=S9: no such value"):
         plot_motion_map(ds, "B1", "B0", select={"ic": "S9"})
-    with pytest.raises(ValueError, match="--x and --y are both B0"):
+    with pytest.raises(ValueError, match="x and y are both B0"):
         plot_motion_map(ds, "B0", "B0")
 
 

@@ -143,7 +143,7 @@ class Analysis(eqx.Module):
                 "still converging at the end of the record (no period within tolerance"
                 + (f"; recurrence error shrinking at {rate:.2g}/tau" if np.isfinite(rate) else "")
                 + (f"; largest exponent {l1:.2g}" if np.isfinite(l1) else "")
-                + "): record longer, or shoot (shoot=True / --shoot) to settle it"
+                + "): record longer, or settle it by shooting (shoot=True)"
             )
         return out
 

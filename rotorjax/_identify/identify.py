@@ -195,7 +195,7 @@ class FitResult(eqx.Module):
                 f"{mc['shifts'][worst]:+.3g} standard errors "
                 f"(to {mc['reference_estimates'][worst]:.8g}): at this record's amplitude the "
                 "approximate model changes the estimates by more than their errors; for a "
-                f"physical rotor fit --model {mc['reference']}"
+                f"physical rotor fit the {mc['reference']} model"
             )
         for c in self.combinations:
             out.append(

@@ -73,7 +73,7 @@ def check_memory(key: str, what: str, nbytes: float) -> None:
     if nbytes > limit and not allow_large():
         raise BudgetError(
             f"{key}: {what} would take {human(nbytes)} of memory, more than the limit of "
-            f"{human(limit)} (set ROTORJAX_ALLOW_LARGE=1, or --allow-large, if you mean it)"
+            f"{human(limit)} (set ROTORJAX_ALLOW_LARGE=1 if you mean it)"
         )
 
 
@@ -83,8 +83,7 @@ def check_disk(key: str, what: str, nbytes: float, path: str) -> None:
     if nbytes > limit and not allow_large():
         raise BudgetError(
             f"{key}: {what} would take {human(nbytes)} of disk, more than the "
-            f"{human(limit)} free for {path} (set ROTORJAX_ALLOW_LARGE=1, or --allow-large, "
-            "if you mean it)"
+            f"{human(limit)} free for {path} (set ROTORJAX_ALLOW_LARGE=1 if you mean it)"
         )
 
 

@@ -338,7 +338,7 @@ def _check_atlas_file(path: str, f: h5py.File, resume: bool = False) -> None:
     if resume and version != FORMAT_VERSION:
         raise ValueError(
             f"{path}: atlas format version {version} was made by an older rotorjax whose "
-            f"classifier differs; it can be read but not resumed (use --force to start again)"
+            f"classifier differs; it can be read but not resumed (start again with force=True)"
         )
     for key in ("spec", "num_lanes", "chunk_size", "num_chunks", "complete", "dims", "shape"):
         if key not in f.attrs:
@@ -488,7 +488,7 @@ def _dask_runner(spec, chunk_size, analyse_fn, scheduler):
             try:
                 client = Client(scheduler, timeout="10s")
             except (OSError, TimeoutError) as err:
-                raise ValueError(f"--scheduler {scheduler}: cannot connect ({err})") from None
+                raise ValueError(f"scheduler {scheduler}: cannot connect ({err})") from None
         try:
             spec_json = json.dumps(spec.to_dict())
             futures = {}
@@ -512,7 +512,7 @@ def _check_dask(scheduler: str) -> None:
         import distributed  # noqa: F401
     except ImportError:
         raise ValueError(
-            f"--scheduler {scheduler}: Dask is not installed (pip install 'rotorjax[dask]')"
+            f"scheduler {scheduler}: Dask is not installed (pip install 'rotorjax[dask]')"
         ) from None
 
 
@@ -604,7 +604,7 @@ def _run_locked(
             if diff:
                 raise ValueError(
                     f"{out}: the unfinished run was started from another spec ({diff}); "
-                    "use --force to start again, or another --out"
+                    "start again with force=True, or write another file"
                 )
             if chunk_size is not None and chunk_size != stored:
                 raise ValueError(
@@ -617,7 +617,7 @@ def _run_locked(
             k = store.count()
             raise FileExistsError(
                 f"{out}: an unfinished run of this atlas exists ({store.dir}, {k} chunks "
-                "committed); use --resume to finish it or --force to start again"
+                "committed); finish it with resume=True or start again with force=True"
             )
     if done is None and os.path.exists(out):
         if resume:
@@ -629,12 +629,12 @@ def _run_locked(
             if diff:
                 raise ValueError(
                     f"{out}: the stored spec differs from this one ({diff}); "
-                    "use --force to start again, or another --out"
+                    "start again with force=True, or write another file"
                 )
             if not finished:
                 raise ValueError(
                     f"{out}: an unfinished atlas written in place by an older rotorjax; "
-                    "it can be read but not resumed (use --force to start again)"
+                    "it can be read but not resumed (start again with force=True)"
                 )
             with _open_h5(out) as f:
                 n, cs = int(f.attrs["num_lanes"]), int(f.attrs["chunk_size"])
@@ -653,7 +653,7 @@ def _run_locked(
                 finished = bool(f.attrs.get("complete", False))
             what = "a finished atlas" if finished else "an unfinished atlas"
             raise FileExistsError(
-                f"{out}: {what} exists; use --resume to finish it or --force to overwrite it"
+                f"{out}: {what} exists; finish it with resume=True or overwrite it with force=True"
             )
         # --force: the previous file stays until the new one is complete (the final rename)
     if chunk_size is None:

@@ -898,12 +898,12 @@ def run_sweep(
                 if diff:
                     raise ValueError(
                         f"{out}: the unfinished run was made from another spec ({diff}); "
-                        "use --force to start again"
+                        "start again with force=True"
                     )
             else:
                 raise FileExistsError(
-                    f"{out}: an unfinished run exists ({store.store.dir}); use --resume to "
-                    "finish it or --force to start again"
+                    f"{out}: an unfinished run exists ({store.store.dir}); finish it with "
+                    "resume=True or start again with force=True"
                 )
         elif os.path.exists(out):
             if resume:
@@ -912,11 +912,13 @@ def run_sweep(
                 diff = spec_difference(stored, new)
                 if diff:
                     raise ValueError(
-                        f"{out}: made from another spec ({diff}); use --force to overwrite"
+                        f"{out}: made from another spec ({diff}); overwrite it with force=True"
                     )
                 return spec.run(store=_FinishedSweep(out, steps), progress=progress)
             if not force:
-                raise FileExistsError(f"{out}: exists (use --resume to finish it, --force to redo)")
+                raise FileExistsError(
+                    f"{out}: exists (finish it with resume=True, redo it with force=True)"
+                )
             # --force: the previous file stays until the new one is complete
         sweep = spec.run(store=store, progress=progress)
         store.finish()

@@ -117,9 +117,9 @@ def _axes(ds) -> str:
 def _panels(ds, x: str, y: str):
     for name in (x, y):
         if name not in ds["motion"].dims:
-            raise ValueError(f"--x/--y {name}: not an axis of this atlas (axes: {_axes(ds)})")
+            raise ValueError(f"x/y {name}: not an axis of this atlas (axes: {_axes(ds)})")
     if x == y:
-        raise ValueError(f"--x and --y are both {x}")
+        raise ValueError(f"x and y are both {x}")
     rest = [d for d in ds["motion"].dims if d not in (x, y) and ds.sizes[d] > 1]
     combos = list(itertools.product(*(range(ds.sizes[d]) for d in rest))) or [()]
     for combo in combos:
