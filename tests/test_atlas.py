@@ -333,8 +333,9 @@ def test_cli_run_info_plot(tmp_path, monkeypatch, capsys):
         args.func(args)
     with pytest.raises(SystemExit):
         p.parse_args(["atlas", "run", str(spec), "--out", "x", "--resume", "--force"])
-    with pytest.raises(SystemExit):
-        p.parse_args(["atlas", "run", str(spec), "--out", "x", "--chunk-size", "0"])
+    args = p.parse_args(["atlas", "run", str(spec), "--out", str(out), "--chunk-size", "0"])
+    with pytest.raises(ValueError, match="chunk_size must be a positive integer, got 0"):
+        args.func(args)
 
 
 def test_cli_rejects_a_bad_spec_before_work(tmp_path):

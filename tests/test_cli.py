@@ -72,12 +72,20 @@ def test_zeta_alternative_and_out_file(capsys, tmp_path):
 @pytest.mark.parametrize(
     "argv,needle",
     [
-        (["simulate", "--model", "nope"], "--model"),
-        (["simulate", "--he", "-0.1"], "--he"),
-        (["simulate", "--zeta-i", "-0.1"], "--zeta-i"),
-        (["simulate", "--he", "0.1", "--zeta-e", "0.1"], "--zeta-e"),
-        (["simulate", "--r", "0"], "--r"),
-        (["simulate", "--cycles", "0"], "--cycles"),
+        (["simulate", "--model", "nope"], "--model: invalid choice: 'nope'"),
+        (["simulate", "--he", "-0.1"], "parameter 'he' must be >= 0, got -0.1"),
+        (["simulate", "--zeta-i", "-0.1"], "parameter 'zeta_i' must be >= 0, got -0.1"),
+        (["simulate", "--he", "0.1", "--zeta-e", "0.1"], "--zeta-e: not allowed with"),
+        (["simulate", "--r", "0"], "parameter 'r' must be > 0, got 0.0"),
+        (["simulate", "--r", "nan"], "parameter 'r' must be finite, got nan"),
+        (["simulate", "--cycles", "0"], "record_cycles must be an integer >= 1, got 0"),
+        (["simulate", "--cycles", "0", "--classify"], "record_cycles must be an integer >= 1"),
+        (["simulate", "--samples-per-cycle", "-1", "--classify"], "samples_per_cycle must be"),
+        (["simulate", "--max-period", "0", "--classify"], "max_period must be an integer >= 1"),
+        (["simulate", "--solver", "euler"], "--solver: invalid choice: 'euler'"),
+        (["orbits", "find", "--period", "0"], "period must be an integer >= 1, got 0"),
+        (["orbits", "find", "--tol", "0"], "tol must be a positive finite number, got 0.0"),
+        (["orbits", "find", "--settle", "-1"], "--settle must be >= 0, got -1"),
     ],
 )
 def test_bad_arguments_one_line(capsys, argv, needle):
@@ -85,6 +93,46 @@ def test_bad_arguments_one_line(capsys, argv, needle):
     assert code == 2
     assert needle in err and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_damping_as_zeta_is_params_from_zeta_bit_for_bit(capsys):
+    """--zeta-e/--zeta-i go through Params.from_zeta (he = 2 zeta_e / r, eq. 17); --he/--hi
+    are taken as given, and the two forms mix."""
+    import rotorjax as rj
+
+    argv = ["simulate", "--r", "2.7", "--zeta-e", "0.031", "--hi", "0.02", "--cycles", "1"]
+    code, out, _ = run_cli(capsys, *argv, "--transient", "0", "--json")
+    assert code == 0
+    want = rj.Params.from_zeta(2.7, zeta_e=0.031)
+    got = json.loads(out)["params"]
+    assert got["he"] == float(want.he) and got["hi"] == 0.02 and got["r"] == 2.7
+
+
+def test_library_remedies_are_said_as_flags(capsys):
+    """The library names its remedies in its own terms; the command line says the flag."""
+    from rotorjax._cli._common import in_flags
+
+    assert in_flags("x.h5: exists; finish it with resume=True or overwrite it with force=True") == (
+        "x.h5: exists; finish it with --resume or overwrite it with --force"
+    )
+    assert in_flags("settle it by shooting (shoot=True)") == "settle it by shooting (--shoot)"
+    code, _, err = run_cli(
+        capsys, "simulate", "--cycles", "1000000000", "--samples-per-cycle", "64"
+    )
+    assert code == 2 and "use --allow-large or set ROTORJAX_ALLOW_LARGE=1" in err
+
+
+def test_an_existing_atlas_is_refused_in_flags(capsys, tmp_path):
+    spec = tmp_path / "s.toml"
+    spec.write_text(
+        'model = "coupled"\n[grid]\nr = 3.5\nhe = 0.05\nB0 = [0.03]\nB1 = [0.1]\n'
+        "[integration]\ntransient_cycles = 1\nrecord_cycles = 2\n"
+    )
+    out = tmp_path / "a.h5"
+    assert main(["atlas", "run", str(spec), "--out", str(out), "--quiet"]) == 0
+    code, _, err = run_cli(capsys, "atlas", "run", str(spec), "--out", str(out), "--quiet")
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "finished atlas exists; finish it with --resume or overwrite it with --force" in err
 
 
 def test_malformed_y0_exits_nonzero():

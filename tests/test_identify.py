@@ -225,7 +225,7 @@ def test_cli_identify_errors(tmp_path, capsys, cli_main):
     assert "missing column(s) 'y'" in capsys.readouterr().err
     write_csv(path, Record(np.arange(10.0), np.sin(np.arange(10.0)), np.cos(np.arange(10.0))))
     assert main(["identify", str(path), "--free", "zeta_e"]) == 2
-    assert "--omega" in capsys.readouterr().err
+    assert "needs the spin speed omega" in capsys.readouterr().err
     assert main(["identify", str(path), "--free", "nope", "--omega", "0"]) == 2
     assert "unknown parameter 'nope'" in capsys.readouterr().err
     # a usage error: one line, exit status 2 (no SystemExit out of main)

@@ -97,9 +97,9 @@ def test_files_that_are_not_what_they_claim(capsys, tmp_path):
 @pytest.mark.parametrize(
     "argv,needle",
     [
-        (("simulate", "--transient", "99999999999999999999"), "--transient must be at most"),
+        (("simulate", "--transient", "99999999999999999999"), "transient_cycles must be at most"),
         (("simulate", "--cycles", "1000000000", "--samples-per-cycle", "64"), "memory"),
-        (("simulate", "--rtol", "-1e-8"), "--rtol must be > 0"),  # not "expected one argument"
+        (("simulate", "--rtol", "-1e-8"), "rtol must be a positive"),  # not "expected one argument"
         (("orbits", "find", "--max-iter", "0"), "--max-iter"),
     ],
 )

@@ -1,4 +1,11 @@
-"""The ``rotorjax`` command line: one module per command, dispatched from :func:`main`."""
+"""The ``rotorjax`` command line: one module per command, dispatched from :func:`main`.
+
+Each command module parses its flags, calls the library and prints the result; it checks and
+converts nothing the library does. The library's ``ValueError`` (a value it refuses, named in
+its own terms) becomes one line ``rotorjax <command>: error: ...`` with exit status 2, its
+remedies said as flags (:func:`~rotorjax._cli._common.in_flags`: ``force=True`` reads
+``--force``); another process writing the same output is exit status 3.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +14,10 @@ import os
 import re
 import sys
 
+from .._io import WriterBusy
 from .._setup import setup_jax
-from ._common import CLIError
+from . import atlas, convert, identify, orbits, simulate, sweeps
+from ._common import CLIError, in_flags
 
 
 class _Parser(argparse.ArgumentParser):
@@ -20,8 +29,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import atlas, convert, identify, orbits, simulate, sweeps
-
+    """The parser of every command (each module registers its own), each with
+    ``--allow-large``."""
     parser = _Parser(
         prog="rotorjax",
         description="Batched nonlinear dynamics of a Jeffcott rotor on a taut elastic wire.",
@@ -70,8 +79,18 @@ def _join_negative_values(argv: list[str]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .._io import WriterBusy
+    """Run the command line on ``argv`` (default ``sys.argv[1:]``).
 
+    **Arguments:**
+
+    - `argv`: the arguments after ``rotorjax``, e.g. ``["simulate", "--r", "3.5"]``.
+
+    **Returns:**
+
+    The exit status: 0 (done), 1 (a fit or a shooting that did not converge), 2 (a usage
+    error, or a value the library refuses: one line on stderr), 3 (another process writes the
+    same output), 130 (interrupted).
+    """
     parser = build_parser()
     try:
         args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else argv))
@@ -83,10 +102,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except (CLIError, ValueError, FileNotFoundError, FileExistsError) as err:
-        print(f"rotorjax {args.command}: error: {err}", file=sys.stderr)
+        print(f"rotorjax {args.command}: error: {in_flags(str(err))}", file=sys.stderr)
         return 2
     except WriterBusy as err:  # another process writes the same output
-        print(f"rotorjax {args.command}: error: {err}", file=sys.stderr)
+        print(f"rotorjax {args.command}: error: {in_flags(str(err))}", file=sys.stderr)
         return 3
     except BrokenPipeError:  # the reader went away (e.g. `| head`): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

@@ -1,32 +1,61 @@
-"""Argument parsing helpers shared by the commands."""
+"""What the commands share: parsing of numbers and vectors, the rotor and integration flags,
+the translation of the library's terms into flags, and JSON output.
+
+The command line parses and prints; the library checks. A flag's value goes to the library
+as typed (``--r 0`` reaches :class:`~rotorjax.Params`, which refuses it), and the library's
+``ValueError`` becomes the one-line error of :func:`rotorjax._cli.main`, after
+:func:`in_flags` has put the library's remedies (``force=True``) in the command line's words
+(``--force``).
+"""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 
 import numpy as np
 
+from .._engine import SOLVERS, Integrator
+from .._model import DEFAULT_MU, MODELS, Params
+
 
 class CLIError(Exception):
-    """A bad command-line argument: reported as one line, exit status 2."""
+    """A bad combination of command-line arguments: reported as one line, exit status 2."""
 
 
-def finite_float(name: str):
+#: The library's words for a remedy in its error messages, and the command line's.
+FLAG_TERMS = {
+    "resume=True": "--resume",
+    "force=True": "--force",
+    "shoot=True": "--shoot",
+    "set ROTORJAX_ALLOW_LARGE=1": "use --allow-large or set ROTORJAX_ALLOW_LARGE=1",
+}
+
+
+def in_flags(message: str) -> str:
+    """A library message with its remedies said as flags (:data:`FLAG_TERMS`)."""
+    for term, flag in FLAG_TERMS.items():
+        message = message.replace(term, flag)
+    return message
+
+
+def number(name: str):
+    """An argparse type: a float (whether its value is allowed is the library's to say)."""
+
     def parse(text: str) -> float:
         try:
-            value = float(text)
+            return float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"{name} must be finite, got {text!r}")
-        return value
 
     return parse
 
 
 def vector(name: str, size: int):
+    """An argparse type: ``size`` comma-separated finite numbers (a state such as ``--y0``)."""
+
     def parse(text: str) -> list[float]:
         parts = [p.strip() for p in text.split(",")]
         try:
@@ -44,109 +73,76 @@ def vector(name: str, size: int):
     return parse
 
 
-def nonneg_int(name: str):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
-        if value < 0:
-            raise argparse.ArgumentTypeError(f"{name} must be >= 0, got {text!r}")
-        from .._io import MAX_CYCLES
-
-        if value > MAX_CYCLES:
-            raise argparse.ArgumentTypeError(f"{name} must be at most {MAX_CYCLES}, got {text}")
-        return value
-
-    return parse
+def add_model(parser, help: str) -> None:
+    """``--model``, one of the library's models (:data:`rotorjax._model.MODELS`)."""
+    parser.add_argument(
+        "--model", default="coupled", choices=list(MODELS), metavar="MODEL", help=help
+    )
 
 
 def add_params(parser: argparse.ArgumentParser) -> None:
     """The dimensionless rotor parameters, damping as he/hi or as zeta-e/zeta-i."""
     g = parser.add_argument_group("rotor parameters (dimensionless, eq. 17)")
-    g.add_argument(
-        "--model",
-        default="coupled",
-        help="coupled (eq. 18, default), exact (eq. 11), uncoupled (19-20), high_speed (21-22)",
-    )
-    g.add_argument("--r", type=finite_float("--r"), default=3.5, help="speed ratio omega/omega0")
-    g.add_argument("--he", type=finite_float("--he"), default=None, help="external damping")
-    g.add_argument("--hi", type=finite_float("--hi"), default=None, help="internal damping")
-    g.add_argument(
+    add_model(g, "coupled (eq. 18, default), exact (eq. 11), uncoupled (19-20), high_speed (21-22)")
+    g.add_argument("--r", type=number("--r"), default=3.5, help="speed ratio omega/omega0")
+    external = g.add_mutually_exclusive_group()
+    internal = g.add_mutually_exclusive_group()
+    external.add_argument("--he", type=number("--he"), default=None, help="external damping")
+    internal.add_argument("--hi", type=number("--hi"), default=None, help="internal damping")
+    external.add_argument(
         "--zeta-e",
-        type=finite_float("--zeta-e"),
+        type=number("--zeta-e"),
         default=None,
         help="external damping as a fraction of critical (he = 2 zeta_e / r)",
     )
-    g.add_argument(
+    internal.add_argument(
         "--zeta-i",
-        type=finite_float("--zeta-i"),
+        type=number("--zeta-i"),
         default=None,
         help="internal damping as a fraction of critical (hi = 2 zeta_i / r)",
     )
-    g.add_argument("--B0", type=finite_float("--B0"), default=0.0, help="weight term")
-    g.add_argument("--B1", type=finite_float("--B1"), default=0.0, help="unbalance term")
+    g.add_argument("--B0", type=number("--B0"), default=0.0, help="weight term")
+    g.add_argument("--B1", type=number("--B1"), default=0.0, help="unbalance term")
     g.add_argument(
-        "--mu", type=finite_float("--mu"), default=None, help="EA/(2 T0), used by the exact model"
+        "--mu", type=number("--mu"), default=None, help="EA/(2 T0), used by the exact model"
     )
 
 
 def params_from_args(args):
-    from .._model import DEFAULT_MU, MODELS, Params
-
-    if args.model not in MODELS:
-        raise CLIError(f"--model: unknown model {args.model!r}, choose one of {', '.join(MODELS)}")
-    if args.he is not None and args.zeta_e is not None:
-        raise CLIError("give either --he or --zeta-e, not both")
-    if args.hi is not None and args.zeta_i is not None:
-        raise CLIError("give either --hi or --zeta-i, not both")
-    for flag, value in (
-        ("--he", args.he),
-        ("--hi", args.hi),
-        ("--zeta-e", args.zeta_e),
-        ("--zeta-i", args.zeta_i),
-    ):
-        if value is not None and value < 0:
-            raise CLIError(f"{flag} must be >= 0, got {value}")
-    if args.r <= 0:
-        raise CLIError(f"--r must be > 0, got {args.r}")
-    if args.mu is not None and args.mu <= 0:
-        raise CLIError(f"--mu must be > 0, got {args.mu}")
-    he = args.he if args.he is not None else 2 * (args.zeta_e or 0.0) / args.r
-    hi = args.hi if args.hi is not None else 2 * (args.zeta_i or 0.0) / args.r
-    mu = DEFAULT_MU if args.mu is None else args.mu
-    return Params(r=args.r, he=he, hi=hi, B0=args.B0, B1=args.B1, mu=mu)
+    """The :class:`~rotorjax.Params` of the rotor flags: damping given as ``--zeta-e`` /
+    ``--zeta-i`` converted by :meth:`Params.from_zeta` (eq. 17), as ``--he`` / ``--hi``
+    taken as it is. The library checks every value."""
+    params = Params.from_zeta(
+        args.r,
+        zeta_e=args.zeta_e or 0.0,
+        zeta_i=args.zeta_i or 0.0,
+        B0=args.B0,
+        B1=args.B1,
+        mu=DEFAULT_MU if args.mu is None else args.mu,
+    )
+    given = {name: v for name, v in (("he", args.he), ("hi", args.hi)) if v is not None}
+    return dataclasses.replace(params, **given) if given else params
 
 
 def add_integration(
     parser: argparse.ArgumentParser, transient: int = 2000, cycles: int = 2000
 ) -> None:
+    """The cycle counts and the :class:`~rotorjax.Integrator` settings."""
     g = parser.add_argument_group("integration")
     g.add_argument(
         "--transient",
-        type=nonneg_int("--transient"),
+        type=int,
         default=transient,
         help=f"transient cycles, not stored (default {transient})",
     )
-    g.add_argument(
-        "--cycles",
-        type=nonneg_int("--cycles"),
-        default=cycles,
-        help=f"recorded cycles (default {cycles})",
-    )
-    g.add_argument("--solver", default="tsit5", choices=["tsit5", "dopri5", "dopri8"])
-    g.add_argument("--rtol", type=finite_float("--rtol"), default=1e-8)
-    g.add_argument("--atol", type=finite_float("--atol"), default=1e-10)
+    g.add_argument("--cycles", type=int, default=cycles, help=f"recorded cycles (default {cycles})")
+    g.add_argument("--solver", default="tsit5", choices=list(SOLVERS))
+    g.add_argument("--rtol", type=number("--rtol"), default=1e-8)
+    g.add_argument("--atol", type=number("--atol"), default=1e-10)
 
 
 def integrator_from_args(args):
-    from .._engine import Integrator
-
-    if args.cycles < 1:
-        raise CLIError(f"--cycles must be >= 1, got {args.cycles}")
-    for flag, v in (("--rtol", args.rtol), ("--atol", args.atol)):
-        if v <= 0:
-            raise CLIError(f"{flag} must be > 0, got {v}")
+    """The :class:`~rotorjax.Integrator` of ``--solver``, ``--rtol``, ``--atol``."""
     return Integrator(solver=args.solver, rtol=args.rtol, atol=args.atol)
 
 
@@ -164,4 +160,5 @@ def to_jsonable(obj):
 
 
 def dump_json(obj) -> str:
+    """One JSON line of ``obj`` (:func:`to_jsonable`; no NaN)."""
     return json.dumps(to_jsonable(obj), allow_nan=False)

@@ -5,17 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .._studies import atlas_info, open_atlas, run_atlas
+from ..plot import plot_lyapunov_map, plot_motion_map
 from ._common import CLIError, dump_json
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--chunk-size must be an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"--chunk-size must be >= 1, got {text!r}")
-    return value
 
 
 def _selection(text: str) -> tuple[str, str]:
@@ -46,7 +38,7 @@ def register(sub) -> None:
         default=None,
         help="run on Dask: 'local' (a LocalCluster) or a scheduler address tcp://HOST:PORT",
     )
-    run.add_argument("--chunk-size", type=_positive_int, default=None, help="rotors per chunk")
+    run.add_argument("--chunk-size", type=int, default=None, help="rotors per chunk")
     run.add_argument("--quiet", action="store_true", help="no progress output")
     run.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     run.set_defaults(func=cmd_run)
@@ -81,8 +73,7 @@ def register(sub) -> None:
 
 
 def cmd_run(args) -> int:
-    from .._studies import run_atlas
-
+    # the command line takes the two forms it documents (Dask itself also takes host:port)
     if args.scheduler is not None and not (args.scheduler == "local" or "://" in args.scheduler):
         raise CLIError(f"--scheduler must be 'local' or tcp://HOST:PORT, got {args.scheduler!r}")
     report = run_atlas(
@@ -145,8 +136,6 @@ def format_info(info: dict) -> str:
 
 
 def cmd_info(args) -> int:
-    from .._studies import atlas_info
-
     info = atlas_info(args.atlas)
     print(dump_json(info) if args.json else format_info(info))
     return 0
@@ -163,9 +152,6 @@ def _parse_select(pairs) -> dict:
 
 
 def cmd_plot(args) -> int:
-    from .._studies import open_atlas
-    from ..plot import plot_lyapunov_map, plot_motion_map
-
     ds = open_atlas(args.atlas)
     select = _parse_select(args.select)
     title = args.title if args.title is not None else ds.attrs.get("title", "")

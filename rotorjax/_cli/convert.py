@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from ._common import dump_json, finite_float
+from .._model import G_STANDARD, PhysicalRotor
+from ._common import dump_json, number
 
 
 def register(sub) -> None:
@@ -21,18 +22,16 @@ def register(sub) -> None:
         ("--T0", "reference tension [N]"),
         ("--omega", "rotation speed [rad/s]"),
     ):
-        p.add_argument(name, type=finite_float(name), required=True, help=help_)
-    p.add_argument("--e", type=finite_float("--e"), default=0.0, help="eccentricity [m]")
-    p.add_argument("--zeta-e", type=finite_float("--zeta-e"), default=0.0)
-    p.add_argument("--zeta-i", type=finite_float("--zeta-i"), default=0.0)
-    p.add_argument("--g", type=finite_float("--g"), default=9.80665, help="gravity [m/s^2]")
+        p.add_argument(name, type=number(name), required=True, help=help_)
+    p.add_argument("--e", type=number("--e"), default=0.0, help="eccentricity [m]")
+    p.add_argument("--zeta-e", type=number("--zeta-e"), default=0.0)
+    p.add_argument("--zeta-i", type=number("--zeta-i"), default=0.0)
+    p.add_argument("--g", type=number("--g"), default=G_STANDARD, help="gravity [m/s^2]")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from .._model import PhysicalRotor
-
     rotor = PhysicalRotor(
         L=args.L,
         d=args.d,
@@ -44,8 +43,6 @@ def run(args) -> int:
         zeta_i=args.zeta_i,
         g=args.g,
     )
-    if args.omega <= 0:
-        raise ValueError(f"--omega must be > 0, got {args.omega}")
     p = rotor.params(args.omega)
     s = rotor.scales(args.omega)
     out = {

@@ -6,7 +6,9 @@ import argparse
 import math
 import sys
 
-from ._common import CLIError, dump_json
+from .._identify import FitSettings, identify
+from .._io import read_record
+from ._common import add_model, dump_json
 
 
 def _names(flag: str):
@@ -58,7 +60,7 @@ def register(sub) -> None:
         "finite-difference velocities). Exit status 1 when the fit did not converge.",
     )
     p.add_argument("data", metavar="DATA", help="record file (.csv or .h5)")
-    p.add_argument("--model", default="coupled", help="coupled (eq. 18, default) or exact (11)")
+    add_model(p, "coupled (eq. 18, default) or exact (11)")
     p.add_argument(
         "--free", required=True, type=_names("--free"), help="parameters to fit, e.g. he,hi,B1"
     )
@@ -119,19 +121,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from .._identify import FitSettings, identify
-    from .._io import read_record
-    from .._model import MODELS
-
-    if args.model not in MODELS:
-        raise CLIError(f"--model: unknown model {args.model!r}, choose one of {', '.join(MODELS)}")
-    for flag, v in (("--segments", args.segments), ("--starts", args.starts)):
-        if v < 1:
-            raise CLIError(f"{flag} must be >= 1, got {v}")
     kwargs = {"group": args.group} if args.data.lower().endswith((".h5", ".hdf5")) else {}
     record = read_record(args.data, units=args.units, **kwargs)
-    if record.units == "physical" and args.omega is None:
-        raise CLIError("--omega is required for a physical (t, x, y) record (0: free decay)")
     settings = FitSettings(max_iterations=args.max_iterations, rtol=args.rtol, atol=args.atol)
     fit = identify(
         args.model,

@@ -6,7 +6,11 @@ import sys
 
 import numpy as np
 
-from ._common import CLIError, add_params, dump_json, finite_float, params_from_args, vector
+from .._engine import simulate
+from .._io import WriterLock, check_output
+from .._orbits import SHOOT_STATUS_LABELS, continue_spec, load_spec, shoot, write_branch
+from ..plot import plot_branches
+from ._common import CLIError, add_params, dump_json, number, params_from_args, vector
 
 
 def register(sub) -> None:
@@ -33,7 +37,7 @@ def register(sub) -> None:
         help="u,u',v,v' on the section (default: rest)",
     )
     f.add_argument("--settle", type=int, default=0, help="integrate N cycles from the guess first")
-    f.add_argument("--tol", type=finite_float("--tol"), default=1e-10)
+    f.add_argument("--tol", type=number("--tol"), default=1e-10)
     f.add_argument("--max-iter", type=int, default=30)
     f.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     f.set_defaults(func=run_find)
@@ -53,22 +57,16 @@ def register(sub) -> None:
 
 
 def run_find(args) -> int:
-    import rotorjax as rj
-
-    from .._orbits import SHOOT_STATUS_LABELS, shoot
-
     params = params_from_args(args)
-    if args.period < 1:
-        raise CLIError(f"--period must be >= 1, got {args.period}")
+    # the command's own bounds: shoot takes max_iter = 0 (the residual of the guess alone),
+    # and --settle is this command's step before shooting
     if not 1 <= args.max_iter <= 10_000:  # 0 iterations would "find" nothing
         raise CLIError(f"--max-iter must be an integer in 1..10000, got {args.max_iter}")
     if args.settle < 0:
         raise CLIError(f"--settle must be >= 0, got {args.settle}")
-    if args.tol <= 0:
-        raise CLIError(f"--tol must be > 0, got {args.tol}")
     guess = np.asarray(args.guess, float)
     if args.settle:
-        traj = rj.simulate(args.model, params, guess, record_cycles=args.settle)
+        traj = simulate(args.model, params, guess, record_cycles=args.settle)
         guess = np.asarray(traj.final_state)
     res = shoot(args.model, params, guess, args.period, tol=args.tol, max_iter=args.max_iter)
     mult = np.asarray(res.multipliers)
@@ -99,17 +97,12 @@ def run_find(args) -> int:
 
 
 def run_continue(args) -> int:
-    from .._io import WriterLock, check_output
-    from .._orbits import continue_spec, load_spec, write_branch
-
     check_output(args.out, inputs=[args.spec])
     spec = load_spec(args.spec)
     with WriterLock(args.out):  # one continuation per output at a time
         branch = continue_spec(spec)
         write_branch(args.out, branch, extra={"spec": args.spec})
     if args.plot:
-        from ..plot import plot_branches
-
         fig = plot_branches(branch, component=args.component)
         fig.savefig(args.plot, dpi=120)
     summary = {

@@ -2,15 +2,21 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 import numpy as np
 
+from .._analysis import Flag, analyse
+from .._engine import STATUS_LABELS, check_cycles, simulate, write_run
+from .._io import check_output
+from ..plot import eight_panel, lyapunov_plot, orbit_plot
 from ._common import (
     CLIError,
     add_integration,
     add_params,
     dump_json,
+    in_flags,
     integrator_from_args,
     params_from_args,
     vector,
@@ -76,34 +82,25 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    import rotorjax as rj
-
     if args.out:
-        import os
-
-        from .._io import check_output
-
         check_output(args.out)
         if os.path.exists(args.out) and not args.force:
             raise CLIError(f"{args.out}: exists (use --force to overwrite it)")
     params = params_from_args(args)
     integrator = integrator_from_args(args)
-    spc = args.samples_per_cycle
-    if spc is not None and spc < 0:
-        raise CLIError(f"--samples-per-cycle must be >= 0, got {spc}")
     plotting = bool(args.plot or args.plot_orbit)
+    spc = args.samples_per_cycle
     if spc is None:
         spc = 64 if plotting else 0
+    check_cycles(args.transient, args.cycles, spc)  # before the analyses adjust the samples
     if plotting and spc < 2:
         raise CLIError("--plot and --plot-orbit need --samples-per-cycle >= 2")
-    if args.max_period < 1:
-        raise CLIError(f"--max-period must be >= 1, got {args.max_period}")
     want_lyap = args.lyapunov or bool(args.plot_lyapunov)
     analysis = None
     y0 = np.asarray(args.y0)
     common = dict(transient_cycles=args.transient, record_cycles=args.cycles, integrator=integrator)
     if want_lyap or args.classify or plotting or args.shoot:
-        analysis = rj.analyse(
+        analysis = analyse(
             args.model,
             params,
             y0,
@@ -118,7 +115,7 @@ def run(args) -> int:
         )
         traj = analysis.trajectory
     else:
-        traj = rj.simulate(args.model, params, y0, samples_per_cycle=spc, **common)
+        traj = simulate(args.model, params, y0, samples_per_cycle=spc, **common)
     result = {
         "model": args.model,
         "params": {k: float(v) for k, v in params.as_dict().items()},
@@ -126,7 +123,7 @@ def run(args) -> int:
         "transient_cycles": args.transient,
         "record_cycles": args.cycles,
         "final_state": np.asarray(traj.final_state),
-        "status": rj.STATUS_LABELS[int(traj.status)],
+        "status": STATUS_LABELS[int(traj.status)],
         "num_steps": int(traj.num_steps),
         "num_rejected": int(traj.num_rejected),
     }
@@ -135,20 +132,12 @@ def run(args) -> int:
     if analysis is not None:
         result.update(_analysis_json(analysis, want_lyap))
     if args.plot:
-        from ..plot import eight_panel
-
         eight_panel(traj).savefig(args.plot, dpi=110)
     if args.plot_orbit:
-        from ..plot import orbit_plot
-
         orbit_plot(traj).savefig(args.plot_orbit, dpi=110)
     if args.plot_lyapunov:
-        from ..plot import lyapunov_plot
-
         lyapunov_plot(analysis.lyapunov_result).savefig(args.plot_lyapunov, dpi=110)
     if args.out:
-        from .._engine import write_run
-
         write_run(args.out, traj, params, model=args.model, extra={"status": result["status"]})
     if args.json:
         print(dump_json(result))
@@ -159,8 +148,6 @@ def run(args) -> int:
 
 def _analysis_json(a, with_spectrum: bool) -> dict:
     """The analysis keys of the ``--json`` object."""
-    from .._analysis import Flag
-
     period = int(a.period)
     out = {
         "motion": str(a.labels),
@@ -168,7 +155,7 @@ def _analysis_json(a, with_spectrum: bool) -> dict:
         "margin": float(a.margin),
         "consistent": bool(a.consistent),
         "flags": [f.name for f in Flag if int(a.flags) & f],
-        "reasons": a.reasons(),
+        "reasons": [in_flags(reason) for reason in a.reasons()],
         "settling_rate": float(a.settling_rate),
         "period_tolerance": float(a.period_tolerance),
         "lyapunov_largest": float(np.asarray(a.lyapunov)[0]),

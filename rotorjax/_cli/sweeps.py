@@ -6,7 +6,19 @@ import json
 import os
 import sys
 
-from ._common import dump_json
+from .._io import WriterLock, check_output, load_toml
+from .._studies import (
+    basins,
+    directions_of,
+    load_sweep_spec,
+    open_sweep,
+    parse_basins_spec,
+    read_basins,
+    run_sweep,
+    write_basins,
+)
+from ..plot import plot_basins, plot_bifurcation, plot_frequency_response
+from ._common import CLIError, dump_json
 
 
 def register(sub) -> None:
@@ -54,9 +66,6 @@ def _bar(total: int, quiet: bool, desc: str):
 
 
 def cmd_bifurcation(args) -> int:
-    from .._studies import directions_of, load_sweep_spec, open_sweep, run_sweep
-    from ..plot import plot_bifurcation, plot_frequency_response
-
     spec = load_sweep_spec(args.spec)
     total = len(directions_of(spec.mode)) * len(spec.values) * len(spec.initial_conditions)
     bar, update = _bar(total, args.quiet, "bifurcation")
@@ -94,11 +103,6 @@ def _counts(labels) -> dict:
 
 
 def cmd_basins(args) -> int:
-    from .._io import WriterLock, check_output, load_toml
-    from .._studies import basins, parse_basins_spec, read_basins, write_basins
-    from ..plot import plot_basins
-    from ._common import CLIError
-
     check_output(args.out, inputs=[args.spec])
     kw, data = load_toml(args.spec, lambda d: (parse_basins_spec(d), d))
     title = kw.pop("title")
