@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
 from .._identify import FitSettings, identify
@@ -12,6 +11,8 @@ from ._common import add_model, dump_json
 
 
 def _names(flag: str):
+    """An argparse type: comma-separated parameter names (``--free he,hi``)."""
+
     def parse(text: str) -> list[str]:
         names = [p.strip() for p in text.split(",") if p.strip()]
         if not names:
@@ -22,6 +23,9 @@ def _names(flag: str):
 
 
 def _assignments(flag: str):
+    """An argparse type: ``name=value`` pairs (``--fixed r=0.8,B0=0.01``); which names and
+    values a fit takes is :func:`rotorjax.identify`'s to check."""
+
     def parse(text: str) -> dict[str, float]:
         out = {}
         for part in (p.strip() for p in text.split(",")):
@@ -37,8 +41,6 @@ def _assignments(flag: str):
                 raise argparse.ArgumentTypeError(
                     f"{key} must be a number, got {value.strip()!r}"
                 ) from None
-            if not math.isfinite(v):
-                raise argparse.ArgumentTypeError(f"{key} must be finite, got {value.strip()!r}")
             if key in out:
                 raise argparse.ArgumentTypeError(f"{key} given twice")
             out[key] = v
