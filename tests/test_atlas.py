@@ -200,7 +200,7 @@ def test_interrupted_then_resumed_equals_uninterrupted(tmp_path):
 def test_refusals_force_and_spec_check(tmp_path):
     out = tmp_path / "a.h5"
     quiet_run(SPEC, out, chunk_size=50)
-    with pytest.raises(FileExistsError, match="finished atlas exists.*--resume.*--force"):
+    with pytest.raises(FileExistsError, match="finished atlas exists.*resume=True.*force=True"):
         quiet_run(SPEC, out)
     assert quiet_run(SPEC, out, resume=True).computed == 0
     other = json.loads(json.dumps(SPEC))
@@ -333,8 +333,9 @@ def test_cli_run_info_plot(tmp_path, monkeypatch, capsys):
         args.func(args)
     with pytest.raises(SystemExit):
         p.parse_args(["atlas", "run", str(spec), "--out", "x", "--resume", "--force"])
-    with pytest.raises(SystemExit):
-        p.parse_args(["atlas", "run", str(spec), "--out", "x", "--chunk-size", "0"])
+    args = p.parse_args(["atlas", "run", str(spec), "--out", str(out), "--chunk-size", "0"])
+    with pytest.raises(ValueError, match="chunk_size must be a positive integer, got 0"):
+        args.func(args)
 
 
 def test_cli_rejects_a_bad_spec_before_work(tmp_path):

@@ -143,7 +143,7 @@ def check_atlas_file(path: str, f: h5py.File, resume: bool = False) -> None:
     if resume and version != FORMAT_VERSION:
         raise ValueError(
             f"{path}: atlas format version {version} was made by an older rotorjax whose "
-            f"classifier differs; it can be read but not resumed (use --force to start again)"
+            f"classifier differs; it can be read but not resumed (start again with force=True)"
         )
     for key in ("spec", "num_lanes", "chunk_size", "num_chunks", "complete", "dims", "shape"):
         if key not in f.attrs:

@@ -194,7 +194,7 @@ def _start(spec: AtlasSpec, out: str, store: PieceStore, opts: _Options) -> _Sta
                 finished = bool(f.attrs.get("complete", False))
             what = "a finished atlas" if finished else "an unfinished atlas"
             raise FileExistsError(
-                f"{out}: {what} exists; use --resume to finish it or --force to overwrite it"
+                f"{out}: {what} exists; finish it with resume=True or overwrite it with force=True"
             )
         # --force: the previous file stays until the new one is complete (the final rename)
     return start
@@ -209,7 +209,7 @@ def _from_pieces(out: str, store: PieceStore, canonical: dict, opts: _Options) -
     if not opts.resume:
         raise FileExistsError(
             f"{out}: an unfinished run of this atlas exists ({store.dir}, {store.count()} "
-            "chunks committed); use --resume to finish it or --force to start again"
+            "chunks committed); finish it with resume=True or start again with force=True"
         )
     with store.layout() as f:
         stored_spec = json.loads(f.attrs["spec"])
@@ -219,7 +219,7 @@ def _from_pieces(out: str, store: PieceStore, canonical: dict, opts: _Options) -
     if diff:
         raise ValueError(
             f"{out}: the unfinished run was started from another spec ({diff}); "
-            "use --force to start again, or another --out"
+            "start again with force=True, or write another file"
         )
     if opts.chunk_size is not None and opts.chunk_size != stored:
         raise ValueError(
@@ -239,12 +239,12 @@ def _finished(out: str, canonical: dict, chunk_size: int | None) -> AtlasReport:
     if diff:
         raise ValueError(
             f"{out}: the stored spec differs from this one ({diff}); "
-            "use --force to start again, or another --out"
+            "start again with force=True, or write another file"
         )
     if not finished:
         raise ValueError(
             f"{out}: an unfinished atlas written in place by an older rotorjax; "
-            "it can be read but not resumed (use --force to start again)"
+            "it can be read but not resumed (start again with force=True)"
         )
     with open_file(out) as f:
         n, cs = int(f.attrs["num_lanes"]), int(f.attrs["chunk_size"])

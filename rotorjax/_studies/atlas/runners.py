@@ -129,7 +129,7 @@ def dask_runner(spec, chunk_size, analyse_fn, scheduler):
             try:
                 client = Client(scheduler, timeout="10s")
             except (OSError, TimeoutError) as err:
-                raise ValueError(f"--scheduler {scheduler}: cannot connect ({err})") from None
+                raise ValueError(f"scheduler {scheduler}: cannot connect ({err})") from None
         try:
             spec_json = json.dumps(spec.to_dict())
             futures = {}
@@ -154,5 +154,5 @@ def check_dask(scheduler: str) -> None:
         import distributed  # noqa: F401
     except ImportError:
         raise ValueError(
-            f"--scheduler {scheduler}: Dask is not installed (pip install 'rotorjax[dask]')"
+            f"scheduler {scheduler}: Dask is not installed (pip install 'rotorjax[dask]')"
         ) from None

@@ -206,8 +206,8 @@ def _store_for(out: str, spec: SweepSpec, steps, resume: bool, force: bool):
             return _SweepFile(out, spec, steps)
         if not resume:
             raise FileExistsError(
-                f"{out}: an unfinished run exists ({store.store.dir}); use --resume to "
-                "finish it or --force to start again"
+                f"{out}: an unfinished run exists ({store.store.dir}); finish it with "
+                "resume=True or start again with force=True"
             )
         with store.store.layout() as f:
             stored = json.loads(f.attrs["spec"])
@@ -215,7 +215,7 @@ def _store_for(out: str, spec: SweepSpec, steps, resume: bool, force: bool):
         if diff:
             raise ValueError(
                 f"{out}: the unfinished run was made from another spec ({diff}); "
-                "use --force to start again"
+                "start again with force=True"
             )
     elif os.path.exists(out):
         if resume:
@@ -224,11 +224,13 @@ def _store_for(out: str, spec: SweepSpec, steps, resume: bool, force: bool):
             diff = spec_difference(stored, new)
             if diff:
                 raise ValueError(
-                    f"{out}: made from another spec ({diff}); use --force to overwrite"
+                    f"{out}: made from another spec ({diff}); overwrite it with force=True"
                 )
             return _FinishedSweep(out, steps)
         if not force:
-            raise FileExistsError(f"{out}: exists (use --resume to finish it, --force to redo)")
+            raise FileExistsError(
+                f"{out}: exists (finish it with resume=True, redo it with force=True)"
+            )
         # --force: the previous file stays until the new one is complete
     return store
 
