@@ -22,20 +22,19 @@ setup_jax()  # float64, every core a device, the compilation cache
 import numpy as np  # noqa: E402
 
 import rotorjax as rj  # noqa: E402
-from rotorjax._analysis.spectra import spectrum_peaks, trajectory_spectra  # noqa: E402
-from rotorjax.plot._trajectory import eight_panel, lyapunov_plot, orbit_plot  # noqa: E402
+from rotorjax import paper  # noqa: E402
+from rotorjax.paper import PAPER_CYCLES, RIG_OMEGA  # noqa: E402
 
-CASE_26 = rj.Params(r=3.5, he=0.05, hi=0.0, B0=0.045, B1=0.179)
-CASE_28 = rj.Params(r=2.16, he=0.0015, hi=0.002, B0=0.029, B1=0.02)
+CASE_26 = paper.case("26")
+CASE_28 = paper.case("28")
 #: The experimental rotor of section 6 of the seed paper; Fig. 9 uses its scales.
-RIG = rj.PhysicalRotor(L=0.3, d=1.2e-3, m=0.4, E=206e9, T0=170, e=0.5e-3)
-RIG_OMEGA = 115.2
+RIG = paper.rig()
 DPI = 110
 
 
 def _peaks(name: str, traj) -> None:
-    orders, rms = trajectory_spectra(traj)
-    peaks = np.asarray(spectrum_peaks(orders, rms, num_peaks=3))
+    orders, rms = rj.trajectory_spectra(traj)
+    peaks = np.asarray(rj.spectrum_peaks(orders, rms, num_peaks=3))
     fundamental = np.asarray(rms)[:, int(np.argmin(np.abs(np.asarray(orders) - 1.0)))]
     for j, axis in enumerate("uv"):
         lines = ", ".join(f"{o:.4g}: {a:.4g}" for o, a in peaks[j] if np.isfinite(o))
@@ -55,7 +54,7 @@ def main(argv=None) -> int:
     parser.add_argument("--samples-per-cycle", type=int, default=32)
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    transient, record = (200, 300) if args.quick else (2000, 2000)
+    transient, record = (200, 300) if args.quick else PAPER_CYCLES
     s = args.samples_per_cycle
     horizon = dict(transient_cycles=transient, record_cycles=record, samples_per_cycle=s)
 
@@ -67,11 +66,11 @@ def main(argv=None) -> int:
     print(f"  lyapunov exponents [1/tau]: {exps}; sum residual {float(lyap.sum_residual):.2e}")
     _peaks("case26", traj)
     title = "case (26): r = 3.5, he = 0.05, hi = 0, B0 = 0.045, B1 = 0.179 (cf. Fig. 5)"
-    _save(eight_panel(traj, cycles=20, title=title), args.out, "case26_eight_panel.png")
+    _save(rj.eight_panel(traj, cycles=20, title=title), args.out, "case26_eight_panel.png")
     title = "case (26): orbits in sequential groups of three cycles (cf. Fig. 7)"
-    _save(orbit_plot(traj, cycles=12, per_panel=3, title=title), args.out, "case26_orbit.png")
+    _save(rj.orbit_plot(traj, cycles=12, per_panel=3, title=title), args.out, "case26_orbit.png")
     title = "case (26), Lyapunov exponents (cf. Fig. 8)"
-    _save(lyapunov_plot(lyap, title=title), args.out, "case26_lyapunov.png")
+    _save(rj.lyapunov_plot(lyap, title=title), args.out, "case26_lyapunov.png")
 
     print(f"case (28), {transient} + {record} cycles, {s} samples per cycle")
     traj = rj.simulate("coupled", CASE_28, **horizon)
@@ -81,10 +80,10 @@ def main(argv=None) -> int:
         "case (28): r = 2.16, he = 0.0015, hi = 0.002, B0 = 0.029, B1 = 0.02 (cf. Fig. 9);"
         f" dimensional axes: the rig at ω = {RIG_OMEGA} rad/s"
     )
-    fig = eight_panel(traj, cycles=20, scales=scales, title=title)
+    fig = rj.eight_panel(traj, cycles=20, scales=scales, title=title)
     _save(fig, args.out, "case28_eight_panel.png")
     title = "case (28): orbits and Poincaré section in the uv plane (cf. Fig. 10)"
-    fig = orbit_plot(traj, cycles=40, scales=scales, title=title)
+    fig = rj.orbit_plot(traj, cycles=40, scales=scales, title=title)
     _save(fig, args.out, "case28_orbit.png")
     print(f"done in {time.perf_counter() - t0:.1f} s")
     return 0

@@ -12,14 +12,14 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 import rotorjax as rj
+from rotorjax import paper
 from rotorjax._analysis.spectra import rms_spectrum
+from rotorjax.paper import CASE_26, CASE_28, RIG_OMEGA
 from rotorjax.plot._trajectory import eight_panel, lyapunov_plot, orbit_plot
 
-CASE_26 = dict(r=3.5, he=0.05, hi=0.0, B0=0.045, B1=0.179)
-CASE_28 = dict(r=2.16, he=0.0015, hi=0.002, B0=0.029, B1=0.02)
 S = 16
 K = 30
-RIG = rj.PhysicalRotor(L=0.3, d=1.2e-3, m=0.4, E=206e9, T0=170, e=0.5e-3)
+RIG = paper.rig()
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +101,7 @@ def test_eight_panel_layout_and_data(request, case, tmp_path):
 
 
 def test_eight_panel_dimensional_axes(traj28, tmp_path):
-    omega = 115.2
+    omega = RIG_OMEGA
     scales = RIG.scales(omega)
     fig = eight_panel(traj28, cycles=5, scales=scales)
     FigureCanvasAgg(fig).draw()
@@ -157,7 +157,7 @@ def test_orbit_plot_groups_and_numbers(traj26, tmp_path):
 
 
 def test_orbit_plot_many_points_not_numbered(traj28, tmp_path):
-    scales = RIG.scales(115.2)
+    scales = RIG.scales(RIG_OMEGA)
     fig = orbit_plot(traj28, cycles=K, scales=scales, number_limit=10)
     axes = fig.axes
     assert len(axes) == 2
