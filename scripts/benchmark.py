@@ -35,11 +35,14 @@ import sys
 import tempfile
 import time
 
+from rotorjax.paper import CASE_26, FIG4_B0, FIG4_B1, FIG4_DAMPING, grid_axis
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 
-B0_GRID = [0.02 + 0.01 * i for i in range(7)]
-B1_GRID = [0.02 + 0.02 * j for j in range(12)]
-PANELS = {"a": (0.05, 0.0), "b": (0.0, 0.05), "c": (0.005, 0.005)}  # (he, hi), Fig. 4
+B0_GRID = grid_axis(FIG4_B0)  # Fig. 4, eq. (25)
+B1_GRID = grid_axis(FIG4_B1)
+PANELS = FIG4_DAMPING  # (he, hi) of Fig. 4a, b, c
+R = CASE_26["r"]  # Fig. 4's speed ratio, that of case (26)
 RTOL, ATOL = 1e-8, 1e-10
 CHAOS_THRESHOLD = 1e-3  # largest exponent (1/tau) above which a rotor counts as chaotic
 # Throughput rows run the engine compacted, as its default does for long runs (at least
@@ -68,7 +71,19 @@ def _params_rows(he=0.05, hi=0.0):
 
     B0, B1 = _grid()
     n = B0.size
-    return np.stack([np.full(n, 3.5), np.full(n, he), np.full(n, hi), B0, B1], axis=1)
+    return np.stack([np.full(n, R), np.full(n, he), np.full(n, hi), B0, B1], axis=1)
+
+
+def _twice(call, ready):
+    """Time ``call()`` twice, ``ready(result)`` waiting for its arrays: ``(the second result,
+    the second run's seconds, the compile time: the first run's excess over the second)``."""
+    times = []
+    for _ in range(2):
+        t0 = time.perf_counter()
+        out = call()
+        ready(out)
+        times.append(time.perf_counter() - t0)
+    return out, times[1], max(times[0] - times[1], 0.0)
 
 
 def _peak_rss_mb() -> float:
@@ -93,12 +108,10 @@ def _row_rotorjax(cycles, devices=None, backend="fused", compaction=COMPACTION):
     cfg = rj.Integrator(
         rtol=RTOL, atol=ATOL, devices=devices, backend=backend, compaction=compaction
     )
-    times = []
-    for _ in range(2):
-        t0 = time.perf_counter()
-        tr = rj.simulate("coupled", p, record_cycles=cycles, integrator=cfg)
-        tr.section.block_until_ready()
-        times.append(time.perf_counter() - t0)
+    tr, run_s, compile_s = _twice(
+        lambda: rj.simulate("coupled", p, record_cycles=cycles, integrator=cfg),
+        lambda tr: tr.section.block_until_ready(),
+    )
     import jax
 
     ndev = len(jax.devices()) if devices is None else devices
@@ -110,8 +123,8 @@ def _row_rotorjax(cycles, devices=None, backend="fused", compaction=COMPACTION):
         sections=np.asarray(tr.section),
         steps=int(np.sum(tr.num_steps)),
         rejected=int(np.sum(tr.num_rejected)),
-        run_s=times[1],
-        compile_s=max(times[0] - times[1], 0.0),
+        run_s=run_s,
+        compile_s=compile_s,
         rotors=P.shape[0],
         lockstep=eff,
         devices=ndev,
@@ -150,20 +163,17 @@ def _row_diffrax_vmap(cycles):
 
         return jax.vmap(one)(p)
 
-    times = []
-    for _ in range(2):
-        t0 = time.perf_counter()
-        ys, acc, rej = run(p.broadcast((P.shape[0],)))
-        ys.block_until_ready()
-        times.append(time.perf_counter() - t0)
+    (ys, acc, rej), run_s, compile_s = _twice(
+        lambda: run(p.broadcast((P.shape[0],))), lambda out: out[0].block_until_ready()
+    )
     acc, rej = np.asarray(acc), np.asarray(rej)
     lanes = acc + rej
     return dict(
         sections=np.asarray(ys),
         steps=int(acc.sum()),
         rejected=int(rej.sum()),
-        run_s=times[1],
-        compile_s=max(times[0] - times[1], 0.0),
+        run_s=run_s,
+        compile_s=compile_s,
         rotors=P.shape[0],
         lockstep=float(lanes.sum() / (lanes.max() * lanes.size)),
         devices=1,
@@ -262,7 +272,7 @@ def _row_fig4(transient, record):
     he = np.array([v[0] for v in PANELS.values()])[:, None]
     hi = np.array([v[1] for v in PANELS.values()])[:, None]
     B0, B1 = _grid()
-    p = rj.Params(3.5, he, hi, B0[None, :], B1[None, :])
+    p = rj.Params(R, he, hi, B0[None, :], B1[None, :])
     t0 = time.perf_counter()
     res = rj.lyapunov(
         "coupled",
@@ -367,7 +377,7 @@ def _memory_of_chunk(n, cycles):
 
     mesh = lane_mesh(None, n)
     size = chunk_lanes(n, None, mesh_size(mesh))
-    p = rj.Params(3.5, 0.05, 0.0, 0.045, 0.179).broadcast((size,))
+    p = rj.Params(**CASE_26).broadcast((size,))
     cfg = rj.Integrator(rtol=RTOL, atol=ATOL, compaction=COMPACTION)
     fn = jax.jit(lambda p, y: _simulate_chunk(rj.coupled, p, y, 0, cycles, 0, cfg, mesh))
     mem = fn.lower(p, jnp.zeros((size, 4))).compile().memory_analysis()
@@ -384,31 +394,31 @@ def _scaling(sizes_cycles):
     rows = []
     for n, cycles in sizes_cycles:
         B0, B1 = _random_rotors(n)
-        p = rj.Params(3.5, 0.05, 0.0, B0, B1)
+        p = rj.Params(R, CASE_26["he"], CASE_26["hi"], B0, B1)
         cfg = rj.Integrator(rtol=RTOL, atol=ATOL, compaction=COMPACTION)
-        times = []
-        for _ in range(2):
-            t0 = time.perf_counter()
-            tr = rj.simulate("coupled", p, record_cycles=cycles, integrator=cfg)
-            tr.section.block_until_ready()
-            times.append(time.perf_counter() - t0)
+        tr, run_s, compile_s = _twice(
+            lambda p=p, cfg=cfg, cycles=cycles: rj.simulate(
+                "coupled", p, record_cycles=cycles, integrator=cfg
+            ),
+            lambda tr: tr.section.block_until_ready(),
+        )
         temp, out = _memory_of_chunk(n, cycles)
         steps = int(np.sum(tr.num_steps))
         numba_s = _numba_time(
-            np.stack([np.full(n, 3.5), np.full(n, 0.05), np.zeros(n), B0, B1], 1), cycles
+            np.stack([np.full(n, R), np.full(n, CASE_26["he"]), np.zeros(n), B0, B1], 1), cycles
         )
         rows.append(
             dict(
                 rotors=n,
                 cycles=cycles,
-                run_s=times[1],
-                compile_s=max(times[0] - times[1], 0.0),
-                steps_per_s=steps / times[1],
-                rotor_cycles_per_s=n * cycles / times[1],
+                run_s=run_s,
+                compile_s=compile_s,
+                steps_per_s=steps / run_s,
+                rotor_cycles_per_s=n * cycles / run_s,
                 lockstep=tr.efficiency,
                 xla_temp_mb=None if temp is None else temp / 2**20,
                 xla_out_mb=None if out is None else out / 2**20,
-                vs_numba_prange=None if numba_s is None else numba_s / times[1],
+                vs_numba_prange=None if numba_s is None else numba_s / run_s,
             )
         )
     return rows
@@ -444,16 +454,14 @@ def _tangent_ratio(cycles):
             ),
         ),
     ):
-        times = []
-        for _ in range(2):
-            t0 = time.perf_counter()
-            res = call()
-            np.asarray(res.exponents if name == "tangent" else res.section)
-            times.append(time.perf_counter() - t0)
+        res, run_s, compile_s = _twice(
+            call,
+            lambda res, name=name: np.asarray(res.exponents if name == "tangent" else res.section),
+        )
         traj = res.trajectory if name == "tangent" else res
         out[name] = dict(
-            run_s=times[1],
-            compile_s=max(times[0] - times[1], 0.0),
+            run_s=run_s,
+            compile_s=compile_s,
             steps=int(np.sum(traj.num_steps)),
         )
     out["time_ratio"] = out["tangent"]["run_s"] / out["plain"]["run_s"]

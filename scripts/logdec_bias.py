@@ -16,7 +16,6 @@ setup_jax()
 import numpy as np  # noqa: E402
 
 import rotorjax as rj  # noqa: E402
-from rotorjax._analysis.logdec import log_decrement  # noqa: E402
 
 ZETA, S, CYCLES = 0.002, 256, 14
 amps = np.array([0.02, 0.05, 0.1, 0.16, 0.24, 0.32])
@@ -27,7 +26,7 @@ tau = np.asarray(traj.sample_tau).reshape(-1)
 u = np.asarray(traj.samples)[..., 0].reshape(len(amps), -1)
 rows = []
 for a, s in zip(amps, u, strict=True):
-    ld = log_decrement(tau, s, k=5, n=2)
+    ld = rj.log_decrement(tau, s, k=5, n=2)
     rows.append((a, ld.zeta_med / ZETA - 1, ld.decay_rate / ZETA - 1))
 rows = np.array(rows)
 fit = rows[:, 0] <= 0.32
