@@ -501,7 +501,8 @@ def _fmt(x, spec=".3g"):
     return "-" if x is None else format(x, spec)
 
 
-def main(argv=None) -> int:
+def _parse(argv):
+    """The command line, with the sizes ``--quick`` implies filled in."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="a tiny run (under a minute)")
     ap.add_argument("--out", help="write the results as JSON to this file")
@@ -523,14 +524,12 @@ def main(argv=None) -> int:
         args.scipy_rotors = 2 if args.quick else 6
     if args.fig4_cycles is None:
         args.fig4_cycles = 10 if args.quick else 2000
-    if args.row:
-        return _child(args)
+    return args
 
-    _setup_jax()
-    import numpy as np
 
-    t_start = time.perf_counter()
-    results = dict(machine=_machine(), quick=args.quick, cycles=args.cycles, rows={})
+def _row_names(args) -> list[str]:
+    """The comparison rows to run: all (but diffeqsolve in ``--quick``) or ``--rows``, with
+    ``rotorjax`` always first among them (the others are compared with it)."""
     names = [n for n in ROWS if n != "fig4"]
     if args.quick:
         names = [n for n in names if n != "rotorjax-diffeqsolve"]
@@ -542,6 +541,14 @@ def main(argv=None) -> int:
         names = [n for n in ROWS if n in wanted and n != "fig4"]
         if "rotorjax" not in names:
             names.insert(0, "rotorjax")
+    return names
+
+
+def _compare(names, args, results) -> None:
+    """Run each row in its own process, then the agreement of every row with a tight
+    reference on the non-chaotic lanes (``max_dev_regular``), then the Fig. 4 row."""
+    import numpy as np
+
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
             print(f"  running {name} ...", file=sys.stderr, flush=True)
@@ -567,15 +574,31 @@ def main(argv=None) -> int:
         if not args.no_fig4:
             print("  running fig4 ...", file=sys.stderr, flush=True)
             results["fig4"] = _spawn("fig4", args, tmp)
+
+
+def _write(path, results) -> None:
+    if path:
+        with open(path, "w") as fh:
+            json.dump(results, fh, indent=2, default=float)
+
+
+def main(argv=None) -> int:
+    """Run the benchmark (or, with the hidden ``--row``, one row in a child process)."""
+    args = _parse(argv)
+    if args.row:
+        return _child(args)
+
+    _setup_jax()
+    t_start = time.perf_counter()
+    results = dict(machine=_machine(), quick=args.quick, cycles=args.cycles, rows={})
+    _compare(_row_names(args), args, results)
     sizes = (
         [(1, 10), (10, 10), (100, 5)]
         if args.quick
         else [(1, 100), (10, 100), (100, 100), (1000, 20), (10000, 4)]
     )
     cycles_list = [(84, 5), (84, 20)] if args.quick else [(84, 50), (84, 200), (84, 800)]
-    if args.out:  # keep what is done so far
-        with open(args.out, "w") as fh:
-            json.dump(results, fh, indent=2, default=float)
+    _write(args.out, results)  # keep what is done so far
     if not args.no_scaling:
         print("  scaling ...", file=sys.stderr, flush=True)
         results["scaling_batch"] = _scaling(sizes)
@@ -585,9 +608,7 @@ def main(argv=None) -> int:
     results["total_s"] = time.perf_counter() - t_start
 
     _print(results)
-    if args.out:
-        with open(args.out, "w") as fh:
-            json.dump(results, fh, indent=2, default=float)
+    _write(args.out, results)
     return 0
 
 

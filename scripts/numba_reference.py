@@ -66,10 +66,14 @@ def _coupled_rhs(t, y, r, he, hi, B0, B1, out):
 coupled_rhs = _jit(False)(_coupled_rhs)
 
 
+# The numba build of the reference integrator, serial or over a prange of rotors.
+# one piece: a line-by-line mirror of the engine's step, read against it, compiled as one kernel
 def _make_integrator(parallel: bool):
     rhs = coupled_rhs
     prange = numba.prange if (HAVE_NUMBA and parallel) else range
 
+    # One rotor's whole integration: step, error norm, controller, landing on tau = 2 pi k.
+    # one piece: the fused engine's step as one compiled scalar loop, to compare line by line
     def one_rotor(p, y0, n_cycles, c, a, b, e, fsal, order, rtol, atol, max_steps, sec):
         n = 4
         s = c.shape[0]
