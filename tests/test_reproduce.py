@@ -25,13 +25,13 @@ def _module():
 
 def test_claims_are_unique_and_point_to_written_files():
     mod = _module()
-    ids = [c[0] for c in mod.CLAIMS]
+    ids = [c.id for c in mod.CLAIMS]
     assert len(ids) == len(set(ids)) and len(ids) >= 40
     written = set(mod.FIGURES) | set(mod.DATA_FILES)
-    for cid, _where, text, stages, check, files in mod.CLAIMS:
-        assert text and callable(check), cid
-        assert set(files) <= written, cid
-        assert set(stages) <= {
+    for c in mod.CLAIMS:
+        assert c.where and c.text and callable(c.check), c.id
+        assert set(c.files) <= written, c.id
+        assert set(c.stages) <= {
             "conversion",
             "cases",
             "duffing",
@@ -40,7 +40,7 @@ def test_claims_are_unique_and_point_to_written_files():
             "fig4c",
             "rig",
             "fig6",
-        }, cid
+        }, c.id
 
 
 def test_a_failed_stage_is_reported_not_hidden():
@@ -80,7 +80,7 @@ def test_quick_reproduction_writes_everything(tmp_path):
     table = (out / "REPRODUCTION.md").read_text()
     rows = [line for line in table.splitlines() if line.startswith("| ") and "---" not in line]
     ids = {line.split("|")[1].strip() for line in rows}
-    assert {c[0] for c in mod.CLAIMS} <= ids  # a row per claim
+    assert {c.id for c in mod.CLAIMS} <= ids  # a row per claim
     claims = {r["id"]: r for r in json.loads((out / "claims.json").read_text())["rows"]}
     assert len(claims) == len(mod.CLAIMS)
     verdicts = {"agrees", "partly", "disagrees", "not checked"}
