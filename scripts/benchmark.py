@@ -35,11 +35,14 @@ import sys
 import tempfile
 import time
 
+from rotorjax.paper import CASE_26, FIG4_B0, FIG4_B1, FIG4_DAMPING, grid_axis
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 
-B0_GRID = [0.02 + 0.01 * i for i in range(7)]
-B1_GRID = [0.02 + 0.02 * j for j in range(12)]
-PANELS = {"a": (0.05, 0.0), "b": (0.0, 0.05), "c": (0.005, 0.005)}  # (he, hi), Fig. 4
+B0_GRID = grid_axis(FIG4_B0)  # Fig. 4, eq. (25)
+B1_GRID = grid_axis(FIG4_B1)
+PANELS = FIG4_DAMPING  # (he, hi) of Fig. 4a, b, c
+R = CASE_26["r"]  # Fig. 4's speed ratio, that of case (26)
 RTOL, ATOL = 1e-8, 1e-10
 CHAOS_THRESHOLD = 1e-3  # largest exponent (1/tau) above which a rotor counts as chaotic
 # Throughput rows run the engine compacted, as its default does for long runs (at least
@@ -68,7 +71,19 @@ def _params_rows(he=0.05, hi=0.0):
 
     B0, B1 = _grid()
     n = B0.size
-    return np.stack([np.full(n, 3.5), np.full(n, he), np.full(n, hi), B0, B1], axis=1)
+    return np.stack([np.full(n, R), np.full(n, he), np.full(n, hi), B0, B1], axis=1)
+
+
+def _twice(call, ready):
+    """Time ``call()`` twice, ``ready(result)`` waiting for its arrays: ``(the second result,
+    the second run's seconds, the compile time: the first run's excess over the second)``."""
+    times = []
+    for _ in range(2):
+        t0 = time.perf_counter()
+        out = call()
+        ready(out)
+        times.append(time.perf_counter() - t0)
+    return out, times[1], max(times[0] - times[1], 0.0)
 
 
 def _peak_rss_mb() -> float:
@@ -94,12 +109,10 @@ def _row_rotorjax(cycles, devices=None, backend="fused", compaction=COMPACTION):
     cfg = rj.Integrator(
         rtol=RTOL, atol=ATOL, devices=devices, backend=backend, compaction=compaction
     )
-    times = []
-    for _ in range(2):
-        t0 = time.perf_counter()
-        tr = rj.simulate("coupled", p, record_cycles=cycles, integrator=cfg)
-        tr.section.block_until_ready()
-        times.append(time.perf_counter() - t0)
+    tr, run_s, compile_s = _twice(
+        lambda: rj.simulate("coupled", p, record_cycles=cycles, integrator=cfg),
+        lambda tr: tr.section.block_until_ready(),
+    )
     import jax
 
     ndev = len(jax.devices()) if devices is None else devices
@@ -111,8 +124,8 @@ def _row_rotorjax(cycles, devices=None, backend="fused", compaction=COMPACTION):
         sections=np.asarray(tr.section),
         steps=int(np.sum(tr.num_steps)),
         rejected=int(np.sum(tr.num_rejected)),
-        run_s=times[1],
-        compile_s=max(times[0] - times[1], 0.0),
+        run_s=run_s,
+        compile_s=compile_s,
         rotors=P.shape[0],
         lockstep=eff,
         devices=ndev,
@@ -151,20 +164,17 @@ def _row_diffrax_vmap(cycles):
 
         return jax.vmap(one)(p)
 
-    times = []
-    for _ in range(2):
-        t0 = time.perf_counter()
-        ys, acc, rej = run(p.broadcast((P.shape[0],)))
-        ys.block_until_ready()
-        times.append(time.perf_counter() - t0)
+    (ys, acc, rej), run_s, compile_s = _twice(
+        lambda: run(p.broadcast((P.shape[0],))), lambda out: out[0].block_until_ready()
+    )
     acc, rej = np.asarray(acc), np.asarray(rej)
     lanes = acc + rej
     return dict(
         sections=np.asarray(ys),
         steps=int(acc.sum()),
         rejected=int(rej.sum()),
-        run_s=times[1],
-        compile_s=max(times[0] - times[1], 0.0),
+        run_s=run_s,
+        compile_s=compile_s,
         rotors=P.shape[0],
         lockstep=float(lanes.sum() / (lanes.max() * lanes.size)),
         devices=1,
@@ -263,7 +273,7 @@ def _row_fig4(transient, record):
     he = np.array([v[0] for v in PANELS.values()])[:, None]
     hi = np.array([v[1] for v in PANELS.values()])[:, None]
     B0, B1 = _grid()
-    p = rj.Params(3.5, he, hi, B0[None, :], B1[None, :])
+    p = rj.Params(R, he, hi, B0[None, :], B1[None, :])
     t0 = time.perf_counter()
     res = rj.lyapunov(
         "coupled",
@@ -369,7 +379,7 @@ def _memory_of_chunk(n, cycles):
 
     mesh = lane_mesh(None, n)
     size = chunk_lanes(n, None, mesh_size(mesh))
-    p = rj.Params(3.5, 0.05, 0.0, 0.045, 0.179).broadcast((size,))
+    p = rj.Params(**CASE_26).broadcast((size,))
     cfg = rj.Integrator(rtol=RTOL, atol=ATOL, compaction=COMPACTION)
     fn = jax.jit(lambda p, y: _simulate_chunk(rj.coupled, p, y, 0, cycles, 0, cfg, mesh))
     mem = fn.lower(p, jnp.zeros((size, 4))).compile().memory_analysis()
@@ -386,31 +396,31 @@ def _scaling(sizes_cycles):
     rows = []
     for n, cycles in sizes_cycles:
         B0, B1 = _random_rotors(n)
-        p = rj.Params(3.5, 0.05, 0.0, B0, B1)
+        p = rj.Params(R, CASE_26["he"], CASE_26["hi"], B0, B1)
         cfg = rj.Integrator(rtol=RTOL, atol=ATOL, compaction=COMPACTION)
-        times = []
-        for _ in range(2):
-            t0 = time.perf_counter()
-            tr = rj.simulate("coupled", p, record_cycles=cycles, integrator=cfg)
-            tr.section.block_until_ready()
-            times.append(time.perf_counter() - t0)
+        tr, run_s, compile_s = _twice(
+            lambda p=p, cfg=cfg, cycles=cycles: rj.simulate(
+                "coupled", p, record_cycles=cycles, integrator=cfg
+            ),
+            lambda tr: tr.section.block_until_ready(),
+        )
         temp, out = _memory_of_chunk(n, cycles)
         steps = int(np.sum(tr.num_steps))
         numba_s = _numba_time(
-            np.stack([np.full(n, 3.5), np.full(n, 0.05), np.zeros(n), B0, B1], 1), cycles
+            np.stack([np.full(n, R), np.full(n, CASE_26["he"]), np.zeros(n), B0, B1], 1), cycles
         )
         rows.append(
             dict(
                 rotors=n,
                 cycles=cycles,
-                run_s=times[1],
-                compile_s=max(times[0] - times[1], 0.0),
-                steps_per_s=steps / times[1],
-                rotor_cycles_per_s=n * cycles / times[1],
+                run_s=run_s,
+                compile_s=compile_s,
+                steps_per_s=steps / run_s,
+                rotor_cycles_per_s=n * cycles / run_s,
                 lockstep=tr.efficiency,
                 xla_temp_mb=None if temp is None else temp / 2**20,
                 xla_out_mb=None if out is None else out / 2**20,
-                vs_numba_prange=None if numba_s is None else numba_s / times[1],
+                vs_numba_prange=None if numba_s is None else numba_s / run_s,
             )
         )
     return rows
@@ -446,16 +456,14 @@ def _tangent_ratio(cycles):
             ),
         ),
     ):
-        times = []
-        for _ in range(2):
-            t0 = time.perf_counter()
-            res = call()
-            np.asarray(res.exponents if name == "tangent" else res.section)
-            times.append(time.perf_counter() - t0)
+        res, run_s, compile_s = _twice(
+            call,
+            lambda res, name=name: np.asarray(res.exponents if name == "tangent" else res.section),
+        )
         traj = res.trajectory if name == "tangent" else res
         out[name] = dict(
-            run_s=times[1],
-            compile_s=max(times[0] - times[1], 0.0),
+            run_s=run_s,
+            compile_s=compile_s,
             steps=int(np.sum(traj.num_steps)),
         )
     out["time_ratio"] = out["tangent"]["run_s"] / out["plain"]["run_s"]
@@ -495,7 +503,8 @@ def _fmt(x, spec=".3g"):
     return "-" if x is None else format(x, spec)
 
 
-def main(argv=None) -> int:
+def _parse(argv):
+    """The command line, with the sizes ``--quick`` implies filled in."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="a tiny run (under a minute)")
     ap.add_argument("--out", help="write the results as JSON to this file")
@@ -517,14 +526,12 @@ def main(argv=None) -> int:
         args.scipy_rotors = 2 if args.quick else 6
     if args.fig4_cycles is None:
         args.fig4_cycles = 10 if args.quick else 2000
-    if args.row:
-        return _child(args)
+    return args
 
-    _setup_jax()
-    import numpy as np
 
-    t_start = time.perf_counter()
-    results = dict(machine=_machine(), quick=args.quick, cycles=args.cycles, rows={})
+def _row_names(args) -> list[str]:
+    """The comparison rows to run: all (but diffeqsolve in ``--quick``) or ``--rows``, with
+    ``rotorjax`` always first among them (the others are compared with it)."""
     names = [n for n in ROWS if n != "fig4"]
     if args.quick:
         names = [n for n in names if n != "rotorjax-diffeqsolve"]
@@ -536,6 +543,14 @@ def main(argv=None) -> int:
         names = [n for n in ROWS if n in wanted and n != "fig4"]
         if "rotorjax" not in names:
             names.insert(0, "rotorjax")
+    return names
+
+
+def _compare(names, args, results) -> None:
+    """Run each row in its own process, then the agreement of every row with a tight
+    reference on the non-chaotic lanes (``max_dev_regular``), then the Fig. 4 row."""
+    import numpy as np
+
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
             print(f"  running {name} ...", file=sys.stderr, flush=True)
@@ -561,15 +576,31 @@ def main(argv=None) -> int:
         if not args.no_fig4:
             print("  running fig4 ...", file=sys.stderr, flush=True)
             results["fig4"] = _spawn("fig4", args, tmp)
+
+
+def _write(path, results) -> None:
+    if path:
+        with open(path, "w") as fh:
+            json.dump(results, fh, indent=2, default=float)
+
+
+def main(argv=None) -> int:
+    """Run the benchmark (or, with the hidden ``--row``, one row in a child process)."""
+    args = _parse(argv)
+    if args.row:
+        return _child(args)
+
+    _setup_jax()
+    t_start = time.perf_counter()
+    results = dict(machine=_machine(), quick=args.quick, cycles=args.cycles, rows={})
+    _compare(_row_names(args), args, results)
     sizes = (
         [(1, 10), (10, 10), (100, 5)]
         if args.quick
         else [(1, 100), (10, 100), (100, 100), (1000, 20), (10000, 4)]
     )
     cycles_list = [(84, 5), (84, 20)] if args.quick else [(84, 50), (84, 200), (84, 800)]
-    if args.out:  # keep what is done so far
-        with open(args.out, "w") as fh:
-            json.dump(results, fh, indent=2, default=float)
+    _write(args.out, results)  # keep what is done so far
     if not args.no_scaling:
         print("  scaling ...", file=sys.stderr, flush=True)
         results["scaling_batch"] = _scaling(sizes)
@@ -579,9 +610,7 @@ def main(argv=None) -> int:
     results["total_s"] = time.perf_counter() - t_start
 
     _print(results)
-    if args.out:
-        with open(args.out, "w") as fh:
-            json.dump(results, fh, indent=2, default=float)
+    _write(args.out, results)
     return 0
 
 
