@@ -1,0 +1,239 @@
+"""The generated pages of the documentation site, as an MkDocs hook (``hooks:`` in mkdocs.yml).
+
+At every build, before any page is read:
+
+- the API reference, ``api/<group>.md``: one ``::: rotorjax.NAME`` block for every public name
+  of rotorjax (``rotorjax.__all__`` where it exists, else every ``from .x import NAME as
+  NAME`` re-export of ``rotorjax/__init__.py``), grouped by the subpackage it comes from, so a
+  new public name is documented without anyone remembering to add it (and a name from a
+  subpackage that no group claims stops the build);
+- the command-line reference, ``cli.md``: the ``--help`` text of every ``rotorjax`` command,
+  from the argument parser itself (``rotorjax._cli.build_parser``);
+- the notebooks, ``notebooks/*.ipynb``, taken from the repository's ``notebooks/`` folder
+  (mkdocs-jupyter renders them; they are not executed).
+
+Nothing generated is written into ``docs/``. The functions are importable (tests/test_docs.py
+compares :func:`public_names` with the names the built reference pages document).
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import importlib
+import os
+import pathlib
+import re
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+PACKAGE = ROOT / "rotorjax"
+
+#: API groups, in the order of the site: (page, title, the subpackages it documents, intro).
+GROUPS = (
+    (
+        "models",
+        "Models",
+        ("_model",),
+        "Parameters, the four models of the seed paper (eqs. (11), (18)-(22)) and the physical "
+        "rig (eqs. (7), (14), (17), (27)). See [Models and equations](../models.md).",
+    ),
+    (
+        "engine",
+        "Engine",
+        ("_engine",),
+        "The stroboscopic integrator: one adaptive Runge-Kutta loop over batches of rotors, "
+        "per-lane status, single runs on disk.",
+    ),
+    (
+        "analysis",
+        "Analysis",
+        ("_analysis",),
+        "Poincaré sections and periods, Lyapunov spectra, RMS spectra, the Fig. 4 "
+        "classification with its margins and flags, the log-decrement of eq. (30).",
+    ),
+    (
+        "orbits",
+        "Orbits",
+        ("_orbits",),
+        "Periodic orbits by shooting, Floquet multipliers, pseudo-arclength continuation and "
+        "the bifurcations located on a branch.",
+    ),
+    (
+        "studies",
+        "Studies",
+        ("_specs", "_studies"),
+        "TOML specs, atlases over parameter grids, bifurcation sweeps, frequency responses, "
+        "basins of attraction and run-ups.",
+    ),
+    (
+        "identification",
+        "Identification",
+        ("_identify",),
+        "Fitting the model to measured records: least squares through the solver, "
+        "identifiability, adequacy, synthetic records.",
+    ),
+    (
+        "io",
+        "Input and output",
+        ("_io", "_setup", "_version"),
+        "Measured records, durable file writes, the JAX set-up of the entry points, the version.",
+    ),
+    (
+        "plot",
+        "Plots",
+        ("plot",),
+        "matplotlib figures: the paper's Figs. 4-10, sweeps, basins, run-ups, branches.",
+    ),
+)
+
+
+def _reexports() -> dict[str, str]:
+    """``{public name: the subpackage it is imported from}``, from rotorjax/__init__.py."""
+    tree = ast.parse((PACKAGE / "__init__.py").read_text())
+    names: dict[str, str] = {}
+    for node in tree.body:
+        if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module:
+            for alias in node.names:
+                name = alias.asname or alias.name
+                names[name] = node.module.split(".")[0]
+    return names
+
+
+def _declared_all() -> list[str] | None:
+    """The literal ``__all__`` of rotorjax/__init__.py, or None if it has none."""
+    tree = ast.parse((PACKAGE / "__init__.py").read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == "__all__" for t in node.targets
+        ):
+            return list(ast.literal_eval(node.value))
+    return None
+
+
+def public_names() -> list[str]:
+    """Every public name of rotorjax: ``__all__``, or the redundant-alias re-exports."""
+    declared = _declared_all()
+    if declared is not None:
+        return declared
+    tree = ast.parse((PACKAGE / "__init__.py").read_text())
+    return [
+        alias.asname
+        for node in tree.body
+        if isinstance(node, ast.ImportFrom)
+        for alias in node.names
+        if alias.asname == alias.name
+    ]
+
+
+def api_groups() -> dict[str, list[str]]:
+    """``{page: [public names]}``; raises if a name comes from a subpackage no group claims."""
+    origin = _reexports()
+    owner = {sub: page for page, _, subs, _ in GROUPS for sub in subs}
+    groups: dict[str, list[str]] = {page: [] for page, *_ in GROUPS}
+    for name in public_names():
+        sub = origin.get(name)
+        if sub not in owner:
+            raise RuntimeError(
+                f"docs/gen_pages.py: the public name rotorjax.{name} comes from "
+                f"{sub!r}, which no API group in GROUPS documents: add it to one"
+            )
+        groups[owner[sub]].append(name)
+    return groups
+
+
+def api_page(page: str, names: list[str]) -> str:
+    """The markdown of one API reference page."""
+    title, intro = next((t, i) for p, t, _, i in GROUPS if p == page)
+    blocks = [f"# {title}\n\n{intro}\n"]
+    blocks += [f"::: rotorjax.{name}\n" for name in names]
+    return "\n".join(blocks)
+
+
+def api_index(groups: dict[str, list[str]]) -> str:
+    """The API overview: every group and its names, linked."""
+    lines = [
+        "# API reference",
+        "",
+        "Every public name of `rotorjax`, one page per group (generated from the package at "
+        "build time). Use them as `import rotorjax as rj; rj.NAME`; switch JAX to float64 "
+        "first ([Getting started](../getting-started.md)).",
+        "",
+    ]
+    for page, title, _, intro in GROUPS:
+        links = ", ".join(f"[`{n}`]({page}.md#rotorjax.{n})" for n in groups[page])
+        lines += [f"## [{title}]({page}.md)", "", intro, "", links, ""]
+    return "\n".join(lines)
+
+
+def _commands(parser: argparse.ArgumentParser):
+    """``parser`` and every sub-command's parser below it, depth first, in help order."""
+    yield parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in dict.fromkeys(action.choices.values()):
+                yield from _commands(child)
+
+
+def cli_page() -> str:
+    """The command-line reference: ``--help`` of every command, at 100 columns."""
+    cli = importlib.import_module("rotorjax._cli")
+    before = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = "100"
+    try:
+        parser = cli.build_parser()
+        sections = [(p.prog, p.format_help()) for p in _commands(parser)]
+    finally:
+        if before is None:
+            del os.environ["COLUMNS"]
+        else:
+            os.environ["COLUMNS"] = before
+    lines = [
+        "# Command line",
+        "",
+        "The `rotorjax` command (installed with the package; `python -m rotorjax._cli` is the "
+        "same). Generated at build time from its argument parser, so it is the `--help` of the "
+        "installed version. Usage errors and bad inputs exit with status 2 and a one-line "
+        "message, a busy output with status 3.",
+        "",
+    ]
+    for prog, text in sections:
+        lines += [f"## `{prog}`", "", "```text", text.rstrip(), "```", ""]
+    return "\n".join(lines)
+
+
+def _generated(config, files, uri: str, content: str) -> None:
+    from mkdocs.structure.files import File
+
+    files.append(File.generated(config, uri, content=content))
+
+
+try:
+    from mkdocs.plugins import event_priority
+except ImportError:  # imported by a test without mkdocs: the hook events are not needed
+
+    def event_priority(_):
+        return lambda f: f
+
+
+@event_priority(100)  # before mkdocs-jupyter's on_files, which must see the notebooks
+def on_files(files, config):
+    """MkDocs hook: add the generated pages and the repository's notebooks."""
+    from mkdocs.structure.files import File
+
+    groups = api_groups()
+    _generated(config, files, "api/index.md", api_index(groups))
+    for page, names in groups.items():
+        _generated(config, files, f"api/{page}.md", api_page(page, names))
+    _generated(config, files, "cli.md", cli_page())
+    for nb in sorted((ROOT / "notebooks").glob("*.ipynb")):
+        uri = f"notebooks/{nb.name}"  # a real File (mkdocs-jupyter reads it from src_dir)
+        files.append(File(uri, str(ROOT), config.site_dir, config.use_directory_urls))
+    return files
+
+
+_ROLE = re.compile(r":(?:class|func|meth|attr|mod|data|obj|exc|py:\w+):(?=<code>)")
+
+
+def on_page_content(html, page, config, files):
+    """MkDocs hook: drop Sphinx roles (``:class:`X```) from rendered docstrings."""
+    return _ROLE.sub("", html)

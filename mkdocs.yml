@@ -1,0 +1,108 @@
+# The rotorjax documentation site: `mkdocs build --strict` (tests/test_docs.py runs it).
+# Everything it needs is local: the theme's own assets, KaTeX vendored under
+# docs/javascripts/katex, no web fonts, no CDN (the build and the viewer may be offline).
+site_name: rotorjax
+site_description: Batched, differentiable nonlinear dynamics of a Jeffcott rotor on a taut elastic wire, in JAX.
+docs_dir: docs
+strict: true
+
+theme:
+  name: material
+  font: false # no Google Fonts: the system's fonts
+  features:
+    - navigation.sections
+    - navigation.top
+    - content.code.copy
+    - search.highlight
+  palette:
+    - scheme: default
+      primary: indigo
+      accent: indigo
+
+exclude_docs: |
+  /gen_pages.py
+  /javascripts/katex/README
+
+hooks:
+  - docs/gen_pages.py
+
+plugins:
+  - search
+  - mkdocs-jupyter:
+      execute: false
+      include: ["*.ipynb"]
+      include_source: false
+      cache: false # nothing written into the repository
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: null
+            show_root_heading: true
+            show_root_full_path: false
+            show_symbol_type_heading: true
+            show_source: false
+            show_bases: false
+            members_order: source
+            merge_init_into_class: true
+            separate_signature: true
+            show_signature_annotations: false
+            filters: ["!^_"]
+            heading_level: 2
+
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.arithmatex:
+      generic: true
+  - pymdownx.highlight
+  - pymdownx.superfences
+  - pymdownx.snippets:
+      base_path: [.]
+      check_paths: true
+
+extra_javascript:
+  - javascripts/katex/katex.min.js
+  - javascripts/katex/contrib/auto-render.min.js
+  - javascripts/katex-init.js
+
+extra_css:
+  - javascripts/katex/katex.min.css
+
+extra:
+  generator: false # no "Made with Material" link off the site
+
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - Models and equations: models.md
+  - Guides:
+      - One rotor: guides/one-rotor.md
+      - Atlases: guides/atlases.md
+      - Bifurcations, basins, run-up: guides/sweeps.md
+      - Periodic orbits and continuation: guides/orbits.md
+      - Identification: guides/identification.md
+      - Performance: guides/performance.md
+      - Running on a cluster: guides/cluster.md
+  - Notebooks:
+      - One rotor: notebooks/01_one_rotor.ipynb
+      - Atlases and bifurcations: notebooks/02_atlases_and_bifurcations.ipynb
+      - Identification: notebooks/03_identification.ipynb
+  - Reproducing the paper:
+      - Overview: reproducing.md
+      - The claims, one by one: REPRODUCTION.md
+  - Command line: cli.md
+  - API reference:
+      - api/index.md
+      - Models: api/models.md
+      - Engine: api/engine.md
+      - Analysis: api/analysis.md
+      - Orbits: api/orbits.md
+      - Studies: api/studies.md
+      - Identification: api/identification.md
+      - Input and output: api/io.md
+      - Plots: api/plot.md
