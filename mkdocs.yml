@@ -32,6 +32,7 @@ plugins:
       execute: false
       include: ["*.ipynb"]
       include_source: false
+      ignore_h1_titles: true # the titles of the nav
       cache: false # nothing written into the repository
   - mkdocstrings:
       default_handler: python
@@ -97,7 +98,7 @@ nav:
       - The claims, one by one: REPRODUCTION.md
   - Command line: cli.md
   - API reference:
-      - api/index.md
+      - Overview: api/index.md
       - Models: api/models.md
       - Engine: api/engine.md
       - Analysis: api/analysis.md

@@ -175,10 +175,10 @@ def _commands(parser: argparse.ArgumentParser):
 
 
 def cli_page() -> str:
-    """The command-line reference: ``--help`` of every command, at 100 columns."""
+    """The command-line reference: ``--help`` of every command, at 88 columns."""
     cli = importlib.import_module("rotorjax._cli")
     before = os.environ.get("COLUMNS")
-    os.environ["COLUMNS"] = "100"
+    os.environ["COLUMNS"] = "88"
     try:
         parser = cli.build_parser()
         sections = [(p.prog, p.format_help()) for p in _commands(parser)]
@@ -190,10 +190,10 @@ def cli_page() -> str:
     lines = [
         "# Command line",
         "",
-        "The `rotorjax` command (installed with the package; `python -m rotorjax._cli` is the "
-        "same). Generated at build time from its argument parser, so it is the `--help` of the "
-        "installed version. Usage errors and bad inputs exit with status 2 and a one-line "
-        "message, a busy output with status 3.",
+        "The `rotorjax` command, installed with the package (`python -m rotorjax` is the "
+        "same). Generated at build time from its argument parser, so it is what "
+        "`rotorjax COMMAND --help` prints. Usage errors and bad inputs exit with status 2 "
+        "and a one-line message, a busy output with status 3.",
         "",
     ]
     for prog, text in sections:
