@@ -1,0 +1,108 @@
+"""The package installs like a real one: ``python -m build`` makes an sdist and, from it, a
+wheel; the wheel goes into a fresh virtual environment outside the repository (not
+editable), whose ``rotorjax`` command runs the main job on a spec.
+
+The environment is made with ``--system-site-packages`` so that the dependencies need no
+download, and the test checks that the ``rotorjax`` it imports is the wheel's, inside the
+environment, and not the checkout. The build itself runs in build's isolated environment
+(``build-system.requires`` comes from the package index, as for ``pip install``).
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import re
+import shutil
+import subprocess
+import sys
+import tarfile
+import zipfile
+
+import pytest
+
+pytest.importorskip("build", reason="the wheel test needs `build` (in the test extra)")
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+IGNORE = shutil.ignore_patterns(
+    ".git", ".venv", "venv", "build", "dist", "site", "*.egg-info", "__pycache__",
+    ".pytest_cache", ".ruff_cache", ".cache", "*.h5", "*.h5.parts", "out",
+)  # fmt: skip
+
+
+def _env() -> dict:
+    """The environment without anything pointing at the checkout."""
+    env = {k: v for k, v in os.environ.items() if k not in {"PYTHONPATH", "PYTHONHOME"}}
+    env["MPLBACKEND"] = "Agg"
+    return env
+
+
+def _run(args, cwd, timeout=900):
+    proc = subprocess.run(
+        [str(a) for a in args], cwd=cwd, env=_env(), capture_output=True, text=True,
+        timeout=timeout,
+    )  # fmt: skip
+    assert proc.returncode == 0, f"{args}:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+    return proc.stdout
+
+
+def _version() -> str:
+    text = (ROOT / "rotorjax" / "_version.py").read_text()
+    return re.search(r'__version__ = "([^"]+)"', text).group(1)
+
+
+@pytest.mark.slow
+def test_wheel_installs_and_runs_the_main_job(tmp_path):
+    source = tmp_path / "source"  # a copy, so the build leaves nothing in the checkout
+    shutil.copytree(ROOT, source, ignore=IGNORE, symlinks=True)
+    dist = tmp_path / "dist"
+    _run([sys.executable, "-m", "build", "--outdir", dist, source], cwd=tmp_path)
+    version = _version()
+    wheel = dist / f"rotorjax-{version}-py3-none-any.whl"
+    sdist = dist / f"rotorjax-{version}.tar.gz"
+    assert wheel.is_file() and sdist.is_file(), sorted(p.name for p in dist.iterdir())
+
+    with zipfile.ZipFile(wheel) as zf:
+        names = zf.namelist()
+        assert "rotorjax/__init__.py" in names and "rotorjax/_cli/__init__.py" in names
+        assert not any(n.startswith(("tests/", "scripts/", "docs/")) for n in names)
+        assert any(
+            n.endswith(".dist-info/licenses/LICENSE") or n.endswith("/LICENSE") for n in names
+        )
+        entry = zf.read(f"rotorjax-{version}.dist-info/entry_points.txt").decode()
+        assert "rotorjax = rotorjax._cli:main" in entry
+    with tarfile.open(sdist) as tf:
+        members = {m.name.split("/", 1)[1] for m in tf.getmembers() if "/" in m.name}
+    for name in ("pyproject.toml", "README.md", "LICENSE", "CITATION.cff", "CHANGELOG.md"):
+        assert name in members, name
+
+    venv = tmp_path / "venv"
+    _run([sys.executable, "-m", "venv", "--system-site-packages", venv], cwd=tmp_path)
+    python, rotorjax = venv / "bin" / "python", venv / "bin" / "rotorjax"
+    _run([python, "-m", "pip", "install", "--no-deps", "--no-index", wheel], cwd=tmp_path)
+
+    work = tmp_path / "work"  # outside the repository
+    work.mkdir()
+    where = _run(
+        [python, "-c", "import rotorjax; print(rotorjax.__file__, rotorjax.__version__)"], work
+    )
+    path, got = where.split()
+    assert pathlib.Path(path).resolve().is_relative_to(venv.resolve()), path
+    assert not pathlib.Path(path).resolve().is_relative_to(ROOT), path
+    assert got == version
+
+    # the main job, on the README's spec with tiny cycle counts (part 2: --example fig4_quick)
+    spec = (ROOT / "scripts" / "specs" / "fig4_quick.toml").read_text()
+    spec = re.sub(r"transient_cycles = \d+", "transient_cycles = 30", spec)
+    spec = re.sub(r"record_cycles = \d+", "record_cycles = 30", spec)
+    (work / "fig4_quick.toml").write_text(spec)
+    _run([rotorjax, "atlas", "run", "fig4_quick.toml", "--out", "q.h5", "--quiet"], work)
+    info = _run([rotorjax, "atlas", "info", "q.h5"], work)
+    assert "72" in info
+    check = (
+        "import rotorjax as rj; ds = rj.open_atlas('q.h5'); "
+        "print(ds.attrs['complete'], ds['motion_label'].size, rj.__file__)"
+    )
+    complete, size, file = _run([python, "-c", check], work).split()
+    assert complete == "True" and size == "72"
+    assert pathlib.Path(file).resolve().is_relative_to(venv.resolve())
