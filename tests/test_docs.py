@@ -178,15 +178,15 @@ def test_screenshots_of_the_site(site, tmp_path):
     import matplotlib.image as mpimg
     import numpy as np
 
-    shots = {
-        "site_home.png": site / "index.html",
-        "site_guide.png": site / "models" / "index.html",
+    shots = {  # the home page, and the models guide with its first equations
+        "site_home.png": (site / "index.html", (1280, 900)),
+        "site_guide.png": (site / "models" / "index.html", (1280, 1250)),
     }
-    for name, page in shots.items():
+    for name, (page, size) in shots.items():
         out = tmp_path / name
-        _screenshot(page.as_uri(), out)
+        _screenshot(page.as_uri(), out, size)
         image = mpimg.imread(out)
-        assert image.shape[:2] == (900, 1280)
+        assert image.shape[:2] == (size[1], size[0])
         assert float(np.std(image[..., :3])) > 0.05, f"{name} is blank"
         if os.environ.get("ROTORJAX_UPDATE_SCREENSHOTS") == "1":
             shutil.copyfile(out, DOCS / "figures" / name)
