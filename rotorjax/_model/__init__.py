@@ -2,10 +2,19 @@
 (eqs. 11, 18, 19-22), the physical rig and its conversion, and the vectorisable trigonometry
 the equations use. Depends on nothing else in rotorjax.
 
+The names of the state components (``STATE_NAMES``, ``STATE_LABELS``, ``STATE_COMPONENTS``,
+``DISPLACEMENTS``) and the damping conversion of eq. (17) (``damping_coefficient``; its
+inverse is ``params.damping_ratio``) live here once, for every unit above that prints,
+plots, stores or converts them.
+
 Only the names below are used by other subpackages; everything else here is internal.
 """
 
+from .equations import DISPLACEMENTS as DISPLACEMENTS
 from .equations import MODELS as MODELS
+from .equations import STATE_COMPONENTS as STATE_COMPONENTS
+from .equations import STATE_LABELS as STATE_LABELS
+from .equations import STATE_NAMES as STATE_NAMES
 from .equations import VectorField as VectorField
 from .equations import coupled as coupled
 from .equations import exact as exact
@@ -16,6 +25,7 @@ from .equations import uncoupled as uncoupled
 from .params import DEFAULT_MU as DEFAULT_MU
 from .params import PARAM_NAMES as PARAM_NAMES
 from .params import Params as Params
+from .params import damping_coefficient as damping_coefficient
 from .physical import G_STANDARD as G_STANDARD
 from .physical import PhysicalRotor as PhysicalRotor
 from .physical import Scales as Scales

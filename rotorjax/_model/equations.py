@@ -1,8 +1,11 @@
 """The rotor's equations of motion, written once as pure functions ``f(tau, state, params)``.
 
 The state is ``(u, u', v, v')`` in the scaled coordinates of eq. (15) of the seed paper, with
-``' = d/dtau`` and ``tau = omega t``. Every model shares that state, so every analysis and
-plot works with any of them, and with any user vector field of the same signature.
+``' = d/dtau`` and ``tau = omega t``. Every model shares that state (the exact model of
+eq. (11) too: it is written in the same scaled variables), so every analysis and plot works
+with any of them, and with any user vector field of the same signature. The names of the
+state components are written here once (:data:`STATE_NAMES`, :data:`STATE_LABELS`) for
+everything that prints, plots, stores or parses them.
 """
 
 from __future__ import annotations
@@ -17,6 +20,17 @@ from .trig import sincos
 
 #: A vector field: ``f(tau, state, params) -> d state / d tau``.
 VectorField = Callable[[Float[Array, ""], Float[Array, " n"], Params], Float[Array, " n"]]
+
+#: The identifiers of the state components ``(u, u', v, v')`` of every model, in state order
+#: (``up`` is ``u' = du/dtau``): names for files, fields and parameters (``up0``: ``u'(0)``).
+STATE_NAMES = ("u", "up", "v", "vp")
+#: The printed labels of the same components, in the same order.
+STATE_LABELS = ("u", "u'", "v", "v'")
+#: Printed label -> index into the state.
+STATE_COMPONENTS = {label: i for i, label in enumerate(STATE_LABELS)}
+#: The indices of the displacements ``u`` and ``v`` in the state (the components whose
+#: spectra, orbits and whirl amplitude the paper reads).
+DISPLACEMENTS = (STATE_COMPONENTS["u"], STATE_COMPONENTS["v"])
 
 
 def _rotor(tau, y, p: Params, ku, kv, cross: bool):
@@ -38,12 +52,20 @@ def _rotor(tau, y, p: Params, ku, kv, cross: bool):
 
 
 def coupled(tau, y, p: Params):
-    """coupled(tau, y, p)
+    """The coupled Duffing pair, eq. (18) of the seed paper: the default model.
 
-    The coupled Duffing pair, eq. (18) of the seed paper (the default model)::
+    ::
 
         u'' + (he + hi) u' + hi v + u^3 + (1/r^2 + v^2) u = B1 cos(tau)
         v'' + (he + hi) v' - hi u + v^3 + (1/r^2 + u^2) v = B1 sin(tau) - B0
+
+    **Arguments:**
+
+    - ``tau``: the forcing phase ``tau = omega t`` (a scalar);
+    - ``y``: the state ``(u, u', v, v')`` (see :data:`STATE_LABELS`);
+    - ``p``: the :class:`~rotorjax.Params` of one rotor (or of a batch, inside ``vmap``).
+
+    **Returns:** ``(u', u'', v', v'')``, an array of the shape of ``y``.
     """
     u, v = y[0], y[2]
     k = 1.0 / p.r**2 + u * u + v * v
@@ -51,11 +73,10 @@ def coupled(tau, y, p: Params):
 
 
 def exact(tau, y, p: Params):
-    """exact(tau, y, p)
+    """The exact wire force, eq. (11) of the seed paper: no small-amplitude expansion.
 
-    The exact wire force, eq. (11) of the seed paper, in the scaled variables of eq. (15)
-    (``u_bar = r u / sqrt(mu)``) so that it shares the state of the other models. Multiplying
-    eq. (11) by ``sqrt(mu) / r`` gives::
+    Written in the scaled variables of eq. (15) (``u_bar = r u / sqrt(mu)``) so that it
+    shares the state of the other models. Multiplying eq. (11) by ``sqrt(mu) / r`` gives::
 
         u'' + (he + hi) u' + hi v + k u = B1 cos(tau)
         v'' + (he + hi) v' - hi u + k v = B1 sin(tau) - B0
@@ -63,6 +84,14 @@ def exact(tau, y, p: Params):
 
     For small amplitudes ``k -> 1/r^2 + (1 - 1/(2 mu)) (u^2 + v^2)``: the coupled model (18)
     up to the paper's approximation ``1 - EA/T0 ~ -EA/T0``.
+
+    **Arguments:**
+
+    - ``tau``: the forcing phase ``tau = omega t`` (a scalar);
+    - ``y``: the state ``(u, u', v, v')`` (see :data:`STATE_LABELS`);
+    - ``p``: the :class:`~rotorjax.Params` of one rotor (or of a batch, inside ``vmap``).
+
+    **Returns:** ``(u', u'', v', v'')``, an array of the shape of ``y``.
     """
     u, v = y[0], y[2]
     rho2 = (p.r**2 / p.mu) * (u * u + v * v)
@@ -71,32 +100,46 @@ def exact(tau, y, p: Params):
 
 
 def uncoupled(tau, y, p: Params):
-    """uncoupled(tau, y, p)
+    """Two independent Duffing equations, eqs. (19)-(20) of the seed paper.
 
-    Two independent Duffing equations, eqs. (19)-(20) of the seed paper (the coupling terms
-    of (18), internal-damping cross terms included, dropped)::
+    The coupling terms of (18), internal-damping cross terms included, are dropped::
 
         u'' + (he + hi) u' + u / r^2 + u^3 = B1 cos(tau)
         v'' + (he + hi) v' + v / r^2 + v^3 = B1 sin(tau) - B0
+
+    **Arguments:**
+
+    - ``tau``: the forcing phase ``tau = omega t`` (a scalar);
+    - ``y``: the state ``(u, u', v, v')`` (see :data:`STATE_LABELS`);
+    - ``p``: the :class:`~rotorjax.Params` of one rotor (or of a batch, inside ``vmap``).
+
+    **Returns:** ``(u', u'', v', v'')``, an array of the shape of ``y``.
     """
     u, v = y[0], y[2]
     return _rotor(tau, y, p, u / p.r**2 + u**3, v / p.r**2 + v**3, cross=False)
 
 
 def high_speed(tau, y, p: Params):
-    """high_speed(tau, y, p)
+    """The high-speed limit ``r -> infinity`` of eqs. (19)-(20): Ueda's Duffing pair.
 
-    The high-speed limit ``r -> infinity`` of eqs. (19)-(20): Ueda's Duffing pair,
-    eqs. (21)-(22) of the seed paper::
+    Eqs. (21)-(22) of the seed paper::
 
         u'' + (he + hi) u' + u^3 = B1 cos(tau)
         v'' + (he + hi) v' + v^3 = B1 sin(tau) - B0
+
+    **Arguments:**
+
+    - ``tau``: the forcing phase ``tau = omega t`` (a scalar);
+    - ``y``: the state ``(u, u', v, v')`` (see :data:`STATE_LABELS`);
+    - ``p``: the :class:`~rotorjax.Params` of one rotor (or of a batch, inside ``vmap``).
+
+    **Returns:** ``(u', u'', v', v'')``, an array of the shape of ``y``.
     """
     u, v = y[0], y[2]
     return _rotor(tau, y, p, u**3, v**3, cross=False)
 
 
-#: The built-in models by name.
+#: The built-in models by name: what a ``model`` argument given as a string may be.
 MODELS: dict[str, VectorField] = {
     "coupled": coupled,
     "exact": exact,
@@ -106,10 +149,16 @@ MODELS: dict[str, VectorField] = {
 
 
 def get_model(model: str | VectorField) -> VectorField:
-    """get_model(model)
+    """Resolve a ``model`` argument to its vector field, so names and callables work alike.
 
-    Resolve a model name (one of ``MODELS``) to its vector field; a callable is returned as
-    it is, so user vector fields ``f(tau, state, params)`` work everywhere a name does.
+    **Arguments:**
+
+    - ``model``: a name in :data:`MODELS` or a vector field ``f(tau, state, params)``.
+
+    **Returns:** the vector field: the built-in one of that name, or ``model`` itself when it
+    is callable (user vector fields work everywhere a name does).
+
+    **Raises:** ``ValueError`` for an unknown name (or anything else that is not callable).
     """
     if callable(model):
         return model

@@ -1,4 +1,10 @@
-"""Dimensionless rotor parameters: the coefficients of eqs. (11) and (18) of the seed paper."""
+"""Dimensionless rotor parameters: the coefficients of eqs. (11) and (18) of the seed paper.
+
+:class:`Params` holds them as a pytree of broadcasting arrays, validated on construction.
+The damping of eq. (17), ``h = 2 zeta / r``, is converted in one place
+(:func:`damping_coefficient`, :func:`damping_ratio`), for every unit that takes damping
+ratios (the physical rotor, specs, fits, the command line).
+"""
 
 from __future__ import annotations
 
@@ -19,6 +25,34 @@ def _is_concrete(x) -> bool:
     return not isinstance(x, jax.core.Tracer)
 
 
+def damping_coefficient(zeta, r):
+    """The damping coefficient ``h = 2 zeta / r`` of eq. (17) of the seed paper.
+
+    **Arguments:**
+
+    - ``zeta``: a damping ratio (a fraction of critical damping, ``zeta_e`` or ``zeta_i``);
+    - ``r``: the speed ratio ``omega / omega0``.
+
+    **Returns:** ``he`` (or ``hi``), broadcast over ``zeta`` and ``r``; traceable. A concrete
+    ``zeta`` goes through ``numpy.asarray`` first (lists and tuples work).
+    """
+    z = np.asarray(zeta) if _is_concrete(zeta) else zeta
+    return 2 * z / r
+
+
+def damping_ratio(h, r):
+    """The damping ratio ``zeta = h r / 2``: the inverse of :func:`damping_coefficient`.
+
+    **Arguments:**
+
+    - ``h``: a damping coefficient of eq. (17) (``he`` or ``hi``);
+    - ``r``: the speed ratio.
+
+    **Returns:** ``zeta``, broadcast over ``h`` and ``r``.
+    """
+    return h * r / 2
+
+
 def _check(name: str, value, *, positive: bool = False, nonnegative: bool = False) -> None:
     """Raise a ValueError naming ``name`` when a concrete value breaks its constraint."""
     if not _is_concrete(value):
@@ -35,9 +69,9 @@ def _check(name: str, value, *, positive: bool = False, nonnegative: bool = Fals
 
 
 class Params(eqx.Module):
-    """Params(r, he, hi, B0, B1, mu=DEFAULT_MU)
+    """The dimensionless coefficients of one rotor (or a batch), what every model integrates.
 
-    The dimensionless coefficients of the rotor equations, eq. (17) of the seed paper:
+    The coefficients of eq. (17) of the seed paper:
 
     - ``r = omega / omega0``: speed ratio (> 0);
     - ``he = 2 zeta_e / r``, ``hi = 2 zeta_i / r``: external and internal damping (>= 0);
@@ -46,8 +80,10 @@ class Params(eqx.Module):
 
     Every field may be an array: fields broadcast against each other (and against the initial
     states) to form a batch, so one ``Params`` can describe a whole grid of rotors. It is a
-    pytree, so it passes through ``jax.jit`` and ``jax.vmap``. Concrete values are validated on
-    construction; a bad value raises a ``ValueError`` naming the field.
+    pytree, so it passes through ``jax.jit`` and ``jax.vmap``.
+
+    **Raises:** ``ValueError`` naming the field when a concrete value is out of range (not
+    real, not finite, or breaking the bounds above). Traced values are not checked.
     """
 
     r: Float[ArrayLike, "..."]
@@ -67,27 +103,38 @@ class Params(eqx.Module):
 
     @classmethod
     def from_zeta(cls, r, zeta_e=0.0, zeta_i=0.0, B0=0.0, B1=0.0, mu=DEFAULT_MU) -> Params:
-        """Params.from_zeta(r, zeta_e=0, zeta_i=0, B0=0, B1=0, mu=DEFAULT_MU)
+        """Build parameters with the damping given as fractions of critical damping.
 
-        Build parameters with damping given as fractions of critical damping,
-        ``he = 2 zeta_e / r`` and ``hi = 2 zeta_i / r`` (eq. 17).
+        **Arguments:** ``r``, ``B0``, ``B1``, ``mu`` as in :class:`Params`; ``zeta_e``,
+        ``zeta_i``: the external and internal damping ratios, converted by eq. (17),
+        ``he = 2 zeta_e / r`` and ``hi = 2 zeta_i / r`` (:func:`damping_coefficient`).
+
+        **Returns:** the :class:`Params`.
+
+        **Raises:** ``ValueError`` naming ``r``, ``zeta_e`` or ``zeta_i`` (or another field)
+        when a value is out of range.
         """
         _check("r", r, positive=True)
         _check("zeta_e", zeta_e, nonnegative=True)
         _check("zeta_i", zeta_i, nonnegative=True)
         return cls(
-            r=r, he=2 * np.asarray(zeta_e) / r, hi=2 * np.asarray(zeta_i) / r, B0=B0, B1=B1, mu=mu
+            r=r,
+            he=damping_coefficient(zeta_e, r),
+            hi=damping_coefficient(zeta_i, r),
+            B0=B0,
+            B1=B1,
+            mu=mu,
         )
 
     @property
     def zeta_e(self):
         """External damping as a fraction of critical, ``he r / 2``."""
-        return self.he * self.r / 2
+        return damping_ratio(self.he, self.r)
 
     @property
     def zeta_i(self):
         """Internal damping as a fraction of critical, ``hi r / 2``."""
-        return self.hi * self.r / 2
+        return damping_ratio(self.hi, self.r)
 
     @property
     def batch_shape(self) -> tuple[int, ...]:

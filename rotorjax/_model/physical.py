@@ -2,6 +2,9 @@
 
 Implements eqs. (7), (14), (15) and (17) of the seed paper and the conversion factors of its
 section 7 between the scaled state ``(u, u', tau)`` and the disk-centre motion ``(x, xdot, t)``.
+:class:`PhysicalRotor` holds the rig (SI units) and gives the :class:`~rotorjax.Params` and
+:class:`Scales` at any speed; :func:`fixed_rotor_path` moves one rotor's parameters to another
+speed without the rig.
 """
 
 from __future__ import annotations
@@ -12,20 +15,24 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from .params import Params, _check
+from .params import Params, _check, damping_coefficient
 
 #: Standard gravity, m/s^2.
 G_STANDARD = 9.80665
 
 
 class PhysicalRotor(eqx.Module):
-    """PhysicalRotor(L, d, m, E, T0, e, zeta_e=0, zeta_i=0, g=G_STANDARD)
+    """A physical rig in SI units, to get the dimensionless parameters at any speed.
 
     A disk of mass ``m`` [kg] at the middle of a wire of diameter ``d`` [m] and Young's
     modulus ``E`` [Pa], with half-span ``L`` [m], reference tension ``T0`` [N], mass
     eccentricity ``e`` [m] and damping fractions ``zeta_e``, ``zeta_i`` of the critical
-    damping (eq. 7 of the seed paper). The speed ``omega`` [rad/s] is given per call, so one
-    rotor serves a whole run-up. Scalars or arrays (they broadcast).
+    damping (eq. 7 of the seed paper), under gravity ``g`` [m/s^2]. The speed ``omega``
+    [rad/s] is given per call (:meth:`params`, :meth:`scales`), so one rotor serves a whole
+    run-up. Scalars or arrays (they broadcast).
+
+    **Raises:** ``ValueError`` naming the field when a value is not positive (``L``, ``d``,
+    ``m``, ``E``, ``T0``, ``g``) or negative (``e``, ``zeta_e``, ``zeta_i``).
     """
 
     L: float
@@ -60,32 +67,46 @@ class PhysicalRotor(eqx.Module):
         return np.sqrt(2 * np.asarray(self.T0) / (np.asarray(self.m) * self.L))
 
     def speed_ratio(self, omega):
-        """``r = omega / omega0`` (eq. 10)."""
+        """``r = omega / omega0`` (eq. 10) at ``omega`` [rad/s]; ``ValueError`` unless
+        ``omega > 0``."""
         _check("omega", omega, positive=True)
         return np.asarray(omega) / self.omega0
 
     def params(self, omega) -> Params:
-        """params(omega)
+        """The dimensionless parameters of this rotor at one speed (or an array of them).
 
-        The dimensionless parameters at speed ``omega`` [rad/s], eqs. (14) and (17)::
+        Eqs. (14) and (17) of the seed paper::
 
             r = omega/omega0,  mu = EA/(2 T0),  he = 2 zeta_e / r,  hi = 2 zeta_i / r,
             B0 = (sqrt(mu)/r) g/(omega^2 L),   B1 = (sqrt(mu)/r) e/L
+
+        **Arguments:** ``omega``: the spin speed [rad/s] (> 0).
+
+        **Returns:** the :class:`~rotorjax.Params`.
+
+        **Raises:** ``ValueError`` naming ``omega`` unless it is positive.
         """
         r = self.speed_ratio(omega)
         s = np.sqrt(self.mu) / r
         omega = np.asarray(omega)
         return Params(
             r=r,
-            he=2 * np.asarray(self.zeta_e) / r,
-            hi=2 * np.asarray(self.zeta_i) / r,
+            he=damping_coefficient(self.zeta_e, r),
+            hi=damping_coefficient(self.zeta_i, r),
             B0=s * self.g / (omega**2 * self.L),
             B1=s * np.asarray(self.e) / self.L,
             mu=self.mu,
         )
 
     def scales(self, omega) -> Scales:
-        """The factors between the scaled state and the disk-centre motion at ``omega``."""
+        """The factors between the scaled state and the disk-centre motion at one speed.
+
+        **Arguments:** ``omega``: the spin speed [rad/s] (> 0).
+
+        **Returns:** the :class:`Scales` (``u/x = sqrt(mu)/(r L)``, eqs. (8), (15)).
+
+        **Raises:** ``ValueError`` naming ``omega`` unless it is positive.
+        """
         r = self.speed_ratio(omega)
         u_per_x = np.sqrt(self.mu) / (r * self.L)
         return Scales(
@@ -96,11 +117,12 @@ class PhysicalRotor(eqx.Module):
 
 
 class Scales(eqx.Module):
-    """Scales(u_per_x, uprime_per_xdot, tau_per_t)
+    """The factors between the scaled state and the disk-centre motion at one speed.
 
-    Conversion factors of section 7 of the seed paper: ``u = u_per_x x`` (the same for
+    The conversion factors of section 7 of the seed paper: ``u = u_per_x x`` (the same for
     ``v``, ``y``), ``u' = uprime_per_xdot xdot``, ``tau = tau_per_t t``. From eqs. (8), (15):
-    ``u/x = sqrt(mu)/(r L)`` and ``u'/xdot = u/x / omega``.
+    ``u/x = sqrt(mu)/(r L)`` and ``u'/xdot = u/x / omega``. Made by
+    :meth:`PhysicalRotor.scales`; the figures take one for their dimensional axes.
     """
 
     u_per_x: float
@@ -108,7 +130,8 @@ class Scales(eqx.Module):
     tau_per_t: float
 
     def to_physical(self, state):
-        """Map a state ``(..., 4)`` = ``(u, u', v, v')`` to ``(x, xdot, y, ydot)`` in m, m/s."""
+        """Map a state ``(..., 4)`` = ``(u, u', v, v')`` (state order, see
+        :data:`~rotorjax._model.equations.STATE_LABELS`) to ``(x, xdot, y, ydot)`` in m, m/s."""
         state = np.asarray(state)
         factors = np.array([self.u_per_x, self.uprime_per_xdot, self.u_per_x, self.uprime_per_xdot])
         return state / factors
@@ -121,13 +144,22 @@ class Scales(eqx.Module):
 
 
 def fixed_rotor_path(r, reference: Params) -> Params:
-    """fixed_rotor_path(r, reference)
+    """The parameters of one physical rotor run at other speeds, from its parameters at one.
 
-    The parameters of one physical rotor run at another speed ratio ``r``, given its
-    parameters at a reference speed: by eq. (17) ``he, hi, B1 ~ 1/r`` and ``B0 ~ 1/r^3``
-    (``mu`` is fixed). Traceable, so it can be differentiated along. With
-    ``reference = Params(3.5, 0.05, 0, 0.045, 0.179)`` this is eq. (27) of the seed paper,
-    the path of its Fig. 6.
+    By eq. (17) of the seed paper ``he, hi, B1 ~ 1/r`` and ``B0 ~ 1/r^3`` (``mu`` is fixed).
+    With ``reference = Params(3.5, 0.05, 0, 0.045, 0.179)`` this is eq. (27) of the seed
+    paper, the path of its Fig. 6.
+
+    **Arguments:**
+
+    - ``r``: the speed ratio(s) to go to (> 0; an array gives a batch);
+    - ``reference``: the :class:`~rotorjax.Params` at the reference speed ratio
+      ``reference.r``.
+
+    **Returns:** the :class:`~rotorjax.Params` at ``r``. Traceable in ``r``, so it can be
+    differentiated along.
+
+    **Raises:** ``ValueError`` naming ``r`` unless a concrete ``r`` is positive.
     """
     _check("r", r, positive=True)
     r = jnp.asarray(r, float)

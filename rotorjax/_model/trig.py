@@ -80,10 +80,13 @@ def _horner(z, coeffs):
 
 
 def sincos(x):
-    """sincos(x)
+    """``(sin(x), cos(x))`` as vectorisable arithmetic, for the forcing of every model.
 
-    ``(sin(x), cos(x))`` elementwise, as vectorisable arithmetic (see the module notes for
-    why and how accurate). ``x`` is any float array; the result has its shape and dtype.
+    See the module notes for why and how accurate.
+
+    **Arguments:** ``x``: any float array.
+
+    **Returns:** ``(sin, cos)``, each of the shape and dtype of ``x``.
     """
     x = jnp.asarray(x)
     n = jnp.round(x * _TWO_OVER_PI)
