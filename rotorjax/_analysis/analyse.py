@@ -1,13 +1,20 @@
 """One call for the analyses of a rotor or a batch: section, period, exponents, label, spectra.
 
 :func:`analyse` runs ONE integration (the tangent run of :func:`rotorjax.lyapunov`, or
-:func:`rotorjax.simulate` when no exponents are wanted) and derives everything else from it:
-the period and spread of the Poincare section, its dimension, the classification into the
-kinds of motion of the seed paper's Fig. 4, and optionally the dominant lines of the RMS
-spectra of ``u`` and ``v`` (its Figs. 5g-h, 9g-h).
+:func:`rotorjax.simulate` when no exponents are wanted) and derives everything else from it,
+one step per function, each handing the next a named result: the integration and its
+exponents (``_integrate`` -> ``_Run``); the period, settling rate, spread and dimension of
+the Poincare section (``_read_section`` -> ``_SectionReading``); the classification into the
+kinds of motion of the seed paper's Fig. 4 (``_verdicts`` -> :class:`Verdict`); with
+``shoot=True`` the confirmation of the periodic labels by Newton shooting, which also settles
+``unsettled`` lanes (``_shoot`` -> ``_Shooting``; this is why ``_analysis`` imports
+``_orbits``); and optionally the dominant lines of the RMS spectra of ``u`` and ``v`` (its
+Figs. 5g-h, 9g-h).
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -15,7 +22,7 @@ import numpy as np
 from jaxtyping import Array, Bool, Complex, Float, Int
 
 from .._engine import Integrator, Trajectory, simulate
-from .._model import Params, VectorField
+from .._model import DISPLACEMENTS, Params, VectorField
 from .._orbits import confirm_periods
 from .classify import (
     FLAG_REASONS,
@@ -23,6 +30,7 @@ from .classify import (
     ClassifierSettings,
     Flag,
     Motion,
+    Verdict,
     classify,
     motion_labels,
 )
@@ -36,25 +44,27 @@ from .sections import (
     section_spread,
     settling_rate,
 )
+from .spectra import spectrum_peaks, trajectory_spectra
 
+#: The values of ``analyse(lyapunov=...)``: one tangent vector, all of them, or none.
 LYAPUNOV_MODES = ("largest", "spectrum", "none")
 
 
 class Analysis(eqx.Module):
-    """The result of :func:`analyse`, for a batch of shape ``batch``.
+    """What :func:`analyse` found for every rotor of a batch of shape ``batch``.
 
-    - ``motion``: ``(*batch,)`` :class:`~rotorjax._classify.Motion` codes; ``labels`` gives
+    - ``motion``: ``(*batch,)`` :class:`~rotorjax.Motion` codes; ``labels`` gives
       the strings (``synchronous``, ``period-N``, ...);
     - ``period``: ``(*batch,)`` the minimal period of the section in forcing cycles (0: none
       up to ``max_period``); ``period_residual``: its relative recurrence error (see
-      :func:`~rotorjax._sections.find_period`);
+      :func:`rotorjax.find_period`);
     - ``margin``: ``(*batch,)`` the label's distance to the nearest deciding threshold
-      (:func:`~rotorjax._classify.classify`; negative: the tests disagree);
+      (:func:`rotorjax.classify`; negative: the tests disagree);
     - ``flags``: ``(*batch,)`` :class:`~rotorjax.Flag` bits qualifying the verdict
       (``consistent`` is False where a test disagrees or the sum rule fails; ``reasons`` gives
       the sentences);
     - ``settling_rate``: ``(*batch,)`` how fast the section still converges onto its
-      candidate period, in ``1/tau`` (:func:`~rotorjax._sections.settling_rate`; ``~0`` for
+      candidate period, in ``1/tau`` (:func:`rotorjax._analysis.sections.settling_rate`; ``~0`` for
       a settled motion, NaN for a periodic one);
     - ``period_tolerance``: ``(*batch,)`` the tolerance the period test used: ``period_rtol``
       or, where the integration cannot resolve it, the integration's resolution;
@@ -65,7 +75,7 @@ class Analysis(eqx.Module):
     - ``sum_residual``: ``(*batch,)`` sum of the exponents minus the contraction rate (NaN
       unless ``"spectrum"``);
     - ``spread``, ``dimension``: ``(*batch,)`` of the section
-      (:func:`~rotorjax._sections.section_spread`, :func:`~rotorjax._sections.section_dimension`);
+      (:func:`rotorjax.section_spread`, :func:`rotorjax.section_dimension`);
     - ``section``: ``(*batch, P, n)`` the last ``P = min(section_points_kept, record_cycles)``
       section points;
     - ``final_state``, ``status``, ``num_steps``: as in :class:`~rotorjax.Trajectory`;
@@ -114,11 +124,13 @@ class Analysis(eqx.Module):
         return (np.asarray(self.flags) & int(INCONSISTENT)) == 0
 
     def reasons(self, index=()) -> list[str]:
-        """reasons(index=()) -> list of str
+        """Why one lane's verdict is qualified, in sentences to print.
 
-        Why one lane's verdict (``index`` into the batch) is qualified: one sentence per
-        :class:`~rotorjax.Flag` bit, with the numbers behind it, and for an ``unsettled`` label
-        the evidence that the orbit is still converging. Empty for a clean verdict."""
+        **Arguments:** ``index``: the lane, an index into the batch (``()`` for one rotor).
+
+        **Returns:** a list of ``str``: one sentence per :class:`~rotorjax.Flag` bit, with the
+        numbers behind it, and for an ``unsettled`` label the evidence that the orbit is
+        still converging. Empty for a clean verdict."""
         pick = lambda x: np.asarray(x)[index]
         flags, motion = int(pick(self.flags)), int(pick(self.motion))
         out = []
@@ -154,10 +166,9 @@ class Analysis(eqx.Module):
 
 
 def _peak_rows(traj, num_peaks: int):
-    from .spectra import spectrum_peaks, trajectory_spectra
-
+    """The spectrum rows ``[order, axis, rms]`` of :attr:`Analysis.spectrum_peaks`."""
     n_state = traj.samples.shape[-1]
-    comps = (0, 2) if n_state >= 3 else (0,)
+    comps = DISPLACEMENTS if n_state > max(DISPLACEMENTS) else DISPLACEMENTS[:1]
     orders, rms = trajectory_spectra(traj, components=comps)  # (*batch, C, M)
     peaks = np.asarray(spectrum_peaks(orders, rms, num_peaks=num_peaks))  # (*batch, C, P, 2)
     axis = np.broadcast_to(
@@ -166,6 +177,173 @@ def _peak_rows(traj, num_peaks: int):
     axis = np.where(np.isnan(peaks[..., :1]), np.nan, axis)
     rows = np.concatenate([peaks[..., :1], axis, peaks[..., 1:]], axis=-1)  # (*batch, C, P, 3)
     return rows.reshape(*rows.shape[:-3], len(comps) * num_peaks, 3)
+
+
+def _is_count(v, lo: int) -> bool:
+    return not isinstance(v, bool) and isinstance(v, int | np.integer) and v >= lo
+
+
+def _check_arguments(
+    settings, lyapunov, max_period, section_points_kept, num_peaks, spectrum, samples_per_cycle
+) -> ClassifierSettings:
+    """The classifier settings to use, once every argument of :func:`analyse` is valid."""
+    s = ClassifierSettings() if settings is None else settings
+    if not isinstance(s, ClassifierSettings):
+        raise ValueError(f"settings must be a ClassifierSettings, got {type(s).__name__}")
+    if lyapunov not in LYAPUNOV_MODES:
+        raise ValueError(f"lyapunov must be one of {LYAPUNOV_MODES}, got {lyapunov!r}")
+    for name, v, lo in (
+        ("max_period", max_period, 1),
+        ("section_points_kept", section_points_kept, 1),
+        ("num_peaks", num_peaks, 1),
+    ):
+        if not _is_count(v, lo):
+            raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+    if not isinstance(spectrum, bool):
+        raise ValueError(f"spectrum must be True or False, got {spectrum!r}")
+    if spectrum and not _is_count(samples_per_cycle, 2):
+        raise ValueError(
+            f"samples_per_cycle must be an integer >= 2 for spectra, got {samples_per_cycle!r}"
+        )
+    return s
+
+
+class _Run(NamedTuple):
+    """The one integration of :func:`analyse` and the exponents read off it."""
+
+    trajectory: Trajectory
+    result: LyapunovResult | None  # None without exponents
+    exponents: np.ndarray  # (*batch, k), k = 0 without exponents
+    transient_max: np.ndarray  # (*batch,)
+    sum_residual: np.ndarray  # (*batch,)
+    largest: np.ndarray  # (*batch,) the largest exponent (NaN without exponents)
+
+
+def _integrate(model, params, y0, lyapunov: str, keep_trajectory: bool, **common) -> _Run:
+    """Step 1: the tangent run of :func:`rotorjax.lyapunov`, or :func:`rotorjax.simulate`
+    when no exponents are wanted (``lyapunov="none"``)."""
+    if lyapunov == "none":
+        traj = simulate(model, params, y0, **common)
+        batch = tuple(traj.status.shape)
+        tmax = np.full(batch, np.nan)
+        return _Run(traj, None, np.zeros((*batch, 0)), tmax, np.full(batch, np.nan), tmax)
+    res = _lyapunov(
+        model,
+        params,
+        y0,
+        num_exponents=1 if lyapunov == "largest" else None,
+        keep_running=bool(keep_trajectory),
+        **common,
+    )
+    exps = np.asarray(res.exponents)
+    return _Run(
+        res.trajectory,
+        res,
+        exps,
+        np.asarray(res.transient_max),
+        np.asarray(res.sum_residual),
+        exps[..., 0],
+    )
+
+
+class _SectionReading(NamedTuple):
+    """What the Poincare section says, lane by lane (all ``(*batch,)`` but ``section``)."""
+
+    section: np.ndarray  # (*batch, K, n) every recorded section point
+    tolerance: np.ndarray  # the period test's tolerance (NaN: an unusable section)
+    period: np.ndarray  # the minimal period found (0: none)
+    residual: np.ndarray  # its recurrence error (see find_period)
+    candidate: np.ndarray  # the period an unperiodic section comes closest to (0 if periodic)
+    rate: np.ndarray  # how fast it still settles onto that candidate, 1/tau
+    spread: np.ndarray
+    dimension: np.ndarray
+
+
+def _read_section(section, integrator, s: ClassifierSettings, max_period: int):
+    """Step 2: the period of the section at the tolerance the integration resolves, the
+    candidate period and settling rate of a section without one, its spread and dimension."""
+    cfg = Integrator() if integrator is None else integrator
+    resolution = s.resolution_factor * integration_resolution(section, cfg.rtol, cfg.atol)
+    tolerance = np.where(np.isfinite(resolution), np.maximum(s.period_rtol, resolution), np.nan)
+    period, residual = find_period(section, max_period, np.nan_to_num(tolerance, nan=1.0))
+    candidate = np.where(period > 0, 0, candidate_period(section, max_period))
+    return _SectionReading(
+        section=section,
+        tolerance=tolerance,
+        period=period,
+        residual=residual,
+        candidate=candidate,
+        rate=settling_rate(section, candidate),
+        spread=section_spread(section),
+        dimension=section_dimension(section),
+    )
+
+
+def _verdicts(reading: _SectionReading, run: _Run, status, s: ClassifierSettings) -> Verdict:
+    """Step 3: the label of every lane from the section and the exponents (:func:`classify`)."""
+    return classify(
+        reading.period, reading.residual, run.largest, run.transient_max, status,
+        reading.dimension, s,
+        settling_rate=reading.rate, sum_residual=run.sum_residual,
+        period_tolerance=reading.tolerance,
+    )  # fmt: skip
+
+
+class _Shooting(NamedTuple):
+    """What Newton shooting made of the lanes labelled periodic or unsettled."""
+
+    verdict: Verdict  # the verdict, unsettled lanes that shooting settled relabelled
+    period: np.ndarray  # (*batch,) the period, as relabelled
+    multipliers: np.ndarray  # (*batch, n) the Floquet multipliers of the orbit found (NaN: none)
+    confirmed: Array  # (*batch,) bool: the labelled period is an orbit's (or shooting set it)
+
+
+def _own_multipliers(model, params, conf, again, multipliers, max_period: int):
+    """The multipliers of the orbits that converged at a multiple of their minimal period
+    (``again``), re-shot at that minimal period; the others as they are."""
+    if not np.any(again):
+        return multipliers
+    own = confirm_periods(
+        model,
+        params,
+        conf.state,
+        np.where(again, np.asarray(conf.minimal_period), 0),
+        max_period=max_period,
+    )
+    return np.where(again[..., None], np.asarray(own.multipliers), multipliers)
+
+
+def _shoot(model, params, reading: _SectionReading, verdict: Verdict, max_period: int):
+    """Step 4 (``shoot=True``): Newton shooting from the last section point of each lane
+    labelled synchronous or period-n (at that period) or unsettled (at its candidate period);
+    an unsettled lane that converges to a stable orbit is relabelled with its minimal period
+    (``Flag.shooting``, margin ``1 - max |multiplier|``)."""
+    motion, margin, flags = verdict
+    periodic = np.isin(motion, (Motion.synchronous, Motion.periodic))
+    unsettled = motion == Motion.unsettled
+    target = np.where(periodic, reading.period, np.where(unsettled, reading.candidate, 0)).astype(
+        int
+    )
+    last = reading.section[..., -1, :]
+    conf = confirm_periods(model, params, last, target, max_period=max_period)
+    minimal = np.asarray(conf.minimal_period)
+    settled = unsettled & np.asarray(conf.stable) & (minimal >= 1)
+    again = settled & (minimal != target)  # converged at a multiple of its period
+    multipliers = _own_multipliers(
+        model, params, conf, again, np.asarray(conf.multipliers), max_period
+    )
+    motion = np.where(settled, np.where(minimal == 1, Motion.synchronous, Motion.periodic), motion)
+    lead = np.max(np.abs(np.nan_to_num(multipliers, nan=np.inf)), axis=-1)
+    return _Shooting(
+        verdict=Verdict(
+            motion,
+            np.where(settled, 1.0 - lead, margin),
+            np.where(settled, (flags & ~int(Flag.disagree)) | int(Flag.shooting), flags),
+        ),
+        period=np.where(settled, minimal, reading.period),
+        multipliers=multipliers,
+        confirmed=jnp.asarray(np.asarray(conf.confirmed) | settled),
+    )
 
 
 def analyse(
@@ -187,15 +365,24 @@ def analyse(
     keep_trajectory: bool = False,
     shoot: bool = False,
 ) -> Analysis:
-    """analyse(model, params, y0=None, *, transient_cycles=2000, record_cycles=2000,
-    lyapunov="largest", max_period=32, section_points_kept=64, spectrum=False,
-    samples_per_cycle=32, num_peaks=5, integrator=Integrator(),
-    settings=ClassifierSettings(), progress=None, keep_trajectory=False,
-    shoot=False) -> Analysis
+    """Tell what kind of motion a rotor (or a batch) settles to, from one integration.
 
-    Analyse one rotor or a batch (the batch shape of ``params`` and ``y0`` broadcast, kept in
-    every output) in one integration.
+    What the "numerical trials" of sections 4 and 5 of the seed paper (Figs. 4, 5, 8 and 9)
+    read off each run, in steps: the one integration (the tangent run of
+    :func:`rotorjax.lyapunov`, or :func:`rotorjax.simulate` without exponents); the period,
+    settling rate, spread and dimension of its Poincare section; the verdict of
+    :func:`rotorjax.classify`; with ``shoot``, the confirmation of the periods by Newton
+    shooting; with ``spectrum``, the dominant lines of the RMS spectra.
 
+    **Arguments:**
+
+    - ``model``: a name in :data:`rotorjax.MODELS` or any vector field
+      ``f(tau, state, params)``;
+    - ``params``: the :class:`~rotorjax.Params`; its batch shape and that of ``y0`` broadcast,
+      and every output keeps it;
+    - ``y0``: the initial states ``(*batch, n)`` (``None``: at rest);
+    - ``transient_cycles``, ``record_cycles``, ``integrator``, ``progress``: as in
+      :func:`rotorjax.simulate`;
     - ``lyapunov``: ``"largest"`` (the cheaper single tangent vector), ``"spectrum"`` (all
       exponents, with the sum-rule residual) or ``"none"`` (no tangents: the classifier then
       falls back on periodicity and the section's dimension, and cannot see a chaotic
@@ -205,134 +392,64 @@ def analyse(
     - ``spectrum``: also record ``samples_per_cycle`` samples per cycle and list the
       ``num_peaks`` dominant lines of the RMS spectra of ``u`` and ``v`` (state components 0
       and 2; only 0 for a user state of fewer than 3 components);
+    - ``settings``: the classifier's thresholds (:class:`~rotorjax.ClassifierSettings`); its
+      ``period_rtol`` is also the tolerance of the period search;
     - ``keep_trajectory``: also return the whole :class:`~rotorjax.Trajectory` (and the
       :class:`~rotorjax.LyapunovResult` with its running estimates), e.g. to plot one rotor;
     - ``shoot``: confirm the periodic labels by Newton shooting and report their Floquet
       multipliers (seed-paper labels checked against the exact periodic orbit); and settle
       the ``unsettled`` lanes: Newton from the last section point at the candidate period,
       and where it converges to a stable orbit the lane is labelled with its minimal period
-      (``Flag.shooting``, margin ``1 - max |multiplier|``: the distance to the unit circle);
-    - ``settings``: the classifier's thresholds (:class:`ClassifierSettings`); its
-      ``period_rtol`` is also the tolerance of the period search.
+      (``Flag.shooting``, margin ``1 - max |multiplier|``: the distance to the unit circle).
 
-    The other arguments are those of :func:`rotorjax.simulate`. The model may be a name or
-    any vector field ``f(tau, state, params)``. Sections 4 and 5 of the seed paper (Figs. 4,
-    5, 8 and 9): what its "numerical trials" read off each run.
+    **Returns:** an :class:`Analysis`.
+
+    **Raises:** ``ValueError`` naming the argument when one is invalid (here, or in
+    :func:`rotorjax.simulate` / :func:`rotorjax.lyapunov`).
     """
-    s = ClassifierSettings() if settings is None else settings
-    if not isinstance(s, ClassifierSettings):
-        raise ValueError(f"settings must be a ClassifierSettings, got {type(s).__name__}")
-    if lyapunov not in LYAPUNOV_MODES:
-        raise ValueError(f"lyapunov must be one of {LYAPUNOV_MODES}, got {lyapunov!r}")
-    for name, v, lo in (
-        ("max_period", max_period, 1),
-        ("section_points_kept", section_points_kept, 1),
-        ("num_peaks", num_peaks, 1),
-    ):
-        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
-            raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
-    if not isinstance(spectrum, bool):
-        raise ValueError(f"spectrum must be True or False, got {spectrum!r}")
-    if spectrum and (
-        isinstance(samples_per_cycle, bool)
-        or not isinstance(samples_per_cycle, int | np.integer)
-        or samples_per_cycle < 2
-    ):
-        raise ValueError(
-            f"samples_per_cycle must be an integer >= 2 for spectra, got {samples_per_cycle!r}"
-        )
-    S = int(samples_per_cycle) if (spectrum or keep_trajectory) else 0
-    common = dict(
+    s = _check_arguments(
+        settings, lyapunov, max_period, section_points_kept, num_peaks, spectrum,
+        samples_per_cycle,
+    )  # fmt: skip
+    run = _integrate(
+        model,
+        params,
+        y0,
+        lyapunov,
+        keep_trajectory,
         transient_cycles=transient_cycles,
         record_cycles=record_cycles,
-        samples_per_cycle=S,
+        samples_per_cycle=int(samples_per_cycle) if (spectrum or keep_trajectory) else 0,
         integrator=integrator,
         progress=progress,
     )
-    res = None
-    if lyapunov == "none":
-        traj = simulate(model, params, y0, **common)
-        batch = tuple(traj.status.shape)
-        exps = np.zeros((*batch, 0))
-        tmax = np.full(batch, np.nan)
-        sum_res = np.full(batch, np.nan)
-        l1 = tmax
-    else:
-        res = _lyapunov(
-            model,
-            params,
-            y0,
-            num_exponents=1 if lyapunov == "largest" else None,
-            keep_running=bool(keep_trajectory),
-            **common,
-        )
-        traj = res.trajectory
-        exps = np.asarray(res.exponents)
-        tmax = np.asarray(res.transient_max)
-        sum_res = np.asarray(res.sum_residual)
-        l1 = exps[..., 0]
-
-    section = np.asarray(traj.section)
-    status = np.asarray(traj.status)
-    cfg = Integrator() if integrator is None else integrator
-    resolution = s.resolution_factor * integration_resolution(section, cfg.rtol, cfg.atol)
-    tolerance = np.where(np.isfinite(resolution), np.maximum(s.period_rtol, resolution), np.nan)
-    period, residual = find_period(section, int(max_period), np.nan_to_num(tolerance, nan=1.0))
-    candidate = np.where(period > 0, 0, candidate_period(section, int(max_period)))
-    rate = settling_rate(section, candidate)
-    spread = section_spread(section)
-    dimension = section_dimension(section)
-    motion, margin, flags = classify(
-        period, residual, l1, tmax, status, dimension, s,
-        settling_rate=rate, sum_residual=sum_res, period_tolerance=tolerance,
-    )  # fmt: skip
+    traj = run.trajectory
+    reading = _read_section(np.asarray(traj.section), integrator, s, int(max_period))
+    verdict = _verdicts(reading, run, np.asarray(traj.status), s)
     peaks = _peak_rows(traj, int(num_peaks)) if spectrum else None
-    kept = section[..., -min(int(section_points_kept), section.shape[-2]) :, :]
-    multipliers = confirmed = None
-    if shoot:
-        periodic = np.isin(motion, (Motion.synchronous, Motion.periodic))
-        unsettled = motion == Motion.unsettled
-        target = np.where(periodic, period, np.where(unsettled, candidate, 0)).astype(int)
-        conf = confirm_periods(
-            model, params, section[..., -1, :], target, max_period=int(max_period)
-        )
-        multipliers = np.asarray(conf.multipliers)
-        minimal = np.asarray(conf.minimal_period)
-        settled = unsettled & np.asarray(conf.stable) & (minimal >= 1)
-        again = settled & (minimal != target)
-        if np.any(again):  # converged at a multiple of its period: the orbit's own multipliers
-            own = confirm_periods(
-                model, params, conf.state, np.where(again, minimal, 0), max_period=int(max_period)
-            )
-            multipliers = np.where(again[..., None], np.asarray(own.multipliers), multipliers)
-        motion = np.where(
-            settled, np.where(minimal == 1, Motion.synchronous, Motion.periodic), motion
-        )
-        period = np.where(settled, minimal, period)
-        lead = np.max(np.abs(np.nan_to_num(multipliers, nan=np.inf)), axis=-1)
-        margin = np.where(settled, 1.0 - lead, margin)
-        flags = np.where(settled, (flags & ~int(Flag.disagree)) | int(Flag.shooting), flags)
-        confirmed = jnp.asarray(np.asarray(conf.confirmed) | settled)
+    kept = reading.section[..., -min(int(section_points_kept), reading.section.shape[-2]) :, :]
+    shot = _shoot(model, params, reading, verdict, int(max_period)) if shoot else None
+    final = verdict if shot is None else shot.verdict
     return Analysis(
-        motion=jnp.asarray(motion),
-        period=jnp.asarray(period),
-        period_residual=jnp.asarray(residual),
-        margin=jnp.asarray(margin),
-        flags=jnp.asarray(flags),
-        settling_rate=jnp.asarray(rate),
-        period_tolerance=jnp.asarray(tolerance),
-        lyapunov=jnp.asarray(exps),
-        lyapunov_transient_max=jnp.asarray(tmax),
-        sum_residual=jnp.asarray(sum_res),
-        spread=jnp.asarray(spread),
-        dimension=jnp.asarray(dimension),
+        motion=jnp.asarray(final.motion),
+        period=jnp.asarray(reading.period if shot is None else shot.period),
+        period_residual=jnp.asarray(reading.residual),
+        margin=jnp.asarray(final.margin),
+        flags=jnp.asarray(final.flags),
+        settling_rate=jnp.asarray(reading.rate),
+        period_tolerance=jnp.asarray(reading.tolerance),
+        lyapunov=jnp.asarray(run.exponents),
+        lyapunov_transient_max=jnp.asarray(run.transient_max),
+        sum_residual=jnp.asarray(run.sum_residual),
+        spread=jnp.asarray(reading.spread),
+        dimension=jnp.asarray(reading.dimension),
         section=jnp.asarray(kept),
         final_state=traj.final_state,
         status=traj.status,
         num_steps=traj.num_steps,
         spectrum_peaks=None if peaks is None else jnp.asarray(peaks),
-        multipliers=None if multipliers is None else jnp.asarray(multipliers),
-        period_confirmed=confirmed,
+        multipliers=None if shot is None else jnp.asarray(shot.multipliers),
+        period_confirmed=None if shot is None else shot.confirmed,
         trajectory=traj if keep_trajectory else None,
-        lyapunov_result=res if keep_trajectory else None,
+        lyapunov_result=run.result if keep_trajectory else None,
     )
