@@ -111,3 +111,15 @@ def test_get_model_errors():
         rj.get_model("nope")
     f = lambda t, y, p: -y  # noqa: E731
     assert rj.get_model(f) is f
+
+
+def test_the_state_names_are_written_once():
+    from rotorjax._model import DISPLACEMENTS, STATE_COMPONENTS, STATE_LABELS, STATE_NAMES
+
+    assert STATE_LABELS == ("u", "u'", "v", "v'")
+    assert STATE_NAMES == ("u", "up", "v", "vp")
+    assert STATE_COMPONENTS == {"u": 0, "u'": 1, "v": 2, "v'": 3}
+    assert DISPLACEMENTS == (0, 2)
+    # every model's state has one component per name
+    for f in rj.MODELS.values():
+        assert f(0.0, jnp.zeros(len(STATE_NAMES)), CASES[0][1]).shape == (len(STATE_NAMES),)

@@ -45,3 +45,18 @@ def test_params_is_a_vmappable_pytree():
     p = rj.Params(r=jnp.array([1.0, 2.0]), he=0.1)
     rates = jax.vmap(lambda q: q.contraction_rate())(p.broadcast())
     np.testing.assert_allclose(rates, [-0.2, -0.2])
+
+
+def test_damping_conversion_is_eq17_in_one_place():
+    from rotorjax._model import damping_coefficient
+    from rotorjax._model.params import damping_ratio
+
+    r = np.array([2.0, 3.5])
+    assert np.array_equal(damping_coefficient([0.01, 0.02], r), 2 * np.array([0.01, 0.02]) / r)
+    assert np.array_equal(damping_ratio(damping_coefficient(0.01, 2.0), 2.0), 0.01)
+    p = rj.Params.from_zeta(r, 0.01, 0.02)
+    assert np.array_equal(p.he, damping_coefficient(0.01, r))
+    assert np.array_equal(p.zeta_i, damping_ratio(p.hi, r))
+    # traceable: the damping of a fit can be differentiated through
+    grad = jax.grad(lambda z: damping_coefficient(z, 2.0))(0.01)
+    assert grad == pytest.approx(1.0)

@@ -1,6 +1,11 @@
 """What a trajectory is: Poincare sections and periods, Lyapunov spectra, RMS spectra, the
 classification of the motion, the log-decrement of a decay. Depends on ``_model``,
-``_engine``, ``_orbits`` (shooting confirms periods) and ``_io``.
+``_engine``, ``_orbits`` and ``_io``.
+
+``analyse(shoot=True)`` confirms the periodic labels by Newton shooting and settles the
+``unsettled`` ones (:func:`rotorjax.confirm_periods`): that is why this layer sits above
+``_orbits``. Shooting is a tool on the return map that knows nothing of analyses, so the
+arrow runs one way: ``_orbits`` never imports from here.
 
 Only the names below are used by other subpackages; everything else here is internal.
 """

@@ -4,12 +4,18 @@ The symbols of Fig. 4: synchronous orbit (period ``T_s``), periodic orbit of per
 (subharmonic), synchronous orbit after a chaotic transient, quasi-periodic orbit, chaotic
 behaviour; plus ``unsettled`` for an orbit still converging at the end of the record, and
 ``unbounded`` / ``failed`` for lanes the engine flagged. The decision uses every signal a run
-has: the periodicity of the Poincare section (:func:`rotorjax._sections.find_period`), whether
-its recurrence error is still shrinking (:func:`rotorjax._sections.settling_rate`), its
+has: the periodicity of the Poincare section (:func:`rotorjax.find_period`), whether
+its recurrence error is still shrinking (:func:`rotorjax._analysis.sections.settling_rate`), its
 dimension, and the Lyapunov exponents (:func:`rotorjax.lyapunov`) with their sum rule. Every
 threshold is a named field of :class:`ClassifierSettings`; every label comes with a margin
 that combines the tests bearing on it, and with :class:`Flag` bits saying where those tests
 disagree.
+
+The decision reads one signal at a time: each test's margin has its own function
+(``_periodicity_margin``, ``_exponent_margins``, ``_settling_margin``, ``_transient_margin``,
+``_dimension_margins``), and the rules run in three groups in their order of evidence
+(``_engine_rules``, ``_exponent_rules``, ``_section_rules``), the first rule that holds
+deciding a lane.
 """
 
 from __future__ import annotations
@@ -26,8 +32,13 @@ from .._engine import Status
 
 
 class Motion(enum.IntEnum):
-    """The kind of motion of one rotor (the symbols of the seed paper's Fig. 4, and
-    ``unsettled``: still converging at the end of the record, see :func:`classify`)."""
+    """The codes of the kinds of motion a rotor can settle to, as :func:`classify` gives them.
+
+    The symbols of the seed paper's Fig. 4 (``synchronous``, ``periodic`` (period ``n T_s``,
+    ``n >= 2``), ``synchronous_after_chaotic_transient``, ``quasi_periodic``, ``chaotic``),
+    ``unsettled`` (still converging at the end of the record), and ``unbounded`` /
+    ``failed`` for lanes the engine flagged. :func:`motion_label` names them.
+    """
 
     synchronous = 1
     periodic = 2
@@ -53,7 +64,7 @@ MOTION_LABELS = {
 
 
 class Flag(enum.IntFlag):
-    """What a verdict of :func:`classify` is worth: bits of ``Analysis.flags``.
+    """The bits that qualify a verdict of :func:`classify`, as in ``Analysis.flags``.
 
     - ``disagree``: the label's own tests disagree (a negative margin);
     - ``sum_rule``: the full spectrum misses the sum rule by more than ``sum_rule_tol`` (the
@@ -86,19 +97,27 @@ FLAG_REASONS = {
 
 
 def flag_reasons(flags) -> list[str]:
-    """flag_reasons(flags) -> list of str
+    """The sentences that explain one lane's flags, to print beside its label.
 
-    The sentences of :data:`FLAG_REASONS` for the bits set in one lane's ``flags``."""
+    **Arguments:** ``flags``: one lane's :class:`Flag` bits (an int).
+
+    **Returns:** the sentences of :data:`FLAG_REASONS` for the bits set, in bit order."""
     f = int(flags)
     return [text for bit, text in FLAG_REASONS.items() if f & int(bit)]
 
 
 def motion_label(code, period=0) -> str:
-    """motion_label(code, period=0) -> str
+    """The printed label of one motion code, as atlases, tables and the CLI show it.
 
-    The label of one motion code: ``synchronous``, ``period-N`` (``N = period``),
-    ``synchronous-after-chaotic-transient``, ``quasi-periodic``, ``chaotic``, ``unbounded``
-    or ``failed``. A ``periodic`` code needs a period >= 2.
+    **Arguments:** ``code``: a :class:`Motion` code; ``period``: its period (used by
+    ``periodic`` only).
+
+    **Returns:** ``synchronous``, ``period-N`` (``N = period``),
+    ``synchronous-after-chaotic-transient``, ``quasi-periodic``, ``chaotic``, ``unbounded``,
+    ``failed`` or ``unsettled``.
+
+    **Raises:** ``ValueError`` for an unknown code, or a ``periodic`` code with a period
+    below 2.
     """
     code = int(code)
     if code not in MOTION_LABELS:
@@ -112,9 +131,13 @@ def motion_label(code, period=0) -> str:
 
 
 def motion_labels(codes, periods) -> np.ndarray:
-    """motion_labels(codes, periods) -> labels (...,) of str
+    """The printed labels of a batch of motion codes: :func:`motion_label` elementwise.
 
-    :func:`motion_label` applied elementwise (``codes`` and ``periods`` broadcast).
+    **Arguments:** ``codes``, ``periods``: arrays that broadcast together.
+
+    **Returns:** an array of ``str`` of the broadcast shape.
+
+    **Raises:** ``ValueError`` as :func:`motion_label`.
     """
     codes, periods = np.broadcast_arrays(np.asarray(codes), np.asarray(periods))
     out = [motion_label(c, p) for c, p in zip(codes.ravel(), periods.ravel(), strict=True)]
@@ -122,19 +145,16 @@ def motion_labels(codes, periods) -> np.ndarray:
 
 
 class ClassifierSettings(eqx.Module):
-    """ClassifierSettings(period_rtol=1e-5, chaos_threshold=0.005, quasi_periodic_band=0.002,
-    transient_chaos_threshold=0.02, quasi_periodic_dimension_max=1.5,
-    quasi_periodic_dimension_min=0.5, settling_threshold=5e-5, sum_rule_tol=1e-4,
-    resolution_factor=1.0)
+    """The thresholds :func:`classify` decides by, one named field each.
 
-    The thresholds of :func:`classify` (exponents and rates in units of ``1/tau``):
+    The fields (exponents and rates in units of ``1/tau``):
 
     - ``period_rtol``: the section recurs after ``n`` cycles when its relative recurrence
-      error is at most this (the ``rtol`` of :func:`rotorjax._sections.find_period`). The
+      error is at most this (the ``rtol`` of :func:`rotorjax.find_period`). The
       test never asks for more than the integration can give: :func:`rotorjax.analyse` uses
       ``max(period_rtol, resolution_factor * resolution)`` per lane, with ``resolution`` the
       integrator's error scale relative to the recurrence scale
-      (:func:`rotorjax._sections.integration_resolution`), and flags ``Flag.resolution``
+      (:func:`rotorjax._analysis.sections.integration_resolution`), and flags ``Flag.resolution``
       where the second term decides;
     - ``chaos_threshold``: a largest exponent above this is chaos. It must sit above the
       finite-time error of the estimate of a zero exponent (about ``1e-4``-``1e-3`` after
@@ -156,17 +176,20 @@ class ClassifierSettings(eqx.Module):
       orbit). With exponents it is a consistency test of a quasi-periodic label; without, it
       makes the label ``unsettled``;
     - ``settling_threshold``: a section whose recurrence error still shrinks faster than this
-      rate (:func:`rotorjax._sections.settling_rate`, below ``-settling_threshold``) is still
-      converging: ``unsettled``, not quasi-periodic. Tori and chaotic sets of the Fig. 4
-      maps read ``|rate| <= 1.2e-5`` (2000 recorded cycles); the slowly converging period-3
-      orbit at r = 3.5, he = 0.005, hi = 0.01, B0 = 0.02, B1 = 0.1 reads ``-1.9e-4``;
+      rate (:func:`rotorjax._analysis.sections.settling_rate`, below
+      ``-settling_threshold``) is still converging: ``unsettled``, not quasi-periodic. Tori
+      and chaotic sets of the Fig. 4 maps read ``|rate| <= 1.2e-5`` (2000 recorded cycles);
+      the slowly converging period-3 orbit at r = 3.5, he = 0.005, hi = 0.01, B0 = 0.02,
+      B1 = 0.1 reads ``-1.9e-4``;
     - ``sum_rule_tol``: a full spectrum whose sum misses the contraction rate by more than
       this is flagged ``Flag.sum_rule`` (about ``1e-10`` at the default tolerances; a
       residual of this size is 5% of ``quasi_periodic_band``);
     - ``resolution_factor``: the safety factor on the integration resolution (see
       ``period_rtol``).
 
-    Validated on construction (``ValueError`` naming the field).
+    **Raises:** ``ValueError`` naming the field when one is not a positive finite number,
+    when ``quasi_periodic_band > chaos_threshold``, or when
+    ``quasi_periodic_dimension_min >= quasi_periodic_dimension_max``.
     """
 
     period_rtol: float = eqx.field(default=1e-5, static=True)
@@ -209,8 +232,8 @@ class ClassifierSettings(eqx.Module):
 
 
 class Verdict(NamedTuple):
-    """The result of :func:`classify`: ``motion`` codes, ``margin`` and :class:`Flag` bits
-    ``flags``, each of the batch shape."""
+    """The verdict of :func:`classify` on every lane: ``motion`` codes, ``margin`` and
+    :class:`Flag` bits ``flags``, each of the batch shape."""
 
     motion: np.ndarray
     margin: np.ndarray
@@ -230,21 +253,30 @@ def classify(
     sum_residual=np.nan,
     period_tolerance=None,
 ) -> Verdict:
-    """classify(period, residual, lyapunov_largest, transient_max, status, dimension,
-    settings=ClassifierSettings(), *, settling_rate=nan, sum_residual=nan,
-    period_tolerance=None) -> Verdict(motion, margin, flags)
+    """Tell the kind of motion of every lane from what its run measured (Fig. 4's symbols).
 
-    Classify every lane (all inputs broadcast to the batch shape) into a :class:`Motion`,
-    with the margin of the verdict and the :class:`Flag` bits that qualify it.
+    All inputs broadcast to the batch shape; each lane gets a :class:`Motion`, the margin of
+    the verdict and the :class:`Flag` bits that qualify it.
 
-    **Arguments:** ``period`` and ``residual`` from :func:`rotorjax._sections.find_period`;
-    ``lyapunov_largest`` and ``transient_max`` from :func:`rotorjax.lyapunov` (NaN when not
-    computed); the engine ``status``; ``dimension`` from
-    :func:`rotorjax._sections.section_dimension`; ``settling_rate`` from
-    :func:`rotorjax._sections.settling_rate` at the candidate period (NaN: not measured);
-    ``sum_residual`` of a full spectrum (NaN: none); ``period_tolerance``: the tolerance
-    ``find_period`` was run with, per lane (``None``: ``settings.period_rtol``; larger where
-    the integration cannot resolve ``period_rtol``, which sets ``Flag.resolution``).
+    **Arguments:**
+
+    - ``period``, ``residual``: from :func:`rotorjax.find_period`;
+    - ``lyapunov_largest``, ``transient_max``: from :func:`rotorjax.lyapunov` (NaN when not
+      computed);
+    - ``status``: the engine's :class:`~rotorjax.Status` codes;
+    - ``dimension``: from :func:`rotorjax.section_dimension`;
+    - ``settings``: the thresholds (:class:`ClassifierSettings`; ``None``: the defaults);
+    - ``settling_rate``: from :func:`rotorjax._analysis.sections.settling_rate` at the
+      candidate period (NaN: not measured);
+    - ``sum_residual``: of a full spectrum (NaN: none);
+    - ``period_tolerance``: the tolerance ``find_period`` was run with, per lane (``None``:
+      ``settings.period_rtol``; larger where the integration cannot resolve ``period_rtol``,
+      which sets ``Flag.resolution``).
+
+    **Returns:** a :class:`Verdict` ``(motion, margin, flags)``: int codes of
+    :class:`Motion`, floats, and int :class:`Flag` bits, each of the batch shape.
+
+    **Raises:** ``ValueError`` when the inputs do not broadcast together.
 
     **Rules**, in order (the symbols of the seed paper's Fig. 4):
 
@@ -295,98 +327,219 @@ def classify(
     runs and with the paper's categories, and ``Flag.disagree`` marks it, as
     ``Flag.sum_rule`` marks exponents that miss the sum rule. ``rotorjax simulate`` prints
     the reason, ``atlas info`` counts such lanes, the Fig. 4 maps circle them.
-
-    Returns a :class:`Verdict` ``(motion, margin, flags)``: int codes of :class:`Motion`,
-    floats, and int :class:`Flag` bits.
     """
     s = ClassifierSettings() if settings is None else settings
+    x = _lanes(
+        period, residual, lyapunov_largest, transient_max, status, dimension,
+        settling_rate, sum_residual,
+        s.period_rtol if period_tolerance is None else period_tolerance,
+    )  # fmt: skip
+    m = _margins(x, s)
+    rules = _Rules(x.period.shape)
+    _engine_rules(rules, x)
+    _exponent_rules(rules, x, m, s)
+    _section_rules(rules, x, m, s)
+    return Verdict(rules.motion, rules.margin, _flags(x, rules.margin, s))
+
+
+class _Lanes(NamedTuple):
+    """The inputs of :func:`classify`, broadcast to the batch shape (``l1``: the largest
+    exponent, ``tmax``: the transient's largest, ``dim``: the section's dimension, ``rate``:
+    its settling rate, ``sres``: the sum-rule residual, ``ptol``: the period test's
+    tolerance)."""
+
+    period: np.ndarray
+    residual: np.ndarray
+    l1: np.ndarray
+    tmax: np.ndarray
+    status: np.ndarray
+    dim: np.ndarray
+    rate: np.ndarray
+    sres: np.ndarray
+    ptol: np.ndarray
+
+
+def _lanes(period, residual, l1, tmax, status, dim, rate, sres, ptol) -> _Lanes:
     arrays = np.broadcast_arrays(
         np.asarray(period),
         np.asarray(residual, float),
-        np.asarray(lyapunov_largest, float),
-        np.asarray(transient_max, float),
+        np.asarray(l1, float),
+        np.asarray(tmax, float),
         np.asarray(status),
-        np.asarray(dimension, float),
-        np.asarray(settling_rate, float),
-        np.asarray(sum_residual, float),
-        np.asarray(s.period_rtol if period_tolerance is None else period_tolerance, float),
+        np.asarray(dim, float),
+        np.asarray(rate, float),
+        np.asarray(sres, float),
+        np.asarray(ptol, float),
     )
-    period, residual, l1, tmax, status, dim, rate, sres, ptol = (np.array(a) for a in arrays)
-    period = period.astype(int)
+    x = _Lanes(*(np.array(a) for a in arrays))
+    return x._replace(period=x.period.astype(int))
 
+
+class _Margins(NamedTuple):
+    """Every test's signed normalised distance to its threshold, positive on the side its
+    name says (see :func:`classify`); NaN where the test was not made."""
+
+    periodic: np.ndarray
+    chaotic: np.ndarray
+    in_band: np.ndarray  # the largest exponent within the quasi-periodic band
+    negative: np.ndarray  # the largest exponent clearly negative
+    converging: np.ndarray  # the recurrence error still shrinking
+    transient: np.ndarray  # a chaotic transient
+    dimension: np.ndarray  # above the dimension of a curve: chaotic
+    curve: np.ndarray  # at least a curve
+
+
+def _periodicity_margin(x: _Lanes) -> np.ndarray:
+    """The period test, in decades: ``log10(period_tolerance / residual)``."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        m_per = np.log10(ptol / residual)  # + periodic
-        m_chaos = (l1 - s.chaos_threshold) / s.chaos_threshold  # + chaotic
-        m_band = (s.quasi_periodic_band - np.abs(l1)) / s.quasi_periodic_band  # + in band
-        m_neg = (-l1 - s.quasi_periodic_band) / s.quasi_periodic_band  # + clearly negative
-        m_settle = (-rate - s.settling_threshold) / s.settling_threshold  # + converging
-        m_tr = (tmax - s.transient_chaos_threshold) / s.transient_chaos_threshold  # + chaotic tr.
-        m_dim = (dim - s.quasi_periodic_dimension_max) / s.quasi_periodic_dimension_max
-        m_curve = (dim - s.quasi_periodic_dimension_min) / s.quasi_periodic_dimension_min
-    # A test that was not made (NaN input) does not limit the margin (nor support a label).
-    lim = lambda m: np.where(np.isnan(m), np.inf, m)
-    sup = lambda m: np.where(np.isnan(m), -np.inf, m)
-    low = lambda *ms: functools.reduce(np.minimum, [lim(m) for m in ms])
+        return np.log10(x.ptol / x.residual)
 
-    has_l = np.isfinite(l1)
-    has_t = np.isfinite(tmax)
-    found = period >= 1
-    chaos = has_l & (l1 > s.chaos_threshold)
-    transient = has_t & (tmax > s.transient_chaos_threshold)
-    settling = np.isfinite(rate) & (rate < -s.settling_threshold)
 
-    motion = np.full(period.shape, Motion.failed.value, int)
-    margin = np.full(period.shape, np.nan)
-    decided = np.zeros(period.shape, bool)
+def _exponent_margins(x: _Lanes, s: ClassifierSettings):
+    """The largest exponent against the chaos threshold and the quasi-periodic band:
+    ``(chaotic, in_band, negative)``."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        chaotic = (x.l1 - s.chaos_threshold) / s.chaos_threshold
+        in_band = (s.quasi_periodic_band - np.abs(x.l1)) / s.quasi_periodic_band
+        negative = (-x.l1 - s.quasi_periodic_band) / s.quasi_periodic_band
+    return chaotic, in_band, negative
 
-    def rule(mask, code, m):
-        nonlocal motion, margin, decided
-        mask = mask & ~decided
-        motion = np.where(mask, code, motion)
-        margin = np.where(mask, m, margin)
-        decided = decided | mask
 
-    rule(status == Status.unbounded, Motion.unbounded, np.nan)
-    rule(status != Status.ok, Motion.failed, np.nan)
-    rule(np.isnan(residual), Motion.failed, np.nan)
-    # 2. with exponents
-    rule(has_l & chaos, Motion.chaotic, low(m_chaos, -m_per))
-    not_chaos = low(m_per, -m_chaos)
-    rule(
-        has_l & found & (period == 1) & transient,
-        Motion.synchronous_after_chaotic_transient,
-        np.minimum(not_chaos, lim(m_tr)),
+def _settling_margin(x: _Lanes, s: ClassifierSettings) -> np.ndarray:
+    """The settling rate against ``-settling_threshold`` (``+``: still converging)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return (-x.rate - s.settling_threshold) / s.settling_threshold
+
+
+def _transient_margin(x: _Lanes, s: ClassifierSettings) -> np.ndarray:
+    """The transient's largest exponent against ``transient_chaos_threshold``."""
+    t = s.transient_chaos_threshold
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return (x.tmax - t) / t
+
+
+def _dimension_margins(x: _Lanes, s: ClassifierSettings):
+    """The section's dimension against a curve's bounds: ``(dimension, curve)``."""
+    d_max, d_min = s.quasi_periodic_dimension_max, s.quasi_periodic_dimension_min
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return (x.dim - d_max) / d_max, (x.dim - d_min) / d_min
+
+
+def _margins(x: _Lanes, s: ClassifierSettings) -> _Margins:
+    chaotic, in_band, negative = _exponent_margins(x, s)
+    dimension, curve = _dimension_margins(x, s)
+    return _Margins(
+        periodic=_periodicity_margin(x),
+        chaotic=chaotic,
+        in_band=in_band,
+        negative=negative,
+        converging=_settling_margin(x, s),
+        transient=_transient_margin(x, s),
+        dimension=dimension,
+        curve=curve,
     )
-    rule(has_l & found & (period == 1), Motion.synchronous, np.minimum(not_chaos, lim(-m_tr)))
-    rule(has_l & found, Motion.periodic, not_chaos)
-    converging = np.maximum(sup(m_neg), sup(m_settle))
-    rule(
-        has_l & ((l1 < -s.quasi_periodic_band) | settling),
+
+
+# A test that was not made (NaN input) does not limit the margin (nor support a label).
+def _limit(m):
+    return np.where(np.isnan(m), np.inf, m)
+
+
+def _support(m):
+    return np.where(np.isnan(m), -np.inf, m)
+
+
+def _lowest(*ms):
+    return functools.reduce(np.minimum, [_limit(m) for m in ms])
+
+
+class _Rules:
+    """The verdicts so far: the first rule whose mask holds decides a lane."""
+
+    def __init__(self, shape):
+        self.motion = np.full(shape, Motion.failed.value, int)
+        self.margin = np.full(shape, np.nan)
+        self.decided = np.zeros(shape, bool)
+
+    def rule(self, mask, code, margin):
+        mask = mask & ~self.decided
+        self.motion = np.where(mask, code, self.motion)
+        self.margin = np.where(mask, margin, self.margin)
+        self.decided = self.decided | mask
+
+
+def _engine_rules(rules: _Rules, x: _Lanes):
+    """Rule 1: lanes the engine flagged, and sections with no usable points."""
+    rules.rule(x.status == Status.unbounded, Motion.unbounded, np.nan)
+    rules.rule(x.status != Status.ok, Motion.failed, np.nan)
+    rules.rule(np.isnan(x.residual), Motion.failed, np.nan)
+
+
+def _exponent_rules(rules: _Rules, x: _Lanes, m: _Margins, s: ClassifierSettings):
+    """Rule 2: lanes with a finite largest exponent."""
+    has_l = np.isfinite(x.l1)
+    found = x.period >= 1
+    transient = np.isfinite(x.tmax) & (x.tmax > s.transient_chaos_threshold)
+    settling = np.isfinite(x.rate) & (x.rate < -s.settling_threshold)
+    chaos = has_l & (x.l1 > s.chaos_threshold)
+    rules.rule(has_l & chaos, Motion.chaotic, _lowest(m.chaotic, -m.periodic))
+    not_chaos = _lowest(m.periodic, -m.chaotic)
+    rules.rule(
+        has_l & found & (x.period == 1) & transient,
+        Motion.synchronous_after_chaotic_transient,
+        np.minimum(not_chaos, _limit(m.transient)),
+    )
+    rules.rule(
+        has_l & found & (x.period == 1),
+        Motion.synchronous,
+        np.minimum(not_chaos, _limit(-m.transient)),
+    )
+    rules.rule(has_l & found, Motion.periodic, not_chaos)
+    converging = np.maximum(_support(m.negative), _support(m.converging))
+    rules.rule(
+        has_l & ((x.l1 < -s.quasi_periodic_band) | settling),
         Motion.unsettled,
-        np.minimum(low(-m_per, -m_chaos), converging),
+        np.minimum(_lowest(-m.periodic, -m.chaotic), converging),
     )
-    rule(has_l, Motion.quasi_periodic, low(-m_per, -m_chaos, m_band, -m_settle, m_curve))
-    # 3. without exponents
-    rule(
-        found & (period == 1) & transient,
-        Motion.synchronous_after_chaotic_transient,
-        low(m_per, m_tr),
-    )
-    rule(found & (period == 1), Motion.synchronous, low(m_per, -m_tr))
-    rule(found, Motion.periodic, lim(m_per))
-    has_d = np.isfinite(dim)
-    rule(settling, Motion.unsettled, np.minimum(lim(-m_per), m_settle))
-    rule(has_d & (dim < s.quasi_periodic_dimension_min), Motion.unsettled, low(-m_per, -m_curve))
-    rule(
-        has_d & (dim <= s.quasi_periodic_dimension_max),
+    rules.rule(
+        has_l,
         Motion.quasi_periodic,
-        low(-m_per, -m_dim, m_curve, -m_settle),
+        _lowest(-m.periodic, -m.chaotic, m.in_band, -m.converging, m.curve),
     )
-    rule(has_d, Motion.chaotic, low(-m_per, m_dim))
 
-    flags = np.zeros(period.shape, int)
+
+def _section_rules(rules: _Rules, x: _Lanes, m: _Margins, s: ClassifierSettings):
+    """Rule 3: without exponents, periodicity, settling and the section's dimension."""
+    found = x.period >= 1
+    transient = np.isfinite(x.tmax) & (x.tmax > s.transient_chaos_threshold)
+    settling = np.isfinite(x.rate) & (x.rate < -s.settling_threshold)
+    rules.rule(
+        found & (x.period == 1) & transient,
+        Motion.synchronous_after_chaotic_transient,
+        _lowest(m.periodic, m.transient),
+    )
+    rules.rule(found & (x.period == 1), Motion.synchronous, _lowest(m.periodic, -m.transient))
+    rules.rule(found, Motion.periodic, _limit(m.periodic))
+    has_d = np.isfinite(x.dim)
+    rules.rule(settling, Motion.unsettled, np.minimum(_limit(-m.periodic), m.converging))
+    rules.rule(
+        has_d & (x.dim < s.quasi_periodic_dimension_min),
+        Motion.unsettled,
+        _lowest(-m.periodic, -m.curve),
+    )
+    rules.rule(
+        has_d & (x.dim <= s.quasi_periodic_dimension_max),
+        Motion.quasi_periodic,
+        _lowest(-m.periodic, -m.dimension, m.curve, -m.converging),
+    )
+    rules.rule(has_d, Motion.chaotic, _lowest(-m.periodic, m.dimension))
+
+
+def _flags(x: _Lanes, margin, s: ClassifierSettings):
+    """The :class:`Flag` bits of every lane's verdict."""
+    flags = np.zeros(x.period.shape, int)
     flags |= np.where(margin < 0, int(Flag.disagree), 0)
-    flags |= np.where(np.abs(sres) > s.sum_rule_tol, int(Flag.sum_rule), 0)
-    limited = (ptol > s.period_rtol) & (status == Status.ok)
+    flags |= np.where(np.abs(x.sres) > s.sum_rule_tol, int(Flag.sum_rule), 0)
+    limited = (x.ptol > s.period_rtol) & (x.status == Status.ok)
     flags |= np.where(limited, int(Flag.resolution), 0)
-    return Verdict(motion, margin, flags)
+    return flags

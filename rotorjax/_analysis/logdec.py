@@ -33,9 +33,9 @@ from .._io import Record
 
 
 class LogDecrement(eqx.Module):
-    """LogDecrement(zeta, zeta_med, spread, k, amplitudes, peak_times, frequency)
+    """The damping ratio of one channel's free decay by eq. (30), with what it was read from.
 
-    The result of :func:`log_decrement` for one channel:
+    The result of :func:`log_decrement`:
 
     - ``zeta``: ``(n,)`` the per-window estimates ``zeta_i`` of eq. (30);
     - ``zeta_med``: their mean; ``spread``: their sample standard deviation (0 when ``n = 1``);
@@ -139,12 +139,22 @@ def cycle_amplitudes(t, s) -> tuple[np.ndarray, np.ndarray]:
 
 
 def log_decrement(t, s, *, k: int = 5, n: int | None = None, start: int = 0) -> LogDecrement:
-    """log_decrement(t, s, *, k=5, n=None, start=0)
+    """The damping ratio of a free oscillation by the log decrement, eq. (30) of the seed paper.
 
-    The damping ratio of a free oscillation ``s(t)`` by eq. (30) of the seed paper: ``n``
-    consecutive windows of ``k`` cycles starting at cycle ``start`` (``n=None``: as many as the
-    record holds), ``zeta_i = ln(a_1/a_{k+1}) / (2 pi k)`` in each, their mean and spread.
-    Raises ``ValueError`` when the record holds fewer than ``start + n k + 1`` cycles.
+    ``zeta_i = ln(a_1/a_{k+1}) / (2 pi k)`` in each of ``n`` consecutive windows of ``k``
+    cycles, their mean and spread (the cycle amplitudes from :func:`cycle_amplitudes`).
+
+    **Arguments:**
+
+    - ``t``, ``s``: the record, uniformly sampled times and the signal;
+    - ``k``: cycles per window (a positive integer);
+    - ``n``: the number of windows (``None``: as many as the record holds);
+    - ``start``: the first cycle used (a non-negative integer).
+
+    **Returns:** a :class:`LogDecrement`.
+
+    **Raises:** ``ValueError`` for a bad ``k``, ``n`` or ``start``, when the record holds
+    fewer than ``start + n k + 1`` cycles, or when no oscillation is found in it.
     """
     if not (isinstance(k, int | np.integer) and k >= 1):
         raise ValueError(f"k must be a positive integer, got {k!r}")
@@ -179,12 +189,21 @@ def log_decrement(t, s, *, k: int = 5, n: int | None = None, start: int = 0) -> 
 def record_log_decrement(
     record: Record, *, k: int = 5, n: int | None = None, start: int = 0, channels=("x", "y")
 ) -> dict[str, LogDecrement]:
-    """record_log_decrement(record, *, k=5, n=None, start=0, channels=("x", "y"))
+    """Eq. (30) of the seed paper for each motion channel of a free-oscillation record.
 
-    Eq. (30) for each motion channel of a free-oscillation record, as the paper reported
-    ``zeta_med`` for the horizontal and the vertical motion. Channels are named ``"x"`` and
-    ``"y"`` (the first and second channel, also for a scaled ``u, v`` record). A bad channel
-    raises a ``ValueError`` naming the file and the channel.
+    As the paper reported ``zeta_med`` for the horizontal and the vertical motion.
+
+    **Arguments:**
+
+    - ``record``: a :class:`~rotorjax.Record` of a free decay;
+    - ``k``, ``n``, ``start``: as in :func:`log_decrement`;
+    - ``channels``: which of ``"x"`` and ``"y"`` (the first and second channel, also for a
+      scaled ``u, v`` record).
+
+    **Returns:** ``{channel: LogDecrement}``.
+
+    **Raises:** ``ValueError`` for an unknown channel, or naming the file and the channel
+    when :func:`log_decrement` fails on it.
     """
     out = {}
     for c in channels:

@@ -50,7 +50,7 @@ from .._model import MODELS, Params, VectorField, get_model
 
 
 class LyapunovResult(eqx.Module):
-    """The result of :func:`lyapunov`, for a batch of shape ``batch``.
+    """The Lyapunov exponents :func:`lyapunov` measured, for a batch of shape ``batch``.
 
     - ``exponents``: ``(*batch, k)`` the ``k`` largest exponents in units of ``1/tau``,
       averaged over the recorded cycles, largest first;
@@ -65,7 +65,8 @@ class LyapunovResult(eqx.Module):
       divergence of the vector field, ``-2 (he + hi)`` for the built-in models);
     - ``sum_residual``: ``(*batch,)`` ``sum(exponents) - contraction`` (NaN unless ``k``
       equals the state size), the check of the sum rule;
-    - ``trajectory``: the :class:`Trajectory` of the base state, integrated alongside.
+    - ``trajectory``: the :class:`~rotorjax.Trajectory` of the base state, integrated
+      alongside.
     """
 
     exponents: Float[Array, "*batch k"]

@@ -19,6 +19,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._io import check_memory
+
 #: Relative floor of the recurrence scale of :func:`find_period`: a period-1 section has no
 #: spread, so its recurrence error is measured against this fraction of the orbit's magnitude.
 PERIOD_FLOOR = 1e-2
@@ -40,11 +42,17 @@ def _as_sections(section) -> np.ndarray:
 
 
 def section_spread(section) -> np.ndarray:
-    """section_spread(section) -> spread (...,)
+    """The extent of the section points: how far a motion is from synchronous.
 
-    The extent of the section points: the largest peak-to-peak range of one state component
-    over the ``K`` points (the side of the bounding box in the max-norm). About zero for a
-    synchronous motion; NaN for a lane with a NaN point.
+    The largest peak-to-peak range of one state component over the ``K`` points (the side of
+    the bounding box in the max-norm).
+
+    **Arguments:** ``section``: the sections ``(..., K, n)``.
+
+    **Returns:** the spread ``(...,)``: about zero for a synchronous motion; NaN for a lane
+    with a NaN point (and for ``K = 0``).
+
+    **Raises:** ``ValueError`` when ``section`` has fewer than 2 axes.
     """
     x = _as_sections(section)
     if x.shape[-2] == 0:
@@ -104,8 +112,6 @@ def recurrence_errors(section, max_period: int = 32, floor: float = PERIOD_FLOOR
     _check_max_period(max_period)
     K = x.shape[-2]
     scale = recurrence_scale(x, floor)
-    from .._io import check_memory
-
     check_memory("max_period", "the recurrence errors", 8.0 * x[..., 0, 0].size * max_period)
     errs = np.full((*x.shape[:-2], int(max_period)), np.inf)
     for n in range(1, min(int(max_period), K // 2) + 1):
@@ -124,17 +130,25 @@ def _check_rtol(rtol) -> np.ndarray:
 
 
 def find_period(section, max_period: int = 32, rtol=1e-5, floor: float = PERIOD_FLOOR):
-    """find_period(section, max_period=32, rtol=1e-5, floor=PERIOD_FLOOR) -> (period, residual)
+    """The minimal period of a Poincare section, in forcing cycles: ``T = n T_s``.
 
-    The minimal period of a stroboscopic section ``(..., K, n)``: the smallest ``n`` in
-    ``1..max_period`` (and ``K >= 2 n``) whose relative recurrence error (see
-    :func:`recurrence_errors`) is at most ``rtol`` (a number, or an array broadcasting
-    against the batch shape: one tolerance per lane); ``0`` when there is none.
+    The smallest ``n`` in ``1..max_period`` (and ``K >= 2 n``) whose relative recurrence
+    error (see :func:`recurrence_errors`) is at most ``rtol``.
 
-    Returns ``period (...,)`` (int) and ``residual (...,)``: the recurrence error of the
-    period found, or the smallest error over all tested shifts when none was found (how far
-    the section is from periodic: the margin of the periodicity test). NaN sections give
-    period 0 and residual NaN.
+    **Arguments:**
+
+    - ``section``: the stroboscopic sections ``(..., K, n)``;
+    - ``max_period``: the largest period tested (a positive integer);
+    - ``rtol``: the tolerance of the recurrence error: a number, or an array broadcasting
+      against the batch shape (one tolerance per lane);
+    - ``floor``: the relative floor of the recurrence scale (>= 0).
+
+    **Returns:** ``(period, residual)``: ``period (...,)`` (int; ``0`` when there is none)
+    and ``residual (...,)``, the recurrence error of the period found, or the smallest error
+    over all tested shifts when none was found (how far the section is from periodic: the
+    margin of the periodicity test). NaN sections give period 0 and residual NaN.
+
+    **Raises:** ``ValueError`` for a bad ``max_period``, ``rtol``, ``floor`` or section shape.
 
     The recurrence error is ``max_k |x_{k+n} - x_k|_inf`` over the section, relative to the
     section's spread plus ``floor`` times its magnitude (the floor makes a synchronous
@@ -246,16 +260,14 @@ def section_dimension(
     floor: float = DIMENSION_FLOOR,
     chunk_size: int = 64,
 ):
-    """section_dimension(section, max_points=400, eps_range=(0.02, 0.2), num_eps=8,
-    floor=DIMENSION_FLOOR, chunk_size=64) -> dimension (...,)
+    """A correlation dimension of the section: ~0 periodic, ~1 a curve, more for chaos.
 
-    A correlation-dimension estimate of the section (Grassberger and Procaccia 1983): the
-    slope of ``log C(eps)`` against ``log eps``, where ``C(eps)`` is the fraction of pairs of
-    section points closer than ``eps`` (max-norm), fitted by least squares at ``num_eps``
-    log-spaced ``eps`` in ``eps_range``, measured in units of the section's scale (its spread
-    plus ``floor`` times its magnitude, cf. :func:`find_period`). The last ``max_points``
-    points are used (``P (P-1) / 2`` pairs per lane; lanes are processed ``chunk_size`` at a
-    time).
+    The estimate of Grassberger and Procaccia (1983): the slope of ``log C(eps)`` against
+    ``log eps``, where ``C(eps)`` is the fraction of pairs of section points closer than
+    ``eps`` (max-norm), fitted by least squares at ``num_eps`` log-spaced ``eps`` in
+    ``eps_range``, measured in units of the section's scale (its spread plus ``floor`` times
+    its magnitude, cf. :func:`find_period`). The last ``max_points`` points are used
+    (``P (P-1) / 2`` pairs per lane; lanes are processed ``chunk_size`` at a time).
 
     It reads ``~0`` for periodic points (every pair is either much closer or much farther
     than any ``eps``), ``~1`` for points on a closed invariant curve (quasi-periodic motion),
@@ -267,6 +279,19 @@ def section_dimension(
     section that is still drifting (an unsettled transient) looks like a curve. NaN for a lane
     with a NaN point or with fewer than 10 points, or when fewer than two ``eps`` have a pair
     below them (an ``eps`` with no pair below it is left out of the fit).
+
+    **Arguments:**
+
+    - ``section``: the sections ``(..., K, n)``;
+    - ``max_points``: how many of the last points to use (an integer >= 10);
+    - ``eps_range``: ``(lo, hi)``, ``0 < lo < hi``, in units of the section's scale;
+    - ``num_eps``: how many ``eps`` (an integer >= 2);
+    - ``floor``: the relative floor of the scale;
+    - ``chunk_size``: lanes per compiled call.
+
+    **Returns:** the dimension ``(...,)`` (NaN as said above).
+
+    **Raises:** ``ValueError`` naming a bad argument, or for a section of fewer than 2 axes.
     """
     x = _as_sections(section)
     lo, hi = eps_range

@@ -18,6 +18,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from .._engine import require_x64
+from .._model import DISPLACEMENTS
+
 #: Cosine-sum coefficients of the named windows (periodic form, for spectral analysis);
 #: ``flattop`` is the coefficient set of ``scipy.signal.windows.flattop``.
 WINDOWS = {
@@ -75,10 +78,10 @@ def spectrum_orders(num_samples: int, samples_per_cycle: int) -> np.ndarray:
 def rms_spectrum(
     x: Float[Array, "... N"], samples_per_cycle: int, window="hann"
 ) -> tuple[Float[Array, " M"], Float[Array, "... M"]]:
-    """rms_spectrum(x, samples_per_cycle, window="hann") -> (orders, rms)
+    """The RMS amplitude spectrum of a signal, on an axis of orders of the rotation speed.
 
-    The one-sided RMS amplitude spectrum of ``N`` equally spaced samples ``x (..., N)``
-    (``samples_per_cycle`` of them per forcing cycle, the last axis is time).
+    The one-sided spectrum of ``N`` equally spaced samples. Implements the RMS amplitude
+    spectra of the seed paper's Figs. 5(g, h) and 9(g, h).
 
     - The mean of each signal is removed first, so the static sag of the disk under gravity
       (``B0``) does not swamp the spectrum. The order-0 bin is then exactly zero with the
@@ -92,18 +95,25 @@ def rms_spectrum(
       amplitude ``A`` at an order on the grid reads ``A / sqrt(2)`` there (with ``"flattop"``
       to ~0.1% at any order between grid points; ``"hann"`` loses up to 15% between them).
       With ``"boxcar"`` Parseval holds exactly: ``sum(rms**2) == var(x)``.
+
+    **Arguments:**
+
+    - ``x``: the samples ``(..., N)``, the last axis time;
+    - ``samples_per_cycle``: how many samples per forcing cycle (>= 2);
+    - ``window``: the window, as above.
+
+    **Returns:** ``(orders, rms)``:
+
     - ``orders (M,)``, ``M = N // 2 + 1``: frequency in orders of the rotation speed (order
       1 = once per forcing cycle, so a half-order subharmonic reads 0.5); the resolution is
-      one over the number of cycles ``N / samples_per_cycle``.
+      one over the number of cycles ``N / samples_per_cycle``;
     - ``rms (..., M)``: the same leading axes as ``x``; a lane with NaN samples gives NaN.
 
-    Needs at least two forcing cycles (``N >= 2 samples_per_cycle``), so that order 1/2 is
-    resolved, and ``samples_per_cycle >= 2``. Implements the RMS amplitude spectra of the
-    seed paper's Figs. 5(g, h) and 9(g, h).
+    **Raises:** ``ValueError`` unless the record holds at least two forcing cycles
+    (``N >= 2 samples_per_cycle``, so that order 1/2 is resolved) and
+    ``samples_per_cycle >= 2``, or for a bad ``window``; ``RuntimeError`` without float64.
     """
     s = _check_int("samples_per_cycle", samples_per_cycle, 2)
-    from .._engine import require_x64
-
     require_x64()
     x = jnp.asarray(x, dtype=float)
     if x.ndim < 1:
@@ -133,14 +143,24 @@ def spectrum_peaks(
     num_peaks: int = 5,
     min_rel: float = 0.05,
 ) -> Float[Array, "... P 2"]:
-    """spectrum_peaks(orders, rms, num_peaks=5, min_rel=0.05) -> peaks (..., num_peaks, 2)
+    """The dominant lines of RMS spectra: the orders to list beside a spectrum.
 
-    The dominant lines of RMS spectra ``rms (..., M)`` on the axis ``orders (M,)`` (from
-    :func:`rms_spectrum`): rows ``[order, rms]`` of the local maxima (a bin above its left
-    neighbour and not below its right one), strongest first, keeping those of at least
-    ``min_rel`` times the lane's largest value. Rows beyond the peaks found are NaN; a lane
-    with NaN values gives only NaN rows. The dominant orders listed with the spectra of
-    section 5 of the seed paper (e.g. its "1/2 order harmonic" of case 28).
+    The local maxima (a bin above its left neighbour and not below its right one),
+    strongest first, keeping those of at least ``min_rel`` times the lane's largest value:
+    the dominant orders listed with the spectra of section 5 of the seed paper (e.g. its
+    "1/2 order harmonic" of case 28).
+
+    **Arguments:**
+
+    - ``orders (M,)``, ``rms (..., M)``: spectra from :func:`rms_spectrum`;
+    - ``num_peaks``: how many rows per lane (an integer >= 1);
+    - ``min_rel``: the smallest line kept, relative to the lane's largest (in ``[0, 1]``).
+
+    **Returns:** ``peaks (..., num_peaks, 2)``, rows ``[order, rms]``. Rows beyond the peaks
+    found are NaN; a lane with NaN values gives only NaN rows.
+
+    **Raises:** ``ValueError`` for a bad ``num_peaks`` or ``min_rel``, or shapes that do not
+    match.
     """
     p = _check_int("num_peaks", num_peaks, 1)
     if isinstance(min_rel, bool) or not (
@@ -171,13 +191,24 @@ def spectrum_peaks(
 
 
 def trajectory_spectra(
-    trajectory, components=(0, 2), window="hann"
+    trajectory, components=DISPLACEMENTS, window="hann"
 ) -> tuple[Float[Array, " M"], Float[Array, "... C M"]]:
-    """trajectory_spectra(trajectory, components=(0, 2), window="hann") -> (orders, rms)
+    """The RMS spectra of a simulated motion: the seed paper's Figs. 5(g, h) and 9(g, h).
 
-    The RMS spectra (:func:`rms_spectrum`) of state ``components`` (default ``u`` and ``v``)
-    of a :class:`~rotorjax.Trajectory` recorded with samples, over all its recorded cycles:
-    ``rms (*batch, C, M)``. The spectra of the seed paper's Figs. 5(g, h) and 9(g, h).
+    :func:`rms_spectrum` of state components over all the recorded cycles.
+
+    **Arguments:**
+
+    - ``trajectory``: a :class:`~rotorjax.Trajectory` recorded with samples
+      (``samples_per_cycle >= 2``);
+    - ``components``: the state indices (default ``(0, 2)``: ``u`` and ``v``);
+    - ``window``: as in :func:`rms_spectrum`.
+
+    **Returns:** ``(orders, rms)``: ``orders (M,)`` and ``rms (*batch, C, M)``, one spectrum
+    per component.
+
+    **Raises:** ``ValueError`` for a trajectory without samples or a bad component index (and
+    as :func:`rms_spectrum`).
     """
     samples = getattr(trajectory, "samples", None)
     if samples is None:
