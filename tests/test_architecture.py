@@ -36,8 +36,6 @@ LAYER = {unit: i for i, units in enumerate(LAYERS) for unit in units}
 MAX_FUNCTION_LINES = 80
 #: Functions still being split (the restructure of issue 14 empties this set).
 STILL_LONG = {
-    "analyse",
-    "classify",
     "lyapunov",
     "_run_fused",
     "stage",
@@ -46,7 +44,6 @@ STILL_LONG = {
     "parse_spec",
     "_run_locked",
     "parse_sweep_spec",
-    "eight_panel",
 }
 
 

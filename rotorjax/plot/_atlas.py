@@ -12,9 +12,11 @@ import itertools
 import math
 
 import numpy as np
+from matplotlib.colors import TwoSlopeNorm
+from matplotlib.figure import Figure
 
-#: Motion codes (rotorjax._classify.Motion) used by the symbol table.
-_SYNCHRONOUS, _PERIODIC, _TRANSIENT, _QUASI, _CHAOTIC, _UNBOUNDED, _FAILED, _UNSETTLED = range(1, 9)
+from .._analysis import INCONSISTENT, MOTION_LABELS, Motion
+from .._studies import open_atlas
 
 _SYMBOLS = {
     "synchronous": dict(marker="o", s=14, facecolors="k", edgecolors="k"),
@@ -47,27 +49,25 @@ LEGEND = {
 
 
 def symbol(code: int, period: int) -> tuple[str, dict]:
-    """symbol(code, period) -> (key, scatter keyword arguments)
+    """The symbol the seed paper's Fig. 4 draws a motion with.
 
-    The Fig. 4 symbol of a motion: • synchronous, × period 2, * period 4, † period 8,
-    ⊙ synchronous after a chaotic transient, O quasi-periodic, ● chaotic; any other period n
-    is drawn as the number n; unsettled, unbounded and failed lanes get their own markers.
+    • synchronous, × period 2, * period 4, † period 8, ⊙ synchronous after a chaotic
+    transient, O quasi-periodic, ● chaotic; any other period n is drawn as the number n;
+    unsettled, unbounded and failed lanes get their own markers, unknown codes (lanes not
+    computed) a grey dot.
+
+    **Arguments:** ``code``: a :class:`~rotorjax.Motion` code; ``period``: its period.
+
+    **Returns:** ``(key, style)``: the legend key (the motion's label) and the keyword
+    arguments of ``Axes.scatter``.
     """
     code, period = int(code), int(period)
-    if code == _PERIODIC:
+    if code == Motion.periodic:
         key = f"period-{period}"
         if key in _SYMBOLS:
             return key, _SYMBOLS[key]
         return key, dict(marker=f"${period}$", s=60 + 30 * len(str(period)), c="tab:blue")
-    key = {
-        _SYNCHRONOUS: "synchronous",
-        _TRANSIENT: "synchronous-after-chaotic-transient",
-        _QUASI: "quasi-periodic",
-        _CHAOTIC: "chaotic",
-        _UNSETTLED: "unsettled",
-        _UNBOUNDED: "unbounded",
-        _FAILED: "failed",
-    }.get(code, "not computed")
+    key = MOTION_LABELS.get(code, "not computed")
     return key, _SYMBOLS[key]
 
 
@@ -79,8 +79,6 @@ def _legend_label(key: str) -> str:
 
 def _dataset(atlas):
     if isinstance(atlas, str):
-        from .._studies import open_atlas
-
         return open_atlas(atlas)
     return atlas
 
@@ -133,8 +131,6 @@ def _panels(ds, x: str, y: str):
 
 
 def _figure(n: int, width: float = 5.0, height: float = 4.2):
-    from matplotlib.figure import Figure
-
     cols = min(n, 3)
     rows = math.ceil(n / cols)
     fig = Figure(figsize=(width * cols + (2.6 if n else 0), height * rows), layout="constrained")
@@ -154,8 +150,6 @@ def _mark_inconsistent(ax, sub, x, y):
     None (an atlas without flags, format version 1, marks nothing)."""
     if "flags" not in sub:
         return None
-    from .._analysis import INCONSISTENT
-
     xs, ys = np.meshgrid(sub[x].values, sub[y].values)
     bad = (np.asarray(sub["flags"].values, int) & int(INCONSISTENT)) != 0
     if not bad.any():
@@ -164,13 +158,24 @@ def _mark_inconsistent(ax, sub, x, y):
 
 
 def plot_motion_map(atlas, x: str = "B1", y: str = "B0", *, select: dict | None = None, title=None):
-    """plot_motion_map(atlas, x="B1", y="B0", *, select=None, title=None) -> Figure
+    """The map of motion kinds over two axes of an atlas: the seed paper's Fig. 4.
 
-    The map of motion kinds over the axes ``x``, ``y`` with the symbols of the seed paper's
-    Fig. 4 (see :func:`symbol`) and a legend; one panel per value of every other axis of
-    length > 1 left after ``select`` (``{axis or zipped member: value}``, nearest value).
-    Points whose verdict is inconsistent (their tests disagree, or the exponents miss the sum
-    rule: ``rotorjax.INCONSISTENT``) are ringed in red.
+    The symbols of Fig. 4 (see :func:`symbol`) and a legend; one panel per value of every
+    other axis of length > 1 left after ``select``. Points whose verdict is inconsistent
+    (their tests disagree, or the exponents miss the sum rule: ``rotorjax.INCONSISTENT``)
+    are ringed in red.
+
+    **Arguments:**
+
+    - ``atlas``: an atlas Dataset (:func:`rotorjax.open_atlas`) or the path of its file;
+    - ``x``, ``y``: the grid axes of the map;
+    - ``select``: ``{axis or zipped member: value}`` (the nearest value is taken);
+    - ``title``: the figure's title (panels are titled by the values of the other axes).
+
+    **Returns:** the :class:`matplotlib.figure.Figure`.
+
+    **Raises:** ``ValueError`` for an axis the atlas lacks, ``x == y``, or a selection that
+    matches no value.
     """
     ds = _select(_dataset(atlas), select)
     panels = list(_panels(ds, x, y))
@@ -216,14 +221,18 @@ def plot_motion_map(atlas, x: str = "B1", y: str = "B0", *, select: dict | None 
 def plot_lyapunov_map(
     atlas, x: str = "B1", y: str = "B0", *, select: dict | None = None, title=None
 ):
-    """plot_lyapunov_map(atlas, x="B1", y="B0", *, select=None, title=None) -> Figure
+    """A colour map of the largest Lyapunov exponent over two axes of an atlas.
 
-    A colour map of the largest Lyapunov exponent ``lambda_1`` (1/tau) over ``x``, ``y``
-    (diverging colours centred on 0: red chaotic, blue stable), panels as in
-    :func:`plot_motion_map`.
+    ``lambda_1`` (1/tau) in diverging colours centred on 0 (red chaotic, blue stable),
+    panels and inconsistent points as in :func:`plot_motion_map`.
+
+    **Arguments:** as :func:`plot_motion_map`.
+
+    **Returns:** the :class:`matplotlib.figure.Figure`.
+
+    **Raises:** ``ValueError`` as :func:`plot_motion_map`, and for an atlas computed
+    without exponents.
     """
-    from matplotlib.colors import TwoSlopeNorm
-
     ds = _select(_dataset(atlas), select)
     if "lyapunov" not in ds:
         raise ValueError(f"{ds.attrs.get('source_file', 'atlas')}: no lyapunov results")

@@ -1,19 +1,26 @@
-"""Plots of continued branches: stable solid, unstable dashed, bifurcations marked."""
+"""Plots of continued branches: stable solid, unstable dashed, bifurcations marked.
+
+The state components a branch is drawn in are named as everywhere (``STATE_COMPONENTS`` of
+``rotorjax._model``), plus ``"amplitude"``, the whirl radius of the displacements.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
+from .._model import DISPLACEMENTS, STATE_COMPONENTS
 from .._orbits import Branch
 
-COMPONENTS = {"u": 0, "u'": 1, "v": 2, "v'": 3}
+#: The components :func:`plot_branches` draws, by label (besides ``"amplitude"``).
+COMPONENTS = STATE_COMPONENTS
 MARKERS = {"fold": "o", "period_doubling": "s", "neimark_sacker": "D", "branch_point": "^"}
 
 
 def _values(orbits: np.ndarray, component) -> np.ndarray:
     """``(N, n)`` values of ``component`` at every section point of each orbit."""
     if component == "amplitude":
-        return np.hypot(orbits[..., 0], orbits[..., 2])
+        iu, iv = DISPLACEMENTS
+        return np.hypot(orbits[..., iu], orbits[..., iv])
     if component in COMPONENTS:
         return orbits[..., COMPONENTS[component]]
     raise ValueError(
@@ -39,18 +46,28 @@ def plot_branches(
     labels=None,
     annotate: bool = True,
 ):
-    """plot_branches(branches, *, component="amplitude", sweep=None, ax=None, labels=None,
-    annotate=True) -> matplotlib Figure
+    """Draw continued branches of periodic orbits against their parameter, with stability.
 
-    Draw one or more :class:`Branch` against their continuation parameter: every section
-    point of each orbit (``n`` curves for a period-``n`` branch), solid where stable, dashed
-    where unstable, with the located bifurcations marked and labelled.
+    Every section point of each orbit (``n`` curves for a period-``n`` branch), solid where
+    stable, dashed where unstable, with the located bifurcations marked and labelled: the
+    branches behind the bifurcation diagram of Fig. 6 of the seed paper.
 
+    **Arguments:**
+
+    - ``branches``: a :class:`~rotorjax.Branch` or a list of them;
     - ``component``: ``"amplitude"`` (``sqrt(u^2 + v^2)``) or ``"u"``, ``"u'"``, ``"v"``,
       ``"v'"``;
     - ``sweep``: an optional simulated sweep to overlay, ``(values, points)`` with ``values``
       ``(M,)`` and ``points`` ``(M, K, 4)`` section points (the bifurcation diagram of
-      Fig. 6 of the seed paper), drawn as dots.
+      Fig. 6), drawn as dots;
+    - ``ax``: the matplotlib axes to draw on (``None``: a new figure);
+    - ``labels``: one legend label per branch (default ``"period n"``);
+    - ``annotate``: mark and name the bifurcations.
+
+    **Returns:** the matplotlib ``Figure`` drawn on.
+
+    **Raises:** ``ValueError`` for an unknown ``component`` or a ``sweep`` of the wrong
+    shapes.
     """
     import matplotlib
 

@@ -1,10 +1,15 @@
 """Figures of sweeps: bifurcation diagrams (Fig. 6), frequency response with the backbone, the
 basin map and the transient run-up. Each function takes a result (or the Dataset a file
-opens to) and returns the matplotlib ``Figure``; nothing is shown or saved unless asked."""
+opens to) and returns the matplotlib ``Figure``; nothing is shown or saved unless asked
+(``path``). They draw through ``pyplot`` on the ``Agg`` backend unless an interactive one
+already runs."""
 
 from __future__ import annotations
 
 import numpy as np
+
+from .._model import STATE_COMPONENTS
+from .._studies import whirl_branches
 
 #: One marker per initial-condition set, as the seed paper's Fig. 6 uses ', -, |'.
 IC_MARKERS = ("4", "_", "|", "x", "+", "1", ".")
@@ -28,13 +33,22 @@ def _as_dataset(sweep):
 
 
 def plot_bifurcation(sweep, *, components=("u", "v"), direction=None, path: str | None = None):
-    """plot_bifurcation(sweep, *, components=("u", "v"), direction=None, path=None) -> Figure
+    """The bifurcation diagrams of the seed paper's Fig. 6: section points against the sweep.
 
-    The bifurcation diagrams of the seed paper's Fig. 6: the section points projected on each
-    of ``components`` against the swept parameter, one marker per initial-condition set (a
-    :class:`~rotorjax._sweeps.Sweep` or the Dataset of ``open_sweep``). ``direction``: which
-    sweep direction to draw (default: every one, the down sweep in a lighter shade).
-    ``path``: also save the figure there.
+    The section points projected on each of ``components`` against the swept parameter, one
+    marker per initial-condition set, one panel per component.
+
+    **Arguments:**
+
+    - ``sweep``: a :class:`~rotorjax.Sweep` or the Dataset of :func:`rotorjax.open_sweep`;
+    - ``components``: the state labels to draw (``"u"``, ``"u'"``, ``"v"``, ``"v'"``);
+    - ``direction``: which sweep direction to draw (default: every one, the down sweep in a
+      lighter shade);
+    - ``path``: also save the figure there.
+
+    **Returns:** the matplotlib ``Figure``.
+
+    **Raises:** ``KeyError`` for a component or direction the sweep does not hold.
     """
     plt = _plt()
     ds = _as_dataset(sweep)
@@ -72,15 +86,20 @@ def plot_bifurcation(sweep, *, components=("u", "v"), direction=None, path: str 
 
 
 def plot_frequency_response(sweep, *, backbone: bool = True, path: str | None = None):
-    """plot_frequency_response(sweep, *, backbone=True, path=None) -> Figure
+    """The frequency response of a sweep: the steady whirl amplitude against the parameter.
 
-    The steady amplitude ``max sqrt(u^2 + v^2)`` against the swept parameter for each
-    direction (up / down) and IC set, with every branch of the circular whirl of
-    :func:`~rotorjax._sweeps.whirl_branches` (solid: stable, dashed: unstable) when
-    ``backbone`` and the sweep is in ``r`` with ``B0 = 0``.
+    The amplitude ``max sqrt(u^2 + v^2)`` for each direction (up / down) and IC set.
+
+    **Arguments:**
+
+    - ``sweep``: a :class:`~rotorjax.Sweep` or the Dataset of :func:`rotorjax.open_sweep`;
+    - ``backbone``: also draw every branch of the circular whirl of
+      :func:`rotorjax.whirl_branches` (solid: stable, dashed: unstable) when the sweep is in
+      ``r`` with ``B0 = 0``;
+    - ``path``: also save the figure there.
+
+    **Returns:** the matplotlib ``Figure``.
     """
-    from .._studies import whirl_branches
-
     plt = _plt()
     ds = _as_dataset(sweep)
     p = ds.attrs.get("parameter", ds["section"].dims[1])
@@ -127,11 +146,17 @@ def plot_frequency_response(sweep, *, backbone: bool = True, path: str | None = 
 
 
 def plot_basins(basins, *, path: str | None = None):
-    """plot_basins(basins, *, path=None) -> Figure
+    """The basin map: which attractor each initial state of a grid reaches.
 
-    The basin map: each grid point of a :class:`~rotorjax._basins.Basins` coloured by the
-    attractor it reaches (legend: kind and fraction), failed points grey, and each
-    attractor's section points marked where they fall in the plane.
+    Each grid point coloured by the attractor it reaches (legend: kind and fraction), failed
+    points grey, and each attractor's section points marked where they fall in the plane.
+
+    **Arguments:**
+
+    - ``basins``: a :class:`~rotorjax.Basins` (or what :func:`rotorjax.read_basins` gives);
+    - ``path``: also save the figure there.
+
+    **Returns:** the matplotlib ``Figure``.
     """
     from matplotlib.colors import ListedColormap
 
@@ -144,9 +169,7 @@ def plot_basins(basins, *, path: str | None = None):
     ax.pcolormesh(
         x, y, lab + 1, cmap=ListedColormap(colors), vmin=-0.5, vmax=n + 0.5, shading="nearest"
     )
-    from .._studies import COMPONENTS
-
-    ix, iy = COMPONENTS[basins.components[0]], COMPONENTS[basins.components[1]]
+    ix, iy = STATE_COMPONENTS[basins.components[0]], STATE_COMPONENTS[basins.components[1]]
     for j, a in enumerate(basins.attractors):
         pts = np.asarray(a.points)
         frac = float(basins.fractions[j])
@@ -170,12 +193,18 @@ def plot_basins(basins, *, path: str | None = None):
 
 
 def plot_runup(runup, *, window: int | None = None, path: str | None = None):
-    """plot_runup(runup, *, window=None, path=None) -> Figure
+    """A test-bench run-up / coast-down: the whirl radius against the speed as it changes.
 
-    A test-bench run-up / coast-down (:class:`~rotorjax._runup.RunUp`): the whirl radius
-    [mm] against the instantaneous speed [rad/s] (the raw trace, light) and its envelope
-    over ``window`` samples (default: one natural period), run-up and coast-down in two
-    colours. Batches draw one line per lane.
+    The whirl radius [mm] against the instantaneous speed [rad/s] (the raw trace, light) and
+    its envelope, run-up and coast-down in two colours. Batches draw one line per lane.
+
+    **Arguments:**
+
+    - ``runup``: a :class:`~rotorjax.RunUp`;
+    - ``window``: the envelope's window in samples (default: one natural period);
+    - ``path``: also save the figure there.
+
+    **Returns:** the matplotlib ``Figure``.
     """
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 4.5))

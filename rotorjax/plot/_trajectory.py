@@ -3,12 +3,15 @@
 Each function returns a :class:`matplotlib.figure.Figure` built without ``pyplot`` (no global
 state, no backend switch, nothing shown): save it with ``fig.savefig("name.png")``. They take
 one rotor: select a lane of a batched result first, e.g.
-``jax.tree.map(lambda a: a[i], trajectory)``.
+``jax.tree.map(lambda a: a[i], trajectory)``. The eight panels are drawn one column
+(``u``, then ``v``) and one kind of panel (time series, phase plane, section, spectrum) at a
+time; the state's labels and indices come from ``rotorjax._model``.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -16,6 +19,7 @@ from matplotlib.figure import Figure
 from .._analysis import spectrum_peaks, trajectory_spectra
 from .._engine import STATUS_LABELS, TWO_PI, Status
 from .._io import check_count
+from .._model import DISPLACEMENTS, STATE_LABELS
 
 #: Above this many section points they are not numbered.
 NUMBER_LIMIT = 30
@@ -96,6 +100,99 @@ def _section_marker(n_points: int) -> dict:
     return dict(linestyle="none", marker="o", markersize=size, markeredgewidth=0)
 
 
+class _Column(NamedTuple):
+    """One column of :func:`eight_panel`: a displacement and its velocity (the next state
+    component), with the name of the physical coordinate they scale."""
+
+    index: int  # the displacement's index in the state
+    label: str  # "u"
+    velocity: str  # "u′"
+    physical: str  # "x"
+
+
+def _pretty(label: str) -> str:
+    """A state label as a figure prints it (``u'`` -> ``u′``)."""
+    return label.replace("'", "′")
+
+
+#: The columns of :func:`eight_panel`: ``u`` (horizontal, ``x``) and ``v`` (vertical, ``y``).
+_COLUMNS = tuple(
+    _Column(i, _pretty(STATE_LABELS[i]), _pretty(STATE_LABELS[i + 1]), physical)
+    for i, physical in zip(DISPLACEMENTS, "xy", strict=True)
+)
+
+
+def _time_panel(ax, tau, y, col: _Column, factors, scales):
+    """(a), (b): the displacement against ``tau``."""
+    ax.plot(tau, y[:, col.index], lw=0.8, color="C0")
+    ax.set_xlabel("τ [rad]")
+    ax.set_ylabel(col.label)
+    ax.set_xlim(tau[0], tau[-1])
+    if factors is not None:
+        _dimensional(ax, scales, (factors[2], "t [s]"), (factors[0], f"{col.physical} [m]"))
+
+
+def _phase_panel(ax, points, col: _Column, factors, scales, **style):
+    """(c)-(f): ``points`` (a curve or the section) in the plane of the displacement and its
+    velocity."""
+    ax.plot(points[:, col.index], points[:, col.index + 1], **style)
+    ax.set_xlabel(col.label)
+    ax.set_ylabel(col.velocity)
+    if factors is not None:
+        _dimensional(
+            ax,
+            scales,
+            (factors[0], f"{col.physical} [m]"),
+            (factors[1], rf"$\dot{{{col.physical}}}$ [m/s]"),
+        )
+
+
+def _label_peaks(ax, peaks, max_order: float):
+    """Label the strongest lines ``peaks (P, 2)`` with their order, one per cluster of lines
+    (a broad band holds many neighbouring maxima)."""
+    labelled = []
+    for order, value in peaks:
+        near = any(abs(order - o) < 0.04 * max_order for o in labelled)
+        if np.isfinite(order) and order <= max_order and not near:
+            labelled.append(order)
+            ax.annotate(
+                f"{order:.3g}",
+                (order, value),
+                xytext=(3, 3),
+                textcoords="offset points",
+                fontsize="small",
+            )
+
+
+def _spectrum_panel(ax, orders, rms, peaks, col: _Column, max_order: float, factors, scales):
+    """(g), (h): the RMS spectrum ``rms (M,)`` of the displacement up to ``max_order``."""
+    shown = orders <= max_order
+    ax.plot(orders[shown], rms[shown], lw=0.8, color="C2")
+    ax.set_xlim(0, min(max_order, orders[-1]))
+    ax.set_ylim(bottom=0)
+    ax.set_xlabel("order (multiples of the rotation speed)")
+    ax.set_ylabel(f"RMS {col.label}")
+    _label_peaks(ax, peaks, max_order)
+    if factors is not None:
+        _dimensional(
+            ax, scales, (TWO_PI / factors[2], "f [Hz]"), (factors[0], f"RMS {col.physical} [m]")
+        )
+
+
+def _captions(cycles: int, k_total: int, samples_per_cycle: int) -> tuple[str, ...]:
+    """The titles of panels (a)-(h), row by row."""
+    return (
+        f"{cycles} cycles",
+        f"{cycles} cycles",
+        f"phase plane, {cycles} cycles",
+        f"phase plane, {cycles} cycles",
+        f"Poincaré section, {k_total} points",
+        f"Poincaré section, {k_total} points",
+        f"RMS spectrum, {k_total} cycles × {samples_per_cycle}",
+        f"RMS spectrum, {k_total} cycles × {samples_per_cycle}",
+    )
+
+
 def eight_panel(
     traj,
     *,
@@ -106,20 +203,33 @@ def eight_panel(
     window: str = "hann",
     num_peaks: int = 3,
 ) -> Figure:
-    """eight_panel(traj, *, cycles=20, scales=None, title=None, max_order=3.0, window="hann",
-    num_peaks=3) -> Figure
+    """The eight-panel figure of one rotor's motion: the layout of the seed paper's Figs. 5, 9.
 
-    The layout of the seed paper's Figs. 5 and 9 for one rotor's :class:`~rotorjax.Trajectory`
-    recorded with samples: (a) ``u(tau)`` and (b) ``v(tau)`` over the first ``cycles``
-    recorded cycles; (c) ``u u'`` and (d) ``v v'`` phase planes over those cycles; (e), (f)
-    the Poincare section (every recorded cycle) projected onto ``u u'`` and ``v v'``;
-    (g), (h) the RMS amplitude spectra of ``u`` and ``v`` over all recorded cycles
-    (:func:`~rotorjax._spectra.rms_spectrum`, window ``window``), on an axis of orders up to
-    ``max_order``, the ``num_peaks`` strongest lines labelled with their order.
+    (a) ``u(tau)`` and (b) ``v(tau)`` over the first ``cycles`` recorded cycles; (c) ``u u'``
+    and (d) ``v v'`` phase planes over those cycles; (e), (f) the Poincare section (every
+    recorded cycle) projected onto ``u u'`` and ``v v'``; (g), (h) the RMS amplitude spectra
+    of ``u`` and ``v`` over all recorded cycles (:func:`rotorjax.rms_spectrum`), the
+    strongest lines labelled with their order. With ``scales`` each panel also carries
+    dimensional axes, top and right: ``x, y`` [m], ``xdot, ydot`` [m/s], ``t`` [s],
+    frequency [Hz] and RMS [m], as in Fig. 9 (section 7 of the paper).
 
-    With ``scales`` (a :class:`~rotorjax.Scales`, from ``PhysicalRotor.scales(omega)``) each
-    panel also carries dimensional axes, top and right: ``x, y`` [m], ``xdot, ydot`` [m/s],
-    ``t`` [s], frequency [Hz] and RMS [m], as in Fig. 9 (section 7 of the paper).
+    **Arguments:**
+
+    - ``traj``: one rotor's :class:`~rotorjax.Trajectory`, recorded with samples
+      (``samples_per_cycle >= 2``);
+    - ``cycles``: how many recorded cycles panels (a)-(d) show (at least 1);
+    - ``scales``: a :class:`~rotorjax.Scales` (from ``PhysicalRotor.scales(omega)``) for the
+      dimensional axes, or ``None``;
+    - ``title``: the figure's title (default: the number of transient cycles); an engine
+      failure is appended to it;
+    - ``max_order``: the end of the spectra's axis of orders;
+    - ``window``: the spectra's window (as in :func:`rotorjax.rms_spectrum`);
+    - ``num_peaks``: how many of the strongest lines to label.
+
+    **Returns:** the :class:`matplotlib.figure.Figure`.
+
+    **Raises:** ``ValueError`` for a trajectory without samples or of a batch, a bad
+    ``cycles`` or ``scales``, or a spectrum argument :func:`rotorjax.rms_spectrum` refuses.
     """
     samples, section = _one_rotor(traj)
     cycles = check_count("cycles", cycles, 1)
@@ -127,75 +237,19 @@ def eight_panel(
     k_total, s = samples.shape[0], samples.shape[1]
     c = min(cycles, k_total)
     tau, y = _curve(traj, samples, section, 0, c)
-    orders, rms = trajectory_spectra(traj, components=(0, 2), window=window)
+    orders, rms = trajectory_spectra(traj, components=DISPLACEMENTS, window=window)
     orders, rms = np.asarray(orders), np.asarray(rms)
     peaks = np.asarray(spectrum_peaks(orders, rms, num_peaks=num_peaks))
 
     fig = Figure(figsize=(11, 13.5), layout="constrained")
     axes = fig.subplots(4, 2)
-    names = ("u", "v")
-    letters = "abcdefgh"
-    for j, (name, i) in enumerate(zip(names, (0, 2), strict=True)):
-        xf = yf = None
-        phys = "xy"[j]
-        if factors is not None:
-            xf, yf = factors[0], factors[1]
-        # (a), (b): time series
-        ax = axes[0, j]
-        ax.plot(tau, y[:, i], lw=0.8, color="C0")
-        ax.set_xlabel("τ [rad]")
-        ax.set_ylabel(name)
-        ax.set_xlim(tau[0], tau[-1])
-        if factors is not None:
-            _dimensional(ax, scales, (factors[2], "t [s]"), (xf, f"{phys} [m]"))
-        # (c), (d): phase planes
-        ax = axes[1, j]
-        ax.plot(y[:, i], y[:, i + 1], lw=0.6, color="C0")
-        ax.set_xlabel(name)
-        ax.set_ylabel(f"{name}′")
-        if factors is not None:
-            _dimensional(ax, scales, (xf, f"{phys} [m]"), (yf, rf"$\dot{{{phys}}}$ [m/s]"))
-        # (e), (f): the section
-        ax = axes[2, j]
-        ax.plot(section[:, i], section[:, i + 1], color="C3", **_section_marker(k_total))
-        ax.set_xlabel(name)
-        ax.set_ylabel(f"{name}′")
-        if factors is not None:
-            _dimensional(ax, scales, (xf, f"{phys} [m]"), (yf, rf"$\dot{{{phys}}}$ [m/s]"))
-        # (g), (h): RMS spectra
-        ax = axes[3, j]
-        shown = orders <= max_order
-        ax.plot(orders[shown], rms[j, shown], lw=0.8, color="C2")
-        ax.set_xlim(0, min(max_order, orders[-1]))
-        ax.set_ylim(bottom=0)
-        ax.set_xlabel("order (multiples of the rotation speed)")
-        ax.set_ylabel(f"RMS {name}")
-        labelled = []
-        for order, value in peaks[j]:
-            # one label per cluster of lines (a broad band holds many neighbouring maxima)
-            near = any(abs(order - o) < 0.04 * max_order for o in labelled)
-            if np.isfinite(order) and order <= max_order and not near:
-                labelled.append(order)
-                ax.annotate(
-                    f"{order:.3g}",
-                    (order, value),
-                    xytext=(3, 3),
-                    textcoords="offset points",
-                    fontsize="small",
-                )
-        if factors is not None:
-            _dimensional(ax, scales, (TWO_PI / factors[2], "f [Hz]"), (xf, f"RMS {phys} [m]"))
-    captions = (
-        f"{c} cycles",
-        f"{c} cycles",
-        f"phase plane, {c} cycles",
-        f"phase plane, {c} cycles",
-        f"Poincaré section, {k_total} points",
-        f"Poincaré section, {k_total} points",
-        f"RMS spectrum, {k_total} cycles × {s}",
-        f"RMS spectrum, {k_total} cycles × {s}",
-    )
-    for ax, letter, caption in zip(axes.ravel(), letters, captions, strict=True):
+    marker = _section_marker(k_total)
+    for j, col in enumerate(_COLUMNS):
+        _time_panel(axes[0, j], tau, y, col, factors, scales)
+        _phase_panel(axes[1, j], y, col, factors, scales, lw=0.6, color="C0")
+        _phase_panel(axes[2, j], section, col, factors, scales, color="C3", **marker)
+        _spectrum_panel(axes[3, j], orders, rms[j], peaks[j], col, max_order, factors, scales)
+    for ax, letter, caption in zip(axes.ravel(), "abcdefgh", _captions(c, k_total, s), strict=True):
         ax.set_title(f"({letter}) {caption}", fontsize="medium", loc="left")
     if title is None:
         title = f"after {traj.transient_cycles} transient cycles"
@@ -212,16 +266,28 @@ def orbit_plot(
     title: str | None = None,
     number_limit: int = NUMBER_LIMIT,
 ) -> Figure:
-    """orbit_plot(traj, *, cycles=20, per_panel=None, scales=None, title=None,
-    number_limit=30) -> Figure
+    """The orbits of the disk centre in the ``uv`` plane: the seed paper's Figs. 7 and 10.
 
-    Orbits of the disk centre in the ``uv`` plane over the first ``cycles`` recorded cycles,
-    with the section points on them (the state at ``tau = 2 pi (T + k)``), followed by a
-    panel of the whole Poincare section projected onto ``uv``: the seed paper's Fig. 10.
-    With ``per_panel``, the orbits are split into sequential panels of ``per_panel`` cycles
-    each, as in Fig. 7 (groups of three). Section points are numbered ``1, 2, ...`` (point
-    ``i`` is ``section[i - 1]``) when a panel holds at most ``number_limit`` of them. With
-    ``scales``, dimensional axes ``x, y`` [m] as in Fig. 9.
+    The orbit over the first ``cycles`` recorded cycles, with the section points on it (the
+    state at ``tau = 2 pi (T + k)``), followed by a panel of the whole Poincare section
+    projected onto ``uv``. Section points are numbered ``1, 2, ...`` (point ``i`` is
+    ``section[i - 1]``) when a panel holds at most ``number_limit`` of them.
+
+    **Arguments:**
+
+    - ``traj``: one rotor's :class:`~rotorjax.Trajectory`, recorded with samples;
+    - ``cycles``: how many recorded cycles of orbit to draw (at least 1);
+    - ``per_panel``: split the orbit into sequential panels of this many cycles each, as in
+      Fig. 7 (groups of three); ``None``: one panel;
+    - ``scales``: a :class:`~rotorjax.Scales` for dimensional axes ``x, y`` [m] as in
+      Fig. 9, or ``None``;
+    - ``title``: the figure's title (an engine failure is appended to it);
+    - ``number_limit``: the most section points a panel numbers (>= 0).
+
+    **Returns:** the :class:`matplotlib.figure.Figure`.
+
+    **Raises:** ``ValueError`` for a trajectory without samples or of a batch, or a bad
+    count or ``scales``.
     """
     samples, section = _one_rotor(traj)
     cycles = check_count("cycles", cycles, 1)
@@ -241,6 +307,7 @@ def orbit_plot(
     grid = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
     for ax in grid[n_axes:]:
         ax.remove()
+    iu, iv = DISPLACEMENTS
 
     def numbers(ax, points, first):
         if len(points) <= number_limit:
@@ -258,18 +325,18 @@ def orbit_plot(
         last = min(first + per_panel, c)
         ax = grid[n]
         _, y = _curve(traj, samples, section, first, last)
-        ax.plot(y[:, 0], y[:, 2], lw=0.7 if last - first <= 20 else 0.3, color="C0")
-        points = section[first : min(last + 1, k_total), :][:, [0, 2]]
+        ax.plot(y[:, iu], y[:, iv], lw=0.7 if last - first <= 20 else 0.3, color="C0")
+        points = section[first : min(last + 1, k_total), :][:, [iu, iv]]
         ax.plot(points[:, 0], points[:, 1], color="C3", **_section_marker(len(points)))
         numbers(ax, points, first)
         ax.set_title(f"orbit, cycles {first + 1}-{last}", fontsize="medium", loc="left")
     ax = grid[n_axes - 1]
-    ax.plot(section[:, 0], section[:, 2], color="C3", **_section_marker(k_total))
-    numbers(ax, section[:, [0, 2]], 0)
+    ax.plot(section[:, iu], section[:, iv], color="C3", **_section_marker(k_total))
+    numbers(ax, section[:, [iu, iv]], 0)
     ax.set_title(f"Poincaré section, {k_total} points", fontsize="medium", loc="left")
     for ax in grid[:n_axes]:
-        ax.set_xlabel("u")
-        ax.set_ylabel("v")
+        ax.set_xlabel(STATE_LABELS[iu])
+        ax.set_ylabel(STATE_LABELS[iv])
         ax.set_aspect("equal", adjustable="datalim")
         if factors is not None:
             _dimensional(ax, scales, (factors[0], "x [m]"), (factors[0], "y [m]"))
@@ -280,14 +347,22 @@ def orbit_plot(
 
 
 def lyapunov_plot(result, *, title: str | None = None) -> Figure:
-    """lyapunov_plot(result, *, title=None) -> Figure
+    """The convergence of the Lyapunov exponents of one rotor: the seed paper's Fig. 8.
 
-    The running estimates of the Lyapunov exponents of one rotor's
-    :class:`~rotorjax.LyapunovResult` (computed with ``keep_running=True``) against the
-    number of recorded cycles: the convergence plot of the seed paper's Fig. 8. The legend
-    gives the final values (``1/tau``); the title the sum-rule residual
-    ``sum(lambda) + 2 (he + hi)``. The vertical range is fitted to the estimates after the
-    first 5% of the cycles (the earliest ones swing widely).
+    The running estimates against the number of recorded cycles. The legend gives the final
+    values (``1/tau``); the title the sum-rule residual ``sum(lambda) + 2 (he + hi)``. The
+    vertical range is fitted to the estimates after the first 5% of the cycles (the earliest
+    ones swing widely).
+
+    **Arguments:**
+
+    - ``result``: one rotor's :class:`~rotorjax.LyapunovResult`, computed with
+      ``keep_running=True``;
+    - ``title``: the start of the title (default ``"Lyapunov exponents"``).
+
+    **Returns:** the :class:`matplotlib.figure.Figure`.
+
+    **Raises:** ``ValueError`` for a result without running estimates or of a batch.
     """
     running = getattr(result, "running", None)
     if running is None:
