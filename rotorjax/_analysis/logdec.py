@@ -101,7 +101,7 @@ def _period_estimate(t, s) -> float:
 
 
 def cycle_amplitudes(t, s) -> tuple[np.ndarray, np.ndarray]:
-    """cycle_amplitudes(t, s)
+    """The amplitude of each cycle of a free decay, what eq. (30) divides.
 
     The amplitude of each cycle of a decaying oscillation ``s(t)``: the maxima are found one
     per cycle (the largest sample in each window of about one period, windows from the

@@ -61,7 +61,7 @@ def section_spread(section) -> np.ndarray:
 
 
 def recurrence_scale(section, floor: float = PERIOD_FLOOR, atol: float = PERIOD_ATOL):
-    """recurrence_scale(section, floor=PERIOD_FLOOR, atol=PERIOD_ATOL) -> scale (...,)
+    """The length a section's recurrences are measured against, one per lane ``(...,)``.
 
     The length that :func:`find_period` and :func:`section_dimension` measure distances
     against: ``spread + floor * magnitude + atol``, with ``spread`` from
@@ -73,11 +73,11 @@ def recurrence_scale(section, floor: float = PERIOD_FLOOR, atol: float = PERIOD_
 
 
 def integration_resolution(section, rtol: float, atol: float, floor: float = PERIOD_FLOOR):
-    """integration_resolution(section, rtol, atol, floor=PERIOD_FLOOR) -> resolution (...,)
+    """How finely a period test can resolve a section integrated at ``rtol``, ``atol``.
 
-    The smallest recurrence error :func:`find_period` can resolve in a section integrated at
-    tolerances ``rtol``, ``atol``: the solver's error scale at the section's magnitude,
-    ``rtol * magnitude + atol``, relative to the recurrence scale
+    Returns ``(...,)``: the smallest recurrence error :func:`find_period` can resolve in a
+    section integrated at tolerances ``rtol``, ``atol``: the solver's error scale at the
+    section's magnitude, ``rtol * magnitude + atol``, relative to the recurrence scale
     (:func:`recurrence_scale`). A period test asked for less than this reads integration
     error as the lack of a period (a synchronous orbit integrated at ``rtol = 1e-5`` recurs
     only to ``~1e-4`` of its scale).
@@ -101,7 +101,7 @@ def _testable(x: np.ndarray, max_period) -> int:
 
 
 def recurrence_errors(section, max_period: int = 32, floor: float = PERIOD_FLOOR):
-    """recurrence_errors(section, max_period=32, floor=PERIOD_FLOOR) -> errors (..., max_period)
+    """How far the section is from recurring after each shift: ``errors (..., max_period)``.
 
     ``errors[..., n-1] = max_k |x_{k+n} - x_k|_inf / scale`` for ``n = 1..max_period``, over
     all available pairs, with ``scale`` from :func:`recurrence_scale`. A shift ``n`` is only
@@ -183,7 +183,7 @@ CANDIDATE_FACTOR = 1.5
 
 
 def candidate_period(section, max_period: int = 32, floor: float = PERIOD_FLOOR) -> np.ndarray:
-    """candidate_period(section, max_period=32, floor=PERIOD_FLOOR) -> period (...,)
+    """The period a section that has not settled comes closest to, one per lane ``(...,)``.
 
     The shift that comes closest to a recurrence: the smallest ``n`` whose recurrence error
     (:func:`recurrence_errors`) is within ``CANDIDATE_FACTOR`` of the smallest error. It is
@@ -203,7 +203,7 @@ def candidate_period(section, max_period: int = 32, floor: float = PERIOD_FLOOR)
 
 
 def settling_rate(section, periods) -> np.ndarray:
-    """settling_rate(section, periods) -> rate (...,) in 1/tau
+    """How fast a section still converges onto a recurrence: ``rate (...,)`` in ``1/tau``.
 
     How fast the section is still converging onto a recurrence of period ``periods``
     (``(...,)`` integers, e.g. :func:`candidate_period`): with ``e_k = |x_{k+n} - x_k|_inf``,

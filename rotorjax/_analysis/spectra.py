@@ -39,7 +39,7 @@ def _check_int(name: str, value, lo: int) -> int:
 
 
 def spectral_window(window, n: int) -> np.ndarray:
-    """spectral_window(window, n)
+    """The weights of a spectral window, by name or given.
 
     The ``n`` weights of ``window``: a name in :data:`WINDOWS` (periodic cosine sums,
     equal to ``scipy.signal.get_window(name, n)``), ``None`` (the same as ``"boxcar"``) or an
@@ -65,7 +65,7 @@ def spectral_window(window, n: int) -> np.ndarray:
 
 
 def spectrum_orders(num_samples: int, samples_per_cycle: int) -> np.ndarray:
-    """spectrum_orders(num_samples, samples_per_cycle)
+    """The frequency axis of :func:`rms_spectrum`, in orders of the rotation speed.
 
     The frequency axis of :func:`rms_spectrum`: ``M = num_samples // 2 + 1`` orders
     ``k S / N`` from 0 to the Nyquist order ``S / 2``, spaced by one over the number of cycles.
