@@ -36,12 +36,9 @@ LAYER = {unit: i for i, units in enumerate(LAYERS) for unit in units}
 MAX_FUNCTION_LINES = 80
 #: Functions still being split (the restructure of issue 14 empties this set).
 STILL_LONG = {
-    "analyse",
-    "classify",
     "identify_features",
     "continue_orbit",
     "parse_spec",
-    "eight_panel",
 }
 
 
