@@ -10,6 +10,7 @@ import numpy as np
 from .._analysis import Flag, analyse
 from .._engine import STATUS_LABELS, check_cycles, simulate, write_run
 from .._io import check_output
+from .._model import STATE_LABELS
 from ..plot import eight_panel, lyapunov_plot, orbit_plot
 from ._common import (
     CLIError,
@@ -219,5 +220,5 @@ def _summary(result, section, out) -> None:
         )
     if np.all(np.isfinite(section)):
         lo, hi = section.min(axis=0), section.max(axis=0)
-        for i, name in enumerate(("u", "u'", "v", "v'")):
+        for i, name in enumerate(STATE_LABELS):
             print(f"section {name:>2}: [{lo[i]: .6g}, {hi[i]: .6g}]", file=out)

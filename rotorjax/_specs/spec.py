@@ -38,7 +38,7 @@ import numpy as np
 
 from .._engine import Integrator
 from .._io import load_toml
-from .._model import DEFAULT_MU, G_STANDARD, MODELS, Params, PhysicalRotor
+from .._model import DEFAULT_MU, G_STANDARD, MODELS, Params, PhysicalRotor, damping_coefficient
 
 DIMENSIONLESS_KEYS = ("r", "he", "hi", "zeta_e", "zeta_i", "B0", "B1", "mu")
 PHYSICAL_KEYS = ("L", "d", "m", "E", "T0", "e", "zeta_e", "zeta_i", "omega", "g")
@@ -509,8 +509,8 @@ def params_from_table(kind: str, values: dict[str, np.ndarray]) -> Params:
         return rotor.params(values["omega"])
     if "zeta_e" in values or "zeta_i" in values:
         r = values["r"]
-        he = 2 * values["zeta_e"] / r if "zeta_e" in values else values["he"]
-        hi = 2 * values["zeta_i"] / r if "zeta_i" in values else values["hi"]
+        he = damping_coefficient(values["zeta_e"], r) if "zeta_e" in values else values["he"]
+        hi = damping_coefficient(values["zeta_i"], r) if "zeta_i" in values else values["hi"]
     else:
         he, hi = values["he"], values["hi"]
     return Params(r=values["r"], he=he, hi=hi, B0=values["B0"], B1=values["B1"], mu=values["mu"])

@@ -24,7 +24,7 @@ from jaxtyping import Array, Float, Int
 from .._analysis import find_period
 from .._engine import Integrator, Status, require_x64, simulate
 from .._io import atomic_h5, environment_attrs, open_checked
-from .._model import Params, VectorField, model_name
+from .._model import STATE_COMPONENTS, Params, VectorField, model_name
 from .._specs import (
     check_choice,
     check_number,
@@ -40,7 +40,7 @@ from .._specs import (
     spec_error,
 )
 
-COMPONENTS = {"u": 0, "u'": 1, "v": 2, "v'": 3}
+COMPONENTS = STATE_COMPONENTS
 
 
 class Attractor(eqx.Module):

@@ -20,7 +20,15 @@ from jaxtyping import Array, Float, Int
 
 from ..._analysis import analyse, motion_label
 from ..._engine import Integrator, Status, require_x64, simulate
-from ..._model import PARAM_NAMES, Params, VectorField, model_name
+from ..._model import (
+    PARAM_NAMES,
+    STATE_COMPONENTS,
+    STATE_LABELS,
+    STATE_NAMES,
+    Params,
+    VectorField,
+    model_name,
+)
 from .path import SweepPath
 
 MODES = ("independent", "continuation-up", "continuation-down", "continuation-both")
@@ -65,10 +73,12 @@ class Sweep(eqx.Module):
 
         ``component``: an index or one of ``"u", "u'", "v", "v'"``.
         """
-        names = {"u": 0, "u'": 1, "up": 1, "v": 2, "v'": 3, "vp": 3}
+        names = {**STATE_COMPONENTS, **{n: i for i, n in enumerate(STATE_NAMES)}}
         if isinstance(component, str):
             if component not in names:
-                raise ValueError(f"component {component!r} unknown: choose one of u, u', v, v'")
+                raise ValueError(
+                    f"component {component!r} unknown: choose one of {', '.join(STATE_LABELS)}"
+                )
             component = names[component]
         return np.asarray(self.section)[..., component]
 
