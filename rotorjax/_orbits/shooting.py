@@ -36,6 +36,7 @@ from .._engine import (
     state_size,
 )
 from .._model import Params, VectorField, get_model
+from .newton import Evaluation, NewtonStatus, newton
 
 #: The default integrator of shooting: tight tolerances. Tsit5 (rather than the 8th-order
 #: Dopri8) because differentiating through the solve compiles about four times faster with it,
@@ -54,12 +55,12 @@ NO_HINT = "none"
 
 
 class ShootStatus(enum.IntEnum):
-    """Per-candidate outcome of :func:`shoot`."""
+    """Per-candidate outcome of :func:`shoot`: the :class:`NewtonStatus` of its solve."""
 
-    converged = 0
-    max_iterations = 1  # Newton did not reach the tolerance
-    integration = 2  # the engine flagged the lane (max_steps, nonfinite, unbounded)
-    singular = 3  # DP^n - I not invertible (or a non-finite Newton step)
+    converged = NewtonStatus.converged
+    max_iterations = NewtonStatus.max_iterations  # Newton did not reach the tolerance
+    integration = NewtonStatus.failed  # the engine flagged the lane (max_steps, nonfinite, ...)
+    singular = NewtonStatus.singular  # DP^n - I not invertible (or a non-finite Newton step)
 
 
 SHOOT_STATUS_LABELS = {s.value: s.name for s in ShootStatus}
@@ -100,65 +101,17 @@ def map_and_jacobian(field, params, y, n: int, cfg: Integrator):
 
 
 def _shoot_lane(field, params, y0, n, cfg, tol, max_iter, max_step):
+    """One candidate: damped Newton on ``P^n(y) - y = 0`` with ``DP^n`` by ``jax.jacfwd``."""
     eye = jnp.eye(y0.shape[0])
-    inf = jnp.asarray(jnp.inf)
 
     def evaluate(y):
         y1, jac, orbit, status = map_and_jacobian(field, params, y, n, cfg)
-        return y1 - y, jac, orbit, status
+        F = y1 - y
+        return Evaluation(F, jac - eye, jnp.max(jnp.abs(F)), status == Status.ok, (jac, orbit))
 
-    F0, J0, orb0, st0 = evaluate(y0)
-
-    def cond(c):
-        return (c["it"] < max_iter) & (c["flag"] < 0)
-
-    def body(c):
-        y, F, J = c["y"], c["F"], c["J"]
-        dy = jnp.linalg.solve(J - eye, -F)
-        size = jnp.max(jnp.abs(dy))
-        dy = dy * jnp.minimum(1.0, max_step / jnp.where(size > 0, size, 1.0))
-        bad = ~jnp.all(jnp.isfinite(dy))
-        y_new = jnp.where(bad, y, y + dy)
-        F1, J1, orb1, st1 = evaluate(y_new)
-        res = jnp.max(jnp.abs(F1))
-        flag = jnp.where(
-            bad,
-            ShootStatus.singular,
-            jnp.where(
-                st1 != Status.ok,
-                ShootStatus.integration,
-                jnp.where(res <= tol, ShootStatus.converged, -1),
-            ),
-        )
-        return dict(
-            y=y_new,
-            F=F1,
-            J=J1,
-            orbit=orb1,
-            it=c["it"] + 1,
-            flag=flag.astype(c["flag"].dtype),
-            step=size,
-        )
-
-    res0 = jnp.max(jnp.abs(F0))
-    flag0 = jnp.where(
-        st0 != Status.ok,
-        ShootStatus.integration,
-        jnp.where(res0 <= tol, ShootStatus.converged, -1),
-    )
-    c0 = dict(
-        y=jnp.asarray(y0, float),
-        F=F0,
-        J=J0,
-        orbit=orb0,
-        it=jnp.zeros((), st0.dtype),
-        flag=flag0.astype(st0.dtype),
-        step=inf,
-    )
-    c = jax.lax.while_loop(cond, body, c0)
-    flag = jnp.where(c["flag"] < 0, ShootStatus.max_iterations, c["flag"])
-    residual = jnp.max(jnp.abs(c["F"]))
-    return c["y"], c["J"], c["orbit"], flag, c["it"], residual
+    res = newton(evaluate, y0, tol=tol, max_iter=max_iter, max_step=max_step)
+    jac, orbit = res.evaluation.aux
+    return res.value, jac, orbit, res.status, res.iterations, res.residual
 
 
 @eqx.filter_jit
