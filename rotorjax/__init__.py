@@ -48,6 +48,7 @@ from ._io import write_csv as write_csv
 from ._io import write_hdf5 as write_hdf5
 from ._model import DEFAULT_MU as DEFAULT_MU
 from ._model import MODELS as MODELS
+from ._model import ParameterPath as ParameterPath
 from ._model import Params as Params
 from ._model import PhysicalRotor as PhysicalRotor
 from ._model import Scales as Scales
@@ -59,7 +60,6 @@ from ._model import high_speed as high_speed
 from ._model import uncoupled as uncoupled
 from ._orbits import BifurcationPoint as BifurcationPoint
 from ._orbits import Branch as Branch
-from ._orbits import ParameterPath as ParameterPath
 from ._orbits import ShootingResult as ShootingResult
 from ._orbits import ShootStatus as ShootStatus
 from ._orbits import confirm_periods as confirm_periods

@@ -42,8 +42,6 @@ STILL_LONG = {
     "_run_fused",
     "stage",
     "identify_features",
-    "continue_orbit",
-    "parse_spec",
     "_run_locked",
     "parse_sweep_spec",
     "eight_panel",

@@ -1,18 +1,19 @@
-"""Pseudo-arclength continuation of periodic orbits (rotorjax._orbits.continuation)."""
+"""Pseudo-arclength continuation of periodic orbits (rotorjax._orbits.continuation), its
+branch file (rotorjax._orbits.branch), its spec (rotorjax._specs.continuation) and the
+parameter paths it follows (rotorjax._model.path)."""
 
 import numpy as np
 import pytest
 
 import rotorjax as rj
-from rotorjax._orbits.continuation import (
-    ParameterPath,
-    continue_orbit,
+from rotorjax._model.path import ParameterPath
+from rotorjax._orbits.branch import read_branch, write_branch
+from rotorjax._orbits.continuation import continue_orbit
+from rotorjax._specs.continuation import (
     continue_spec,
-    load_spec,
-    parse_spec,
-    read_branch,
-    write_branch,
+    parse_continuation_spec,
 )
+from rotorjax._specs.continuation import load_continuation_spec as load_spec
 
 HE, B1 = 0.1, 0.05
 REF = rj.Params(r=3.5, he=0.05, hi=0.0, B0=0.045, B1=0.179)
@@ -111,7 +112,7 @@ def test_spec_validation_names_the_key(tmp_path):
         "params": {"r": 1.0, "he": 0.1, "B1": 0.05},
         "continuation": {"parameter": "r", "start": 0.9, "stop": 1.6},
     }
-    spec = parse_spec(good)
+    spec = parse_continuation_spec(good)
     assert spec.path.law == "parameter" and spec.options["period"] == 1
     bad = [
         ({**good, "bogus": 1}, "bogus"),
@@ -125,7 +126,7 @@ def test_spec_validation_names_the_key(tmp_path):
     ]
     for spec_dict, match in bad:
         with pytest.raises(ValueError, match=match):
-            parse_spec(spec_dict)
+            parse_continuation_spec(spec_dict)
     f = tmp_path / "s.toml"
     f.write_text('model = "coupled"\n[path]\nlaw = "fixed_rotor"\nreference = { r = 3.5 }\n')
     with pytest.raises(ValueError, match="continuation"):

@@ -100,7 +100,9 @@ def run_find(args) -> int:
 
 def run_continue(args) -> int:
     from .._io import WriterLock, check_output
-    from .._orbits import continue_spec, load_spec, write_branch
+    from .._orbits import write_branch
+    from .._specs import continue_spec
+    from .._specs import load_continuation_spec as load_spec
 
     check_output(args.out, inputs=[args.spec])
     spec = load_spec(args.spec)

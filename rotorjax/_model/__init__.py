@@ -16,6 +16,8 @@ from .equations import uncoupled as uncoupled
 from .params import DEFAULT_MU as DEFAULT_MU
 from .params import PARAM_NAMES as PARAM_NAMES
 from .params import Params as Params
+from .path import ParameterPath as ParameterPath
+from .path import SweepPath as SweepPath
 from .physical import G_STANDARD as G_STANDARD
 from .physical import PhysicalRotor as PhysicalRotor
 from .physical import Scales as Scales

@@ -4,6 +4,10 @@
 Only the names below are used by other subpackages; everything else here is internal.
 """
 
+from .continuation import ContinuationSpec as ContinuationSpec
+from .continuation import continue_spec as continue_spec
+from .continuation import load_continuation_spec as load_continuation_spec
+from .continuation import parse_continuation_spec as parse_continuation_spec
 from .spec import AtlasSpec as AtlasSpec
 from .spec import check_integer as check_integer
 from .spec import check_number as check_number

@@ -33,7 +33,14 @@ from jaxtyping import Array, Float, Int
 
 from .._analysis import motion_label
 from .._engine import Integrator, Status, require_x64, simulate
-from .._model import PARAM_NAMES, Params, PhysicalRotor, VectorField, fixed_rotor_path, model_name
+from .._model import (
+    PARAM_NAMES,
+    Params,
+    PhysicalRotor,
+    SweepPath,
+    VectorField,
+    model_name,
+)
 
 MODES = ("independent", "continuation-up", "continuation-down", "continuation-both")
 PATH_LAWS = ("none", "fixed_rotor", "physical")
@@ -144,55 +151,8 @@ def backbone_folds(r, he, B1) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 
 
-class SweepPath(eqx.Module):
-    """SweepPath(parameter, law="none", base=None, rotor=None)
-
-    How the parameters follow the swept value:
-
-    - ``law="none"``: only ``parameter`` (a field of :class:`rotorjax.Params`) changes; the
-      others are those of ``base``;
-    - ``law="fixed_rotor"``: ``parameter == "r"``; ``base`` is the reference point of the
-      fixed-rotor law of eq. (17) (:func:`rotorjax.fixed_rotor_path`; eq. (27) of the seed
-      paper with ``base = Params(3.5, 0.05, 0, 0.045, 0.179)``);
-    - ``law="physical"``: ``parameter == "omega"`` [rad/s]; ``rotor`` is a
-      :class:`rotorjax.PhysicalRotor` and the parameters are ``rotor.params(omega)``.
-    """
-
-    parameter: str = eqx.field(static=True)
-    law: str = eqx.field(default="none", static=True)
-    base: Params | None = None
-    rotor: PhysicalRotor | None = None
-
-    def __check_init__(self):
-        if self.law not in PATH_LAWS:
-            raise ValueError(f"path law {self.law!r} unknown: choose one of {PATH_LAWS}")
-        if self.law == "physical":
-            if self.parameter != "omega":
-                raise ValueError("a physical path sweeps parameter 'omega'")
-            if self.rotor is None:
-                raise ValueError("a physical path needs a rotor")
-            return
-        if self.parameter not in PARAM_NAMES:
-            raise ValueError(
-                f"swept parameter {self.parameter!r} unknown: choose one of {PARAM_NAMES}"
-            )
-        if self.base is None:
-            raise ValueError(f"path law {self.law!r} needs base parameters")
-        if self.base.batch_shape != ():
-            raise ValueError("the base parameters of a sweep must be scalars")
-        if self.law == "fixed_rotor" and self.parameter != "r":
-            raise ValueError("the fixed_rotor path sweeps parameter 'r'")
-
-    def params(self, values) -> Params:
-        """The parameters at each swept value (shape of ``values``)."""
-        values = np.asarray(values, float)
-        if self.law == "physical":
-            return self.rotor.params(values)
-        if self.law == "fixed_rotor":
-            return fixed_rotor_path(values, self.base)
-        fields = {n: np.asarray(getattr(self.base, n), float) for n in PARAM_NAMES}
-        fields[self.parameter] = values
-        return Params(**fields).broadcast(values.shape)
+# ``SweepPath``, how the parameters follow the swept value, is the one parameter-path
+# concept of ``_model`` (:class:`rotorjax.ParameterPath`) built the sweeps' way.
 
 
 # ---------------------------------------------------------------------------------------------

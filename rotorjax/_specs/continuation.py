@@ -1,0 +1,247 @@
+"""The continuation spec: a TOML file describing one branch to follow with
+:func:`rotorjax.continue_orbit`, validated with the validators of this layer.
+
+The format::
+
+    model = "coupled"
+    [params]                    # the fixed parameters (or a [path] table)
+    r = 1.0
+    he = 0.1
+    B1 = 0.05
+    [continuation]
+    parameter = "r"             # the field varied
+    start = 0.8
+    stop = 2.0
+    period = 1
+    guess = [0.0, 0.0, 0.0, 0.0]
+    settle_cycles = 0           # integrate from guess first
+    ds = 0.02                   # ds_min, ds_max, max_points, tol, bounds = [lo, hi]
+    [path]                      # instead of [params]: eq. (27), continued in r
+    law = "fixed_rotor"
+    reference = { r = 3.5, he = 0.05, hi = 0.0, B0 = 0.045, B1 = 0.179 }
+    [integrator]                # solver, rtol, atol, max_steps_per_cycle
+
+Every error is a ``ValueError`` naming the key (``continuation.period: ...``), raised before
+any work; :func:`load_continuation_spec` adds the file name.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+
+from .._engine import Integrator
+from .._io import load_toml
+from .._model import PARAM_NAMES, ParameterPath, Params
+from .._orbits import SHOOTING_INTEGRATOR, Branch, continue_orbit
+from .spec import (
+    check_integer,
+    check_number,
+    check_table,
+    parse_model,
+    reject_unknown,
+    spec_error,
+)
+
+SPEC_KEYS = ("model", "params", "continuation", "path", "integrator")
+CONTINUATION_KEYS = (
+    "parameter",
+    "start",
+    "stop",
+    "period",
+    "guess",
+    "settle_cycles",
+    "ds",
+    "ds_min",
+    "ds_max",
+    "max_points",
+    "tol",
+    "bounds",
+)
+#: The optional positive numbers of ``[continuation]`` and their defaults.
+STEP_DEFAULTS = (("ds", 0.02), ("ds_min", 1e-6), ("ds_max", 0.1), ("tol", 1e-10))
+INTEGRATOR_KEYS = ("solver", "rtol", "atol", "max_steps_per_cycle")
+
+
+class ContinuationSpec(eqx.Module):
+    """A validated continuation spec (:func:`parse_continuation_spec`).
+
+    **Fields:**
+
+    - `model`: the model name.
+    - `path`: the :class:`rotorjax.ParameterPath` continued along.
+    - `options`: the keyword arguments of :func:`rotorjax.continue_orbit` (``start``,
+      ``stop``, ``period``, ``guess``, ``settle_cycles``, ``ds``, ``ds_min``, ``ds_max``,
+      ``tol``, ``max_points`` and, when given, ``bounds``).
+    - `integrator`: the engine settings.
+    """
+
+    model: str = eqx.field(static=True)
+    path: ParameterPath
+    options: dict = eqx.field(static=True)
+    integrator: Integrator = eqx.field(static=True)
+
+
+def scalar_params(where: str, table, required=("r",)) -> Params:
+    """Scalar :class:`rotorjax.Params` from a table of numbers (keys: its fields), the
+    `required` ones present; errors name `where`."""
+    table = check_table(where, table)
+    reject_unknown(where, table, PARAM_NAMES)
+    for key in required:
+        if key not in table:
+            spec_error(where, f"missing {key!r}")
+    try:
+        return Params(**{k: check_number(f"{where}.{k}", v) for k, v in table.items()})
+    except ValueError as err:
+        spec_error(where, str(err))
+
+
+def _parse_path(data: dict, cont: dict) -> ParameterPath:
+    """The path: ``[params]`` with ``continuation.parameter``, or a ``[path]`` table."""
+    if "path" not in data:
+        if "params" not in data:
+            spec_error("params", "missing table (or give a [path] table)")
+        base = scalar_params("params", data["params"])
+        parameter = cont.get("parameter")
+        if parameter not in PARAM_NAMES:
+            spec_error("continuation.parameter", f"must be one of {PARAM_NAMES}, got {parameter!r}")
+        return ParameterPath.single(base, parameter)
+    path_t = check_table("path", data["path"])
+    if path_t.get("law") != "fixed_rotor":
+        spec_error("path.law", f"must be 'fixed_rotor', got {path_t.get('law')!r}")
+    reject_unknown("path", path_t, ("law", "reference"))
+    if "params" in data:
+        spec_error("path", "give either [params] or [path], not both")
+    reference = scalar_params("path.reference", path_t.get("reference"))
+    if cont.get("parameter", "r") != "r":
+        spec_error("continuation.parameter", "must be 'r' along a fixed_rotor path")
+    return ParameterPath.fixed_rotor(reference)
+
+
+def _parse_guess(value) -> list[float]:
+    if not isinstance(value, list) or len(value) != 4:
+        spec_error("continuation.guess", f"must be a list of 4 numbers, got {value!r}")
+    return [check_number(f"continuation.guess[{i}]", g) for i, g in enumerate(value)]
+
+
+def _parse_bounds(value) -> tuple[float, float]:
+    if not isinstance(value, list) or len(value) != 2:
+        spec_error("continuation.bounds", f"must be [low, high], got {value!r}")
+    lo = check_number("continuation.bounds.low", value[0])
+    hi = check_number("continuation.bounds.high", value[1])
+    if not lo < hi:
+        spec_error("continuation.bounds", f"must have low < high, got {value!r}")
+    return lo, hi
+
+
+def _parse_options(cont: dict) -> dict:
+    """The keyword arguments of :func:`rotorjax.continue_orbit` from ``[continuation]``."""
+    where = "continuation"
+    for key in ("start", "stop"):
+        if key not in cont:
+            spec_error(where, f"missing {key!r}")
+    opts = {key: check_number(f"{where}.{key}", cont[key]) for key in ("start", "stop")}
+    opts["period"] = check_integer(f"{where}.period", cont.get("period", 1), 1)
+    opts["guess"] = _parse_guess(cont.get("guess", [0.0, 0.0, 0.0, 0.0]))
+    opts["settle_cycles"] = check_integer(f"{where}.settle_cycles", cont.get("settle_cycles", 0), 0)
+    for key, default in STEP_DEFAULTS:
+        opts[key] = check_number(f"{where}.{key}", cont.get(key, default))
+        if opts[key] <= 0:
+            spec_error(f"{where}.{key}", f"must be > 0, got {opts[key]!r}")
+    opts["max_points"] = check_integer(f"{where}.max_points", cont.get("max_points", 500), 1)
+    if "bounds" in cont:
+        opts["bounds"] = _parse_bounds(cont["bounds"])
+    if opts["start"] == opts["stop"]:
+        spec_error(where, "start and stop must differ")
+    return opts
+
+
+def _parse_integrator(table) -> Integrator:
+    """The ``[integrator]`` table; defaults those of shooting (:data:`SHOOTING_INTEGRATOR`)."""
+    table = check_table("integrator", {} if table is None else table)
+    reject_unknown("integrator", table, INTEGRATOR_KEYS)
+    defaults = {key: getattr(SHOOTING_INTEGRATOR, key) for key in INTEGRATOR_KEYS}
+    try:
+        return Integrator(**{**defaults, **table})
+    except ValueError as err:
+        spec_error("integrator", str(err))
+
+
+def parse_continuation_spec(data: dict) -> ContinuationSpec:
+    """Validate a continuation spec given as a plain dict (the parsed TOML; the format is in
+    the module docstring).
+
+    **Arguments:**
+
+    - `data`: the spec.
+
+    **Returns:**
+
+    A :class:`ContinuationSpec`.
+
+    **Raises:**
+
+    `ValueError` naming the key, for an unknown or missing key or a value of the wrong type
+    or range.
+    """
+    data = check_table("spec", data)
+    reject_unknown("", data, SPEC_KEYS)
+    model = parse_model(data)
+    if "continuation" not in data:
+        spec_error("continuation", "missing table")
+    cont = check_table("continuation", data["continuation"])
+    reject_unknown("continuation", cont, CONTINUATION_KEYS)
+    path = _parse_path(data, cont)
+    options = _parse_options(cont)
+    integrator = _parse_integrator(data.get("integrator"))
+    return ContinuationSpec(model=model, path=path, options=options, integrator=integrator)
+
+
+def load_continuation_spec(filename: str) -> ContinuationSpec:
+    """Read and validate a continuation spec file (TOML; the format is in the module
+    docstring).
+
+    **Arguments:**
+
+    - `filename`: the TOML file.
+
+    **Returns:**
+
+    A :class:`ContinuationSpec`.
+
+    **Raises:**
+
+    `FileNotFoundError` for a missing file; `ValueError` naming the file (and the key) for
+    invalid TOML or an invalid spec.
+    """
+    return load_toml(filename, parse_continuation_spec)
+
+
+def continue_spec(spec: ContinuationSpec, progress=None) -> Branch:
+    """Follow the branch a spec describes, with :func:`rotorjax.continue_orbit`.
+
+    **Arguments:**
+
+    - `spec`: a :class:`ContinuationSpec`.
+    - `progress`: optional ``callable(point_index, lam)``.
+
+    **Returns:**
+
+    The :class:`rotorjax.Branch`.
+
+    **Raises:**
+
+    `ValueError` as :func:`rotorjax.continue_orbit` (no orbit found from the guess, a failed
+    settling run).
+    """
+    o = dict(spec.options)
+    return continue_orbit(
+        spec.model,
+        spec.path,
+        o.pop("guess"),
+        o.pop("start"),
+        o.pop("stop"),
+        o.pop("period"),
+        integrator=spec.integrator,
+        progress=progress,
+        **o,
+    )
