@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import rotorjax as rj
-from rotorjax._model.path import ParameterPath
+from rotorjax._model.path import ParameterPath, SweepPath
 from rotorjax._orbits.branch import read_branch, write_branch
 from rotorjax._orbits.continuation import continue_orbit
 from rotorjax._specs.continuation import (
@@ -46,6 +46,38 @@ def test_fixed_rotor_path_matches_eq27():
             np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-14)
     p = ParameterPath.single(rj.Params(r=1.0, B1=0.1), "B1")(0.3)
     assert float(p.B1) == 0.3 and float(p.r) == 1.0
+
+
+def test_one_path_concept_for_sweeps_and_continuation():
+    """SweepPath is ParameterPath built the sweeps' way: the same laws, values and checks."""
+    sweep = SweepPath("r", "fixed_rotor", REF)
+    cont = ParameterPath.fixed_rotor(REF)
+    assert isinstance(sweep, ParameterPath) and sweep.parameter == cont.parameter == "r"
+    r = np.array([3.0, 3.5, 4.0])
+    for a, b in ((sweep.params(r), cont.params(r)), (sweep(3.0), cont(3.0))):
+        for name in ("r", "he", "hi", "B0", "B1", "mu"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    one = SweepPath("B1", base=REF)
+    assert one.law == "none" and one.kind == "parameter"  # the sweeps' spelling, kept
+    assert float(one(0.3).B1) == 0.3 and one.params([0.1, 0.2]).r.shape == (2,)
+    same = ParameterPath.from_description(cont.describe())
+    assert same.law == "fixed_rotor" and same.describe() == cont.describe()
+    rotor = rj.PhysicalRotor(L=0.3, d=1.2e-3, m=0.4, E=206e9, T0=170.0, e=1e-4)
+    phys = ParameterPath.physical(rotor)
+    assert ParameterPath.from_description(phys.describe()).describe() == phys.describe()
+    for bad, match in (
+        (lambda: ParameterPath(REF, "zz"), "'zz'"),
+        (lambda: ParameterPath(REF, "B1", "fixed_rotor"), "fixed_rotor"),
+        (lambda: ParameterPath(REF, law="sideways"), "law"),
+        (lambda: SweepPath("r", "physical"), "omega"),
+        (lambda: SweepPath("omega", "physical"), "rotor"),
+        (lambda: SweepPath("r"), "base"),
+        (lambda: ParameterPath.single(rj.Params(r=np.array([1.0, 2.0])), "r"), "scalars"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            bad()
+    with pytest.raises(ValueError, match="physical"):
+        continue_orbit("coupled", phys, np.zeros(4), 100.0, 120.0)
 
 
 def test_backbone_branch_with_unstable_middle_and_folds(backbone_branch):
@@ -114,6 +146,7 @@ def test_spec_validation_names_the_key(tmp_path):
     }
     spec = parse_continuation_spec(good)
     assert spec.path.law == "parameter" and spec.options["period"] == 1
+    assert spec.integrator == rj.Integrator(solver="tsit5", rtol=1e-11, atol=1e-13)
     bad = [
         ({**good, "bogus": 1}, "bogus"),
         ({**good, "model": "nope"}, "model"),
@@ -123,6 +156,12 @@ def test_spec_validation_names_the_key(tmp_path):
         ({**good, "params": {"he": 0.1}}, "'r'"),
         ({**good, "params": {"r": -1.0}}, "'r'"),
         ({**good, "path": {"law": "fixed_rotor", "reference": {"r": 3.5}}}, "not both"),
+        ({**good, "continuation": {"parameter": "r", "stop": 1.6}}, "missing 'start'"),
+        ({**good, "continuation": {**good["continuation"], "ds": 0}}, "continuation.ds"),
+        ({**good, "continuation": {**good["continuation"], "stop": 0.9}}, "differ"),
+        ({**good, "continuation": {**good["continuation"], "bounds": [2, 1]}}, "bounds"),
+        ({**good, "integrator": {"order": 5}}, "integrator.order"),
+        ({**good, "integrator": {"solver": "euler"}}, "integrator: unknown solver"),
     ]
     for spec_dict, match in bad:
         with pytest.raises(ValueError, match=match):

@@ -1,4 +1,5 @@
-"""Shooting, Floquet multipliers and period confirmation (rotorjax._orbits.shooting)."""
+"""Shooting and period confirmation (rotorjax._orbits.shooting), Floquet multipliers
+(rotorjax._orbits.floquet), and the Newton solver they stand on (rotorjax._orbits.newton)."""
 
 import math
 
@@ -8,15 +9,9 @@ import numpy as np
 import pytest
 
 import rotorjax as rj
-from rotorjax._orbits.shooting import (
-    ShootStatus,
-    bifurcation_hint,
-    confirm_periods,
-    floquet_multipliers,
-    multiplier_kind,
-    poincare_map,
-    shoot,
-)
+from rotorjax._orbits.floquet import bifurcation_hint, floquet_multipliers, multiplier_kind
+from rotorjax._orbits.newton import Evaluation, NewtonStatus, newton
+from rotorjax._orbits.shooting import ShootStatus, confirm_periods, poincare_map, shoot
 
 #: A hardening circular whirl (B0 = 0): u + iv = a exp(i(tau - phi)).
 WHIRL = dict(r=1.2, he=0.1, hi=0.0, B0=0.0, B1=0.05)
@@ -202,3 +197,60 @@ def test_shooting_takes_a_user_model_of_another_state_size():
     np.testing.assert_allclose(np.sort_complex(got), np.sort_complex(expected), atol=1e-8)
     y1, status = rj.poincare_map(osc, rj.Params(1.0), res.state)
     np.testing.assert_allclose(np.asarray(y1), np.asarray(res.state), atol=1e-9)
+
+
+# ---------------------------------------------------------------------------------------------
+# The one Newton (rotorjax._orbits.newton).
+# ---------------------------------------------------------------------------------------------
+
+
+def _sqrt2(x):
+    """F(x) = x^2 - 2 in each component, its Jacobian by jax.jacfwd."""
+    F = lambda x: x**2 - 2.0
+    return Evaluation(F(x), jax.jacfwd(F)(x), jnp.max(jnp.abs(F(x))), jnp.asarray(True))
+
+
+def test_newton_converges_quadratically_and_reports_per_lane():
+    starts = jnp.array([[1.0, 3.0], [-1.0, -0.5], [0.0, 1.0]])
+    solve = jax.jit(jax.vmap(lambda x: newton(_sqrt2, x, tol=1e-14, max_iter=30)))
+    res = solve(starts)
+    status = np.asarray(res.status)
+    # the third lane starts where the Jacobian is singular (x = 0)
+    assert status.tolist() == [NewtonStatus.converged] * 2 + [NewtonStatus.singular]
+    np.testing.assert_allclose(np.asarray(res.value)[0], [math.sqrt(2)] * 2, rtol=1e-15)
+    np.testing.assert_allclose(np.asarray(res.value)[1], [-math.sqrt(2)] * 2, rtol=1e-15)
+    assert np.all(np.asarray(res.residual)[:2] <= 1e-14)
+    # the evaluation comes back at the returned iterate
+    ev = np.asarray(res.evaluation.value)
+    np.testing.assert_allclose(ev, np.asarray(res.value) ** 2 - 2, atol=1e-15)
+    assert 3 <= int(res.iterations[0]) <= 7 and int(res.iterations[2]) == 1
+    # the singular lane keeps its start and its evaluation there
+    np.testing.assert_array_equal(np.asarray(res.value)[2], [0.0, 1.0])
+
+
+def test_newton_damping_min_steps_budget_and_failure():
+    x0 = jnp.array([5.0])
+    plain = newton(_sqrt2, x0, tol=1e-12, max_iter=40)
+    damped = newton(_sqrt2, x0, tol=1e-12, max_iter=40, max_step=0.5)
+    assert int(plain.status) == int(damped.status) == NewtonStatus.converged
+    assert int(damped.iterations) > int(plain.iterations)  # at most 0.5 a step from 5
+    # a start at the root converges without a step, unless a step is required
+    at_root = jnp.array([math.sqrt(2)])
+    assert int(newton(_sqrt2, at_root, tol=1e-12, max_iter=5).iterations) == 0
+    moved = newton(_sqrt2, at_root, tol=1e-12, max_iter=5, min_steps=1)
+    assert int(moved.status) == NewtonStatus.converged and int(moved.iterations) == 1
+    out = newton(_sqrt2, x0, tol=1e-12, max_iter=2)
+    assert int(out.status) == NewtonStatus.max_iterations and int(out.iterations) == 2
+
+    def fails(x):
+        return _sqrt2(x)._replace(ok=jnp.asarray(False))
+
+    bad = newton(fails, x0, tol=1e-12, max_iter=5)
+    assert int(bad.status) == NewtonStatus.failed and int(bad.iterations) == 0
+
+
+def test_shoot_status_is_the_newton_status():
+    assert ShootStatus.converged == NewtonStatus.converged
+    assert ShootStatus.max_iterations == NewtonStatus.max_iterations
+    assert ShootStatus.integration == NewtonStatus.failed
+    assert ShootStatus.singular == NewtonStatus.singular

@@ -20,7 +20,7 @@ import numpy as np
 
 from .branch import BifurcationPoint
 from .corrector import BranchPoint, Corrector
-from .shooting import BRANCH_POINT, FOLD, NEIMARK_SACKER, PERIOD_DOUBLING, is_real
+from .floquet import BRANCH_POINT, FOLD, NEIMARK_SACKER, PERIOD_DOUBLING, is_real
 
 
 def _locate(

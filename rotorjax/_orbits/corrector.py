@@ -25,8 +25,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._engine import Status
+from .floquet import floquet_multipliers
 from .newton import Evaluation, NewtonStatus, newton
-from .shooting import floquet_multipliers, map_lane
+from .shooting import map_lane
 
 #: The largest step (max-norm) of the fixed-``lam`` Newton solve.
 FIXED_MAX_STEP = 0.5

@@ -1,18 +1,14 @@
-"""Periodic orbits exactly: the Poincare map, Newton shooting and Floquet multipliers.
+"""Periodic orbits exactly: the Poincare map, Newton shooting and period confirmation.
 
 The stroboscopic Poincare map ``P`` of the seed paper (the state at ``tau = 2 pi k``) is one
 lane of the engine integrated over one forcing cycle. A period-``n`` orbit is a fixed point
-of ``P^n``; it is found by Newton's method on ``P^n(y) - y = 0`` with the Jacobian ``DP^n``
-from forward-mode differentiation through the engine's adaptive loop (``jax.jacfwd`` through
-``lax.while_loop``: the derivative of the discrete map that is being solved, so Newton
-converges quadratically), vmapped over any number of candidates. Each candidate reports its
-own outcome: failures are values, never exceptions.
-
-The eigenvalues of ``DP^n`` at the orbit are its Floquet multipliers: the orbit is stable when
-all lie inside the unit circle, and the way they leave it names the bifurcation: ``+1`` a fold
-(saddle-node), ``-1`` a period doubling, a complex pair a Neimark-Sacker bifurcation (the
-birth of a torus: the quasi-periodic motions of section 5 of the seed paper). Their product is
-``det DP^n = exp(-2 (he + hi) 2 pi n)`` for the built-in models (Liouville).
+of ``P^n``; it is found by Newton's method (:func:`rotorjax._orbits.newton.newton`, damped)
+on ``P^n(y) - y = 0`` with the Jacobian ``DP^n`` from forward-mode differentiation through
+the engine's adaptive loop (``jax.jacfwd`` through ``lax.while_loop``: the derivative of the
+discrete map that is being solved, so Newton converges quadratically), vmapped over any
+number of candidates. Each candidate reports its own outcome: failures are values, never
+exceptions. The eigenvalues of ``DP^n`` at the orbit are its Floquet multipliers
+(:mod:`rotorjax._orbits.floquet`: stability and the bifurcation their crossing names).
 """
 
 from __future__ import annotations
@@ -36,22 +32,13 @@ from .._engine import (
     state_size,
 )
 from .._model import Params, VectorField, get_model
+from .floquet import bifurcation_hint, floquet_multipliers
 from .newton import Evaluation, NewtonStatus, newton
 
 #: The default integrator of shooting: tight tolerances. Tsit5 (rather than the 8th-order
 #: Dopri8) because differentiating through the solve compiles about four times faster with it,
 #: at a negligible run-time cost for one 4-state lane.
 SHOOTING_INTEGRATOR = Integrator(solver="tsit5", rtol=1e-11, atol=1e-13)
-
-#: A multiplier whose imaginary part is below this (relative to its modulus) counts as real.
-REAL_TOL = 1e-7
-
-#: Bifurcation kinds, as labelled by :func:`bifurcation_hint` and the continuation.
-FOLD = "fold"
-PERIOD_DOUBLING = "period_doubling"
-NEIMARK_SACKER = "neimark_sacker"
-BRANCH_POINT = "branch_point"
-NO_HINT = "none"
 
 
 class ShootStatus(enum.IntEnum):
@@ -168,63 +155,6 @@ class ShootingResult(eqx.Module):
         return hints.reshape(mult.shape[:-1])
 
 
-def sort_multipliers(mult) -> np.ndarray:
-    """Multipliers ``(..., k)`` sorted by decreasing modulus (then by increasing phase)."""
-    mult = np.asarray(mult, complex)
-    key = np.lexsort((np.angle(mult), -np.abs(mult)), axis=-1)
-    return np.take_along_axis(mult, key, axis=-1)
-
-
-def floquet_multipliers(jacobian) -> np.ndarray:
-    """floquet_multipliers(jacobian) -> (..., k) complex
-
-    The eigenvalues of the monodromy ``DP^n`` (``(..., k, k)``), largest modulus first; NaN
-    where the matrix is not finite. Computed on the host (numpy).
-    """
-    jac = np.asarray(jacobian, float)
-    out = np.full(jac.shape[:-1], np.nan + 0j, complex)
-    good = np.all(np.isfinite(jac), axis=(-1, -2))
-    if np.any(good):
-        out[good] = sort_multipliers(np.linalg.eigvals(jac[good]))
-    return out
-
-
-def is_real(mu, tol: float = REAL_TOL):
-    """A multiplier is real when ``|Im mu| <= tol max(1, |mu|)``."""
-    mu = np.asarray(mu)
-    return np.abs(mu.imag) <= tol * np.maximum(1.0, np.abs(mu))
-
-
-def multiplier_kind(mu, tol: float = REAL_TOL) -> str:
-    """multiplier_kind(mu) -> "fold" | "period_doubling" | "neimark_sacker"
-
-    The bifurcation a multiplier ``mu`` signals when it crosses the unit circle: real positive
-    (``+1``) a fold, real negative (``-1``) a period doubling, complex (a pair) a
-    Neimark-Sacker bifurcation.
-    """
-    if not is_real(mu, tol):
-        return NEIMARK_SACKER
-    return FOLD if np.real(mu) > 0 else PERIOD_DOUBLING
-
-
-def bifurcation_hint(multipliers, near: float = 0.05) -> str:
-    """bifurcation_hint(multipliers, near=0.05) -> str
-
-    The kind of the leading multiplier (largest modulus) when it lies outside the unit circle
-    or within ``near`` of it: ``"fold"`` (real, near ``+1``), ``"period_doubling"`` (real,
-    near ``-1``) or ``"neimark_sacker"`` (a complex pair); ``"none"`` when every multiplier is
-    inside ``|mu| < 1 - near`` (or the multipliers are not finite). For an unstable orbit it is
-    the kind of crossing that made it unstable; for a stable one the bifurcation it is close to.
-    """
-    mult = sort_multipliers(multipliers)
-    if mult.size == 0 or not np.all(np.isfinite(mult)):
-        return NO_HINT
-    lead = mult[0]
-    if abs(lead) < 1.0 - near:
-        return NO_HINT
-    return multiplier_kind(lead)
-
-
 def _minimal_period(orbit, state, n: int, period_tol: float) -> np.ndarray:
     """The least ``d | n`` with ``|P^d(y) - y| <= period_tol (1 + |y|)`` (``orbit[d] = P^d``)."""
     orbit = np.asarray(orbit)
@@ -249,22 +179,34 @@ def shoot(
     period_tol: float = 1e-6,
     integrator: Integrator | None = None,
 ) -> ShootingResult:
-    """shoot(model, params, guess, period=1, *, tol=1e-10, max_iter=30, max_step=0.5,
-    period_tol=1e-6, integrator=SHOOTING_INTEGRATOR) -> ShootingResult
+    """Find period-``n`` orbits ``P^n(y) = y`` of the stroboscopic Poincare map by Newton
+    shooting, batched over candidates, with their Floquet multipliers.
 
-    Newton shooting for period-``n`` orbits ``P^n(y) = y`` of the stroboscopic Poincare map,
-    batched over candidates.
-
-    - ``params``: :class:`Params` broadcasting against ``guess`` ``(..., m)`` (points on the
-      section ``tau = 0 mod 2 pi``: a section recurrence of a simulation, or user guesses);
-    - ``period``: ``n``, the number of forcing cycles of the orbit;
-    - ``tol``: convergence when ``max |P^n(y) - y| <= tol`` (absolute, in the state);
-    - ``max_iter``: Newton iterations; ``max_step``: largest Newton step (max-norm), a
-      damping that keeps far guesses from being thrown out;
-    - ``period_tol``: relative tolerance of the minimal-period check.
-
-    The Jacobian of ``P^n`` comes from ``jax.jacfwd`` through the engine's solve; the Floquet
+    The Jacobian of ``P^n`` comes from ``jax.jacfwd`` through the engine's solve; the
     multipliers are its eigenvalues at the converged orbit. Each candidate has its own status.
+
+    **Arguments:**
+
+    - `model`: a built-in model name or a vector field.
+    - `params`: :class:`rotorjax.Params` broadcasting against `guess`.
+    - `guess`: ``(..., m)`` points on the section ``tau = 0 mod 2 pi`` (a section recurrence
+      of a simulation, or user guesses).
+    - `period`: ``n``, the number of forcing cycles of the orbit.
+    - `tol`: convergence when ``max |P^n(y) - y| <= tol`` (absolute, in the state).
+    - `max_iter`: Newton iterations.
+    - `max_step`: the largest Newton step (max-norm), a damping that keeps far guesses from
+      being thrown out.
+    - `period_tol`: relative tolerance of the minimal-period check.
+    - `integrator`: the engine settings (default :data:`SHOOTING_INTEGRATOR`).
+
+    **Returns:**
+
+    A :class:`ShootingResult` of the batch shape (per-candidate :class:`ShootStatus`).
+
+    **Raises:**
+
+    `ValueError` for a bad period, tolerance, step or iteration count, or shapes that do
+    not broadcast; `RuntimeError` when JAX is not in float64.
     """
     require_x64()
     n = _check_period(period)
@@ -309,11 +251,25 @@ def poincare_map(
     *,
     integrator: Integrator | None = None,
 ):
-    """poincare_map(model, params, y, period=1, *, integrator=SHOOTING_INTEGRATOR)
-    -> (P^n(y), status)
+    """Iterate the stroboscopic Poincare map: ``P^n(y)``, one engine lane per state.
 
-    The ``n``-th iterate of the stroboscopic Poincare map for a batch of states ``(..., m)``
-    (broadcasting against ``params``), and the engine's :class:`Status` per lane.
+    **Arguments:**
+
+    - `model`: a built-in model name or a vector field.
+    - `params`: :class:`rotorjax.Params` broadcasting against `y`.
+    - `y`: ``(..., m)`` states on the section ``tau = 0 mod 2 pi``.
+    - `period`: ``n``, the number of forcing cycles.
+    - `integrator`: the engine settings (default :data:`SHOOTING_INTEGRATOR`).
+
+    **Returns:**
+
+    ``(P^n(y), status)``: the states ``(*batch, m)`` and the engine's :class:`Status` per
+    lane ``(*batch,)``.
+
+    **Raises:**
+
+    `ValueError` for a bad period or shapes that do not broadcast; `RuntimeError` when JAX
+    is not in float64.
     """
     require_x64()
     n = _check_period(period)
@@ -360,14 +316,30 @@ def confirm_periods(
     max_iter: int = 30,
     integrator: Integrator | None = None,
 ) -> ConfirmedPeriods:
-    """confirm_periods(model, params, points, periods, *, max_period=16, tol=1e-10,
-    max_iter=30, integrator=SHOOTING_INTEGRATOR) -> ConfirmedPeriods
+    """Confirm the period-``n`` labels of a classifier by shooting (issue 7, section 4): for
+    each lane with ``1 <= periods <= max_period``, Newton on ``P^n(y) = y`` from its section
+    point, returning the converged state and its Floquet multipliers.
 
-    Confirm the period-``n`` labels of a classifier by shooting (issue 7, section 4): for each
-    lane with ``1 <= periods <= max_period``, Newton on ``P^n(y) = y`` from its section point
-    ``points`` (``(..., m)``, a point of the recorded section), returning the converged state
-    and its Floquet multipliers. Lanes are grouped by period (one compiled solve per period);
-    other lanes are left unattempted (NaN). ``params``, ``points`` and ``periods`` broadcast.
+    Lanes are grouped by period (one compiled solve per period); other lanes are left
+    unattempted (NaN). `params`, `points` and `periods` broadcast.
+
+    **Arguments:**
+
+    - `model`: a built-in model name or a vector field.
+    - `params`: :class:`rotorjax.Params`.
+    - `points`: ``(..., m)`` a point of each lane's recorded section.
+    - `periods`: integer labels (``<= 0``: not periodic, skipped).
+    - `max_period`: labels above it are not attempted.
+    - `tol`, `max_iter`, `integrator`: as :func:`shoot`.
+
+    **Returns:**
+
+    A :class:`ConfirmedPeriods` of the broadcast batch shape.
+
+    **Raises:**
+
+    `ValueError` for points without a state axis of the model's size, non-integer periods
+    or shapes that do not broadcast; `RuntimeError` when JAX is not in float64.
     """
     require_x64()
     points = np.asarray(points, float)
