@@ -14,8 +14,8 @@ value, never an exception:
 
 Each pass of the loop evaluates the current iterate, decides, and (still running) takes the
 step ``dx``, damped to ``max |dx| <= max_step`` when a ``max_step`` is given (a plain Newton
-step otherwise). So the engine is traced once per compiled solver, and the evaluation at the
-returned iterate (its Jacobian, the monodromy) comes back with it.
+step otherwise). So the evaluation (the engine) is compiled once per solver, inside the loop,
+and the evaluation at the returned iterate (its Jacobian, the monodromy) comes back with it.
 """
 
 from __future__ import annotations
