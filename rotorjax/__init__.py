@@ -48,9 +48,11 @@ from ._io import write_csv as write_csv
 from ._io import write_hdf5 as write_hdf5
 from ._model import DEFAULT_MU as DEFAULT_MU
 from ._model import MODELS as MODELS
+from ._model import ParameterPath as ParameterPath
 from ._model import Params as Params
 from ._model import PhysicalRotor as PhysicalRotor
 from ._model import Scales as Scales
+from ._model import SweepPath as SweepPath
 from ._model import coupled as coupled
 from ._model import exact as exact
 from ._model import fixed_rotor_path as fixed_rotor_path
@@ -59,7 +61,6 @@ from ._model import high_speed as high_speed
 from ._model import uncoupled as uncoupled
 from ._orbits import BifurcationPoint as BifurcationPoint
 from ._orbits import Branch as Branch
-from ._orbits import ParameterPath as ParameterPath
 from ._orbits import ShootingResult as ShootingResult
 from ._orbits import ShootStatus as ShootStatus
 from ._orbits import confirm_periods as confirm_periods
@@ -78,7 +79,6 @@ from ._studies import Basins as Basins
 from ._studies import RunUp as RunUp
 from ._studies import SpeedProfile as SpeedProfile
 from ._studies import Sweep as Sweep
-from ._studies import SweepPath as SweepPath
 from ._studies import atlas_info as atlas_info
 from ._studies import backbone_folds as backbone_folds
 from ._studies import basins as basins

@@ -37,8 +37,6 @@ MAX_FUNCTION_LINES = 80
 #: Functions still being split (the restructure of issue 14 empties this set).
 STILL_LONG = {
     "identify_features",
-    "continue_orbit",
-    "parse_spec",
 }
 
 

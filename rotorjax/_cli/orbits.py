@@ -8,7 +8,9 @@ import numpy as np
 
 from .._engine import simulate
 from .._io import WriterLock, check_output
-from .._orbits import SHOOT_STATUS_LABELS, continue_spec, load_spec, shoot, write_branch
+from .._orbits import SHOOT_STATUS_LABELS, shoot, write_branch
+from .._specs import continue_spec
+from .._specs import load_continuation_spec as load_spec
 from ..plot import plot_branches
 from ._common import CLIError, add_params, dump_json, number, params_from_args, vector
 

@@ -22,7 +22,6 @@ from .runup import RunUp as RunUp
 from .runup import SpeedProfile as SpeedProfile
 from .runup import run_up as run_up
 from .sweeps import Sweep as Sweep
-from .sweeps import SweepPath as SweepPath
 from .sweeps import backbone_folds as backbone_folds
 from .sweeps import bifurcation as bifurcation
 from .sweeps import directions_of as directions_of
