@@ -24,5 +24,6 @@ from .spec import parse_spec as parse_spec
 from .spec import parse_title as parse_title
 from .spec import parse_values as parse_values
 from .spec import reject_unknown as reject_unknown
+from .spec import scalar_params as scalar_params
 from .spec import spec_difference as spec_difference
 from .spec import spec_error as spec_error

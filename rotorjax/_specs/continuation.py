@@ -31,7 +31,7 @@ import equinox as eqx
 
 from .._engine import Integrator
 from .._io import load_toml
-from .._model import PARAM_NAMES, ParameterPath, Params
+from .._model import PARAM_NAMES, ParameterPath
 from .._orbits import SHOOTING_INTEGRATOR, Branch, continue_orbit
 from .spec import (
     check_integer,
@@ -39,6 +39,7 @@ from .spec import (
     check_table,
     parse_model,
     reject_unknown,
+    scalar_params,
     spec_error,
 )
 
@@ -79,20 +80,6 @@ class ContinuationSpec(eqx.Module):
     path: ParameterPath
     options: dict = eqx.field(static=True)
     integrator: Integrator = eqx.field(static=True)
-
-
-def scalar_params(where: str, table, required=("r",)) -> Params:
-    """Scalar :class:`rotorjax.Params` from a table of numbers (keys: its fields), the
-    `required` ones present; errors name `where`."""
-    table = check_table(where, table)
-    reject_unknown(where, table, PARAM_NAMES)
-    for key in required:
-        if key not in table:
-            spec_error(where, f"missing {key!r}")
-    try:
-        return Params(**{k: check_number(f"{where}.{k}", v) for k, v in table.items()})
-    except ValueError as err:
-        spec_error(where, str(err))
 
 
 def _parse_path(data: dict, cont: dict) -> ParameterPath:

@@ -38,7 +38,15 @@ import numpy as np
 
 from .._engine import Integrator
 from .._io import load_toml
-from .._model import DEFAULT_MU, G_STANDARD, MODELS, Params, PhysicalRotor, damping_coefficient
+from .._model import (
+    DEFAULT_MU,
+    G_STANDARD,
+    MODELS,
+    PARAM_NAMES,
+    Params,
+    PhysicalRotor,
+    damping_coefficient,
+)
 
 DIMENSIONLESS_KEYS = ("r", "he", "hi", "zeta_e", "zeta_i", "B0", "B1", "mu")
 PHYSICAL_KEYS = ("L", "d", "m", "E", "T0", "e", "zeta_e", "zeta_i", "omega", "g")
@@ -501,6 +509,20 @@ class AtlasSpec(eqx.Module):
     @classmethod
     def from_dict(cls, data: dict) -> AtlasSpec:
         return parse_spec(data)
+
+
+def scalar_params(where: str, table, required=("r",)) -> Params:
+    """Scalar :class:`rotorjax.Params` from a table of numbers (keys: its fields), the
+    `required` ones present; errors name `where`."""
+    table = check_table(where, table)
+    reject_unknown(where, table, PARAM_NAMES)
+    for key in required:
+        if key not in table:
+            spec_error(where, f"missing {key!r}")
+    try:
+        return Params(**{k: check_number(f"{where}.{k}", v) for k, v in table.items()})
+    except ValueError as err:
+        spec_error(where, str(err))
 
 
 def params_from_table(kind: str, values: dict[str, np.ndarray]) -> Params:

@@ -9,7 +9,7 @@ import equinox as eqx
 import numpy as np
 
 from ..._io import load_toml
-from ..._model import PARAM_NAMES, Params, PhysicalRotor
+from ..._model import PhysicalRotor
 from ..._specs import (
     check_choice,
     check_integer,
@@ -22,6 +22,7 @@ from ..._specs import (
     parse_title,
     parse_values,
     reject_unknown,
+    scalar_params,
     spec_error,
 )
 from .bifurcation import MODES, Sweep, bifurcation
@@ -81,19 +82,6 @@ class SweepSpec(eqx.Module):
             store=store,
             progress=progress,
         )
-
-
-def _params_table(where: str, table, required=("r",)) -> Params:
-    """Scalar dimensionless parameters from a table (every key a field of ``Params``)."""
-    table = check_table(where, table)
-    reject_unknown(where, table, PARAM_NAMES)
-    for key in required:
-        if key not in table:
-            spec_error(where, f"missing {key!r}")
-    try:
-        return Params(**{k: check_number(f"{where}.{k}", v) for k, v in table.items()})
-    except ValueError as err:
-        spec_error(where, str(err))
 
 
 class _SweepTable(NamedTuple):
@@ -187,14 +175,14 @@ def _parse_path(data: dict, parameter, values: np.ndarray) -> SweepPath:
             spec_error("path.reference", "the fixed_rotor law needs a reference point")
         if "grid" in data:
             spec_error("grid", "not used with the fixed_rotor law (give path.reference)")
-        base = _params_table("path.reference", path_t["reference"])
+        base = scalar_params("path.reference", path_t["reference"])
     elif law == "physical":
         rotor = _parse_rotor(path_t.get("rotor"))
     else:
         grid = check_table("grid", data.get("grid", {}))
         fixed = {k: v for k, v in grid.items()}
         fixed.setdefault(parameter, float(values[0]))
-        base = _params_table("grid", fixed, required=())
+        base = scalar_params("grid", fixed, required=())
     try:
         path = SweepPath(parameter, law, base, rotor)
         path.params(values)
