@@ -4,6 +4,7 @@ Set ``jax.config.update("jax_enable_x64", True)`` before use: rotorjax computes 
 and refuses to run in float32.
 """
 
+from . import paper as paper
 from ._analysis import FLAG_REASONS as FLAG_REASONS
 from ._analysis import INCONSISTENT as INCONSISTENT
 from ._analysis import MOTION_LABELS as MOTION_LABELS
