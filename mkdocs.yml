@@ -1,4 +1,4 @@
-# The rotorjax documentation site: `mkdocs build --strict` (tests/test_docs.py runs it).
+# The rotorjax documentation site: `mkdocs build --strict` (tests/docs/test_docs.py runs it).
 # Everything it needs is local: the theme's own assets, KaTeX vendored under
 # docs/javascripts/katex, no web fonts, no CDN (the build and the viewer may be offline).
 site_name: rotorjax

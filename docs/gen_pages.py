@@ -12,7 +12,7 @@ At every build, before any page is read:
 - the notebooks, ``notebooks/*.ipynb``, taken from the repository's ``notebooks/`` folder
   (mkdocs-jupyter renders them; they are not executed).
 
-Nothing generated is written into ``docs/``. The functions are importable (tests/test_docs.py
+Nothing generated is written into ``docs/``. The functions are importable (tests/docs/test_docs.py
 compares :func:`public_names` with the names the built reference pages document).
 """
 

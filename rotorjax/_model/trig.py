@@ -10,7 +10,7 @@ loop and vectorises (about 3 ns per pair on a large batch). It is differentiable
 has a zero derivative, the kernels differentiate to ``cos`` and ``-sin`` within an ulp)
 and runs unchanged on a GPU.
 
-Accuracy (``tests/test_trig.py``): an absolute error of at most ``1.2e-16`` (2 ulp of libm's
+Accuracy (``tests/model/test_trig.py``): an absolute error of at most ``1.2e-16`` (2 ulp of libm's
 result) for ``|x| < 1e8``, about 1.6e7 forcing cycles. The reduction uses ``pi / 2`` in four
 27-bit pieces, exact products for quadrant numbers below ``2**26``; past that the error
 grows slowly (``2.3e-16`` up to ``1e10``), far below the rounding of ``x`` itself.

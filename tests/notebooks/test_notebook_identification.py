@@ -9,7 +9,7 @@ import pytest
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 
-NOTEBOOK = pathlib.Path(__file__).parent.parent / "notebooks" / "03_identification.ipynb"
+NOTEBOOK = pathlib.Path(__file__).resolve().parents[2] / "notebooks" / "03_identification.ipynb"
 REDUCED = """FREE_DURATION = 2.0
 FREE_RATE = 250.0
 FORCED_DURATION = 0.8

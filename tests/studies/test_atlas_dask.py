@@ -4,7 +4,7 @@ import pytest
 
 pytest.importorskip("distributed")
 
-from test_atlas import assert_same_results  # noqa: E402
+from helpers import assert_same_results  # noqa: E402
 
 from rotorjax._studies.atlas import open_atlas, run_atlas  # noqa: E402
 

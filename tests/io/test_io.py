@@ -17,17 +17,19 @@ import time
 import h5py
 import numpy as np
 import pytest
-from test_atlas import assert_same_results
+from helpers import assert_same_results
 
 from rotorjax._io import WriterBusy, WriterLock, atomic_h5
 from rotorjax._studies.atlas import atlas_info, open_atlas, run_atlas
+
+HERE = pathlib.Path(__file__).resolve().parent
 
 # The writer killed in these tests: run_atlas with this file's ``spec`` and ``fake`` analysis
 # (argv: mode, out, r, seconds to sleep per chunk).
 CHILD = textwrap.dedent(
     f"""
     import sys
-    sys.path.insert(0, {str(pathlib.Path(__file__).parent)!r})
+    sys.path[:0] = [{str(HERE)!r}, {str(HERE.parent)!r}]  # this folder, and tests/ (helpers)
     import jax
     jax.config.update("jax_enable_x64", True)
     from rotorjax._studies.atlas import run_atlas

@@ -218,7 +218,7 @@ def test_errors_lyapunov(lyap26):
 
 @pytest.mark.slow
 def test_make_gallery_quick(tmp_path):
-    path = Path(__file__).resolve().parents[1] / "scripts" / "make_gallery.py"
+    path = Path(__file__).resolve().parents[2] / "scripts" / "make_gallery.py"
     spec = importlib.util.spec_from_file_location("make_gallery", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

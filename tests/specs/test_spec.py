@@ -17,7 +17,7 @@ from rotorjax._specs.spec import (
     parse_values,
 )
 
-SPECS = pathlib.Path(__file__).resolve().parents[1] / "scripts" / "specs"
+SPECS = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "specs"
 
 BASE = {
     "model": "coupled",

@@ -26,7 +26,7 @@ import types
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
 for module in ("mkdocs", "material", "mkdocstrings_handlers.python", "mkdocs_jupyter"):
     try:

@@ -23,7 +23,7 @@ import pytest
 
 pytest.importorskip("build", reason="the wheel test needs `build` (in the test extra)")
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 IGNORE = shutil.ignore_patterns(
     ".git", ".venv", "venv", "build", "dist", "site", "*.egg-info", "__pycache__",
     ".pytest_cache", ".ruff_cache", ".cache", "*.h5", "*.h5.parts", "out",

@@ -12,7 +12,7 @@ import pytest
 
 from rotorjax._cli import main
 
-SPECS = pathlib.Path(__file__).parent.parent / "scripts" / "specs"
+SPECS = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "specs"
 
 SMALL = """
 model = "coupled"
@@ -155,7 +155,7 @@ def test_spec_values_that_cannot_fit(capsys, tmp_path, analysis, needle):
 def test_a_huge_max_period_costs_nothing(tmp_path):
     """Only the shifts a record can test (K // 2) are held: max_period = 1e9 allocates
     nothing and labels as max_period = 2 would."""
-    from test_atlas import fake_analyse  # noqa: F401  (the fixtures' module, for its SPEC)
+    from helpers import fake_analyse  # noqa: F401  (the fixtures' module, for its SPEC)
 
     import rotorjax as rj
 
@@ -168,7 +168,7 @@ def test_a_huge_max_period_costs_nothing(tmp_path):
 def test_a_changed_spec_names_the_key_on_resume(tmp_path):
     import tomllib
 
-    from test_atlas import fake_analyse
+    from helpers import fake_analyse
 
     from rotorjax._specs.spec import parse_spec
     from rotorjax._studies.atlas import run_atlas

@@ -13,7 +13,7 @@ import sys
 import h5py
 import pytest
 
-SCRIPT = pathlib.Path(__file__).parent.parent / "scripts" / "reproduce_paper.py"
+SCRIPT = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "reproduce_paper.py"
 
 
 def _module():

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from test_atlas import SPEC, fake_analyse
+from helpers import SPEC, fake_analyse
 
 from rotorjax._studies.atlas import open_atlas, run_atlas
 from rotorjax.plot._atlas import (

@@ -8,11 +8,11 @@ import signal
 import subprocess
 import sys
 import textwrap
-from types import SimpleNamespace
 
 import h5py
 import numpy as np
 import pytest
+from helpers import SPEC, assert_same_results, fake_analyse
 
 from rotorjax._cli import atlas as atlas_cli
 from rotorjax._specs.spec import parse_spec
@@ -25,49 +25,6 @@ from rotorjax._studies.atlas import (
     run_atlas,
 )
 from rotorjax._studies.atlas.file import open_file
-
-SPEC = {
-    "model": "coupled",
-    "title": "test grid",
-    "grid": {
-        "r": 3.5,
-        "damping": {"he": [0.05, 0.0], "hi": [0.0, 0.05]},
-        "B0": {"start": 0.02, "stop": 0.08, "step": 0.02},
-        "B1": {"start": 0.02, "stop": 0.24, "step": 0.02},
-    },
-    "initial_conditions": {"S1": [0.0, 0.0, 0.0, 0.0], "S2": [0.1, 0.0, 0.0, 0.0]},
-    "integration": {"transient_cycles": 3, "record_cycles": 12},
-    "analysis": {"section_points_kept": 8},
-}
-
-
-def fake_analyse(model, params, y0, *, transient_cycles, record_cycles, **kw):
-    """A deterministic stand-in for rotorjax.analyse with the same result fields."""
-    B0, B1, he = (np.asarray(getattr(params, n)) for n in ("B0", "B1", "he"))
-    y0 = np.asarray(y0)
-    n = B0.shape[0]
-    code = 1 + (np.round(B0 * 100).astype(int) + np.round(B1 * 50).astype(int)) % 5
-    period = np.where(code == 2, 2 + 2 * (np.round(B1 * 50).astype(int) % 3), 1)
-    k = 4 if kw.get("lyapunov") == "spectrum" else 1
-    K = min(kw.get("section_points_kept", 64), record_cycles)
-    sec = y0[:, None, :] + (B0 + B1 + he)[:, None, None] * np.arange(K)[None, :, None]
-    return SimpleNamespace(
-        motion=code,
-        period=period,
-        period_residual=B0 * 1e-9,
-        margin=B1 - B0,
-        flags=np.where(B1 < B0, 1, 0),  # Flag.disagree where the margin is negative
-        lyapunov=np.tile((B1 - B0 - he)[:, None], (1, k)),
-        lyapunov_transient_max=B1 + he,
-        sum_residual=np.zeros(n),
-        spread=B0 * y0[:, 0],
-        dimension=B1,
-        section=sec,
-        final_state=sec[:, -1],
-        status=np.zeros(n, int),
-        num_steps=np.full(n, 100),
-        spectrum_peaks=None,
-    )
 
 
 class Boom(Exception):
@@ -85,25 +42,6 @@ def failing_after(chunks: int):
         return fake_analyse(*args, **kw)
 
     return analyse
-
-
-def read_all(path):
-    """Every dataset of an atlas: the finished file, or an unfinished run's pieces."""
-    out = {}
-    with open_file(str(path)) as f:
-        f.visititems(
-            lambda name, obj: (
-                out.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None
-            )
-        )
-    return out
-
-
-def assert_same_results(a, b):
-    da, db = read_all(a), read_all(b)
-    assert set(da) == set(db)
-    for k in da:
-        np.testing.assert_array_equal(da[k], db[k], err_msg=k)
 
 
 def quiet_run(spec, out, **kw):
