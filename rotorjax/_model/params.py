@@ -15,6 +15,13 @@ DEFAULT_MU = 685.24
 PARAM_NAMES = ("r", "he", "hi", "B0", "B1", "mu")
 
 
+def damping_from_zeta(zeta, r):
+    """The damping coefficient ``he`` (or ``hi``) of a fraction of critical damping ``zeta``
+    at the speed ratio ``r``: ``2 zeta / r`` (eq. 17). Unchecked, so it can be traced;
+    :meth:`Params.from_zeta` checks its arguments and uses it."""
+    return 2 * zeta / r
+
+
 def _is_concrete(x) -> bool:
     return not isinstance(x, jax.core.Tracer)
 
@@ -75,9 +82,9 @@ class Params(eqx.Module):
         _check("r", r, positive=True)
         _check("zeta_e", zeta_e, nonnegative=True)
         _check("zeta_i", zeta_i, nonnegative=True)
-        return cls(
-            r=r, he=2 * np.asarray(zeta_e) / r, hi=2 * np.asarray(zeta_i) / r, B0=B0, B1=B1, mu=mu
-        )
+        he = damping_from_zeta(np.asarray(zeta_e), r)
+        hi = damping_from_zeta(np.asarray(zeta_i), r)
+        return cls(r=r, he=he, hi=hi, B0=B0, B1=B1, mu=mu)
 
     @property
     def zeta_e(self):
