@@ -34,7 +34,6 @@ from ._engine import Trajectory as Trajectory
 from ._engine import read_run as read_run
 from ._engine import simulate as simulate
 from ._engine import write_run as write_run
-from ._identify import PAPER_RIG as PAPER_RIG
 from ._identify import Features as Features
 from ._identify import FitResult as FitResult
 from ._identify import FitSettings as FitSettings
@@ -94,6 +93,7 @@ from ._studies import run_sweep as run_sweep
 from ._studies import run_up as run_up
 from ._studies import whirl_branches as whirl_branches
 from ._version import __version__ as __version__
+from .paper import PAPER_RIG as PAPER_RIG
 from .plot import eight_panel as eight_panel
 from .plot import lyapunov_plot as lyapunov_plot
 from .plot import orbit_plot as orbit_plot

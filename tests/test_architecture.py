@@ -41,7 +41,6 @@ STILL_LONG = {
     "lyapunov",
     "_run_fused",
     "stage",
-    "identify_features",
     "continue_orbit",
     "parse_spec",
     "_run_locked",

@@ -1,4 +1,4 @@
-"""Tests of rotorjax._identify.identify (and the ``identify`` command): recovery of known parameters
+"""Tests of rotorjax._identify (and the ``identify`` command): recovery of known parameters
 from synthetic records with noise, Gauss-Newton standard errors, gradients through the solve,
 multiple shooting, multi-start, validation.
 
@@ -13,16 +13,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from rotorjax._identify.identify import (
-    PAPER_RIG,
-    FitSettings,
-    _make_problem,
-    _setup,
-    _Transform,
-    identify,
-    initial_velocity,
-    synthesize,
-)
+from rotorjax import PAPER_RIG, FitSettings, identify, synthesize
+from rotorjax._identify.parameters import initial_velocity
+from rotorjax._identify.problem import make_problem
+from rotorjax._identify.scaling import setup
+from rotorjax._identify.transforms import Transform
 from rotorjax._io.records import Record, write_csv
 from rotorjax._model.physical import PhysicalRotor
 
@@ -71,7 +66,7 @@ def test_setup_matches_physical_rotor():
     vals = {**PAPER_RIG, "zeta_e": 1.5e-3, "zeta_i": 2.5e-3, "phase": 0.3}
     rotor = PhysicalRotor(**{**rig, "zeta_e": 1.5e-3, "zeta_i": 2.5e-3})
     j = {k: jnp.asarray(v) for k, v in vals.items()}
-    st = _setup(j, "physical", 115.2)
+    st = setup(j, "physical", 115.2)
     ref, sc = rotor.params(115.2), rotor.scales(115.2)
     for n in ("r", "he", "hi", "B0", "B1", "mu"):
         assert float(getattr(st.params, n)) == pytest.approx(float(getattr(ref, n)), rel=1e-12)
@@ -82,7 +77,7 @@ def test_setup_matches_physical_rotor():
     assert float(st.params.r) == pytest.approx(2.16, abs=0.01)
     assert float(st.params.B1) == pytest.approx(0.02, abs=0.001)
     # omega = 0: time scale omega0, r = 1, no unbalance, no cross terms, damping zeta_e + zeta_i
-    st0 = _setup(j, "physical", 0.0)
+    st0 = setup(j, "physical", 0.0)
     at0 = rotor.params(rotor.omega0)
     assert float(st0.params.r) == 1.0 and float(st0.params.hi) == 0.0
     assert float(st0.params.B1) == 0.0
@@ -92,9 +87,9 @@ def test_setup_matches_physical_rotor():
 
 
 def test_transforms_are_inverse_and_respect_bounds():
-    for t, v in ((_Transform("log"), 170.0), (_Transform("id", scale=3e-3), -1e-3)):
+    for t, v in ((Transform("log"), 170.0), (Transform("id", scale=3e-3), -1e-3)):
         assert float(t.to_natural(t.to_free(v, "p"))) == pytest.approx(v, rel=1e-12)
-    b = _Transform("logistic", 0.1, 0.2)
+    b = Transform("logistic", 0.1, 0.2)
     assert float(b.to_natural(b.to_free(0.15, "p"))) == pytest.approx(0.15, rel=1e-12)
     z = np.linspace(-50, 50, 11)
     assert np.all((np.asarray(b.to_natural(z)) >= 0.1) & (np.asarray(b.to_natural(z)) <= 0.2))
@@ -114,7 +109,7 @@ def test_gradients_agree_with_finite_differences():
     settings = FitSettings(rtol=1e-12, atol=1e-14)
     fixed = {"r": 2.16, "B0": 0.029}
     init = dict(he=0.003, hi=0.001, B1=0.025, u0=0.04)
-    problem, _, _ = _make_problem(
+    problem, _, _ = make_problem(
         "coupled", rec, ["he", "hi", "B1", "u0", "up0"], fixed, init, None, None, 2, 10.0, settings
     )
     theta = jnp.asarray([0.003, 0.001, 0.025, 0.04, 0.01, 0.02, 0.01, -0.1, 0.0])
@@ -290,7 +285,7 @@ def test_feature_fit_recovers_forcing_from_a_steady_record(kind):
     """A steady forced orbit (scaled units, r = 2.16) whose start is unknown: the weight B0 and
     the unbalance B1 from the steady features (harmonic amplitudes, or section statistics),
     independent of the phase the record starts at."""
-    from rotorjax._identify.identify import Features, identify_features
+    from rotorjax import Features, identify_features
 
     spc = 32
     tau = 2 * np.pi * np.arange(130 * spc) / spc
@@ -319,7 +314,7 @@ def test_gauss_newton_on_a_linear_problem_and_an_exact_degeneracy(rng):
     """Oracle: for a linear model y = A theta + noise the covariance is s^2 (A^T A)^-1. With a
     column repeated (two parameters entering only as their sum) both get infinite errors, and
     their sum keeps the error of the single merged parameter."""
-    from rotorjax._identify.identify import determined_combinations, gauss_newton
+    from rotorjax._identify.fit import determined_combinations, gauss_newton
 
     A = rng.normal(size=(200, 3))
     theta = np.array([0.5, 2.0, -1.0])
@@ -372,7 +367,7 @@ def test_a_free_decay_cannot_separate_external_from_internal_damping(tmp_path, c
 
 
 def test_residual_diagnostics_tell_noise_from_structure(rng):
-    from rotorjax._identify.identify import noise_level, residual_diagnostics
+    from rotorjax._identify.diagnostics import noise_level, residual_diagnostics
 
     t = np.linspace(0, 30, 3000)
     clean = np.stack([np.cos(2 * t), 0.5 * np.sin(2 * t)], -1)  # 100 samples per period

@@ -64,7 +64,7 @@ def test_weakly_nonlinear_free_decay_of_the_wire_gives_the_known_zeta(g):
     (at omega = 0 both act alike), 1 % noise. Without weight (g ~ 0) eq. (30) gives zeta itself;
     with it the sag stiffens the wire and eq. (30) refers zeta to the observed frequency, so
     the decay rate zeta_med * frequency is zeta * omega0."""
-    from rotorjax._identify.identify import synthesize
+    from rotorjax import synthesize
 
     omega0 = np.sqrt(2 * 170 / (0.4 * 0.3))
     sag = -3.25e-3 if g > 1 else 0.0
