@@ -311,28 +311,30 @@ def test_feature_fit_recovers_forcing_from_a_steady_record(kind):
 
 
 def test_gauss_newton_on_a_linear_problem_and_an_exact_degeneracy(rng):
-    """Oracle: for a linear model y = A theta + noise the covariance is s^2 (A^T A)^-1. With a
-    column repeated (two parameters entering only as their sum) both get infinite errors, and
-    their sum keeps the error of the single merged parameter."""
+    """Oracle: for a linear model y = A theta + noise the covariance is s^2 (A^T A)^-1, s^2 on
+    200 - 3 degrees of freedom. With a column repeated (two parameters entering only as their
+    sum) both get infinite errors, and their sum keeps the error of the single merged
+    parameter: the data determine 2 directions, so s^2 has 200 - 2 degrees of freedom, as in
+    the fit of the merged model."""
     from rotorjax._identify.fit import determined_combinations, gauss_newton
 
     A = rng.normal(size=(200, 3))
     theta = np.array([0.5, 2.0, -1.0])
     r = 0.01 * rng.normal(size=200)
-    gn = gauss_newton(A, np.eye(3), theta, r, dof=197)
+    gn = gauss_newton(A, np.eye(3), theta, r, n_observations=200)
     s2 = r @ r / 197
     np.testing.assert_allclose(gn.covariance, s2 * np.linalg.inv(A.T @ A), rtol=1e-10)
     assert gn.identifiable.all() and np.isfinite(gn.condition_number)
     # theta_0 and theta_1 enter only as theta_0 + theta_1
     B = np.column_stack([A[:, 0], A[:, 0], A[:, 2]])
-    gn = gauss_newton(B, np.eye(3), theta, r, dof=197)
+    gn = gauss_newton(B, np.eye(3), theta, r, n_observations=200)
     assert gn.identifiable.tolist() == [False, False, True]
     assert np.isinf(gn.stderr[:2]).all() and np.isfinite(gn.stderr[2])
     assert gn.condition_number == np.inf
     (combo,) = determined_combinations(gn, theta, ["a", "b", "c"])
     assert combo["expression"] == "a + b" and combo["value"] == pytest.approx(2.5)
     merged = np.column_stack([A[:, 0], A[:, 2]])
-    ref = np.sqrt(np.diag(s2 * np.linalg.inv(merged.T @ merged)))
+    ref = np.sqrt(np.diag(r @ r / 198 * np.linalg.inv(merged.T @ merged)))
     assert combo["stderr"] == pytest.approx(ref[0], rel=1e-8)
     assert gn.stderr[2] == pytest.approx(ref[1], rel=1e-8)
 

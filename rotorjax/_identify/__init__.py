@@ -10,7 +10,7 @@ One module per concept, each depending only on those above it in this list:
 - ``scaling``: the map between a record and the model (the time variable, eq. (15), the
   free decay at ``omega = 0``), traceable;
 - ``fit``: :class:`FitSettings`, the one Levenberg-Marquardt solve and the one Gauss-Newton
-  covariance that both fits share;
+  covariance (rank-honest, ``n - rank`` degrees of freedom) that both fits share;
 - ``problem``: the trajectory fit's least-squares problem (multiple shooting, the diffrax
   solve at the record's times) and its starting points;
 - ``result``: :class:`FitResult` and its warnings;

@@ -185,7 +185,7 @@ def _fit_features(problem: FeatureProblem, z0):
 
 def _feature_result(problem: FeatureProblem, sol, r) -> FitResult:
     theta, free = sol.theta, problem.free
-    gn = gauss_newton(sol.jac, sol.dmap, theta, r, r.shape[0] - len(free))
+    gn = gauss_newton(sol.jac, sol.dmap, theta, r, r.shape[0])
     v = problem.values(theta)
     cost = 0.5 * float(np.sum(r * r))
     return FitResult(
@@ -237,7 +237,7 @@ def identify_features(
       the simulated transient and the simulated stretch whose features are compared.
 
     **Returns:** a :class:`rotorjax.FitResult`: standard errors from the feature residual's
-    variance (``NaN`` when there are no more features than parameters), one
+    variance (``NaN`` when there are no more features than determined parameters), one
     start, one segment, no adequacy check.
 
     **Raises:** ``ValueError`` for a record that is not a :class:`rotorjax.Record`, a free

@@ -11,6 +11,15 @@ covariance, hence the standard errors. First-order optax optimisers would need t
 steps and tuning, and no covariance. The Jacobian is built in forward mode (``jac="fwd"``,
 ``diffrax.ForwardMode``): one Jacobian-vector product per parameter, cheap for a few
 parameters, and free of the checkpointing of reverse mode.
+
+**Degrees of freedom.** The residual variance is ``s^2 = |r|^2 / (n - k)``: ``n`` the
+observations (data residuals, plus the joins of a multiple-shooting fit, each of which
+removes one of the segment states' parameters), ``k`` the rank of the Jacobian, the number of
+parameter directions the data determine. For a fit whose parameters are all identifiable
+``k`` is the number of fitted parameters (``n_data - n_free`` for a trajectory fit,
+``n_features - n_free`` for a feature fit); an exact degeneracy (``zeta_e`` and ``zeta_i`` of
+a free decay) fits one parameter fewer, and the combination the data do determine gets the
+error of the merged parameter's fit.
 """
 
 from __future__ import annotations
@@ -127,14 +136,17 @@ class GaussNewton(eqx.Module):
     pinv_covariance: np.ndarray  # finite: valid for combinations the null space does not touch
 
 
-def gauss_newton(jac, dmap, theta, residual, dof: int, tol: float = NULL_TOL) -> GaussNewton:
+def gauss_newton(
+    jac, dmap, theta, residual, n_observations: int, tol: float = NULL_TOL
+) -> GaussNewton:
     """The Gauss-Newton covariance of a least-squares fit, honest about rank.
 
     **Arguments:** ``jac`` ``(N, P)`` the residual's Jacobian in the optimiser's coordinates
     ``z``; ``dmap`` ``(P, P)`` the Jacobian of the map ``z -> theta`` (diagonal: each
     parameter its own transform); ``theta`` ``(P,)`` the estimate; ``residual`` the data
-    residual; ``dof`` its degrees of freedom (``s^2 = |r|^2 / dof``, ``NaN`` when
-    ``dof <= 0``); ``tol`` the relative singular value below which a direction is
+    residual; ``n_observations`` the observations behind it (see the module docstring: the
+    residual's degrees of freedom are ``n_observations - rank``, ``s^2 = |r|^2 / dof``,
+    ``NaN`` when ``dof <= 0``); ``tol`` the relative singular value below which a direction is
     not determined.
 
     The Jacobian is taken to relative units, ``J_s = J_z diag(|theta| / dtheta/dz)``, and
@@ -152,7 +164,6 @@ def gauss_newton(jac, dmap, theta, residual, dof: int, tol: float = NULL_TOL) ->
     jac, dmap, theta = (np.asarray(a, float) for a in (jac, dmap, theta))
     r = np.asarray(residual, float)
     P = theta.shape[0]
-    s2 = float(r @ r) / max(int(dof), 1) if dof > 0 else math.nan
     d = np.diag(dmap).copy()
     scale = np.where(np.abs(theta) > 1e-12, np.abs(theta), 1.0)
     with np.errstate(all="ignore"):
@@ -166,6 +177,8 @@ def gauss_newton(jac, dmap, theta, residual, dof: int, tol: float = NULL_TOL) ->
     _, S, Vt = np.linalg.svd(Js, full_matrices=True)
     S = np.concatenate([S, np.zeros(max(0, P - S.shape[0]))])
     keep = S > tol * S[0] if S[0] > 0 else np.zeros(P, bool)
+    dof = int(n_observations) - int(np.sum(keep))
+    s2 = float(r @ r) / max(dof, 1) if dof > 0 else math.nan
     cond = float(S[0] / S[keep][-1]) if keep.all() else math.inf
     V = Vt.T
     cov_s = (V[:, keep] / S[keep] ** 2) @ V[:, keep].T * s2

@@ -83,10 +83,9 @@ def _run_starts(problem: Problem, z0s, settings: FitSettings) -> _Best:
 def _result(problem: Problem, b: _Best) -> FitResult:
     mask = np.asarray(problem.mask)
     keep = mask > 0
-    # s^2 from the data residual, with n_data - P + n_joins degrees of freedom: every join of
-    # the multiple shooting removes one state's worth of parameters
-    dof = int(mask.sum()) * 2 - b.theta.shape[0] + b.defect.shape[0]
-    gn = gauss_newton(b.jac, b.dmap, b.theta, b.res, dof)
+    # s^2 from the data residual; the joins of the multiple shooting are observations too
+    # (each removes one of the segment states' parameters)
+    gn = gauss_newton(b.jac, b.dmap, b.theta, b.res, int(mask.sum()) * 2 + b.defect.shape[0])
     resid = np.asarray(b.res).reshape(*keep.shape, 2)[keep] * float(problem.scale)
     data = np.asarray(problem.data)[keep]
     names = ("x", "y") if problem.units == "physical" else ("u", "v")
