@@ -15,8 +15,8 @@ from .equations import model_name as model_name
 from .equations import uncoupled as uncoupled
 from .params import DEFAULT_MU as DEFAULT_MU
 from .params import PARAM_NAMES as PARAM_NAMES
-from .params import damping_from_zeta as damping_from_zeta
 from .params import Params as Params
+from .params import damping_from_zeta as damping_from_zeta
 from .physical import G_STANDARD as G_STANDARD
 from .physical import PhysicalRotor as PhysicalRotor
 from .physical import Scales as Scales
