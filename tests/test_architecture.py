@@ -34,10 +34,6 @@ LAYERS = [
 ]
 LAYER = {unit: i for i, units in enumerate(LAYERS) for unit in units}
 MAX_FUNCTION_LINES = 80
-#: Functions still being split (the restructure of issue 14 empties this set).
-STILL_LONG = {
-    "identify_features",
-}
 
 
 def _modules():
@@ -121,7 +117,7 @@ def _long_functions():
             if length <= MAX_FUNCTION_LINES:
                 continue
             said = " ".join(lines[max(start - 2, 0) : node.lineno])
-            if "# one piece:" not in said and node.name not in STILL_LONG:
+            if "# one piece:" not in said:
                 yield f"{path.relative_to(PACKAGE)}:{node.lineno} {node.name} ({length} lines)"
 
 
