@@ -9,7 +9,7 @@ import os
 
 
 def setup_jax(devices: int | None = None, cache: str | None = None) -> None:
-    """setup_jax(devices=None, cache=None)
+    """Set JAX up as rotorjax's entry points do: float64, every core a device, a compile cache.
 
     Switch JAX to float64, expose ``devices`` CPU cores as XLA host devices (default: all
     cores; the engine splits its lanes over them) and turn on the persistent compilation
@@ -18,6 +18,14 @@ def setup_jax(devices: int | None = None, cache: str | None = None) -> None:
 
     The device count can only be set before JAX's backend starts: if it already has, the
     current devices are kept (float64 and the cache are still set).
+
+    **Arguments:**
+
+    - ``devices``: the number of CPU devices (default: ``os.cpu_count()``);
+    - ``cache``: the compilation-cache folder (default ``$ROTORJAX_CACHE`` or
+      ``~/.cache/rotorjax/jax``; ``"0"``: no persistent cache).
+
+    **Returns:** nothing; it changes JAX's process-wide configuration, so call it once, first.
     """
     import jax
 

@@ -18,10 +18,20 @@ FORMAT_VERSION = 1
 def write_run(
     path: str, traj: Trajectory, params: Params, *, model: str, extra: dict | None = None
 ) -> None:
-    """write_run(path, traj, params, *, model, extra=None)
+    """Save one run (a :class:`~rotorjax.Trajectory` of any batch shape) with its parameters.
 
-    Write one :class:`Trajectory` (any batch shape) and its parameters to ``path``. The file
-    appears under its name only once complete (:func:`rotorjax._io.atomic_h5`).
+    The file appears under its name only once complete (``rotorjax._io.atomic_h5``); it also
+    records the model, the software versions and the device.
+
+    **Arguments:**
+
+    - ``path``: the HDF5 file to write (replaced if it exists);
+    - ``traj``: the trajectory, from :func:`rotorjax.simulate`;
+    - ``params``: its :class:`~rotorjax.Params` (broadcast to the batch shape when stored);
+    - ``model``: the model's name (``"coupled"``, ...);
+    - ``extra``: a JSON-serialisable dictionary stored alongside (e.g. the command line).
+
+    **Raises:** ``OSError`` when the file cannot be written.
     """
     with atomic_h5(path) as f:
         f.attrs["format"] = FORMAT
@@ -45,7 +55,16 @@ def write_run(
 
 
 def read_run(path: str) -> tuple[Trajectory, Params, dict]:
-    """read_run(path) -> (trajectory, params, attrs): the inverse of :func:`write_run`."""
+    """Load a run written by :func:`write_run`.
+
+    **Arguments:** ``path``, a run file.
+
+    **Returns:** ``(trajectory, params, attrs)``: the :class:`~rotorjax.Trajectory`, its
+    :class:`~rotorjax.Params` and the file's attributes (model, versions, ``extra``).
+
+    **Raises:** ``ValueError`` naming the file when it is missing, not HDF5, not a run file,
+    or written by a newer rotorjax.
+    """
     with open_checked(path, FORMAT, FORMAT_VERSION, "run") as f:
         params = Params(**{k: np.asarray(f["params"][k]) for k in f["params"]})
         traj = Trajectory(

@@ -29,13 +29,19 @@ MIN_SAMPLES = 3
 
 
 class Record(eqx.Module):
-    """Record(time, x, y, units="physical", pulse=None, source="<array>")
+    """One measured (or synthetic) record of the disk's motion, the input of identification.
 
-    One measured (or synthetic) record: ``time`` ``(N,)`` strictly increasing, the two motion
+    One record: ``time`` ``(N,)`` strictly increasing, the two motion
     channels ``x``, ``y`` ``(N,)`` (``u``, ``v`` for a ``"scaled"`` record) and optionally the
     ``pulse`` signal ``(N,)``. ``units`` is ``"physical"`` (t, x, y in s, m) or ``"scaled"``
     (tau, u, v of eq. (15) of the seed paper). ``source`` names the file in error messages.
     Arrays are float64 numpy arrays; construction validates them like the readers do.
+
+    **Arguments:** ``time``, ``x``, ``y`` (and ``pulse``): the columns; ``units``:
+    ``"physical"`` or ``"scaled"``; ``source``: the name used in error messages.
+
+    **Raises:** ``ValueError`` naming the source and the column for too few samples,
+    mismatched lengths, non-finite values or times that do not increase.
     """
 
     time: np.ndarray
@@ -181,13 +187,18 @@ def _units_of(names, source: str, units: str | None) -> str:
 
 
 def read_csv(path: str | os.PathLike, *, units: str | None = None) -> Record:
-    """read_csv(path, *, units=None)
+    """Read a record from a CSV file.
 
-    Read a record from a CSV file whose first row is a header naming the columns: ``t, x, y``
+    The first row is a header naming the columns: ``t, x, y``
     (physical) or ``tau, u, v`` (scaled), any order, optionally ``pulse``; other columns are
     ignored. ``units`` (default: inferred from the time column) forces one system. Lines
     starting with ``#`` are comments. Missing columns, non-numeric cells, NaNs and unsorted times
     raise a ``ValueError`` naming the file and the column.
+
+    **Returns:** the :class:`Record`.
+
+    **Raises:** ``FileNotFoundError`` for a missing file; ``ValueError`` naming the file and
+    the column for a bad one.
     """
     path = os.fspath(path)
     if not os.path.exists(path):
@@ -236,10 +247,15 @@ def _is_number(text: str) -> bool:
 
 
 def read_hdf5(path: str | os.PathLike, *, group: str = "/", units: str | None = None) -> Record:
-    """read_hdf5(path, *, group="/", units=None)
+    """Read a record from an HDF5 file.
 
-    Read a record from one-dimensional datasets named like the CSV columns (``t, x, y`` or
-    ``tau, u, v``, optionally ``pulse``) in ``group`` of an HDF5 file.
+    The record is the one-dimensional datasets named like the CSV columns (``t, x, y`` or
+    ``tau, u, v``, optionally ``pulse``) in ``group``; ``units`` forces one system.
+
+    **Returns:** the :class:`Record`.
+
+    **Raises:** ``FileNotFoundError`` for a missing file; ``ValueError`` naming the file for a
+    file that is not HDF5, a missing group or missing columns.
     """
     import h5py
 
@@ -261,9 +277,16 @@ def read_hdf5(path: str | os.PathLike, *, group: str = "/", units: str | None = 
 
 
 def read_record(path: str | os.PathLike, *, units: str | None = None, **kwargs) -> Record:
-    """read_record(path, *, units=None, group="/")
+    """Read a measured record, CSV or HDF5 by the file's suffix.
 
-    Read a CSV (``.csv``, ``.txt``) or HDF5 (``.h5``, ``.hdf5``) record, by the file suffix.
+    **Arguments:** ``path`` (``.csv``, ``.txt``, ``.dat``: :func:`read_csv`; ``.h5``,
+    ``.hdf5``: :func:`read_hdf5`); ``units`` to force ``"physical"`` or ``"scaled"``; for HDF5,
+    ``group``.
+
+    **Returns:** the :class:`Record`.
+
+    **Raises:** ``ValueError`` for an unknown suffix, an option that does not apply, or a bad
+    file (naming it and the column).
     """
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()
@@ -277,7 +300,11 @@ def read_record(path: str | os.PathLike, *, units: str | None = None, **kwargs) 
 
 
 def write_csv(path: str | os.PathLike, record: Record) -> None:
-    """write_csv(path, record): the record as CSV with a header row (full float precision)."""
+    """Write a record as CSV: a header row, then full float precision (what
+    :func:`read_csv` reads back exactly).
+
+    **Arguments:** ``path``, the file (replaced); ``record``, the :class:`Record`.
+    """
     names = list(record.columns)
     cols = [record.time, record.x, record.y]
     if record.pulse is not None:
@@ -292,7 +319,13 @@ def write_csv(path: str | os.PathLike, record: Record) -> None:
 
 
 def write_hdf5(path: str | os.PathLike, record: Record, *, group: str = "/") -> None:
-    """write_hdf5(path, record, *, group="/"): the record's columns as datasets of ``group``."""
+    """Add a record to an HDF5 file: its columns as datasets of ``group`` (the file is
+    created if needed, and kept otherwise: a measurement file may hold several records).
+
+    **Arguments:** ``path``; ``record``, the :class:`Record`; ``group``, where to put it.
+
+    **Raises:** ``ValueError`` (from h5py) if the group already holds these columns.
+    """
     import h5py
 
     with h5py.File(path, "a") as f:
@@ -305,12 +338,14 @@ def write_hdf5(path: str | os.PathLike, record: Record, *, group: str = "/") -> 
 
 
 def pulse_times(record: Record, *, threshold: float | None = None) -> np.ndarray:
-    """pulse_times(record, *, threshold=None)
-
-    The times of the rising edges of the once-per-revolution pulse (section 6 of the seed
+    """The times of the rising edges of the once-per-revolution pulse (section 6 of the seed
     paper): where the ``pulse`` signal crosses ``threshold`` (default: half-way between its
     minimum and maximum) upwards, linearly interpolated between samples. Sampling the motion
     at these times gives the experimental Poincare section.
+
+    **Returns:** the edge times, ``(P,)``.
+
+    **Raises:** ``ValueError`` naming the record if it has no ``pulse`` column.
     """
     if record.pulse is None:
         raise ValueError(f"{record.source}: the record has no 'pulse' column")
