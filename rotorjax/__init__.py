@@ -73,6 +73,11 @@ from ._orbits import shoot as shoot
 from ._orbits import write_branch as write_branch
 from ._setup import setup_jax as setup_jax
 from ._specs import AtlasSpec as AtlasSpec
+from ._specs import Example as Example
+from ._specs import example_file as example_file
+from ._specs import example_text as example_text
+from ._specs import list_examples as list_examples
+from ._specs import load_example as load_example
 from ._specs import load_spec as load_spec
 from ._specs import parse_spec as parse_spec
 from ._studies import AtlasReport as AtlasReport

@@ -12,7 +12,8 @@ from rotorjax._studies.atlas.file import open_file
 #: The repository's root folder (tests live in ``ROOT/tests/<subpackage>/``).
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SCRIPTS = ROOT / "scripts"
-SPECS = SCRIPTS / "specs"
+#: The example specs shipped inside the package (``rotorjax example`` lists them).
+SPECS = ROOT / "rotorjax" / "examples"
 NOTEBOOKS = ROOT / "notebooks"
 
 SPEC = {

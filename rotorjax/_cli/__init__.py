@@ -16,7 +16,7 @@ import sys
 
 from .._io import WriterBusy
 from .._setup import setup_jax
-from . import atlas, convert, identify, orbits, simulate, sweeps
+from . import atlas, convert, examples, identify, orbits, simulate, sweeps
 from ._common import CLIError, in_flags
 
 
@@ -37,7 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    for module in (simulate, convert, atlas, sweeps, orbits, identify):
+    for module in (simulate, convert, atlas, sweeps, orbits, identify, examples):
         module.register(sub)
     for leaf in _leaves(parser):
         leaf.add_argument(

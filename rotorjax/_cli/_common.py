@@ -11,6 +11,7 @@ as typed (``--r 0`` reaches :class:`~rotorjax.Params`, which refuses it), and th
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import math
@@ -19,6 +20,7 @@ import numpy as np
 
 from .._engine import SOLVERS, Integrator
 from .._model import DEFAULT_MU, MODELS, Params
+from .._specs import example_file
 
 
 class CLIError(Exception):
@@ -71,6 +73,32 @@ def vector(name: str, size: int):
         return values
 
     return parse
+
+
+def add_spec(parser: argparse.ArgumentParser, help: str) -> None:
+    """The spec a command runs: a TOML file ``SPEC``, or ``--example NAME`` (a spec shipped
+    with rotorjax, ``rotorjax example`` lists them); exactly one of them (:func:`spec_path`)."""
+    parser.add_argument("spec", nargs="?", default=None, help=f"{help} (or --example NAME)")
+    parser.add_argument(
+        "--example",
+        default=None,
+        metavar="NAME",
+        help="run a spec shipped with rotorjax instead of a file (rotorjax example lists them)",
+    )
+
+
+@contextlib.contextmanager
+def spec_path(args, kind: str):
+    """The path of the spec of :func:`add_spec`'s arguments: ``SPEC`` as given, or the
+    shipped example's file (a ``kind`` spec) for the duration of the block."""
+    if (args.spec is None) == (args.example is None):
+        both = "not both" if args.spec is not None else "one of them"
+        raise CLIError(f"give a spec file SPEC or --example NAME ({both})")
+    if args.example is None:
+        yield args.spec
+        return
+    with example_file(args.example, kind) as path:
+        yield path
 
 
 def add_model(parser, help: str) -> None:

@@ -7,7 +7,7 @@ import sys
 
 from .._studies import atlas_info, open_atlas, run_atlas
 from ..plot import plot_lyapunov_map, plot_motion_map
-from ._common import CLIError, dump_json
+from ._common import CLIError, add_spec, dump_json, spec_path
 
 
 def _selection(text: str) -> tuple[str, str]:
@@ -28,7 +28,7 @@ def register(sub) -> None:
     asub.required = True
 
     run = asub.add_parser("run", help="compute an atlas from a TOML spec")
-    run.add_argument("spec", help="the TOML specification (see scripts/specs/)")
+    add_spec(run, "the TOML atlas specification")
     run.add_argument("--out", required=True, help="the atlas HDF5 file")
     mode = run.add_mutually_exclusive_group()
     mode.add_argument("--resume", action="store_true", help="finish an unfinished file")
@@ -76,15 +76,16 @@ def cmd_run(args) -> int:
     # the command line takes the two forms it documents (Dask itself also takes host:port)
     if args.scheduler is not None and not (args.scheduler == "local" or "://" in args.scheduler):
         raise CLIError(f"--scheduler must be 'local' or tcp://HOST:PORT, got {args.scheduler!r}")
-    report = run_atlas(
-        args.spec,
-        args.out,
-        resume=args.resume,
-        force=args.force,
-        chunk_size=args.chunk_size,
-        scheduler=args.scheduler,
-        quiet=args.quiet,
-    )
+    with spec_path(args, "atlas") as spec:
+        report = run_atlas(
+            spec,
+            args.out,
+            resume=args.resume,
+            force=args.force,
+            chunk_size=args.chunk_size,
+            scheduler=args.scheduler,
+            quiet=args.quiet,
+        )
     summary = {
         "path": report.path,
         "rotors": report.num_lanes,

@@ -12,7 +12,16 @@ from .._orbits import SHOOT_STATUS_LABELS, shoot, write_branch
 from .._specs import continue_spec
 from .._specs import load_continuation_spec as load_spec
 from ..plot import plot_branches
-from ._common import CLIError, add_params, dump_json, number, params_from_args, vector
+from ._common import (
+    CLIError,
+    add_params,
+    add_spec,
+    dump_json,
+    number,
+    params_from_args,
+    spec_path,
+    vector,
+)
 
 
 def register(sub) -> None:
@@ -50,7 +59,7 @@ def register(sub) -> None:
         description="Pseudo-arclength continuation of a periodic orbit, with its Floquet "
         "multipliers and located bifurcations; writes the branch to HDF5.",
     )
-    c.add_argument("spec", help="continuation spec (TOML)")
+    add_spec(c, "continuation spec (TOML)")
     c.add_argument("--out", required=True, help="HDF5 file for the branch")
     c.add_argument("--plot", default=None, help="also save a figure of the branch (PNG)")
     c.add_argument("--component", default="amplitude", help="plotted quantity")
@@ -99,11 +108,12 @@ def run_find(args) -> int:
 
 
 def run_continue(args) -> int:
-    check_output(args.out, inputs=[args.spec])
-    spec = load_spec(args.spec)
+    with spec_path(args, "continuation") as path:
+        check_output(args.out, inputs=[path])
+        spec = load_spec(path)
     with WriterLock(args.out):  # one continuation per output at a time
         branch = continue_spec(spec)
-        write_branch(args.out, branch, extra={"spec": args.spec})
+        write_branch(args.out, branch, extra={"spec": args.spec or f"example {args.example}"})
     if args.plot:
         fig = plot_branches(branch, component=args.component)
         fig.savefig(args.plot, dpi=120)

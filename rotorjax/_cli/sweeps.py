@@ -18,7 +18,7 @@ from .._studies import (
     write_basins,
 )
 from ..plot import plot_basins, plot_bifurcation, plot_frequency_response
-from ._common import CLIError, dump_json
+from ._common import CLIError, add_spec, dump_json, spec_path
 
 
 def register(sub) -> None:
@@ -28,7 +28,7 @@ def register(sub) -> None:
         description="Sweep one parameter (or a path, e.g. eq. (27)) for named initial-"
         "condition sets; write a resumable HDF5 file and optionally the Fig. 6 diagrams.",
     )
-    p.add_argument("spec", help="the TOML sweep specification (see scripts/specs/fig6.toml)")
+    add_spec(p, "the TOML sweep specification")
     p.add_argument("--out", required=True, help="the sweep HDF5 file")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--resume", action="store_true", help="finish an unfinished file")
@@ -45,7 +45,7 @@ def register(sub) -> None:
         description="A grid of initial states in two state components, each labelled by the "
         "attractor it reaches; write HDF5 and optionally the map.",
     )
-    b.add_argument("spec", help="the TOML basins specification")
+    add_spec(b, "the TOML basins specification")
     b.add_argument("--out", required=True, help="the basins HDF5 file")
     bmode = b.add_mutually_exclusive_group()
     bmode.add_argument("--resume", action="store_true", help="keep a complete existing file")
@@ -66,7 +66,8 @@ def _bar(total: int, quiet: bool, desc: str):
 
 
 def cmd_bifurcation(args) -> int:
-    spec = load_sweep_spec(args.spec)
+    with spec_path(args, "sweep") as path:
+        spec = load_sweep_spec(path)
     total = len(directions_of(spec.mode)) * len(spec.values) * len(spec.initial_conditions)
     bar, update = _bar(total, args.quiet, "bifurcation")
     try:
@@ -103,8 +104,9 @@ def _counts(labels) -> dict:
 
 
 def cmd_basins(args) -> int:
-    check_output(args.out, inputs=[args.spec])
-    kw, data = load_toml(args.spec, lambda d: (parse_basins_spec(d), d))
+    with spec_path(args, "basins") as path:
+        check_output(args.out, inputs=[path])
+        kw, data = load_toml(path, lambda d: (parse_basins_spec(d), d))
     title = kw.pop("title")
     if os.path.exists(args.out) and not (args.force or args.resume):
         raise CLIError(f"{args.out}: exists (use --resume to keep it, --force to redo)")

@@ -8,6 +8,12 @@ from .continuation import ContinuationSpec as ContinuationSpec
 from .continuation import continue_spec as continue_spec
 from .continuation import load_continuation_spec as load_continuation_spec
 from .continuation import parse_continuation_spec as parse_continuation_spec
+from .examples import EXAMPLE_KINDS as EXAMPLE_KINDS
+from .examples import Example as Example
+from .examples import example_file as example_file
+from .examples import example_text as example_text
+from .examples import list_examples as list_examples
+from .examples import load_example as load_example
 from .spec import AtlasSpec as AtlasSpec
 from .spec import check_choice as check_choice
 from .spec import check_integer as check_integer

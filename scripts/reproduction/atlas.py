@@ -1,5 +1,6 @@
-"""The atlases of Fig. 4a-c: the specs of ``scripts/specs`` (shrunk in the reduced modes), their
-motion and Lyapunov maps, and the checks of sections 4, 5 and 8 on them."""
+"""The atlases of Fig. 4a-c: the example specs shipped in the package (``rotorjax example``;
+shrunk in the reduced modes), their motion and Lyapunov maps, and the checks of sections 4, 5
+and 8 on them."""
 
 from __future__ import annotations
 
@@ -11,13 +12,13 @@ import numpy as np
 import rotorjax as rj
 from rotorjax.paper import EQ23, EQ24, FIG4_B0, FIG4_B1, FIG4_ROTORS
 
-from .common import SPECS, count_labels, save
+from .common import count_labels, save
 from .verdicts import fmt_counts, fraction, is_periodic, verdict_of
 
 
 def _atlas_spec(name: str, size: dict) -> dict:
-    """The spec of ``scripts/specs/<name>.toml`` with this mode's grid and cycles."""
-    spec = rj.load_spec(str(SPECS / f"{name}.toml")).to_dict()
+    """The shipped example spec ``name`` with this mode's grid and cycles."""
+    spec = rj.parse_spec(rj.load_example(name)).to_dict()
     if size["atlas_grid"] is not None:
         spec["grid"].update({k: list(v) for k, v in size["atlas_grid"].items()})
     if size["atlas_cycles"] is not None:
@@ -28,7 +29,7 @@ def _atlas_spec(name: str, size: dict) -> dict:
 
 
 def stage_atlas(name: str, out: Path, size: dict) -> dict:
-    """One of Figs. 4a-c: the spec of ``scripts/specs``, shrunk in the reduced modes."""
+    """One of Figs. 4a-c: the shipped example spec, shrunk in the reduced modes."""
     spec = _atlas_spec(name, size)
     path = out / f"{name}.h5"
     rj.run_atlas(spec, str(path), force=True, quiet=True)
@@ -55,7 +56,7 @@ def stage_atlas(name: str, out: Path, size: dict) -> dict:
 
 def c_grid(R, ctx):
     """Eq. (25)'s grid: 84 rotors per set in the spec of Fig. 4a."""
-    shape = rj.load_spec(str(SPECS / "fig4a.toml")).shape
+    shape = rj.parse_spec(rj.load_example("fig4a")).shape
     n = int(np.prod(shape))
     run = R["fig4a"]["num_rotors"]
     text = f"spec grid {shape} = {n} rotors per set, 9 sets = {9 * n}; this run: {run} per set"

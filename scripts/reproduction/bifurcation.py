@@ -1,4 +1,4 @@
-"""Fig. 6: the bifurcation sweep of ``scripts/specs/fig6.toml`` along eq. (27), and the checks
+"""Fig. 6: the bifurcation sweep of the shipped example ``fig6`` along eq. (27), and the checks
 of what section 5 says of each range of r and each initial-condition set S1-S3."""
 
 from __future__ import annotations
@@ -13,13 +13,13 @@ import rotorjax as rj
 from rotorjax import paper
 from rotorjax.paper import EQ27_REFERENCE, FIG6_CYCLES, FIG6_R
 
-from .common import SPECS, save
+from .common import save
 from .verdicts import NOT_CHECKED, verdict_of
 
 
 def stage_fig6(out: Path, size: dict) -> dict:
-    """Fig. 6: the sweep of ``scripts/specs/fig6.toml`` along eq. (27)."""
-    spec = dict(rj.load_sweep_spec(str(SPECS / "fig6.toml")).data)
+    """Fig. 6: the sweep of the shipped example ``fig6`` along eq. (27)."""
+    spec = rj.load_example("fig6")
     spec = json.loads(json.dumps(spec))
     if size["sweep_values"] is not None:
         spec["sweep"]["values"] = list(size["sweep_values"])

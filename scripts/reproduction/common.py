@@ -1,4 +1,4 @@
-"""What every stage shares: where the specs are, the classifier settings, saving a figure, and
+"""What every stage shares: the classifier settings, saving a figure, and
 reading one lane or the label counts back."""
 
 from __future__ import annotations
@@ -14,8 +14,6 @@ import numpy as np  # noqa: E402
 
 import rotorjax as rj  # noqa: E402
 
-#: The TOML specs of the paper's atlases and sweep (``scripts/specs``).
-SPECS = Path(__file__).resolve().parent.parent / "specs"
 #: The classifier's thresholds, which the checks decide against.
 SETTINGS = rj.ClassifierSettings()
 #: The resolution of every figure.

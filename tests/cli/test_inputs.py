@@ -12,8 +12,6 @@ import pytest
 
 from rotorjax._cli import main
 
-SPECS = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "specs"
-
 SMALL = """
 model = "coupled"
 [grid]

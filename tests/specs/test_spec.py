@@ -1,10 +1,10 @@
 """Run specifications: the value / list / range syntax, zipped and physical grids, rejections."""
 
 import copy
-import pathlib
 
 import numpy as np
 import pytest
+from helpers import SPECS
 
 import rotorjax as rj
 from rotorjax._specs.spec import (
@@ -16,8 +16,6 @@ from rotorjax._specs.spec import (
     parse_spec,
     parse_values,
 )
-
-SPECS = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "specs"
 
 BASE = {
     "model": "coupled",
