@@ -4,6 +4,7 @@
 Only the names below are used by other subpackages; everything else here is internal.
 """
 
+from .continuation import CONTINUATION_REFERENCE as CONTINUATION_REFERENCE
 from .continuation import ContinuationSpec as ContinuationSpec
 from .continuation import continue_spec as continue_spec
 from .continuation import load_continuation_spec as load_continuation_spec
@@ -14,6 +15,23 @@ from .examples import example_file as example_file
 from .examples import example_text as example_text
 from .examples import list_examples as list_examples
 from .examples import load_example as load_example
+from .reference import NO_DEFAULT as NO_DEFAULT
+from .reference import REQUIRED as REQUIRED
+from .reference import Key as Key
+from .reference import Section as Section
+from .reference import SpecReference as SpecReference
+from .reference import names as names
+from .reference import reference_markdown as reference_markdown
+from .spec import ANALYSIS_SECTION as ANALYSIS_SECTION
+from .spec import ATLAS_REFERENCE as ATLAS_REFERENCE
+from .spec import CLASSIFIER_SECTION as CLASSIFIER_SECTION
+from .spec import GRID_PHYSICAL as GRID_PHYSICAL
+from .spec import GRID_PHYSICAL_SECTION as GRID_PHYSICAL_SECTION
+from .spec import GRID_SECTION as GRID_SECTION
+from .spec import INITIAL_CONDITIONS_SECTION as INITIAL_CONDITIONS_SECTION
+from .spec import INTEGRATION_SECTION as INTEGRATION_SECTION
+from .spec import PARAMS_TABLE as PARAMS_TABLE
+from .spec import RANGE_SECTION as RANGE_SECTION
 from .spec import AtlasSpec as AtlasSpec
 from .spec import check_choice as check_choice
 from .spec import check_integer as check_integer

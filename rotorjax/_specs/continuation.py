@@ -33,7 +33,9 @@ from .._engine import Integrator
 from .._io import load_toml
 from .._model import PARAM_NAMES, ParameterPath
 from .._orbits import SHOOTING_INTEGRATOR, Branch, continue_orbit
+from .reference import NO_DEFAULT, REQUIRED, Key, Section, SpecReference, field_keys, names
 from .spec import (
+    PARAMS_TABLE,
     check_integer,
     check_number,
     check_table,
@@ -43,24 +45,46 @@ from .spec import (
     spec_error,
 )
 
-SPEC_KEYS = ("model", "params", "continuation", "path", "integrator")
-CONTINUATION_KEYS = (
-    "parameter",
-    "start",
-    "stop",
-    "period",
-    "guess",
-    "settle_cycles",
-    "ds",
-    "ds_min",
-    "ds_max",
-    "max_points",
-    "tol",
-    "bounds",
+#: The top level of a continuation spec.
+CONTINUATION_TOP = (
+    Key("model", "string", "coupled", "the model (as in atlas specs)"),
+    Key("params", "table", NO_DEFAULT, "the fixed parameters, scalars (or give `[path]`)"),
+    Key("continuation", "table", REQUIRED, "the branch: the parameter, its range, the guess"),
+    Key("path", "table", NO_DEFAULT, "instead of `[params]`: eq. (27)'s law, continued in r"),
+    Key("integrator", "table", NO_DEFAULT, "the engine settings of the shooting"),
 )
+SPEC_KEYS = names(CONTINUATION_TOP)
 #: The optional positive numbers of ``[continuation]`` and their defaults.
 STEP_DEFAULTS = (("ds", 0.02), ("ds_min", 1e-6), ("ds_max", 0.1), ("tol", 1e-10))
+_STEP = dict(STEP_DEFAULTS)
+#: The ``[continuation]`` table.
+CONTINUATION_TABLE = (
+    Key("parameter", "string", NO_DEFAULT, "the field of `[params]` varied (`r` on a path)"),
+    Key("start", "number", REQUIRED, "where the branch starts"),
+    Key("stop", "number", REQUIRED, "where it should end (!= start)"),
+    Key("period", "integer", 1, "the period of the orbit, in forcing cycles (>= 1)"),
+    Key("guess", "list of 4 numbers", [0.0, 0.0, 0.0, 0.0], "the first guess of the state"),
+    Key("settle_cycles", "integer", 0, "cycles integrated from the guess before shooting"),
+    Key("ds", "number", _STEP["ds"], "the first pseudo-arclength step (> 0)"),
+    Key("ds_min", "number", _STEP["ds_min"], "the smallest step before giving up (> 0)"),
+    Key("ds_max", "number", _STEP["ds_max"], "the largest step (> 0)"),
+    Key("max_points", "integer", 500, "the most points on the branch (>= 1)"),
+    Key("tol", "number", _STEP["tol"], "the Newton tolerance of each point (> 0)"),
+    Key("bounds", "[low, high]", NO_DEFAULT, "stop when the parameter leaves these bounds"),
+)
+CONTINUATION_KEYS = names(CONTINUATION_TABLE)
 INTEGRATOR_KEYS = ("solver", "rtol", "atol", "max_steps_per_cycle")
+#: The ``[integrator]`` table: those :class:`Integrator` fields, shooting's defaults.
+INTEGRATOR_TABLE = tuple(
+    k._replace(default=getattr(SHOOTING_INTEGRATOR, k.name))
+    for k in field_keys(Integrator)
+    if k.name in INTEGRATOR_KEYS
+)
+#: The ``[path]`` table.
+PATH_TABLE = (
+    Key("law", "string", REQUIRED, "`fixed_rotor`: the fixed rotor run at other speeds, eq. (27)"),
+    Key("reference", "table", REQUIRED, "the rotor at one speed: scalar parameters, `r` given"),
+)
 
 
 class ContinuationSpec(eqx.Module):
@@ -95,7 +119,7 @@ def _parse_path(data: dict, cont: dict) -> ParameterPath:
     path_t = check_table("path", data["path"])
     if path_t.get("law") != "fixed_rotor":
         spec_error("path.law", f"must be 'fixed_rotor', got {path_t.get('law')!r}")
-    reject_unknown("path", path_t, ("law", "reference"))
+    reject_unknown("path", path_t, names(PATH_TABLE))
     if "params" in data:
         spec_error("path", "give either [params] or [path], not both")
     reference = scalar_params("path.reference", path_t.get("reference"))
@@ -134,7 +158,8 @@ def _parse_options(cont: dict) -> dict:
         opts[key] = check_number(f"{where}.{key}", cont.get(key, default))
         if opts[key] <= 0:
             spec_error(f"{where}.{key}", f"must be > 0, got {opts[key]!r}")
-    opts["max_points"] = check_integer(f"{where}.max_points", cont.get("max_points", 500), 1)
+    default = CONTINUATION_TABLE[CONTINUATION_KEYS.index("max_points")].default
+    opts["max_points"] = check_integer(f"{where}.max_points", cont.get("max_points", default), 1)
     if "bounds" in cont:
         opts["bounds"] = _parse_bounds(cont["bounds"])
     if opts["start"] == opts["stop"]:
@@ -232,3 +257,29 @@ def continue_spec(spec: ContinuationSpec, progress=None) -> Branch:
         progress=progress,
         **o,
     )
+
+
+#: The reference of the continuation spec (docs/guides/spec-reference.md).
+CONTINUATION_REFERENCE = SpecReference(
+    "Continuation specs",
+    "rotorjax orbits continue SPEC --out B.h5",
+    "One branch of periodic orbits followed by pseudo-arclength continuation, with its "
+    "Floquet multipliers and bifurcations ([orbits guide](orbits.md)).",
+    (
+        Section("", "The keys outside any table.", CONTINUATION_TOP),
+        Section("params", "The fixed parameters of the rotor (eq. (17)), scalars.", PARAMS_TABLE),
+        Section("continuation", "The branch to follow.", CONTINUATION_TABLE),
+        Section("path", "Instead of `[params]`: a path of parameters, continued in r.", PATH_TABLE),
+        Section(
+            "path.reference",
+            "The reference rotor of the path (case (26) for eq. (27)), scalars.",
+            PARAMS_TABLE,
+        ),
+        Section(
+            "integrator",
+            "The engine settings of the shooting; the defaults are shooting's, tighter than "
+            "an atlas's.",
+            INTEGRATOR_TABLE,
+        ),
+    ),
+)

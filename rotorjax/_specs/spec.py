@@ -47,9 +47,8 @@ from .._model import (
     PhysicalRotor,
     damping_coefficient,
 )
+from .reference import NO_DEFAULT, REQUIRED, Key, Section, SpecReference, field_keys, names
 
-DIMENSIONLESS_KEYS = ("r", "he", "hi", "zeta_e", "zeta_i", "B0", "B1", "mu")
-PHYSICAL_KEYS = ("L", "d", "m", "E", "T0", "e", "zeta_e", "zeta_i", "omega", "g")
 _PHYSICAL_ONLY = ("L", "d", "m", "E", "T0", "e", "omega", "g")
 _POSITIVE = ("r", "mu", "L", "d", "m", "E", "T0", "omega", "g")
 _NONNEGATIVE = ("he", "hi", "zeta_e", "zeta_i", "e")
@@ -58,8 +57,80 @@ _DEFAULTS = {
     "physical": {"e": 0.0, "zeta_e": 0.0, "zeta_i": 0.0, "g": G_STANDARD},
 }
 _REQUIRED = {"dimensionless": ("r",), "physical": ("L", "d", "m", "E", "T0", "omega")}
-TOP_KEYS = ("model", "title", "grid", "initial_conditions", "integration", "analysis")
 LYAPUNOV_MODES = ("none", "largest", "spectrum")
+_ENTRY = "number, list or range"
+
+
+def _grid_keys(kind: str, meanings: dict[str, str]) -> tuple[Key, ...]:
+    """The keys of a ``[grid]`` of ``kind``: required, defaulted (:data:`_DEFAULTS`) or not."""
+    return tuple(
+        Key(
+            name,
+            _ENTRY,
+            REQUIRED if name in _REQUIRED[kind] else _DEFAULTS[kind].get(name, NO_DEFAULT),
+            meaning,
+        )
+        for name, meaning in meanings.items()
+    )
+
+
+#: The keys of a dimensionless ``[grid]`` (eq. 17 of the seed paper).
+GRID_DIMENSIONLESS = _grid_keys(
+    "dimensionless",
+    {
+        "r": "speed ratio omega / omega0 (> 0)",
+        "he": "external damping (>= 0)",
+        "hi": "internal damping (>= 0)",
+        "zeta_e": "external damping as a fraction of critical, instead of `he` "
+        "(`he = 2 zeta_e / r`, with each point's `r`)",
+        "zeta_i": "internal damping as a fraction of critical, instead of `hi` "
+        "(`hi = 2 zeta_i / r`)",
+        "B0": "the weight (gravity) term",
+        "B1": "the unbalance forcing amplitude",
+        "mu": "wire stiffness ratio `EA / (2 T0)`, eq. (14) (> 0; used by the exact model)",
+    },
+)
+#: The keys of a physical ``[grid]`` (SI units; :class:`rotorjax.PhysicalRotor`, eqs. 14, 17).
+GRID_PHYSICAL = _grid_keys(
+    "physical",
+    {
+        "L": "half-span of the wire [m]",
+        "d": "wire diameter [m]",
+        "m": "disk mass [kg]",
+        "E": "Young's modulus of the wire [Pa]",
+        "T0": "reference tension [N]",
+        "e": "mass eccentricity [m]",
+        "zeta_e": "external damping as a fraction of critical (eq. 7)",
+        "zeta_i": "internal damping as a fraction of critical (eq. 7)",
+        "omega": "spin speed [rad/s]",
+        "g": "gravity [m/s^2]",
+    },
+)
+DIMENSIONLESS_KEYS = names(GRID_DIMENSIONLESS)
+PHYSICAL_KEYS = names(GRID_PHYSICAL)
+#: The keys of a range table (a grid entry, a sweep's values, a basin axis).
+RANGE_KEYS = (
+    Key("start", "number", REQUIRED, "the first value"),
+    Key("stop", "number", REQUIRED, "the last value (>= start; included when on the step)"),
+    Key("step", "number", NO_DEFAULT, "the spacing (> 0); give `step` or `num`"),
+    Key("num", "integer", NO_DEFAULT, "the number of points, both ends included"),
+)
+#: The top level of an atlas spec.
+ATLAS_TOP = (
+    Key("model", "string", "coupled", f"the model: one of {', '.join(MODELS)}"),
+    Key("title", "string", "", "free text, stored with the results (the figures' title)"),
+    Key("grid", "table", REQUIRED, "the rotors: every parameter a value, a list or a range"),
+    Key("initial_conditions", "table", NO_DEFAULT, "the named initial states (default: rest)"),
+    Key("integration", "table", NO_DEFAULT, "the horizon and the engine settings"),
+    Key("analysis", "table", NO_DEFAULT, "what is computed of each rotor"),
+)
+TOP_KEYS = names(ATLAS_TOP)
+#: A table of scalar :class:`rotorjax.Params` (:func:`scalar_params`): its fields.
+PARAMS_TABLE = tuple(
+    Key(k.name, "number", REQUIRED if k.name == "r" else k.default, k.meaning)
+    for k in GRID_DIMENSIONLESS
+    if k.name in PARAM_NAMES
+)
 
 
 def spec_error(where: str, message: str):
@@ -127,7 +198,7 @@ def parse_values(key: str, value) -> np.ndarray:
     Empty, descending and zero-step ranges are rejected. ``key`` names the entry in errors.
     """
     if isinstance(value, dict):
-        reject_unknown(key, value, ("start", "stop", "step", "num"))
+        reject_unknown(key, value, names(RANGE_KEYS))
         for k in ("start", "stop"):
             if k not in value:
                 spec_error(key, f"a range needs 'start' and 'stop' (missing {k!r})")
@@ -194,7 +265,14 @@ RUNNER_FIELDS = ("chunk_size", "devices", "bounded")
 #: Every key of an ``[integration]`` table: the horizon, then the :class:`Integrator` fields.
 CYCLE_KEYS = ("transient_cycles", "record_cycles")
 INTEGRATOR_KEYS = tuple(f.name for f in fields(Integrator) if f.name not in RUNNER_FIELDS)
-_INTEGRATION_KEYS = (*CYCLE_KEYS, *INTEGRATOR_KEYS)
+#: The ``[integration]`` table: the horizon, then the :class:`Integrator` fields (their
+#: defaults and meanings read from the class).
+INTEGRATION_TABLE = (
+    Key("transient_cycles", "integer", 2000, "forcing cycles integrated first, not recorded"),
+    Key("record_cycles", "integer", 2000, "forcing cycles recorded and analysed (>= 1)"),
+    *field_keys(Integrator, skip=RUNNER_FIELDS),
+)
+_INTEGRATION_KEYS = names(INTEGRATION_TABLE)
 #: The integrator keys every stored spec carries (atlas format 2); the other fields appear
 #: in a stored spec only when they differ from the :class:`Integrator` default.
 _ALWAYS_STORED = ("solver", "rtol", "atol", "max_steps_per_cycle", "bound", "backend")
@@ -359,6 +437,35 @@ def _classifier_fields() -> dict[str, Any] | None:
     return {}
 
 
+_ANALYSIS_DEFAULTS = {f.name: f.default for f in fields(AnalysisSettings)}
+#: The ``[analysis]`` table: the keyword arguments of ``rotorjax.analyse`` (defaults those of
+#: :class:`AnalysisSettings`).
+ANALYSIS_TABLE = tuple(
+    Key(name, kind, _ANALYSIS_DEFAULTS[name], meaning)
+    for name, kind, meaning in (
+        (
+            "lyapunov",
+            "string",
+            "the Lyapunov exponents: `none`, `largest` (one tangent vector, the Fig. 4 colour "
+            "maps) or `spectrum` (all of them, with the sum rule)",
+        ),
+        ("max_period", "integer", "the largest period searched, in forcing cycles (>= 1)"),
+        ("section_points_kept", "integer", "the last Poincaré section points stored (>= 1)"),
+        ("spectrum", "boolean", "also find the dominant lines of the RMS spectra of u and v"),
+        ("samples_per_cycle", "integer", "samples per forcing cycle of the spectra (>= 2)"),
+        ("num_peaks", "integer", "the spectral lines kept per rotor (>= 1)"),
+        ("classifier", "table", "thresholds of the classification (`[analysis.classifier]`)"),
+    )
+)
+
+
+def classifier_table() -> tuple[Key, ...]:
+    """The ``[analysis.classifier]`` table: the :class:`rotorjax.ClassifierSettings` fields."""
+    from .._analysis import ClassifierSettings
+
+    return field_keys(ClassifierSettings)
+
+
 def parse_analysis(table: dict | None, where: str = "analysis") -> AnalysisSettings:
     """parse_analysis(table, where="analysis") -> AnalysisSettings
 
@@ -368,16 +475,7 @@ def parse_analysis(table: dict | None, where: str = "analysis") -> AnalysisSetti
     Errors name the key.
     """
     table = check_table(where, {} if table is None else table)
-    allowed = (
-        "lyapunov",
-        "max_period",
-        "section_points_kept",
-        "spectrum",
-        "samples_per_cycle",
-        "num_peaks",
-        "classifier",
-    )
-    reject_unknown(where, table, allowed)
+    reject_unknown(where, table, names(ANALYSIS_TABLE))
     out: dict[str, Any] = {}
     if "lyapunov" in table:
         out["lyapunov"] = check_choice(f"{where}.lyapunov", table["lyapunov"], LYAPUNOV_MODES)
@@ -710,3 +808,74 @@ def spec_difference(stored: dict, new: dict, prefix: str = "") -> str | None:
         elif a != b:
             return f"{name} (stored {json.dumps(a)[:60]}, now {json.dumps(b)[:60]})"
     return None
+
+
+# ---------------------------------------------------------------------------------------------
+# The reference of the atlas spec (docs/guides/spec-reference.md), from the tables above.
+# ---------------------------------------------------------------------------------------------
+
+#: The tables an atlas spec shares with the sweep and basin specs.
+INITIAL_CONDITIONS_SECTION = Section(
+    "initial_conditions",
+    "Named initial states, in the order written; their names form the last grid axis, `ic`. "
+    "No table (or an empty one): one state at rest, named `rest`.",
+    (Key("NAME", "list of 4 numbers", NO_DEFAULT, "a state (u, u', v, v') at tau = 0"),),
+)
+INTEGRATION_SECTION = Section(
+    "integration",
+    "The horizon (section 4 of the seed paper: 2000 + 2000 cycles) and the engine's "
+    "settings, the fields of `rotorjax.Integrator` but those the runner decides "
+    f"({', '.join(RUNNER_FIELDS)}). Every key is optional.",
+    INTEGRATION_TABLE,
+)
+ANALYSIS_SECTION = Section(
+    "analysis",
+    "What `rotorjax.analyse` computes of each rotor. Every key is optional.",
+    ANALYSIS_TABLE,
+)
+CLASSIFIER_SECTION = Section(
+    "analysis.classifier",
+    "The thresholds of the classification of Fig. 4, the fields of "
+    "`rotorjax.ClassifierSettings` (exponents and rates in units of 1/tau). Every key is "
+    "optional.",
+    classifier_table(),
+)
+RANGE_SECTION = Section(
+    "",
+    "A grid entry (and a sweep's values, a basin axis) is a number (a fixed value), a list "
+    "of numbers, or a range table such as `{ start = 0.02, stop = 0.08, step = 0.01 }`: "
+    "ascending, `stop` included when it falls on the step.",
+    RANGE_KEYS,
+    title="Ranges `{ start, stop, step | num }`",
+)
+GRID_SECTION = Section(
+    "grid",
+    "A dimensionless grid: the coefficients of eq. (17). A table whose keys are parameters, "
+    "each a list or range of one length, is a zipped axis named by its key (e.g. "
+    "`damping = { he = [0.05, 0.0], hi = [0.0, 0.05] }`).",
+    GRID_DIMENSIONLESS,
+)
+GRID_PHYSICAL_SECTION = Section(
+    "grid",
+    "A physical grid (any of `L, d, m, E, T0, e, omega, g` makes it one), in SI units, "
+    "converted per point by eqs. (14) and (17).",
+    GRID_PHYSICAL,
+    title="`[grid]`, physical",
+)
+ATLAS_REFERENCE = SpecReference(
+    "Atlas specs",
+    "rotorjax atlas run SPEC --out A.h5",
+    "A grid of rotors (section 5 and Fig. 4 of the seed paper), each integrated, analysed "
+    "and classified ([atlases guide](atlases.md)). The grid axes are the listed and ranged "
+    "keys of `[grid]` in the order written, then `ic`.",
+    (
+        Section("", "The keys outside any table.", ATLAS_TOP),
+        GRID_SECTION,
+        GRID_PHYSICAL_SECTION,
+        INITIAL_CONDITIONS_SECTION,
+        INTEGRATION_SECTION,
+        ANALYSIS_SECTION,
+        CLASSIFIER_SECTION,
+        RANGE_SECTION,
+    ),
+)

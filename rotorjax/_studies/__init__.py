@@ -11,6 +11,7 @@ from .atlas import AtlasReport as AtlasReport
 from .atlas import atlas_info as atlas_info
 from .atlas import open_atlas as open_atlas
 from .atlas import run_atlas as run_atlas
+from .basins import BASINS_REFERENCE as BASINS_REFERENCE
 from .basins import COMPONENTS as COMPONENTS
 from .basins import Basins as Basins
 from .basins import basins as basins
@@ -21,6 +22,7 @@ from .basins import write_basins as write_basins
 from .runup import RunUp as RunUp
 from .runup import SpeedProfile as SpeedProfile
 from .runup import run_up as run_up
+from .sweeps import SWEEP_REFERENCE as SWEEP_REFERENCE
 from .sweeps import Sweep as Sweep
 from .sweeps import backbone_folds as backbone_folds
 from .sweeps import bifurcation as bifurcation

@@ -26,9 +26,20 @@ from .._engine import Integrator, Status, require_x64, simulate
 from .._io import atomic_h5, environment_attrs, open_checked
 from .._model import STATE_COMPONENTS, Params, VectorField, model_name
 from .._specs import (
+    ANALYSIS_SECTION,
+    GRID_PHYSICAL_SECTION,
+    GRID_SECTION,
+    INTEGRATION_SECTION,
+    NO_DEFAULT,
+    RANGE_SECTION,
+    REQUIRED,
+    Key,
+    Section,
+    SpecReference,
     check_choice,
     check_number,
     check_table,
+    names,
     params_from_table,
     parse_analysis,
     parse_grid,
@@ -303,7 +314,28 @@ def basins(
 
 BASINS_FORMAT = "rotorjax-basins"
 BASINS_FORMAT_VERSION = 1
-BASINS_TOP_KEYS = ("model", "title", "grid", "basins", "integration", "analysis")
+#: The top level of a basins spec.
+BASINS_TOP = (
+    Key("model", "string", "coupled", "the model (as in atlas specs)"),
+    Key("title", "string", "", "free text, stored with the map"),
+    Key("grid", "table", REQUIRED, "one rotor: the keys of an atlas grid, scalars"),
+    Key("basins", "table", REQUIRED, "the grid of initial states"),
+    Key("integration", "table", NO_DEFAULT, "the horizon and the engine settings"),
+    Key("analysis", "table", NO_DEFAULT, "`max_period`: the longest attractor period sought"),
+)
+BASINS_TOP_KEYS = names(BASINS_TOP)
+#: The ``[basins]`` table.
+BASINS_TABLE = (
+    Key("x", "table", REQUIRED, "the state component along x and its values"),
+    Key("y", "table", REQUIRED, "the state component along y (another one) and its values"),
+    Key("base_state", "list of 4 numbers", [0.0, 0.0, 0.0, 0.0], "the components not gridded"),
+    Key("tol", "number", 1e-3, "the distance within which two attractors are one (> 0)"),
+)
+#: The ``[basins.x]`` and ``[basins.y]`` tables.
+BASINS_AXIS_TABLE = (
+    Key("component", "string", REQUIRED, f"one of {', '.join(COMPONENTS)}"),
+    Key("values", "list or range", REQUIRED, "the initial values of that component"),
+)
 
 
 def parse_basins_spec(data: dict) -> dict:
@@ -337,23 +369,23 @@ def parse_basins_spec(data: dict) -> dict:
         spec_error(f"grid.{axes[0].name}", "a basin map is for one rotor: give scalar values")
     params = params_from_table(kind, {k: np.asarray(v) for k, v in fixed})
     b = check_table("basins", data.get("basins"))
-    reject_unknown("basins", b, ("x", "y", "base_state", "tol"))
+    reject_unknown("basins", b, names(BASINS_TABLE))
     out = {}
     comps = []
     for axis in ("x", "y"):
         t = check_table(f"basins.{axis}", b.get(axis))
-        reject_unknown(f"basins.{axis}", t, ("component", "values"))
+        reject_unknown(f"basins.{axis}", t, names(BASINS_AXIS_TABLE))
         comps.append(check_choice(f"basins.{axis}.component", t.get("component"), list(COMPONENTS)))
         if "values" not in t:
             spec_error(f"basins.{axis}.values", "missing")
         out[axis] = np.atleast_1d(parse_values(f"basins.{axis}.values", t["values"]))
     if comps[0] == comps[1]:
         spec_error("basins.y.component", "must differ from basins.x.component")
-    base = b.get("base_state", [0.0, 0.0, 0.0, 0.0])
+    base = b.get("base_state", BASINS_TABLE[2].default)
     if not isinstance(base, list) or len(base) != 4:
         spec_error("basins.base_state", f"must be 4 numbers, got {base!r}")
     base = [check_number(f"basins.base_state[{i}]", v) for i, v in enumerate(base)]
-    tol = check_number("basins.tol", b.get("tol", 1e-3))
+    tol = check_number("basins.tol", b.get("tol", BASINS_TABLE[3].default))
     if tol <= 0:
         spec_error("basins.tol", f"must be > 0, got {tol}")
     integ = parse_integration(data.get("integration"))
@@ -371,6 +403,25 @@ def parse_basins_spec(data: dict) -> dict:
         title=title,
         **out,
     )
+
+
+#: The reference of the basins spec (docs/guides/spec-reference.md).
+BASINS_REFERENCE = SpecReference(
+    "Basin specs",
+    "rotorjax basins SPEC --out C.h5",
+    "A grid of initial states in two state components of one rotor, each labelled by the "
+    "attractor it reaches ([sweeps guide](sweeps.md)).",
+    (
+        Section("", "The keys outside any table.", BASINS_TOP),
+        Section("basins", "The grid of initial states.", BASINS_TABLE),
+        Section("basins.x", "One axis of the map (`[basins.y]` alike).", BASINS_AXIS_TABLE),
+        GRID_SECTION,
+        GRID_PHYSICAL_SECTION,
+        INTEGRATION_SECTION,
+        ANALYSIS_SECTION,
+        RANGE_SECTION,
+    ),
+)
 
 
 def write_basins(path: str, b: Basins, *, title: str = "", spec_json: str = "") -> None:

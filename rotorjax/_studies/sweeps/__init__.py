@@ -48,6 +48,7 @@ from .file import open_sweep as open_sweep
 from .file import run_sweep as run_sweep
 from .path import PATH_LAWS as PATH_LAWS
 from .path import SweepPath as SweepPath
+from .spec import SWEEP_REFERENCE as SWEEP_REFERENCE
 from .spec import SweepSpec as SweepSpec
 from .spec import load_sweep_spec as load_sweep_spec
 from .spec import parse_sweep_spec as parse_sweep_spec

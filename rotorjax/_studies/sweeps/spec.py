@@ -11,10 +11,22 @@ import numpy as np
 from ..._io import load_toml
 from ..._model import PhysicalRotor
 from ..._specs import (
+    ANALYSIS_SECTION,
+    GRID_PHYSICAL,
+    INITIAL_CONDITIONS_SECTION,
+    INTEGRATION_SECTION,
+    NO_DEFAULT,
+    PARAMS_TABLE,
+    RANGE_SECTION,
+    REQUIRED,
+    Key,
+    Section,
+    SpecReference,
     check_choice,
     check_integer,
     check_number,
     check_table,
+    names,
     parse_analysis,
     parse_initial_conditions,
     parse_integration,
@@ -28,16 +40,40 @@ from ..._specs import (
 from .bifurcation import MODES, Sweep, bifurcation
 from .path import PATH_LAWS, SweepPath
 
-SWEEP_TOP_KEYS = (
-    "model",
-    "title",
-    "sweep",
-    "path",
-    "grid",
-    "initial_conditions",
-    "integration",
-    "analysis",
+#: The top level of a sweep spec.
+SWEEP_TOP = (
+    Key("model", "string", "coupled", "the model (as in atlas specs)"),
+    Key("title", "string", "", "free text, stored with the results"),
+    Key("sweep", "table", REQUIRED, "the swept parameter, its values and the mode"),
+    Key("path", "table", NO_DEFAULT, "how the other parameters follow the swept value"),
+    Key("grid", "table", NO_DEFAULT, "law `none`: the fixed parameters, scalars"),
+    Key("initial_conditions", "table", NO_DEFAULT, "the named initial states (default: rest)"),
+    Key("integration", "table", NO_DEFAULT, "the horizon and the engine settings"),
+    Key("analysis", "table", NO_DEFAULT, "what is computed of each rotor"),
 )
+SWEEP_TOP_KEYS = names(SWEEP_TOP)
+#: The ``[sweep]`` table.
+SWEEP_TABLE = (
+    Key("parameter", "string", REQUIRED, "a field of Params, or `omega` on a physical path"),
+    Key("values", "list or range", REQUIRED, "the swept values, strictly increasing"),
+    Key("mode", "string", "independent", f"one of {', '.join(MODES)}"),
+    Key("values_per_step", "integer", NO_DEFAULT, "independent values per batched call"),
+)
+#: The ``[path]`` table of a sweep.
+SWEEP_PATH_TABLE = (
+    Key("law", "string", "none", f"one of {', '.join(PATH_LAWS)}"),
+    Key("reference", "table", NO_DEFAULT, "law `fixed_rotor`: the rotor at one speed (scalars)"),
+    Key("rotor", "table", NO_DEFAULT, "law `physical`: the rig, SI units (`[path.rotor]`)"),
+)
+#: The ``[grid]`` of law ``none``: scalar parameters, the swept one given by ``[sweep]``.
+SWEEP_GRID_TABLE = tuple(
+    k._replace(default=NO_DEFAULT, meaning=f"{k.meaning}; required unless swept")
+    if k.default is REQUIRED
+    else k
+    for k in PARAMS_TABLE
+)
+#: The ``[path.rotor]`` table: a physical rig without its speed.
+ROTOR_TABLE = tuple(k._replace(type="number") for k in GRID_PHYSICAL if k.name != "omega")
 
 
 class SweepSpec(eqx.Module):
@@ -148,7 +184,7 @@ def _parse_sweep_table(data: dict) -> _SweepTable:
     if "sweep" not in data:
         spec_error("sweep", "missing table")
     sweep = check_table("sweep", data["sweep"])
-    reject_unknown("sweep", sweep, ("parameter", "values", "mode", "values_per_step"))
+    reject_unknown("sweep", sweep, names(SWEEP_TABLE))
     for key in ("parameter", "values"):
         if key not in sweep:
             spec_error("sweep", f"missing {key!r}")
@@ -167,7 +203,7 @@ def _parse_path(data: dict, parameter, values: np.ndarray) -> SweepPath:
     """The ``[path]`` table (with ``[grid]`` for the law ``"none"``): how the parameters
     follow the swept value, checked on every value."""
     path_t = check_table("path", data.get("path", {"law": "none"}))
-    reject_unknown("path", path_t, ("law", "reference", "rotor"))
+    reject_unknown("path", path_t, names(SWEEP_PATH_TABLE))
     law = check_choice("path.law", path_t.get("law", "none"), PATH_LAWS)
     base = rotor = None
     if law == "fixed_rotor":
@@ -194,8 +230,7 @@ def _parse_path(data: dict, parameter, values: np.ndarray) -> SweepPath:
 def _parse_rotor(table) -> PhysicalRotor:
     """The ``path.rotor`` table of a physical path: a :class:`rotorjax.PhysicalRotor`."""
     rt = check_table("path.rotor", table)
-    allowed = ("L", "d", "m", "E", "T0", "e", "zeta_e", "zeta_i", "g")
-    reject_unknown("path.rotor", rt, allowed)
+    reject_unknown("path.rotor", rt, names(ROTOR_TABLE))
     try:
         return PhysicalRotor(**{k: check_number(f"path.rotor.{k}", v) for k, v in rt.items()})
     except TypeError as err:
@@ -221,3 +256,32 @@ def load_sweep_spec(path: str) -> SweepSpec:
     is not valid TOML, or naming the key for an invalid specification.
     """
     return load_toml(path, parse_sweep_spec)
+
+
+#: The reference of the sweep spec (docs/guides/spec-reference.md).
+SWEEP_REFERENCE = SpecReference(
+    "Sweep specs",
+    "rotorjax bifurcation SPEC --out S.h5",
+    "One parameter swept (or a path of parameters, eq. (27)) for named sets of initial "
+    "conditions: bifurcation diagrams (Fig. 6) and frequency responses "
+    "([sweeps guide](sweeps.md)).",
+    (
+        Section("", "The keys outside any table.", SWEEP_TOP),
+        Section("sweep", "The swept parameter and how each value starts.", SWEEP_TABLE),
+        Section("path", "How the parameters follow the swept value.", SWEEP_PATH_TABLE),
+        Section(
+            "path.reference", "The reference rotor of a `fixed_rotor` path, scalars.", PARAMS_TABLE
+        ),
+        Section("path.rotor", "The rig of a `physical` path, SI units.", ROTOR_TABLE),
+        Section(
+            "grid",
+            "Law `none`: the fixed parameters, scalars (the swept one defaults to its first "
+            "value).",
+            SWEEP_GRID_TABLE,
+        ),
+        INITIAL_CONDITIONS_SECTION,
+        INTEGRATION_SECTION,
+        ANALYSIS_SECTION,
+        RANGE_SECTION,
+    ),
+)
