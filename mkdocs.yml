@@ -84,6 +84,7 @@ nav:
   - Guides:
       - One rotor: guides/one-rotor.md
       - Atlases: guides/atlases.md
+      - Spec reference: guides/spec-reference.md
       - Bifurcations, basins, run-up: guides/sweeps.md
       - Periodic orbits and continuation: guides/orbits.md
       - Identification: guides/identification.md

@@ -9,6 +9,9 @@ At every build, before any page is read:
   subpackage that no group claims stops the build);
 - the command-line reference, ``cli.md``: the ``--help`` text of every ``rotorjax`` command,
   from the argument parser itself (``rotorjax._cli.build_parser``);
+- the spec reference, ``guides/spec-reference.md``: every table and key of the atlas, sweep,
+  basins and continuation specs, from the key tables their parsers check against
+  (:func:`spec_reference_page`);
 - the notebooks, ``notebooks/*.ipynb``, taken from the repository's ``notebooks/`` folder
   (mkdocs-jupyter renders them; they are not executed).
 
@@ -119,7 +122,7 @@ def public_names() -> list[str]:
     return [
         alias.asname
         for node in tree.body
-        if isinstance(node, ast.ImportFrom)
+        if isinstance(node, ast.ImportFrom) and node.module  # not `from . import paper`
         for alias in node.names
         if alias.asname == alias.name
     ]
@@ -201,6 +204,35 @@ def cli_page() -> str:
     return "\n".join(lines)
 
 
+#: The page of the spec reference, and its introduction.
+SPEC_REFERENCE_PAGE = "guides/spec-reference.md"
+SPEC_REFERENCE_INTRO = (
+    "Every table and key of the four kinds of TOML spec, with its type, default and meaning. "
+    "The page is generated at build time from the key tables the spec parsers check against "
+    "(`rotorjax/_specs/reference.py`), so it lists exactly the keys they accept; an unknown "
+    "key is refused before any work, naming it. The shipped examples (`rotorjax example`) "
+    "are specs of each kind to start from."
+)
+
+
+def spec_references() -> list:
+    """The :class:`~rotorjax._specs.SpecReference` of every kind of spec, in page order."""
+    specs = importlib.import_module("rotorjax._specs")
+    studies = importlib.import_module("rotorjax._studies")
+    return [
+        specs.ATLAS_REFERENCE,
+        studies.SWEEP_REFERENCE,
+        studies.BASINS_REFERENCE,
+        specs.CONTINUATION_REFERENCE,
+    ]
+
+
+def spec_reference_page() -> str:
+    """The markdown of the spec reference."""
+    specs = importlib.import_module("rotorjax._specs")
+    return specs.reference_markdown(spec_references(), SPEC_REFERENCE_INTRO)
+
+
 def _generated(config, files, uri: str, content: str) -> None:
     from mkdocs.structure.files import File
 
@@ -225,6 +257,7 @@ def on_files(files, config):
     for page, names in groups.items():
         _generated(config, files, f"api/{page}.md", api_page(page, names))
     _generated(config, files, "cli.md", cli_page())
+    _generated(config, files, SPEC_REFERENCE_PAGE, spec_reference_page())
     for nb in sorted((ROOT / "notebooks").glob("*.ipynb")):
         uri = f"notebooks/{nb.name}"  # a real File (mkdocs-jupyter reads it from src_dir)
         files.append(File(uri, str(ROOT), config.site_dir, config.use_directory_urls))
