@@ -1,6 +1,8 @@
 """The package installs like a real one: ``python -m build`` makes an sdist and, from it, a
 wheel; the wheel goes into a fresh virtual environment outside the repository (not
-editable), whose ``rotorjax`` command runs the main job on a spec.
+editable), whose ``rotorjax`` command lists the example specs shipped inside the package,
+prints one, resolves ``--example NAME``, and runs the main job on the printed ``fig4_quick``
+(with tiny cycle counts).
 
 The environment is made with ``--system-site-packages`` so that the dependencies need no
 download, and the test checks that the ``rotorjax`` it imports is the wheel's, inside the
@@ -46,6 +48,18 @@ def _run(args, cwd, timeout=900):
     return proc.stdout
 
 
+def _fails(args, cwd) -> str:
+    """stderr of a command that must fail with a usage error (exit status 2)."""
+    proc = subprocess.run(
+        [str(a) for a in args], cwd=cwd, env=_env(), capture_output=True, text=True
+    )
+    assert proc.returncode == 2, f"{args}: {proc.returncode}\n{proc.stderr[-3000:]}"
+    return proc.stderr
+
+
+EXAMPLE_PATH = "import rotorjax as rj\nwith rj.example_file('fig4_quick') as p: print(p)"
+
+
 def _version() -> str:
     text = (ROOT / "rotorjax" / "_version.py").read_text()
     return re.search(r'__version__ = "([^"]+)"', text).group(1)
@@ -65,6 +79,7 @@ def test_wheel_installs_and_runs_the_main_job(tmp_path):
     with zipfile.ZipFile(wheel) as zf:
         names = zf.namelist()
         assert "rotorjax/__init__.py" in names and "rotorjax/_cli/__init__.py" in names
+        assert "rotorjax/examples/fig4_quick.toml" in names  # package data
         assert not any(n.startswith(("tests/", "scripts/", "docs/")) for n in names)
         assert any(
             n.endswith(".dist-info/licenses/LICENSE") or n.endswith("/LICENSE") for n in names
@@ -73,6 +88,7 @@ def test_wheel_installs_and_runs_the_main_job(tmp_path):
         assert "rotorjax = rotorjax._cli:main" in entry
     with tarfile.open(sdist) as tf:
         members = {m.name.split("/", 1)[1] for m in tf.getmembers() if "/" in m.name}
+    assert "rotorjax/examples/fig4_quick.toml" in members
     for name in ("pyproject.toml", "README.md", "LICENSE", "CITATION.cff", "CHANGELOG.md"):
         assert name in members, name
 
@@ -91,8 +107,19 @@ def test_wheel_installs_and_runs_the_main_job(tmp_path):
     assert not pathlib.Path(path).resolve().is_relative_to(ROOT), path
     assert got == version
 
-    # the main job, on the README's spec with tiny cycle counts (part 2: --example fig4_quick)
-    spec = (ROOT / "scripts" / "specs" / "fig4_quick.toml").read_text()
+    # the example specs come with the wheel: listed, printed, resolved by --example
+    listing = _run([rotorjax, "example"], work)
+    names = {line.split()[0] for line in listing.splitlines()[1:]}
+    assert names == {p.stem for p in (ROOT / "rotorjax" / "examples").glob("*.toml")}
+    where = _run([python, "-c", EXAMPLE_PATH], work).strip()
+    assert pathlib.Path(where).resolve().is_relative_to(venv.resolve()), where
+    refused = _fails([rotorjax, "atlas", "run", "--example", "fig6", "--out", "x.h5"], work)
+    assert "example 'fig6' is a sweep spec, not an atlas spec" in refused  # found, checked
+    assert not (work / "x.h5").exists()
+
+    # the main job on the shipped fig4_quick, printed and run with tiny cycle counts
+    spec = _run([rotorjax, "example", "fig4_quick"], work)
+    assert spec == (ROOT / "rotorjax" / "examples" / "fig4_quick.toml").read_text()
     spec = re.sub(r"transient_cycles = \d+", "transient_cycles = 30", spec)
     spec = re.sub(r"record_cycles = \d+", "record_cycles = 30", spec)
     (work / "fig4_quick.toml").write_text(spec)
