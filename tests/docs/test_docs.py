@@ -85,6 +85,7 @@ def test_build_has_every_page(site):
         "reproducing/index.html",
         "REPRODUCTION/index.html",
         "cli/index.html",
+        "guides/spec-reference/index.html",
         "api/index.html",
         *[f"guides/{p.stem}/index.html" for p in (DOCS / "guides").glob("*.md")],
         *[f"notebooks/{p.stem}/index.html" for p in (ROOT / "notebooks").glob("*.ipynb")],
@@ -130,6 +131,17 @@ def test_cli_reference_has_every_command(site):
         for action in parser._actions:
             for flag in action.option_strings:
                 assert flag in text, (parser.prog, flag)
+
+
+def test_spec_reference_has_every_key(site):
+    """The generated spec reference shows every key of every table of the four spec kinds
+    (tests/specs/test_reference.py checks these tables against the parsers)."""
+    text = html.unescape((site / "guides" / "spec-reference" / "index.html").read_text())
+    for kind in gen_pages.spec_references():
+        assert kind.title in text
+        for section in kind.sections:
+            for key in section.keys:
+                assert f"<code>{key.name}</code>" in text, (kind.title, section.name, key.name)
 
 
 def test_site_loads_nothing_from_the_network(site):
@@ -215,7 +227,10 @@ def _shell_commands(block: str):
     for line in block.replace("\\\n", " ").splitlines():
         for command in line.split("&&"):
             words = shlex.split(command, comments=True)
-            if words:
+            if ">" in words:  # `rotorjax example fig4a > fig4a.toml`: the command, then the file
+                words, written = words[: words.index(">")], words[words.index(">") + 1 :]
+                yield words + [">", *written]
+            elif words:
                 yield words
 
 
@@ -228,14 +243,18 @@ def test_shell_blocks_parse(page):
     for kind, block in _blocks(page):
         if kind != "bash":
             continue
+        written = set()  # files an earlier command of the block writes (`> fig4a.toml`)
         for words in _shell_commands(block):
+            if ">" in words:
+                written.update(words[words.index(">") + 1 :])
+                words = words[: words.index(">")]
             if words[0] == "rotorjax":
                 try:
                     parser.parse_args(_join_negative_values(words[1:]))
                 except SystemExit:
                     pytest.fail(f"{page}: `{shlex.join(words)}` does not parse")
                 for word in words[1:]:
-                    if word.endswith(".toml"):
+                    if word.endswith(".toml") and word not in written:
                         assert (ROOT / word).is_file(), f"{page}: {word} is missing"
             elif words[0] == "python" and words[1] != "-m":
                 assert (ROOT / words[1]).is_file(), f"{page}: {words[1]} is missing"
