@@ -68,6 +68,12 @@ def register(sub) -> None:
     )
     plot.add_argument("--lyapunov-out", default=None, help="also write the Lyapunov map here")
     plot.add_argument("--title", default=None, help="figure title (default: the spec's)")
+    plot.add_argument(
+        "--curves",
+        default=None,
+        metavar="C1.h5,C2.h5",
+        help="draw these bifurcation curves (rotorjax orbits curve) over the map(s)",
+    )
     plot.add_argument("--dpi", type=int, default=150)
     plot.set_defaults(func=cmd_plot)
 
@@ -155,12 +161,13 @@ def cmd_plot(args) -> int:
     ds = open_atlas(args.atlas)
     select = _parse_select(args.select)
     title = args.title if args.title is not None else ds.attrs.get("title", "")
+    curves = [c for c in args.curves.split(",") if c] if args.curves else None
     draw = plot_lyapunov_map if args.lyapunov else plot_motion_map
-    fig = draw(ds, args.x, args.y, select=select, title=title)
+    fig = draw(ds, args.x, args.y, select=select, title=title, curves=curves)
     fig.savefig(args.out, dpi=args.dpi)
     written = [args.out]
     if args.lyapunov_out:
-        plot_lyapunov_map(ds, args.x, args.y, select=select, title=title).savefig(
+        plot_lyapunov_map(ds, args.x, args.y, select=select, title=title, curves=curves).savefig(
             args.lyapunov_out, dpi=args.dpi
         )
         written.append(args.lyapunov_out)

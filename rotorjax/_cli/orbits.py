@@ -8,10 +8,10 @@ import numpy as np
 
 from .._engine import simulate
 from .._io import WriterLock, check_output
-from .._orbits import SHOOT_STATUS_LABELS, shoot, write_branch
-from .._specs import continue_spec
+from .._orbits import SHOOT_STATUS_LABELS, shoot, write_branch, write_curve
+from .._specs import continue_spec, curve_spec, load_curve_spec
 from .._specs import load_continuation_spec as load_spec
-from ..plot import plot_branches
+from ..plot import plot_branches, plot_curves
 from ._common import CLIError, add_params, dump_json, number, params_from_args, vector
 
 
@@ -56,6 +56,19 @@ def register(sub) -> None:
     c.add_argument("--component", default="amplitude", help="plotted quantity")
     c.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
     c.set_defaults(func=run_continue)
+
+    k = osub.add_parser(
+        "curve",
+        help="continue a fold / period-doubling / Neimark-Sacker point in two parameters",
+        description="Two-parameter continuation of a bifurcation of a periodic orbit "
+        "(minimally augmented shooting system), with its codimension-two points; writes the "
+        "curve to HDF5.",
+    )
+    k.add_argument("spec", help="curve spec (TOML)")
+    k.add_argument("--out", required=True, help="HDF5 file for the curve")
+    k.add_argument("--plot", default=None, help="also save a figure of the curve (PNG)")
+    k.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
+    k.set_defaults(func=run_curve)
 
 
 def run_find(args) -> int:
@@ -135,4 +148,40 @@ def run_continue(args) -> int:
         )
         for b in summary["bifurcations"]:
             print(f"  {b['kind']} at {branch.parameter} = {b['value']:.8g} (period {b['period']})")
+    return 0
+
+
+def curve_summary(curve, out: str) -> dict:
+    """The ``orbits curve --json`` object."""
+    return {
+        "out": out,
+        "kind": curve.kind,
+        "parameters": list(curve.parameters),
+        "period": curve.period,
+        "points": np.asarray(curve.points),
+        "states": np.asarray(curve.states),
+        "neutral": [bool(x) for x in np.asarray(curve.neutral)],
+        "codim2": [{"type": c.type, "p1": float(c.p1), "p2": float(c.p2)} for c in curve.codim2],
+        "ends": list(curve.ends),
+        "status": curve.status,
+    }
+
+
+def run_curve(args) -> int:
+    check_output(args.out, inputs=[args.spec])
+    spec = load_curve_spec(args.spec)
+    with WriterLock(args.out):  # one curve per output at a time
+        curve = curve_spec(spec)
+        write_curve(args.out, curve, extra={"spec": args.spec})
+    if args.plot:
+        plot_curves(curve).savefig(args.plot, dpi=120)
+    summary = curve_summary(curve, args.out)
+    if args.json:
+        print(dump_json(summary))
+        return 0
+    p1, p2 = curve.parameters
+    print(f"{curve.kind} curve of period {curve.period}: {len(curve.points)} points in "
+          f"({p1}, {p2}), ends: {curve.status}")  # fmt: skip
+    for c in summary["codim2"]:
+        print(f"  {c['type']} at {p1} = {c['p1']:.8g}, {p2} = {c['p2']:.8g}")
     return 0

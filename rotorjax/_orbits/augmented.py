@@ -77,7 +77,9 @@ class ParameterPlane(eqx.Module):
         if self.second not in Params.__dataclass_fields__:
             raise ValueError(f"unknown parameter {self.second!r} (the second of the curve)")
         if self.second == self.path.name:
-            raise ValueError(f"the two parameters of a curve must differ, got {self.second!r} twice")
+            raise ValueError(
+                f"the two parameters of a curve must differ, got {self.second!r} twice"
+            )
 
     @property
     def names(self) -> tuple[str, str]:

@@ -92,7 +92,9 @@ class CurvePoint:
             return out
         crit = 1.0 if self.kind == FOLD else -1.0
         others = np.delete(mu, np.argmin(np.abs(mu - crit)))
-        out.update(one=float(np.real(np.prod(others - 1))), flip=float(np.real(np.prod(others + 1))))
+        out.update(
+            one=float(np.real(np.prod(others - 1))), flip=float(np.real(np.prod(others + 1)))
+        )
         return out
 
 
@@ -184,7 +186,9 @@ def _codim2(solver: CurveSolver, a: CurvePoint, b: CurvePoint, index: int, loc_t
     for test, label in found:
         p = _locate(solver, a, b, test, loc_tol, 40)
         if p is not None:
-            out.append(Codim2Point(label, float(p.z[4]), float(p.z[5]), p.z[:4], p.multipliers, index))
+            out.append(
+                Codim2Point(label, float(p.z[4]), float(p.z[5]), p.z[:4], p.multipliers, index)
+            )
     return out
 
 
@@ -383,7 +387,9 @@ def curve_from_branch(branch, index: int, second: str, *, bounds, **options) -> 
     """
     bifs = branch.bifurcations
     if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(bifs):
-        raise ValueError(f"index must be 0..{len(bifs) - 1} (the branch's bifurcations), got {index!r}")
+        raise ValueError(
+            f"index must be 0..{len(bifs) - 1} (the branch's bifurcations), got {index!r}"
+        )
     bif = bifs[index]
     if bif.kind not in CURVE_KINDS:
         raise ValueError(f"bifurcation {index} is a {bif.kind}: no curve follows it")

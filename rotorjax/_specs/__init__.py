@@ -8,6 +8,10 @@ from .continuation import ContinuationSpec as ContinuationSpec
 from .continuation import continue_spec as continue_spec
 from .continuation import load_continuation_spec as load_continuation_spec
 from .continuation import parse_continuation_spec as parse_continuation_spec
+from .curve import CurveSpec as CurveSpec
+from .curve import curve_spec as curve_spec
+from .curve import load_curve_spec as load_curve_spec
+from .curve import parse_curve_spec as parse_curve_spec
 from .spec import AtlasSpec as AtlasSpec
 from .spec import check_choice as check_choice
 from .spec import check_integer as check_integer

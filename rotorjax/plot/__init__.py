@@ -6,6 +6,8 @@ Only the names below are used by other subpackages; everything else here is inte
 
 from ._atlas import plot_lyapunov_map as plot_lyapunov_map
 from ._atlas import plot_motion_map as plot_motion_map
+from ._curves import overlay_curves as overlay_curves
+from ._curves import plot_curves as plot_curves
 from ._orbits import plot_branches as plot_branches
 from ._sweeps import plot_basins as plot_basins
 from ._sweeps import plot_bifurcation as plot_bifurcation

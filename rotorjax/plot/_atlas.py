@@ -17,6 +17,7 @@ from matplotlib.figure import Figure
 
 from .._analysis import INCONSISTENT, MOTION_LABELS, Motion
 from .._studies import open_atlas
+from ._curves import overlay_curves
 
 _SYMBOLS = {
     "synchronous": dict(marker="o", s=14, facecolors="k", edgecolors="k"),
@@ -157,7 +158,9 @@ def _mark_inconsistent(ax, sub, x, y):
     return ax.scatter(xs[bad], ys[bad], label=INCONSISTENT_LABEL, **INCONSISTENT_RING)
 
 
-def plot_motion_map(atlas, x: str = "B1", y: str = "B0", *, select: dict | None = None, title=None):
+def plot_motion_map(
+    atlas, x: str = "B1", y: str = "B0", *, select: dict | None = None, title=None, curves=None
+):
     """The map of motion kinds over two axes of an atlas: the seed paper's Fig. 4.
 
     The symbols of Fig. 4 (see :func:`symbol`) and a legend; one panel per value of every
@@ -170,12 +173,14 @@ def plot_motion_map(atlas, x: str = "B1", y: str = "B0", *, select: dict | None 
     - ``atlas``: an atlas Dataset (:func:`rotorjax.open_atlas`) or the path of its file;
     - ``x``, ``y``: the grid axes of the map;
     - ``select``: ``{axis or zipped member: value}`` (the nearest value is taken);
-    - ``title``: the figure's title (panels are titled by the values of the other axes).
+    - ``title``: the figure's title (panels are titled by the values of the other axes);
+    - ``curves``: two-parameter bifurcation curves (or curve files) in ``(x, y)`` drawn over
+      every panel (:func:`rotorjax.plot.overlay_curves`).
 
     **Returns:** the :class:`matplotlib.figure.Figure`.
 
-    **Raises:** ``ValueError`` for an axis the atlas lacks, ``x == y``, or a selection that
-    matches no value.
+    **Raises:** ``ValueError`` for an axis the atlas lacks, ``x == y``, a selection that
+    matches no value, or a curve in other parameters.
     """
     ds = _select(_dataset(atlas), select)
     panels = list(_panels(ds, x, y))
@@ -215,11 +220,11 @@ def plot_motion_map(atlas, x: str = "B1", y: str = "B0", *, select: dict | None 
     )
     if title and panels[0][1]:
         fig.suptitle(title)
-    return fig
+    return fig if curves is None else overlay_curves(fig, curves, x, y)
 
 
 def plot_lyapunov_map(
-    atlas, x: str = "B1", y: str = "B0", *, select: dict | None = None, title=None
+    atlas, x: str = "B1", y: str = "B0", *, select: dict | None = None, title=None, curves=None
 ):
     """A colour map of the largest Lyapunov exponent over two axes of an atlas.
 
@@ -256,4 +261,4 @@ def plot_lyapunov_map(
     fig.colorbar(mesh, ax=list(axes[: len(panels)]), label="$\\lambda_1$ (1/$\\tau$)")
     if title and panels[0][1]:
         fig.suptitle(title)
-    return fig
+    return fig if curves is None else overlay_curves(fig, curves, x, y)
