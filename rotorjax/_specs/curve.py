@@ -31,6 +31,7 @@ raised before any work; :func:`load_curve_spec` adds the file name.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import equinox as eqx
@@ -253,7 +254,7 @@ def load_curve_spec(filename: str) -> CurveSpec:
     spec = load_toml(filename, parse_curve_spec)
     if spec.branch is not None and not os.path.isabs(spec.branch):
         folder = os.path.dirname(os.path.abspath(filename))
-        spec = eqx.tree_at(lambda s: s.branch, spec, os.path.join(folder, spec.branch))
+        spec = dataclasses.replace(spec, branch=os.path.join(folder, spec.branch))
     return spec
 
 
