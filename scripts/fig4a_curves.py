@@ -1,0 +1,147 @@
+"""The bifurcation curves that bound the synchronous and period-2 regions of Fig. 4a of the
+seed paper (r = 3.5, he = 0.05, hi = 0), drawn over its atlas, with a table of how many grid
+points lie on the side of the curves their label implies (issue 19).
+
+1. an atlas of Fig. 4a over (B1, B0) (`--b1-step`, `--b0-step`, `--transient`: the size);
+2. the synchronous orbit continued in B1 at B0 = `--b0` and the period-2 orbit of an atlas
+   point labelled period 2: their located bifurcations (NS, PD, folds);
+3. each of them continued in (B1, B0) (:func:`rotorjax.continue_curve`) inside the atlas box;
+4. the table: a synchronous point should lie where the synchronous orbit is stable (below,
+   in B1, every curve of the period-1 orbit crossing its B0 row); a period-2 point where the
+   period-1 orbit is not (above the first such curve) and the period-2 orbit is (below the
+   first curve of the period-2 orbit above the period-1 boundary).
+
+Run:  python scripts/fig4a_curves.py --out /tmp/fig4a_curves   (about 5 minutes on 2 cores)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import numpy as np
+
+import rotorjax as rj
+
+BASE = rj.Params(r=3.5, he=0.05, hi=0.0, B0=0.05, B1=0.02)
+KINDS = ("fold", "period_doubling", "neimark_sacker")
+
+
+def atlas(out: str, args) -> str:
+    spec = {
+        "model": "coupled",
+        "title": "Fig. 4a (r = 3.5, he = 0.05, hi = 0)",
+        "grid": {
+            "r": 3.5, "he": 0.05, "hi": 0.0,
+            "B0": {"start": 0.02, "stop": 0.08, "step": args.b0_step},
+            "B1": {"start": 0.02, "stop": 0.24, "step": args.b1_step},
+        },
+        "initial_conditions": {"S1": [0.0, 0.0, 0.0, 0.0]},
+        "integration": {"transient_cycles": args.transient, "record_cycles": 300},
+        "analysis": {"lyapunov": "largest", "max_period": 16},
+    }  # fmt: skip
+    path = os.path.join(out, "fig4a.h5")
+    rj.run_atlas(spec, path, force=True, quiet=True)
+    return path
+
+
+def branch_curves(path, guess, period, box, label):
+    """The bifurcations of one branch in B1 at fixed B0, each continued in (B1, B0)."""
+    line = rj.ParameterPath.single(path, "B1")
+    start = float(path.B1)
+    br = rj.continue_orbit(
+        "coupled", line, guess, start, 0.24, period, ds=0.01, ds_max=0.03, bounds=(0.02, 0.24)
+    )
+    curves = []
+    for i, b in enumerate(br.bifurcations):
+        if b.kind in KINDS:
+            c = rj.curve_from_branch(br, i, "B0", bounds=box, ds=0.005, ds_max=0.02)
+            curves.append((label, c))
+            marks = [(x.type, round(x.p1, 4), round(x.p2, 4)) for x in c.codim2]
+            print(f"  {label}: {b.kind} at B1 = {b.value:.5f} -> {len(c.points)} points, "
+                  f"ends {c.status}, codim2 {marks}")  # fmt: skip
+    return br, curves
+
+
+def row_crossings(curve, b0):
+    """The B1 values where a curve crosses the row B0 = b0 (linear between its points)."""
+    pts = np.asarray(curve.points)
+    out = []
+    for k in range(len(pts) - 1):
+        (x0, y0), (x1, y1) = pts[k], pts[k + 1]
+        if (y0 - b0) * (y1 - b0) <= 0 and y0 != y1:
+            out.append(x0 + (b0 - y0) * (x1 - x0) / (y1 - y0))
+    return out
+
+
+def side_table(ds, curves) -> dict:
+    """How many synchronous / period-2 grid points lie on the side their label implies."""
+    table = {"synchronous": [0, 0], "period-2": [0, 0]}
+    motion = ds["motion"].isel(ic=0).transpose("B0", "B1").values
+    period = ds["period"].isel(ic=0).transpose("B0", "B1").values
+    for i, b0 in enumerate(ds["B0"].values):
+        c1 = [x for lab, c in curves if lab == "period-1" for x in row_crossings(c, b0)]
+        edge1 = min(c1) if c1 else np.inf
+        c2 = [x for lab, c in curves if lab == "period-2" for x in row_crossings(c, b0)]
+        edge2 = min([x for x in c2 if x > edge1], default=np.inf)
+        for j, b1 in enumerate(ds["B1"].values):
+            if motion[i, j] != rj.Motion.periodic or period[i, j] not in (1, 2):
+                continue
+            key = "synchronous" if period[i, j] == 1 else "period-2"
+            ok = b1 < edge1 if key == "synchronous" else edge1 < b1 < edge2
+            table[key][0] += 1
+            table[key][1] += int(ok)
+    return {k: {"points": v[0], "on_implied_side": v[1]} for k, v in table.items()}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--out", default="fig4a_curves")
+    p.add_argument("--b1-step", type=float, default=0.02)
+    p.add_argument("--b0-step", type=float, default=0.01)
+    p.add_argument("--transient", type=int, default=1500)
+    p.add_argument("--b0", type=float, default=0.05, help="the row the branches are found on")
+    args = p.parse_args()
+    rj.setup_jax()
+    os.makedirs(args.out, exist_ok=True)
+    t0 = time.perf_counter()
+    ds = rj.open_atlas(atlas(args.out, args))
+    t_atlas = time.perf_counter() - t0
+    box = [[0.02, 0.24], [0.02, 0.08]]
+    base = rj.Params(r=3.5, he=0.05, hi=0.0, B0=args.b0, B1=0.02)
+    settled = rj.simulate("coupled", base, np.zeros(4), transient_cycles=0, record_cycles=400)
+    _, curves = branch_curves(base, np.asarray(settled.final_state), 1, box, "period-1")
+    row = ds.sel(B0=args.b0, method="nearest").isel(ic=0)
+    two = np.nonzero((row["motion"].values == rj.Motion.periodic) & (row["period"].values == 2))[0]
+    if two.size:
+        b1 = float(row["B1"].values[two[0]])
+        p2 = rj.Params(r=3.5, he=0.05, hi=0.0, B0=float(row["B0"]), B1=b1)
+        traj = rj.simulate(
+            "coupled", p2, np.zeros(4), transient_cycles=args.transient, record_cycles=1
+        )
+        orbit = rj.shoot("coupled", p2, np.asarray(traj.section[0]), 2)
+        if bool(orbit.converged):
+            _, more = branch_curves(p2, np.asarray(orbit.state), 2, box, "period-2")
+            curves += more
+    files = []
+    for k, (label, c) in enumerate(curves):
+        files.append(os.path.join(args.out, f"curve{k}_{label}_{c.kind}.h5"))
+        rj.write_curve(files[-1], c)
+    fig = rj.plot_motion_map(ds, "B1", "B0", title="Fig. 4a with its bifurcation curves",
+                             curves=[c for _, c in curves])  # fmt: skip
+    fig.savefig(os.path.join(args.out, "fig4a_curves.png"), dpi=130)
+    table = side_table(ds, curves)
+    summary = {
+        "grid": {"B1": ds.sizes["B1"], "B0": ds.sizes["B0"]},
+        "atlas_seconds": round(t_atlas, 1),
+        "total_seconds": round(time.perf_counter() - t0, 1),
+        "curves": files,
+        "table": table,
+    }
+    print(json.dumps(summary, indent=1))
+
+
+if __name__ == "__main__":
+    main()
