@@ -87,9 +87,12 @@ def side_table(ds, curves) -> dict:
         c2 = [x for lab, c in curves if lab == "period-2" for x in row_crossings(c, b0)]
         edge2 = min([x for x in c2 if x > edge1], default=np.inf)
         for j, b1 in enumerate(ds["B1"].values):
-            if motion[i, j] != rj.Motion.periodic or period[i, j] not in (1, 2):
+            if motion[i, j] == rj.Motion.synchronous:
+                key = "synchronous"
+            elif motion[i, j] == rj.Motion.periodic and period[i, j] == 2:
+                key = "period-2"
+            else:
                 continue
-            key = "synchronous" if period[i, j] == 1 else "period-2"
             ok = b1 < edge1 if key == "synchronous" else edge1 < b1 < edge2
             table[key][0] += 1
             table[key][1] += int(ok)

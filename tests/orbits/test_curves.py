@@ -245,3 +245,32 @@ def test_curve_file_and_overlay(tmp_path):
     (tmp_path / "x.h5").write_text("not hdf5")
     with pytest.raises(ValueError, match="x.h5"):
         read_curve(str(tmp_path / "x.h5"))
+
+
+@pytest.mark.slow
+def test_atlas_labels_switch_across_the_ns_curve(tmp_path):
+    """Internal damping (he = 0.02): a small atlas over (r, hi) is synchronous left of the NS
+    curve and not synchronous right of it; each row switches within one grid step of it."""
+    he = 0.02
+    spec = {
+        "model": "coupled",
+        "grid": {"r": [1.2, 1.3, 1.4, 1.5], "he": he, "hi": [0.05, 0.07], "B1": 0.005},
+        "initial_conditions": {"S1": [0.001, 0.0, 0.0, 0.001]},
+        "integration": {"transient_cycles": 600, "record_cycles": 200},
+        "analysis": {"lyapunov": "none", "max_period": 4},
+    }
+    rj.run_atlas(spec, str(tmp_path / "a.h5"), quiet=True)
+    ds = rj.open_atlas(str(tmp_path / "a.h5"))
+    path = ParameterPath.single(rj.Params(r=1.0, he=he, hi=0.06, B0=0.0, B1=0.005), "r")
+    curve = continue_curve(
+        "coupled", "neimark_sacker", path, "hi", np.zeros(4), (1 + he / 0.06, 0.06),
+        bounds=[[1.1, 1.6], [0.04, 0.08]], ds=0.02, ds_max=0.04,
+    )  # fmt: skip
+    r = ds["r"].values
+    for hi in ds["hi"].values:
+        edge = crossing(curve, hi)
+        motion = ds["motion"].sel(hi=hi).isel(ic=0).transpose("r").values
+        sync = motion == rj.Motion.synchronous
+        assert sync[r < edge].all() and not sync[r > edge].any()
+        step = r[1] - r[0]
+        assert r[sync].max() > edge - step and r[~sync].min() < edge + step
