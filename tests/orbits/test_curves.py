@@ -249,22 +249,22 @@ def test_curve_file_and_overlay(tmp_path):
 
 @pytest.mark.slow
 def test_atlas_labels_switch_across_the_ns_curve(tmp_path):
-    """Internal damping (he = 0.02): a small atlas over (r, hi) is synchronous left of the NS
+    """Internal damping (he = 0.05): a small atlas over (r, hi) is synchronous left of the NS
     curve and not synchronous right of it; each row switches within one grid step of it."""
-    he = 0.02
+    he = 0.05
     spec = {
         "model": "coupled",
-        "grid": {"r": [1.2, 1.3, 1.4, 1.5], "he": he, "hi": [0.05, 0.07], "B1": 0.005},
+        "grid": {"r": [1.1, 1.25, 1.4, 1.6], "he": he, "hi": [0.1, 0.15], "B1": 0.005},
         "initial_conditions": {"S1": [0.001, 0.0, 0.0, 0.001]},
         "integration": {"transient_cycles": 600, "record_cycles": 200},
         "analysis": {"lyapunov": "none", "max_period": 4},
     }
     rj.run_atlas(spec, str(tmp_path / "a.h5"), quiet=True)
     ds = rj.open_atlas(str(tmp_path / "a.h5"))
-    path = ParameterPath.single(rj.Params(r=1.0, he=he, hi=0.06, B0=0.0, B1=0.005), "r")
+    path = ParameterPath.single(rj.Params(r=1.0, he=he, hi=0.12, B0=0.0, B1=0.005), "r")
     curve = continue_curve(
-        "coupled", "neimark_sacker", path, "hi", np.zeros(4), (1 + he / 0.06, 0.06),
-        bounds=[[1.1, 1.6], [0.04, 0.08]], ds=0.02, ds_max=0.04,
+        "coupled", "neimark_sacker", path, "hi", np.zeros(4), (1 + he / 0.12, 0.12),
+        bounds=[[1.1, 1.7], [0.08, 0.17]], ds=0.02, ds_max=0.04,
     )  # fmt: skip
     r = ds["r"].values
     for hi in ds["hi"].values:
