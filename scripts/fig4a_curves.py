@@ -47,17 +47,30 @@ def atlas(out: str, args) -> str:
     return path
 
 
-def branch_curves(path, guess, period, box, label):
-    """The bifurcations of one branch in B1 at fixed B0, each continued in (B1, B0)."""
+def branch_curves(path, guess, period, box):
+    """The bifurcations of one branch in B1 at fixed B0, each continued in (B1, B0) and
+    labelled by the period of the orbit that bifurcates (``"period-1"``, ``"period-2"``)."""
     line = rj.ParameterPath.single(path, "B1")
     start = float(path.B1)
     br = rj.continue_orbit(
-        "coupled", line, guess, start, 0.24, period, ds=0.01, ds_max=0.03, bounds=(0.02, 0.24)
+        "coupled",
+        line,
+        guess,
+        start,
+        0.3,
+        period,
+        ds=0.01,
+        ds_max=0.03,
+        bounds=(0.0, 0.3),
+        max_points=150,
     )
-    curves = []
+    curves, seen = [], set()
     for i, b in enumerate(br.bifurcations):
-        if b.kind in KINDS:
+        key = (b.kind, b.period, round(float(b.value), 6))
+        if b.kind in KINDS and key not in seen:  # a closed branch meets its folds again
+            seen.add(key)
             c = rj.curve_from_branch(br, i, "B0", bounds=box, ds=0.005, ds_max=0.02)
+            label = f"period-{b.period}"
             curves.append((label, c))
             marks = [(x.type, round(x.p1, 4), round(x.p2, 4)) for x in c.codim2]
             print(f"  {label}: {b.kind} at B1 = {b.value:.5f} -> {len(c.points)} points, "
@@ -99,35 +112,44 @@ def side_table(ds, curves) -> dict:
     return {k: {"points": v[0], "on_implied_side": v[1]} for k, v in table.items()}
 
 
+def row_curves(ds, b0, box, args) -> list:
+    """The curves of the synchronous orbit (from B1 = 0.02) and of the period-2 orbit of the
+    first atlas point of the nearest row labelled period 2, branches taken at ``B0 = b0``."""
+    base = rj.Params(r=3.5, he=0.05, hi=0.0, B0=b0, B1=0.02)
+    settled = rj.simulate("coupled", base, np.zeros(4), transient_cycles=0, record_cycles=400)
+    _, curves = branch_curves(base, np.asarray(settled.final_state), 1, box)
+    row = ds.sel(B0=b0, method="nearest").isel(ic=0)
+    two = (row["motion"].values == rj.Motion.periodic) & (row["period"].values == 2)
+    if two.any():
+        b1 = float(row["B1"].values[np.nonzero(two)[0][0]])
+        p2 = rj.Params(r=3.5, he=0.05, hi=0.0, B0=b0, B1=b1)
+        traj = rj.simulate(
+            "coupled", p2, np.zeros(4), transient_cycles=args.transient, record_cycles=1
+        )
+        orbit = rj.shoot("coupled", p2, np.asarray(traj.section[0]), 2)
+        print(f"  period-2 orbit at B0 = {b0}, B1 = {b1}: converged {bool(orbit.converged)}")
+        if bool(orbit.converged) and int(orbit.minimal_period) == 2:
+            curves += branch_curves(p2, np.asarray(orbit.state), 2, box)[1]
+    return curves
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--out", default="fig4a_curves")
     p.add_argument("--b1-step", type=float, default=0.02)
     p.add_argument("--b0-step", type=float, default=0.01)
     p.add_argument("--transient", type=int, default=1500)
-    p.add_argument("--b0", type=float, default=0.05, help="the row the branches are found on")
+    p.add_argument("--rows", default="0.03,0.05,0.07", help="the B0 rows branches start on")
     args = p.parse_args()
     rj.setup_jax()
     os.makedirs(args.out, exist_ok=True)
     t0 = time.perf_counter()
     ds = rj.open_atlas(atlas(args.out, args))
     t_atlas = time.perf_counter() - t0
-    box = [[0.02, 0.24], [0.02, 0.08]]
-    base = rj.Params(r=3.5, he=0.05, hi=0.0, B0=args.b0, B1=0.02)
-    settled = rj.simulate("coupled", base, np.zeros(4), transient_cycles=0, record_cycles=400)
-    _, curves = branch_curves(base, np.asarray(settled.final_state), 1, box, "period-1")
-    row = ds.sel(B0=args.b0, method="nearest").isel(ic=0)
-    two = np.nonzero((row["motion"].values == rj.Motion.periodic) & (row["period"].values == 2))[0]
-    if two.size:
-        b1 = float(row["B1"].values[two[0]])
-        p2 = rj.Params(r=3.5, he=0.05, hi=0.0, B0=float(row["B0"]), B1=b1)
-        traj = rj.simulate(
-            "coupled", p2, np.zeros(4), transient_cycles=args.transient, record_cycles=1
-        )
-        orbit = rj.shoot("coupled", p2, np.asarray(traj.section[0]), 2)
-        if bool(orbit.converged):
-            _, more = branch_curves(p2, np.asarray(orbit.state), 2, box, "period-2")
-            curves += more
+    box = [[0.0, 0.3], [0.0, 0.1]]  # a margin round the atlas box [0.02, 0.24] x [0.02, 0.08]
+    curves = []
+    for b0 in (float(x) for x in args.rows.split(",")):
+        curves += row_curves(ds, b0, box, args)
     files = []
     for k, (label, c) in enumerate(curves):
         files.append(os.path.join(args.out, f"curve{k}_{label}_{c.kind}.h5"))
