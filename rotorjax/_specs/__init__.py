@@ -1,5 +1,7 @@
-"""The TOML layer: the validators every spec parser uses, and the atlas spec. Depends on
-``_model``, ``_engine``, ``_analysis`` and ``_io``.
+"""The TOML layer: the validators every spec parser uses, the key tables they check against
+(from which the spec reference is generated), the atlas, continuation and curve specs, and the
+example specs shipped in the package. Depends on ``_io``, ``_model``, ``_engine``,
+``_orbits`` and ``_analysis``.
 
 Only the names below are used by other subpackages; everything else here is internal.
 """
@@ -9,6 +11,10 @@ from .continuation import ContinuationSpec as ContinuationSpec
 from .continuation import continue_spec as continue_spec
 from .continuation import load_continuation_spec as load_continuation_spec
 from .continuation import parse_continuation_spec as parse_continuation_spec
+from .curve import CurveSpec as CurveSpec
+from .curve import curve_spec as curve_spec
+from .curve import load_curve_spec as load_curve_spec
+from .curve import parse_curve_spec as parse_curve_spec
 from .examples import EXAMPLE_KINDS as EXAMPLE_KINDS
 from .examples import Example as Example
 from .examples import example_file as example_file
