@@ -73,10 +73,14 @@ from ._orbits import shoot as shoot
 from ._orbits import write_branch as write_branch
 from ._setup import setup_jax as setup_jax
 from ._specs import AtlasSpec as AtlasSpec
+from ._specs import ClusterSpec as ClusterSpec
+from ._specs import load_cluster as load_cluster
 from ._specs import load_spec as load_spec
+from ._specs import parse_cluster as parse_cluster
 from ._specs import parse_spec as parse_spec
 from ._studies import AtlasReport as AtlasReport
 from ._studies import Basins as Basins
+from ._studies import ClusterError as ClusterError
 from ._studies import RunUp as RunUp
 from ._studies import SpeedProfile as SpeedProfile
 from ._studies import Sweep as Sweep
@@ -87,6 +91,7 @@ from ._studies import bifurcation as bifurcation
 from ._studies import frequency_response as frequency_response
 from ._studies import identify_attractors as identify_attractors
 from ._studies import load_sweep_spec as load_sweep_spec
+from ._studies import make_cluster as make_cluster
 from ._studies import open_atlas as open_atlas
 from ._studies import open_sweep as open_sweep
 from ._studies import read_basins as read_basins

@@ -4,6 +4,10 @@
 Only the names below are used by other subpackages; everything else here is internal.
 """
 
+from .cluster import CLUSTER_KINDS as CLUSTER_KINDS
+from .cluster import ClusterSpec as ClusterSpec
+from .cluster import load_cluster as load_cluster
+from .cluster import parse_cluster as parse_cluster
 from .continuation import ContinuationSpec as ContinuationSpec
 from .continuation import continue_spec as continue_spec
 from .continuation import load_continuation_spec as load_continuation_spec

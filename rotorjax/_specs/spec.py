@@ -14,6 +14,7 @@ The format, shared by atlases and bifurcation sweeps::
     S1 = [0.0, 0.0, 0.0, 0.0]
     [integration]                # transient_cycles, record_cycles, solver, rtol, atol, ...
     [analysis]                   # lyapunov, max_period, section_points_kept, ...
+    [cluster]                    # optional: the Dask cluster it runs on (rotorjax._specs.cluster)
 
 A grid is *dimensionless* (keys ``r, he, hi, zeta_e, zeta_i, B0, B1, mu``; damping as ``he``/
 ``hi`` or as ``zeta_e``/``zeta_i``, converted with each point's ``r``: eq. 17 of the seed
@@ -58,7 +59,9 @@ _DEFAULTS = {
     "physical": {"e": 0.0, "zeta_e": 0.0, "zeta_i": 0.0, "g": G_STANDARD},
 }
 _REQUIRED = {"dimensionless": ("r",), "physical": ("L", "d", "m", "E", "T0", "omega")}
-TOP_KEYS = ("model", "title", "grid", "initial_conditions", "integration", "analysis")
+TOP_KEYS = (
+    "model", "title", "grid", "initial_conditions", "integration", "analysis", "cluster",
+)  # fmt: skip
 LYAPUNOV_MODES = ("none", "largest", "spectrum")
 
 
@@ -655,6 +658,10 @@ def parse_spec(data: dict) -> AtlasSpec:
         analysis=parse_analysis(data.get("analysis")),
         title=title,
     )
+    if "cluster" in data:  # where it runs: checked here, not part of the atlas's identity
+        from .cluster import parse_cluster
+
+        parse_cluster(data["cluster"])
     from .._io import check_memory
 
     # the parameter check below materialises the grid: refuse one that cannot fit first

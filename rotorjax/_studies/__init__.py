@@ -8,7 +8,9 @@ Only the names below are used by other subpackages; everything else here is inte
 """
 
 from .atlas import AtlasReport as AtlasReport
+from .atlas import ClusterError as ClusterError
 from .atlas import atlas_info as atlas_info
+from .atlas import make_cluster as make_cluster
 from .atlas import open_atlas as open_atlas
 from .atlas import run_atlas as run_atlas
 from .basins import COMPONENTS as COMPONENTS

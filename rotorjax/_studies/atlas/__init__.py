@@ -44,6 +44,7 @@ The modules, one concept each:
 - :mod:`.read`: :func:`open_atlas` and :func:`atlas_info`.
 """
 
+from .cluster import make_cluster as make_cluster
 from .file import FORMAT as FORMAT
 from .file import FORMAT_VERSION as FORMAT_VERSION
 from .lanes import RESULT_FIELDS as RESULT_FIELDS
@@ -55,3 +56,4 @@ from .read import atlas_info as atlas_info
 from .read import open_atlas as open_atlas
 from .run import AtlasReport as AtlasReport
 from .run import run_atlas as run_atlas
+from .runners import ClusterError as ClusterError

@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import os
 import time
+import tomllib
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -24,7 +25,15 @@ import numpy as np
 
 from ..._engine import require_x64
 from ..._io import PieceStore, WriterLock, check_input_file, check_output
-from ..._specs import AtlasSpec, load_spec, parse_spec, spec_difference
+from ..._specs import (
+    AtlasSpec,
+    ClusterSpec,
+    load_cluster,
+    load_spec,
+    parse_cluster,
+    parse_spec,
+    spec_difference,
+)
 from .file import assemble, check_atlas_file, check_chunk, layout_writer, open_file
 from .lanes import auto_chunk_size, check_budget, chunk_bounds
 from .runners import Progress, check_dask, dask_runner, local_runner
@@ -61,6 +70,7 @@ class _Options(NamedTuple):
     stream: object
     analyse_fn: Callable | None
     devices: list
+    cluster: ClusterSpec | None = None
 
 
 class _Start(NamedTuple):
@@ -84,6 +94,7 @@ def run_atlas(
     stream=None,
     analyse_fn: Callable | None = None,
     devices=None,
+    cluster: ClusterSpec | dict | str | None = None,
 ) -> AtlasReport:
     """Compute an atlas into an HDF5 file: the atlas of section 5 / Fig. 4 of the seed paper.
 
@@ -108,6 +119,10 @@ def run_atlas(
     - `stream`: where progress goes (default stderr).
     - `analyse_fn`: the analysis of one chunk (default ``rotorjax.analyse``).
     - `devices`: the JAX devices of the local runner (default all local devices).
+    - `cluster`: the Dask cluster to build and run on: a :class:`~rotorjax._specs.ClusterSpec`,
+      a ``[cluster]`` table (dict) or the path of a TOML file holding one (a batch queue via
+      dask-jobqueue, or a local cluster; see ``docs/guides/cluster.md``). Without it and
+      without ``scheduler``, the spec's own ``[cluster]`` table is used if it has one.
 
     **Returns:**
 
@@ -117,19 +132,25 @@ def run_atlas(
 
     - ``FileExistsError``: ``out`` (or an unfinished run of it) exists and neither
       ``resume`` nor ``force`` is given.
-    - ``ValueError``: an invalid spec, output path, chunk size or scheduler; a grid over
-      the memory or disk budget; on ``resume``, a stored spec or chunk size that differs.
+    - ``ValueError``: an invalid spec, output path, chunk size, scheduler or cluster
+      table; a grid over the memory or disk budget; on ``resume``, a stored spec or chunk
+      size that differs.
+    - ``rotorjax.ClusterError``: a cluster worker that cannot run rotorjax, a failed task,
+      a lost scheduler (the chunks committed stay; ``resume`` finishes the run).
     - ``rotorjax.WriterBusy``: another process is writing ``out``.
     """
     require_x64()
     source = ""
     spec_path = None
+    table = None  # the spec's own [cluster] table
     if isinstance(spec, str | os.PathLike):
         spec_path = check_input_file(spec, "spec file")
         spec = load_spec(spec_path)
         with open(spec_path, encoding="utf-8", errors="replace") as fh:
             source = fh.read()
+        table = tomllib.loads(source).get("cluster")
     elif isinstance(spec, dict):
+        table = spec.get("cluster")
         spec = parse_spec(spec)
     if not isinstance(spec, AtlasSpec):
         raise ValueError(f"spec must be an AtlasSpec, a dict or a TOML path, got {spec!r}")
@@ -139,14 +160,31 @@ def run_atlas(
         isinstance(chunk_size, int) and not isinstance(chunk_size, bool) and chunk_size > 0
     ):
         raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
-    if scheduler is not None:
-        check_dask(scheduler)
+    cluster = _cluster(cluster, scheduler, table)
+    if scheduler is not None or cluster is not None:
+        check_dask(scheduler or f"cluster.kind {cluster.kind}")
     devices = list(jax.local_devices()) if devices is None else list(devices)
     opts = _Options(
-        source, resume, force, chunk_size, scheduler, quiet, stream, analyse_fn, devices
+        source, resume, force, chunk_size, scheduler, quiet, stream, analyse_fn, devices, cluster
     )
     with WriterLock(out):
         return _run_locked(spec, out, opts)
+
+
+def _cluster(cluster, scheduler: str | None, table) -> ClusterSpec | None:
+    """The cluster to build: the one asked for, else the spec's ``[cluster]`` table (unless
+    a scheduler is given), else none."""
+    if cluster is not None and scheduler is not None:
+        raise ValueError(f"scheduler {scheduler} and a cluster table: give one of them")
+    if cluster is None:
+        return None if (scheduler is not None or table is None) else parse_cluster(table)
+    if isinstance(cluster, ClusterSpec):
+        return cluster
+    if isinstance(cluster, dict):
+        return parse_cluster(cluster)
+    if isinstance(cluster, str | os.PathLike):
+        return load_cluster(check_input_file(cluster, "cluster file"))
+    raise ValueError(f"cluster must be a ClusterSpec, a table or a TOML path, got {cluster!r}")
 
 
 def _run_locked(spec: AtlasSpec, out: str, opts: _Options) -> AtlasReport:
@@ -158,7 +196,8 @@ def _run_locked(spec: AtlasSpec, out: str, opts: _Options) -> AtlasReport:
         return start.finished
     chunk_size = start.chunk_size
     if chunk_size is None:
-        chunk_size = auto_chunk_size(spec, 1 if opts.scheduler else len(opts.devices))
+        distributed = opts.scheduler is not None or opts.cluster is not None
+        chunk_size = auto_chunk_size(spec, 1 if distributed else len(opts.devices))
     chunk_size = min(chunk_size, spec.num_lanes)
     bounds = chunk_bounds(spec.num_lanes, chunk_size)
     done = np.zeros(len(bounds), bool) if start.done is None else start.done
@@ -265,10 +304,10 @@ def _compute_chunks(spec, out, store, chunk_size, bounds, done, opts: _Options) 
     first); ``done`` is updated in place. Returns the number of lanes computed."""
     todo = [(i, b) for i, b in enumerate(bounds) if not done[i]]
     initial = sum(b[1] - b[0] for i, b in enumerate(bounds) if done[i])
-    if opts.scheduler is None:
+    if opts.scheduler is None and opts.cluster is None:
         runner = local_runner(spec, chunk_size, opts.analyse_fn, opts.devices)
     else:
-        runner = dask_runner(spec, chunk_size, opts.analyse_fn, opts.scheduler)
+        runner = dask_runner(spec, chunk_size, opts.analyse_fn, opts.scheduler, opts.cluster)
     progress = Progress(spec.num_lanes, initial, len(bounds), opts.quiet, opts.stream)
     computed = 0
     schema = None

@@ -8,16 +8,21 @@ always come back to the calling process, which alone writes the file.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import sys
 import time
-from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, CancelledError, ThreadPoolExecutor, wait
+from typing import NamedTuple
 
 import jax
 
 from ..._engine import require_x64
-from ..._specs import parse_spec
+from ..._setup import setup_jax
+from ..._specs import ClusterSpec, parse_spec
+from ..._version import __version__
+from .cluster import make_cluster
 from .lanes import compute_chunk
 
 
@@ -97,49 +102,168 @@ def local_runner(spec, chunk_size, analyse_fn, devices):
     return run
 
 
-def _dask_task(spec_json: str, start: int, stop: int, chunk_size: int, analyse_fn=None):
-    """One chunk on a Dask worker (the worker needs ``JAX_ENABLE_X64=1`` in its environment)."""
+class ClusterError(RuntimeError):
+    """A Dask cluster could not run an atlas: a worker that cannot run rotorjax (package
+    missing or of another version), a chunk whose task failed or whose workers kept dying, a
+    scheduler that went away. The message is one line naming the worker (or scheduler) and
+    the cause; the chunks committed before it stay, and ``resume=True`` finishes the run."""
+
+
+class WorkerSetup(NamedTuple):
+    """What a task sets up on its worker before computing (so plain ``dask worker``
+    processes run rotorjax): the client's rotorjax version (a worker's must match), the JAX
+    CPU devices per worker process and the compilation cache (``""``: the worker's
+    ``$ROTORJAX_CACHE`` or ``~/.cache/rotorjax/jax``; ``"0"``: off)."""
+
+    version: str
+    devices: int = 1
+    cache: str = ""
+
+
+_PREPARED: list = []  # the setup this worker process made (once per process)
+
+
+def prepare_worker(setup: WorkerSetup) -> None:
+    """Set float64, the device count and the compilation cache in this (worker) process,
+    once (:func:`rotorjax.setup_jax`); a rotorjax of another version than the client's is
+    refused."""
+    if __version__ != setup.version:
+        raise RuntimeError(f"rotorjax {__version__} here, the client runs {setup.version}")
+    if not _PREPARED:
+        setup_jax(devices=setup.devices, cache=setup.cache or None)
+        _PREPARED.append(setup)
+    require_x64()
+
+
+def _worker_name() -> str:
     try:
-        require_x64()
-    except RuntimeError as err:
-        raise RuntimeError(f"dask worker: {err}; start the workers with JAX_ENABLE_X64=1") from None
+        from distributed import get_worker
+
+        return get_worker().address
+    except (ImportError, ValueError):  # not inside a Dask worker
+        return "(not a dask worker)"
+
+
+def _dask_task(spec_json, start, stop, chunk_size, analyse_fn, setup: WorkerSetup):
+    """One chunk on a Dask worker: a pure function of its arguments (a retried task, after
+    its worker died, gives the same bits)."""
+    try:
+        prepare_worker(setup)
+    except Exception as err:  # reported as one line naming the worker
+        raise ClusterError(f"dask worker {_worker_name()}: cannot run rotorjax ({err})") from None
     spec = parse_spec(json.loads(spec_json))
     return compute_chunk(spec, start, stop, chunk_size, analyse_fn)
 
 
-def dask_runner(spec, chunk_size, analyse_fn, scheduler):
-    """Yield ``(index, results)`` as chunks finish on a Dask cluster: a ``LocalCluster`` of
-    worker processes (``scheduler="local"``) or the scheduler at ``"tcp://host:port"``."""
+def _probe(version: str):
+    """A function run on every worker before any task (``Client.run``): ``None``, or why
+    the worker cannot run rotorjax. Defined inside a function, so Dask ships its code by
+    value: it runs on a worker without rotorjax too."""
+
+    def probe():
+        try:
+            import rotorjax
+        except Exception as err:  # any failure to import is the answer
+            return f"import rotorjax failed: {type(err).__name__}: {err}"
+        found = getattr(rotorjax, "__version__", "?")
+        if found != version:
+            return f"rotorjax {found} on the worker, the client runs {version}"
+        return None
+
+    return probe
+
+
+def check_workers(client) -> None:
+    """Refuse, before any task, a cluster with a worker that cannot run rotorjax (one line
+    naming the worker and the cause). Workers that join later are checked by their tasks."""
+    answers = client.run(_probe(__version__))
+    for address, problem in sorted(answers.items()):
+        if problem:
+            raise ClusterError(f"dask worker {address}: cannot run rotorjax ({problem})")
+
+
+def _task_key(spec_json: str, chunk_size: int, analyse_fn, index: int, bounds) -> str:
+    """A key naming a chunk's task by everything it depends on: the same chunk submitted
+    again (a resumed client, a second client) is the same task."""
+    fn = "" if analyse_fn is None else getattr(analyse_fn, "__qualname__", repr(analyse_fn))
+    fn = f"{getattr(analyse_fn, '__module__', '')}.{fn}"
+    text = json.dumps([spec_json, chunk_size, fn, list(bounds), __version__])
+    return f"rotorjax-chunk-{hashlib.sha256(text.encode()).hexdigest()[:16]}-{index}"
+
+
+def _connect(scheduler: str | None, cluster_spec: ClusterSpec | None, tasks: int):
+    """The client (and the cluster this process started, or ``None``)."""
+    from distributed import Client  # optional: pip install dask
+
+    if scheduler is not None and scheduler != "local":
+        try:
+            return Client(scheduler, timeout="10s"), None
+        except (OSError, TimeoutError) as err:
+            raise ValueError(f"scheduler {scheduler}: cannot connect ({err})") from None
+    if cluster_spec is None:  # "local": one single-threaded worker process per core
+        cluster_spec = ClusterSpec(kind="local", jobs=min(max(tasks, 1), os.cpu_count() or 1))
+    cluster = make_cluster(cluster_spec)
+    try:
+        return Client(cluster, timeout="30s"), cluster
+    except BaseException:
+        cluster.close()
+        raise
+
+
+def _result(fut, index: int, where: str):
+    """A finished task's result, or a :class:`ClusterError` in one line."""
+    from distributed import KilledWorker
+
+    try:
+        return fut.result()
+    except ClusterError:
+        raise
+    except CancelledError:
+        raise ClusterError(
+            f"scheduler {where}: the connection was lost (chunk {index} not computed); "
+            "the chunks committed so far are kept: finish the run with resume=True"
+        ) from None
+    except KilledWorker as err:
+        raise ClusterError(f"chunk {index}: its workers kept dying ({err})") from None
+    except Exception as err:  # a task's failure, reported in one line
+        raise ClusterError(
+            f"chunk {index} failed on the cluster ({type(err).__name__}: {err})"
+        ) from err
+
+
+def dask_runner(spec, chunk_size, analyse_fn, scheduler, cluster_spec=None):
+    """Yield ``(index, results)`` as chunks finish on a Dask cluster: one built from a
+    ``[cluster]`` table (``cluster_spec``), a ``LocalCluster`` of worker processes
+    (``scheduler="local"``) or the scheduler at ``"tcp://host:port"``.
+
+    Each chunk is a pure task with a key of its own (:func:`_task_key`): Dask reruns the
+    task of a worker that died, and a client that resubmits gets the same task."""
 
     def run(todo):
-        from distributed import Client, LocalCluster, as_completed  # optional: pip install dask
+        from distributed import as_completed
 
-        cluster = None
-        if scheduler == "local":
-            cluster = LocalCluster(
-                n_workers=min(max(len(todo), 1), os.cpu_count() or 1),
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                dashboard_address=None,
-                env={"JAX_ENABLE_X64": "1"},
-            )
-            client = Client(cluster)
-        else:
-            try:
-                client = Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError) as err:
-                raise ValueError(f"scheduler {scheduler}: cannot connect ({err})") from None
+        client, cluster = _connect(scheduler, cluster_spec, len(todo))
+        where = scheduler if scheduler not in (None, "local") else client.scheduler.address
+        setup = WorkerSetup(
+            __version__,
+            cluster_spec.devices if cluster_spec else 1,
+            cluster_spec.cache if cluster_spec else "",
+        )
         try:
+            check_workers(client)
             spec_json = json.dumps(spec.to_dict())
             futures = {}
-            for index, (start, stop) in todo:
+            for index, bounds in todo:
+                key = _task_key(spec_json, chunk_size, analyse_fn, index, bounds)
                 fut = client.submit(
-                    _dask_task, spec_json, start, stop, chunk_size, analyse_fn, pure=False
+                    _dask_task, spec_json, *bounds, chunk_size, analyse_fn, setup, key=key
                 )
                 futures[fut] = index
             for fut in as_completed(list(futures)):
-                yield futures[fut], fut.result()
+                index = futures.pop(fut)
+                result = _result(fut, index, where)
+                fut.release()  # the cluster keeps no result the file has
+                yield index, result
         finally:
             client.close()
             if cluster is not None:
