@@ -76,3 +76,17 @@ def assert_same_results(a, b):
     assert set(da) == set(db)
     for k in da:
         np.testing.assert_array_equal(da[k], db[k], err_msg=k)
+
+
+def slow_fake_analyse(model, params, y0, **kw):
+    """:func:`fake_analyse` taking 0.3 s, and refusing to run without float64 (so a Dask
+    worker started without ``JAX_ENABLE_X64`` shows whether the task set it): a chunk slow
+    enough for a test to kill a process mid-run."""
+    import time
+
+    import jax.numpy as jnp
+
+    if jnp.zeros(()).dtype != np.float64:
+        raise RuntimeError("float64 is off in this process")
+    time.sleep(0.3)
+    return fake_analyse(model, params, y0, **kw)

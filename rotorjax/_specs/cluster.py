@@ -10,7 +10,7 @@ the atlas's identity (a run may be resumed on another cluster). Keys::
     processes = 1             # Dask worker processes per job (cores are shared among them)
     memory = "16GB"           # memory per job
     walltime = "02:00:00"     # per job (batch queues only)
-    jobs = 4                  # a fixed number of jobs, or instead:
+    jobs = 4                  # a fixed number of jobs (0: none, e.g. for job_script()), or:
     adaptive = { minimum = 0, maximum = 20 }   # jobs started and stopped with the work
     queue = "compute"         # optional: partition / queue, account, extra directives,
     account = "proj42"        #   the lines run before the worker (module load ...), the
@@ -123,7 +123,7 @@ def parse_cluster(table, where: str = "cluster") -> ClusterSpec:
         spec_error(f"{where}.processes", f"must be at most cores ({kw['cores']})")
     if "jobs" in table and "adaptive" in table:
         spec_error(f"{where}.jobs", "give either jobs (a fixed count) or adaptive, not both")
-    kw["jobs"] = check_integer(f"{where}.jobs", table.get("jobs", 1), 1)
+    kw["jobs"] = check_integer(f"{where}.jobs", table.get("jobs", 1), 0)
     if "adaptive" in table:
         kw["adaptive"] = _adaptive(f"{where}.adaptive", table["adaptive"])
     if "memory" in table:

@@ -202,6 +202,8 @@ def _connect(scheduler: str | None, cluster_spec: ClusterSpec | None, tasks: int
             raise ValueError(f"scheduler {scheduler}: cannot connect ({err})") from None
     if cluster_spec is None:  # "local": one single-threaded worker process per core
         cluster_spec = ClusterSpec(kind="local", jobs=min(max(tasks, 1), os.cpu_count() or 1))
+    if cluster_spec.adaptive is None and cluster_spec.jobs == 0:
+        raise ValueError("cluster.jobs: 0 jobs would compute nothing (give jobs >= 1)")
     cluster = make_cluster(cluster_spec)
     try:
         return Client(cluster, timeout="30s"), cluster
