@@ -34,6 +34,29 @@ READABLE_VERSIONS = (1, 2)
 NOT_COMPUTED = "not computed"
 
 
+#: Uncompressed bytes of one HDF5 chunk of a result dataset: small enough that a slice of
+#: the grid (one B0 row) reads little more than itself, large enough to compress well.
+CHUNK_BYTES = 128 * 2**10
+#: Datasets (results, grid parameters) of more elements than this are chunked and compressed.
+COMPRESS_ABOVE = 4096
+
+
+def storage(shape, dtype) -> dict:
+    """The ``create_dataset`` options of an atlas dataset: chunked along its first axis (rows
+    of ``CHUNK_BYTES``), gzip-compressed with the byte shuffle, when it is large."""
+    shape = tuple(int(n) for n in shape)
+    if not shape or int(np.prod(shape)) <= COMPRESS_ABOVE:
+        return {}
+    row = int(np.prod(shape[1:], dtype=np.int64)) * np.dtype(dtype).itemsize
+    rows = max(1, min(shape[0], CHUNK_BYTES // max(row, 1)))
+    return {
+        "chunks": (rows, *shape[1:]),
+        "compression": "gzip",
+        "compression_opts": 4,
+        "shuffle": True,
+    }
+
+
 def motion_tables() -> dict[int, str]:
     """The motion code -> name table stored with every atlas (0 = not computed)."""
     return {0: NOT_COMPUTED, **{int(k): str(v) for k, v in MOTION_LABELS.items()}}
@@ -92,7 +115,8 @@ def layout_writer(spec: AtlasSpec, chunk_size: int, first: dict, source: str):
         c.create_dataset("y0", data=spec.initial_states())
         g = f.create_group("params")
         for k, v in spec.params().broadcast(spec.shape[:-1]).as_dict().items():
-            g.create_dataset(k, data=np.asarray(v))
+            v = np.asarray(v)
+            g.create_dataset(k, data=v, **storage(v.shape, v.dtype))
         extra = {k: v for k, v in spec.grid_values().items() if k not in PARAM_NAMES}
         if extra:
             g = f.create_group("grid")
@@ -114,7 +138,9 @@ def assemble(f: h5py.File, store: PieceStore) -> None:
     r = f.create_group("results")
     for name, tail in schema.items():
         dtype, fill, _ = FIELD_SCHEMA[name]
-        r.create_dataset(name, shape=(n, *tail), dtype=dtype, fillvalue=fill)
+        r.create_dataset(
+            name, shape=(n, *tail), dtype=dtype, fillvalue=fill, **storage((n, *tail), dtype)
+        )
     done = store.done(nc)
     for index in np.flatnonzero(done):
         start, stop = index * cs, min(n, (index + 1) * cs)

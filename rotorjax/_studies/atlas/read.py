@@ -1,5 +1,11 @@
 """Reading an atlas: the file (finished, or an unfinished run's pieces) as an
-``xarray.Dataset`` over the grid, and a summary of its progress and motions."""
+``xarray.Dataset`` over the grid, and a summary of its progress and motions.
+
+A large file on disk opens lazily (:data:`LAZY_BYTES`): every variable is a dask array whose
+blocks read their part of the HDF5 datasets when computed, so selecting a slice (one B0 row)
+reads only the chunks holding it, and :func:`atlas_info` streams the motion codes block by
+block. Memory then scales with the slice, not the file.
+"""
 
 from __future__ import annotations
 
@@ -10,14 +16,108 @@ import numpy as np
 
 from ..._analysis import INCONSISTENT, Flag
 from ..._engine import STATUS_LABELS
-from ..._io import PieceStore
+from ..._io import PieceStore, open_h5
 from ..._specs import parse_spec
 from ..sweeps import SWEEP_FORMAT, open_sweep
 from .file import NOT_COMPUTED, check_atlas_file, motion_name, open_file
 from .lanes import FIELD_SCHEMA
 
+#: A finished file on disk whose results take more bytes than this opens lazily by default.
+LAZY_BYTES = 256 * 2**20
+#: The uncompressed bytes of one dask block of a lazily opened variable.
+BLOCK_BYTES = 8 * 2**20
+#: Lanes read at a time by :func:`atlas_info`.
+INFO_BLOCK = 2**18
 
-def open_atlas(path: str):
+
+def motion_names(motion, period) -> np.ndarray:
+    """The motion labels (``"period 2"``, :data:`NOT_COMPUTED`, ...) of arrays of motion codes
+    and periods, as an object array of their shape (one label per distinct pair computed)."""
+    motion, period = np.asarray(motion), np.asarray(period)
+    if motion.size == 0:
+        return np.empty(motion.shape, dtype=object)
+    pairs, inverse = np.unique(
+        np.stack([motion.reshape(-1), period.reshape(-1)]), axis=1, return_inverse=True
+    )
+    names = np.array([motion_name(c, p) for c, p in pairs.T.tolist()], dtype=object)
+    return names[np.asarray(inverse).reshape(-1)].reshape(motion.shape)
+
+
+class LazyField:
+    """A dataset of an atlas file on disk, read on demand in the grid's shape.
+
+    ``LazyField(path, name, shape, flat)``: ``shape`` is the variable's (grid, then the
+    field's trailing dimensions); ``flat``: the dataset is stored per lane ``(num_lanes,
+    ...)`` (the results) rather than in the grid's shape (the parameters). Indexing reads
+    only the lanes of the indices asked along the first axis; each read opens the file, so
+    the object pickles and serves dask's threads."""
+
+    def __init__(self, path: str, name: str, shape, dtype, flat: bool, tail: int = 0):
+        self.path, self.name, self.flat = path, name, flat
+        self.shape = tuple(int(n) for n in shape)
+        self.dtype, self.ndim = np.dtype(dtype), len(self.shape)
+        grid = self.shape[: self.ndim - tail]
+        self.lanes_per_index = int(np.prod(grid[1:], dtype=np.int64))
+
+    def _read(self, lo: int, hi: int) -> np.ndarray:
+        with open_h5(self.path) as f:
+            ds = f[self.name]
+            if not self.flat:
+                return np.asarray(ds[lo:hi])
+            arr = np.asarray(ds[lo * self.lanes_per_index : hi * self.lanes_per_index])
+        return arr.reshape((hi - lo, *self.shape[1:]))
+
+    def __getitem__(self, key):
+        key = key if isinstance(key, tuple) else (key,)
+        if not key or any(k is Ellipsis or k is None for k in key):
+            return self._read(0, self.shape[0])[key]
+        first, rest = key[0], key[1:]
+        if isinstance(first, int | np.integer):
+            i = int(first) % self.shape[0]
+            return self._read(i, i + 1)[0][rest]
+        if isinstance(first, slice):
+            lo, hi, step = first.indices(self.shape[0])
+            if step < 0:
+                return self._read(0, self.shape[0])[key]
+            hi = max(hi, lo)
+            return self._read(lo, hi)[(slice(None, None, step), *rest)]
+        idx = np.arange(self.shape[0])[np.asarray(first)]
+        if idx.size == 0:
+            return self._read(0, 0)[(idx, *rest)]
+        lo, hi = int(idx.min()), int(idx.max()) + 1
+        return self._read(lo, hi)[(idx - lo, *rest)]
+
+
+def _lazy(path: str, name: str, shape, dtype, flat: bool, tail: int = 0):
+    """A dask array over one dataset of the file (blocks of :data:`BLOCK_BYTES` along the
+    first axis, whole along the others)."""
+    import dask.array as da
+
+    field = LazyField(path, name, shape, dtype, flat, tail)
+    per_index = int(np.prod(field.shape[1:], dtype=np.int64)) * field.dtype.itemsize
+    rows = max(1, min(field.shape[0], BLOCK_BYTES // max(per_index, 1)))
+    token = f"{os.path.abspath(path)}:{os.stat(path).st_mtime_ns}:{name}"
+    return da.from_array(
+        field,
+        chunks=(rows, *field.shape[1:]),
+        lock=False,
+        asarray=True,
+        name=f"rotorjax-atlas-{abs(hash(token)):x}",
+        meta=np.empty((0,) * field.ndim, field.dtype),
+    )
+
+
+def _decide_lazy(path: str, f, lazy) -> bool:
+    """Lazy when asked (or, by default, when the results exceed :data:`LAZY_BYTES`), for a
+    finished file on disk only: an unfinished run is assembled in memory anyway."""
+    on_disk = os.path.isfile(path)  # open_file opened it, not the pieces
+    if lazy is None:
+        size = sum(ds.size * ds.dtype.itemsize for ds in f["results"].values())
+        lazy = size > LAZY_BYTES
+    return bool(lazy) and on_disk
+
+
+def open_atlas(path: str, lazy: bool | None = None):
     """Read an atlas file (or an unfinished run's pieces) as a Dataset over its grid.
 
     The dimensions are the grid axes then ``ic`` (a zipped axis is one dimension, labelled
@@ -34,11 +134,16 @@ def open_atlas(path: str):
     **Arguments:**
 
     - `path`: the atlas file (made by :func:`rotorjax.run_atlas`).
+    - `lazy`: dask-backed variables that read the file when computed (``ds.sel(...)
+      .load()`` reads only the selected rotors' HDF5 chunks), or numpy arrays read now.
+      Default: lazy for a finished file whose results exceed :data:`LAZY_BYTES` (256 MiB);
+      an unfinished run's pieces are always read into memory.
 
     **Returns:**
 
     An ``xarray.Dataset``; ``ds.attrs["complete"]`` and ``ds.attrs["chunks_done"]`` tell the
-    progress, the other attributes are the file's (spec, model, versions, device, ...).
+    progress, ``ds.attrs["lazy"]`` whether it reads on demand, the other attributes are the
+    file's (spec, model, versions, device, ...).
 
     **Raises:**
 
@@ -53,69 +158,111 @@ def open_atlas(path: str):
     if is_sweep:  # bifurcation sweeps share the reader (dims: the swept parameter, ic, ...)
         return open_sweep(path)
     with open_file(path) as f:
-        check_atlas_file(path, f)
-        try:
-            spec = parse_spec(json.loads(f.attrs["spec"]))
-        except (ValueError, TypeError) as err:
-            raise ValueError(f"{path}: the stored spec cannot be read ({err})") from None
-        shape, dims = spec.shape, spec.dims
-        if json.loads(f.attrs["shape"]) != list(shape):
-            raise ValueError(f"{path}: damaged atlas (shape attribute disagrees with the spec)")
-        n, cs = int(f.attrs["num_lanes"]), int(f.attrs["chunk_size"])
-        done_chunks = np.asarray(f["done"][:], bool)
-        lane_done = np.repeat(done_chunks, cs)[:n]
-        coords: dict = {}
-        for axis in spec.axes:
-            if axis.zipped:
-                coords[axis.name] = (axis.name, axis.labels())
-            for m, v in zip(axis.members, axis.values, strict=True):
-                coords[m] = (axis.name, np.array(v))
-        coords["ic"] = ("ic", [k for k, _ in spec.initial_conditions])
-        data: dict = {"y0": (("ic", "state"), spec.initial_states())}
-        for name in f["results"]:
-            if name not in FIELD_SCHEMA:
-                continue
-            dtype, fill, tail = FIELD_SCHEMA[name]
-            arr = np.asarray(f["results"][name][:])
-            mask = lane_done.reshape((n,) + (1,) * (arr.ndim - 1))
-            arr = np.where(mask, arr, np.asarray(fill, dtype=arr.dtype))
-            data[name] = ((*dims, *tail), arr.reshape(*shape, *arr.shape[1:]))
-        for group in ("params", "grid"):
-            if group not in f:
-                continue
-            for k in f[group]:
-                if k in coords:
-                    continue
-                data[k] = (dims[:-1], np.asarray(f[group][k][:]))
+        spec, lane_done, done_chunks = _checked(path, f)
+        lazy = _decide_lazy(path, f, lazy)
+        data = _variables(path, f, spec, lane_done, lazy)
         labels = json.loads(f.attrs.get("motion_labels", "{}"))
         attrs = {
             k: (v.item() if hasattr(v, "item") else v)
             for k, v in f.attrs.items()
             if k not in ("dims", "shape", "fields")
         }
-    motion = data["motion"][1].reshape(-1)
-    period = data["period"][1].reshape(-1) if "period" in data else np.zeros_like(motion)
-    cache: dict = {}
-    names = []
-    for c, p in zip(motion.tolist(), period.tolist(), strict=True):
-        key = (c, p)
-        if key not in cache:
-            cache[key] = motion_name(c, p)
-        names.append(cache[key])
-    data["motion_label"] = (dims, np.array(names, dtype=object).reshape(shape))
+    data["motion_label"] = (spec.dims, _labels(data, lazy))
     attrs["complete"] = bool(attrs.get("complete", False))
     attrs["chunks_done"] = int(done_chunks.sum())
     attrs["motion_codes"] = json.dumps(labels)
     attrs["source_file"] = path
-    ds = xr.Dataset(data, coords=coords, attrs=attrs)
+    attrs["lazy"] = lazy
+    ds = xr.Dataset(data, coords=_coords(spec), attrs=attrs)
     if "status" in ds:
         ds["status"].attrs["labels"] = json.dumps(STATUS_LABELS)
     ds["motion"].attrs["labels"] = json.dumps(labels)
     return ds
 
 
+def _checked(path: str, f):
+    """The checked file's spec, which lanes are computed, and which chunks are done."""
+    check_atlas_file(path, f)
+    try:
+        spec = parse_spec(json.loads(f.attrs["spec"]))
+    except (ValueError, TypeError) as err:
+        raise ValueError(f"{path}: the stored spec cannot be read ({err})") from None
+    if json.loads(f.attrs["shape"]) != list(spec.shape):
+        raise ValueError(f"{path}: damaged atlas (shape attribute disagrees with the spec)")
+    n, cs = int(f.attrs["num_lanes"]), int(f.attrs["chunk_size"])
+    done_chunks = np.asarray(f["done"][:], bool)
+    return spec, np.repeat(done_chunks, cs)[:n], done_chunks
+
+
+def _coords(spec) -> dict:
+    coords: dict = {}
+    for axis in spec.axes:
+        if axis.zipped:
+            coords[axis.name] = (axis.name, axis.labels())
+        for m, v in zip(axis.members, axis.values, strict=True):
+            coords[m] = (axis.name, np.array(v))
+    coords["ic"] = ("ic", [k for k, _ in spec.initial_conditions])
+    return coords
+
+
+def _variables(path: str, f, spec, lane_done: np.ndarray, lazy: bool) -> dict:
+    """The results (over the grid; rotors not computed hold the fill value) and the grid's
+    parameters, as numpy arrays or (``lazy``) dask arrays."""
+    shape, dims = spec.shape, spec.dims
+    coords = _coords(spec)
+    data: dict = {"y0": (("ic", "state"), spec.initial_states())}
+    for name in f["results"]:
+        if name not in FIELD_SCHEMA:
+            continue
+        dtype, fill, tail = FIELD_SCHEMA[name]
+        ds = f["results"][name]
+        full = (*shape, *ds.shape[1:])
+        if lazy:
+            arr = _lazy(path, ds.name, full, ds.dtype, True, ds.ndim - 1)
+        else:
+            arr = np.asarray(ds[:]).reshape(full)
+        if not lane_done.all():
+            mask = lane_done.reshape(shape + (1,) * (ds.ndim - 1))
+            arr = _where(lazy)(mask, arr, np.asarray(fill, dtype=ds.dtype))
+        data[name] = ((*dims, *tail), arr)
+    for group in ("params", "grid"):
+        for k in f[group] if group in f else ():
+            if k in coords:
+                continue
+            ds = f[group][k]
+            eager = not lazy or ds.ndim == 0
+            arr = np.asarray(ds[()]) if eager else _lazy(path, ds.name, ds.shape, ds.dtype, False)
+            data[k] = (dims[:-1], arr)
+    return data
+
+
+def _where(lazy: bool):
+    if lazy:
+        import dask.array as da
+
+        return da.where
+    return np.where
+
+
+def _labels(data: dict, lazy: bool):
+    """The motion labels over the grid (a dask array computed block by block when lazy)."""
+    motion = data["motion"][1]
+    period = data["period"][1] if "period" in data else None
+    if not lazy:
+        return motion_names(motion, np.zeros_like(motion) if period is None else period)
+    import dask.array as da
+
+    period = da.zeros_like(motion) if period is None else period.rechunk(motion.chunks)
+    return da.map_blocks(
+        motion_names, motion, period, dtype=object, meta=np.empty((0,) * motion.ndim, object)
+    )
+
+
 def atlas_info(path: str) -> dict:
     """Summarise an atlas file: what it is, how far it got, what motions it found.
+
+    The motion codes, periods and flags are read block by block (:data:`INFO_BLOCK` rotors
+    at a time), so a file of any size is summarised in bounded memory.
 
     **Arguments:**
 
@@ -134,46 +281,104 @@ def atlas_info(path: str) -> dict:
 
     As :func:`open_atlas`.
     """
-    ds = open_atlas(path)
-    n = int(np.prod([ds.sizes[d] for d in ds["motion"].dims]))
+    with open_file(path) as f:
+        if f.attrs.get("format") == SWEEP_FORMAT:
+            return _sweep_info(path)
+        spec, lane_done, done = _checked(path, f)
+        counts, flag_counts, inconsistent = _count_motions(f, lane_done)
+        attrs = {k: f.attrs.get(k, "") for k in ("title", "model", "rotorjax_version")}
+        attrs |= {k: f.attrs.get(k, "") for k in ("device", "created")}
+        complete = bool(f.attrs["complete"])
+    return _summary(
+        path, attrs, dict(zip(spec.dims, spec.shape, strict=True)), complete, done,
+        int(lane_done.sum()), counts, flag_counts, inconsistent,
+    )  # fmt: skip
+
+
+def _count_motions(f, lane_done: np.ndarray):
+    """Rotors per motion label, per flag, and inconsistent, over the computed rotors, read
+    :data:`INFO_BLOCK` at a time."""
+    r = f["results"]
+    pairs: dict[tuple[int, int], int] = {}
+    flag_counts: dict[str, int] = {}
+    has_flags = "flags" in r
+    inconsistent = 0 if has_flags else None
+    for lo in range(0, lane_done.size, INFO_BLOCK):
+        hi = min(lane_done.size, lo + INFO_BLOCK)
+        motion = np.asarray(r["motion"][lo:hi])
+        period = np.asarray(r["period"][lo:hi]) if "period" in r else np.zeros_like(motion)
+        keep = lane_done[lo:hi] & (motion != 0)
+        if not keep.any():
+            continue
+        uniq, count = np.unique(np.stack([motion[keep], period[keep]]), axis=1, return_counts=True)
+        for (c, p), k in zip(uniq.T.tolist(), count.tolist(), strict=True):
+            pairs[(c, p)] = pairs.get((c, p), 0) + k
+        if has_flags:
+            flags = np.asarray(r["flags"][lo:hi])[keep]
+            for bit in Flag:
+                k = int(np.count_nonzero(flags & int(bit)))
+                if k:
+                    flag_counts[bit.name] = flag_counts.get(bit.name, 0) + k
+            inconsistent += int(np.count_nonzero(flags & int(INCONSISTENT)))
+    counts: dict[str, int] = {}
+    for (c, p), k in pairs.items():
+        label = motion_name(c, p)
+        counts[label] = counts.get(label, 0) + k
+    flag_counts = {bit.name: flag_counts[bit.name] for bit in Flag if bit.name in flag_counts}
+    return counts, flag_counts, inconsistent
+
+
+def _summary(path, attrs, dims, complete, done, lanes_done, counts, flag_counts, inconsistent):
+    """The dict :func:`atlas_info` returns."""
     store = PieceStore(path)
     running = (
         store.count() if (store.started and os.path.exists(path) and not store.leftover()) else None
     )
-    cs, nc = int(ds.attrs["chunk_size"]), int(ds.attrs["num_chunks"])
-    with open_file(path) as f:
-        done = np.asarray(f["done"][:], bool)
-    lanes_done = int(np.repeat(done, cs)[:n].sum())
-    labels = ds["motion_label"].values.reshape(-1)
-    counts: dict[str, int] = {}
-    for lab in labels:
-        if lab != NOT_COMPUTED:
-            counts[lab] = counts.get(lab, 0) + 1
-    flag_counts: dict[str, int] = {}
-    inconsistent = None
-    if "flags" in ds:
-        computed = labels != NOT_COMPUTED
-        flags = np.asarray(ds["flags"].values).reshape(-1)[computed]
-        for bit in Flag:
-            count = int(np.count_nonzero(flags & int(bit)))
-            if count:
-                flag_counts[bit.name] = count
-        inconsistent = int(np.count_nonzero(flags & int(INCONSISTENT)))
     return {
         "path": path,
-        "title": ds.attrs.get("title", ""),
-        "model": ds.attrs.get("model", ""),
-        "dims": {d: int(ds.sizes[d]) for d in ds["motion"].dims},
-        "complete": bool(ds.attrs["complete"]),
+        "title": attrs.get("title", ""),
+        "model": attrs.get("model", ""),
+        "dims": {d: int(n) for d, n in dims.items()},
+        "complete": bool(complete),
         "chunks_done": int(done.sum()),
-        "num_chunks": nc,
-        "rotors_done": lanes_done,
-        "num_rotors": n,
+        "num_chunks": int(done.size),
+        "rotors_done": int(lanes_done),
+        "num_rotors": int(np.prod(list(dims.values()), dtype=np.int64)),
         "motion_counts": dict(sorted(counts.items(), key=lambda kv: -kv[1])),
         "inconsistent": inconsistent,
         "new_run_chunks": running,
         "flag_counts": flag_counts,
-        "rotorjax_version": ds.attrs.get("rotorjax_version", ""),
-        "device": ds.attrs.get("device", ""),
-        "created": ds.attrs.get("created", ""),
+        "rotorjax_version": attrs.get("rotorjax_version", ""),
+        "device": attrs.get("device", ""),
+        "created": attrs.get("created", ""),
     }
+
+
+def _sweep_info(path: str) -> dict:
+    """:func:`atlas_info` of a bifurcation-sweep file (read whole: sweeps are small)."""
+    ds = open_sweep(path)
+    with open_file(path) as f:
+        done = np.asarray(f["done"][:], bool)
+    cs = int(ds.attrs["chunk_size"])
+    dims = {d: int(ds.sizes[d]) for d in ds["motion"].dims}
+    n = int(np.prod(list(dims.values()), dtype=np.int64))
+    lanes_done = int(np.repeat(done, cs)[:n].sum())
+    labels = ds["motion_label"].values.reshape(-1)
+    counts: dict[str, int] = {}
+    for lab in labels[labels != NOT_COMPUTED]:
+        counts[lab] = counts.get(lab, 0) + 1
+    flag_counts: dict[str, int] = {}
+    inconsistent = None
+    if "flags" in ds:
+        flags = np.asarray(ds["flags"].values).reshape(-1)[labels != NOT_COMPUTED]
+        for bit in Flag:
+            k = int(np.count_nonzero(flags & int(bit)))
+            if k:
+                flag_counts[bit.name] = k
+        inconsistent = int(np.count_nonzero(flags & int(INCONSISTENT)))
+    attrs = {k: ds.attrs.get(k, "") for k in ("title", "model", "rotorjax_version")}
+    attrs |= {k: ds.attrs.get(k, "") for k in ("device", "created")}
+    return _summary(
+        path, attrs, dims, ds.attrs["complete"], done, lanes_done, counts, flag_counts,
+        inconsistent,
+    )  # fmt: skip
