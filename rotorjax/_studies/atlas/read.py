@@ -43,63 +43,100 @@ def motion_names(motion, period) -> np.ndarray:
     return names[np.asarray(inverse).reshape(-1)].reshape(motion.shape)
 
 
+#: A lazy read is at most this many contiguous runs of lanes (else it reads wider runs).
+MAX_RUNS = 4096
+
+
+def _axis_index(k, n: int) -> np.ndarray | None:
+    """One axis of a key as the sorted indices it selects (``None``: not a plain key)."""
+    if isinstance(k, int | np.integer):
+        return np.array([int(k) % n])
+    if isinstance(k, slice):
+        idx = np.arange(n)[k]
+        return idx if k.step is None or k.step > 0 else None
+    idx = np.arange(n)[np.asarray(k)]
+    return idx if idx.ndim == 1 and np.all(np.diff(idx) > 0) else None
+
+
 class LazyField:
     """A dataset of an atlas file on disk, read on demand in the grid's shape.
 
-    ``LazyField(path, name, shape, flat)``: ``shape`` is the variable's (grid, then the
-    field's trailing dimensions); ``flat``: the dataset is stored per lane ``(num_lanes,
-    ...)`` (the results) rather than in the grid's shape (the parameters). Indexing reads
-    only the lanes of the indices asked along the first axis; each read opens the file, so
-    the object pickles and serves dask's threads."""
+    ``LazyField(path, name, shape, dtype, flat, tail)``: ``shape`` is the variable's (the
+    grid's axes, then ``tail`` trailing axes of the field); ``flat``: the dataset is stored
+    per lane, ``(num_lanes, ...)`` in C order over the grid (the results), else in the
+    grid's shape (the parameters). Indexing reads only the runs of lanes the key selects
+    (one B0 row of a ``(damping, B0, B1, ic)`` grid: one run per damping value); each read
+    opens the file, so the object pickles and serves dask's threads."""
 
     def __init__(self, path: str, name: str, shape, dtype, flat: bool, tail: int = 0):
         self.path, self.name, self.flat = path, name, flat
         self.shape = tuple(int(n) for n in shape)
         self.dtype, self.ndim = np.dtype(dtype), len(self.shape)
-        grid = self.shape[: self.ndim - tail]
-        self.lanes_per_index = int(np.prod(grid[1:], dtype=np.int64))
-
-    def _read(self, lo: int, hi: int) -> np.ndarray:
-        with open_h5(self.path) as f:
-            ds = f[self.name]
-            if not self.flat:
-                return np.asarray(ds[lo:hi])
-            arr = np.asarray(ds[lo * self.lanes_per_index : hi * self.lanes_per_index])
-        return arr.reshape((hi - lo, *self.shape[1:]))
+        self.grid = self.shape[: self.ndim - tail]
 
     def __getitem__(self, key):
         key = key if isinstance(key, tuple) else (key,)
-        if not key or any(k is Ellipsis or k is None for k in key):
-            return self._read(0, self.shape[0])[key]
-        first, rest = key[0], key[1:]
-        if isinstance(first, int | np.integer):
-            i = int(first) % self.shape[0]
-            return self._read(i, i + 1)[0][rest]
-        if isinstance(first, slice):
-            lo, hi, step = first.indices(self.shape[0])
-            if step < 0:
-                return self._read(0, self.shape[0])[key]
-            hi = max(hi, lo)
-            return self._read(lo, hi)[(slice(None, None, step), *rest)]
-        idx = np.arange(self.shape[0])[np.asarray(first)]
-        if idx.size == 0:
-            return self._read(0, 0)[(idx, *rest)]
-        lo, hi = int(idx.min()), int(idx.max()) + 1
-        return self._read(lo, hi)[(idx - lo, *rest)]
+        if any(k is Ellipsis or k is None for k in key):
+            return self[(slice(None),) * self.ndim][key]
+        key = key + (slice(None),) * (self.ndim - len(key))
+        ints = tuple(i for i, k in enumerate(key) if isinstance(k, int | np.integer))
+        g = len(self.grid)
+        idx = [_axis_index(k, n) for k, n in zip(key[:g], self.grid, strict=True)]
+        if any(i is None for i in idx):  # reversed or unsorted: read the box, then index
+            box = tuple(slice(None) for _ in self.grid)
+            return self[box][key]
+        arr = self._read_box(idx)[(slice(None),) * g + key[g:]]
+        return arr.squeeze(axis=tuple(i for i in ints if i < g))
+
+    def _read_box(self, idx: list) -> np.ndarray:
+        """The values at the product of the sorted grid indices ``idx``, read as contiguous
+        runs: the axes from ``t`` on are read whole (runs of ``prod(grid[t:])`` lanes)."""
+        grid = self.grid
+        tail = self.shape[len(grid) :]
+        if any(len(i) == 0 for i in idx):
+            return np.empty((*[len(i) for i in idx], *tail), self.dtype)
+        t = len(grid)
+        while t > 0 and len(idx[t - 1]) == grid[t - 1]:
+            t -= 1  # trailing axes taken whole
+        while t > 0 and np.prod([len(i) for i in idx[:t]]) > MAX_RUNS:
+            t -= 1  # too many runs: read one more axis whole
+        outer = [len(i) for i in idx[:t]]
+        run = int(np.prod(grid[t:], dtype=np.int64))
+        starts = (
+            np.ravel_multi_index(np.meshgrid(*idx[:t], indexing="ij"), grid[:t]).reshape(-1)
+            if t
+            else np.zeros(1, np.int64)
+        )
+        with open_h5(self.path) as f:
+            ds = f[self.name]
+            if self.flat:
+                parts = [ds[int(s) * run : int(s) * run + run] for s in starts]
+            else:
+                parts = [ds[np.unravel_index(int(s), grid[:t])] for s in starts] if t else [ds[()]]
+        arr = np.stack([np.asarray(p) for p in parts]).reshape((*outer, *grid[t:], *tail))
+        for axis in range(t, len(grid)):
+            if len(idx[axis]) != grid[axis]:
+                arr = np.take(arr, idx[axis], axis=axis)
+        return arr
 
 
 def _lazy(path: str, name: str, shape, dtype, flat: bool, tail: int = 0):
-    """A dask array over one dataset of the file (blocks of :data:`BLOCK_BYTES` along the
-    first axis, whole along the others)."""
+    """A dask array over one dataset of the file (blocks of about :data:`BLOCK_BYTES`,
+    split along the grid's axes, whole along the field's own)."""
     import dask.array as da
+    from dask.array.core import normalize_chunks
 
     field = LazyField(path, name, shape, dtype, flat, tail)
-    per_index = int(np.prod(field.shape[1:], dtype=np.int64)) * field.dtype.itemsize
-    rows = max(1, min(field.shape[0], BLOCK_BYTES // max(per_index, 1)))
+    chunks = normalize_chunks(
+        ("auto",) * len(field.grid) + (-1,) * tail,
+        field.shape,
+        limit=BLOCK_BYTES,
+        dtype=field.dtype,
+    )
     token = f"{os.path.abspath(path)}:{os.stat(path).st_mtime_ns}:{name}"
     return da.from_array(
         field,
-        chunks=(rows, *field.shape[1:]),
+        chunks=chunks,
         lock=False,
         asarray=True,
         name=f"rotorjax-atlas-{abs(hash(token)):x}",
@@ -167,7 +204,7 @@ def open_atlas(path: str, lazy: bool | None = None):
             for k, v in f.attrs.items()
             if k not in ("dims", "shape", "fields")
         }
-    data["motion_label"] = (spec.dims, _labels(data, lazy))
+    data["motion_label"] = (spec.dims, _labels(path, data, lazy))
     attrs["complete"] = bool(attrs.get("complete", False))
     attrs["chunks_done"] = int(done_chunks.sum())
     attrs["motion_codes"] = json.dumps(labels)
@@ -244,17 +281,40 @@ def _where(lazy: bool):
     return np.where
 
 
-def _labels(data: dict, lazy: bool):
-    """The motion labels over the grid (a dask array computed block by block when lazy)."""
+class LabelField:
+    """The motion labels of a lazily opened atlas, computed from the motion codes and
+    periods of the rotors a key selects (:class:`LazyField` reads them)."""
+
+    def __init__(self, motion: LazyField, period: LazyField | None):
+        self.motion, self.period = motion, period
+        self.shape, self.ndim, self.dtype = motion.shape, motion.ndim, np.dtype(object)
+
+    def __getitem__(self, key):
+        codes = self.motion[key]
+        periods = np.zeros_like(codes) if self.period is None else self.period[key]
+        return motion_names(codes, periods)
+
+
+def _labels(path: str, data: dict, lazy: bool):
+    """The motion labels over the grid (read on demand when lazy)."""
     motion = data["motion"][1]
     period = data["period"][1] if "period" in data else None
     if not lazy:
         return motion_names(motion, np.zeros_like(motion) if period is None else period)
     import dask.array as da
 
-    period = da.zeros_like(motion) if period is None else period.rechunk(motion.chunks)
-    return da.map_blocks(
-        motion_names, motion, period, dtype=object, meta=np.empty((0,) * motion.ndim, object)
+    def field(name):
+        return LazyField(path, f"/results/{name}", motion.shape, "i8", True)
+
+    labels = LabelField(field("motion"), field("period") if period is not None else None)
+    token = f"{os.path.abspath(path)}:{os.stat(path).st_mtime_ns}:motion_label"
+    return da.from_array(
+        labels,
+        chunks=motion.chunks,
+        lock=False,
+        asarray=False,
+        name=f"rotorjax-atlas-{abs(hash(token)):x}",
+        meta=np.empty((0,) * motion.ndim, object),
     )
 
 
