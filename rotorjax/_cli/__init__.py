@@ -4,7 +4,8 @@ Each command module parses its flags, calls the library and prints the result; i
 converts nothing the library does. The library's ``ValueError`` (a value it refuses, named in
 its own terms) becomes one line ``rotorjax <command>: error: ...`` with exit status 2, its
 remedies said as flags (:func:`~rotorjax._cli._common.in_flags`: ``force=True`` reads
-``--force``); another process writing the same output is exit status 3.
+``--force``); so does a ``rotorjax.ClusterError`` (a Dask worker that cannot run rotorjax,
+a lost scheduler); another process writing the same output is exit status 3.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import sys
 
 from .._io import WriterBusy
 from .._setup import setup_jax
+from .._studies import ClusterError
 from . import atlas, convert, identify, orbits, simulate, sweeps
 from ._common import CLIError, in_flags
 
@@ -101,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     setup_jax()
     try:
         return int(args.func(args) or 0)
-    except (CLIError, ValueError, FileNotFoundError, FileExistsError) as err:
+    except (CLIError, ValueError, FileNotFoundError, FileExistsError, ClusterError) as err:
         print(f"rotorjax {args.command}: error: {in_flags(str(err))}", file=sys.stderr)
         return 2
     except WriterBusy as err:  # another process writes the same output

@@ -38,6 +38,13 @@ def register(sub) -> None:
         default=None,
         help="run on Dask: 'local' (a LocalCluster) or a scheduler address tcp://HOST:PORT",
     )
+    run.add_argument(
+        "--cluster",
+        default=None,
+        metavar="FILE",
+        help="build a Dask cluster (SLURM, PBS, SGE, LSF via dask-jobqueue, or local) from "
+        "the [cluster] table of this TOML file (default: the spec's own, if any)",
+    )
     run.add_argument("--chunk-size", type=int, default=None, help="rotors per chunk")
     run.add_argument("--quiet", action="store_true", help="no progress output")
     run.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
@@ -84,6 +91,7 @@ def cmd_run(args) -> int:
         chunk_size=args.chunk_size,
         scheduler=args.scheduler,
         quiet=args.quiet,
+        cluster=args.cluster,
     )
     summary = {
         "path": report.path,

@@ -299,3 +299,17 @@ def test_cluster_table_drives_a_local_cluster(tmp_path, local_file):
 def test_cluster_and_scheduler_together_are_refused(tmp_path):
     with pytest.raises(ValueError, match="scheduler local and a cluster table"):
         run_atlas(GRID, str(tmp_path / "x.h5"), scheduler="local", cluster={"kind": "local"})
+
+
+def test_cli_cluster_file_with_a_bad_key_is_one_line_naming_it(tmp_path, capsys):
+    from rotorjax._cli import main
+
+    spec, table = tmp_path / "spec.toml", tmp_path / "cluster.toml"
+    spec.write_text("[grid]\nr = 3.5\nB0 = [0.03]\nB1 = [0.06]\n")
+    table.write_text('[cluster]\nkind = "slurm"\ncores = 8\nmemory = "16GB"\nwalltim = "1:00"\n')
+    code = main(
+        ["atlas", "run", str(spec), "--out", str(tmp_path / "a.h5"), "--cluster", str(table)]
+    )
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "\n" not in err
+    assert "cluster.walltim: unknown key" in err and str(table) in err
