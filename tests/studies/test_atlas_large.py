@@ -3,6 +3,7 @@ reading only what a selection asks for; ``atlas info`` and ``atlas plot`` on a 1
 file in bounded memory (peak RSS measured in a subprocess)."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -11,6 +12,8 @@ import numpy as np
 import pytest
 
 pytest.importorskip("dask")
+if not os.path.exists("/proc/self/status"):
+    pytest.skip("peak RSS is read from /proc (Linux)", allow_module_level=True)
 
 from helpers import ROOT, SPEC, fake_analyse  # noqa: E402
 
@@ -40,9 +43,11 @@ MILLION = {
 ROW_MIB, INFO_MIB, PLOT_MIB = 64, 64, 128
 
 MEASURE = """
-import json, resource, sys
-def rss():
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+import json, sys
+def rss():  # peak RSS of this process (VmHWM: reset at exec, unlike ru_maxrss), MiB
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
 import jax
 jax.config.update("jax_enable_x64", True)
 import dask.array, matplotlib, xarray
@@ -53,6 +58,7 @@ base = rss()
 out = {{}}
 {body}
 out["growth_mib"] = rss() - base
+out["base_mib"] = base
 print(json.dumps(out))
 """
 
