@@ -1,7 +1,8 @@
 """Benchmark (not a test): an atlas of N rotors (short horizon) through the local runner and
 through a local multi-process Dask cluster (the ``[cluster]`` code path, ``kind = "local"``),
 throughput side by side; then the file's bytes per rotor and the reader's peak memory
-(``open_atlas`` lazily + one B0 row, ``atlas info``; RSS measured in subprocesses).
+(``open_atlas(lazy=True)`` + one B0 row, ``atlas info``, ``open_atlas(lazy=False)``; peak
+RSS growth over the imports, measured in subprocesses).
 
     python scripts/bench_atlas_cluster.py --rotors 100000 --workers 2 --out /tmp/bench
 
@@ -29,8 +30,8 @@ def rss():  # peak RSS of this process (VmHWM: reset at exec, unlike ru_maxrss),
         if line.startswith("VmHWM:"):
             return int(line.split()[1]) / 1024
 base = rss()
-if sys.argv[2] == "row":
-    ds = rotorjax.open_atlas(sys.argv[1])
+if sys.argv[2] == "row":  # lazy, whatever the size (files under 256 MiB open eagerly)
+    ds = rotorjax.open_atlas(sys.argv[1], lazy=True)
     ds.isel(B0=ds.sizes["B0"] // 2).load()
 elif sys.argv[2] == "eager":
     ds = rotorjax.open_atlas(sys.argv[1], lazy=False)
