@@ -25,6 +25,10 @@ File schema (``format = "rotorjax-atlas"``, ``format_version = 2``)::
                       (P, 3) if computed
     /done             (num_chunks,) uint8: 1 once the chunk's results are on disk
 
+Datasets of more than 4096 elements are chunked along their first axis (128 KiB chunks) and
+gzip-compressed with the byte shuffle, so a slice reads only its chunks; ``open_atlas``
+reads a large file lazily (dask-backed).
+
 Crash safety (:mod:`rotorjax._io`): nothing committed is modified in place. While a run
 goes, its layout and each finished chunk are separate files in ``<out>.parts/``, each
 written whole under a temporary name and renamed; at the end the atlas is assembled into
@@ -39,6 +43,7 @@ The modules, one concept each:
 
 - :mod:`.lanes`: the grid as lanes and chunks, and one chunk analysed;
 - :mod:`.runners`: where chunks run (threads over the local devices, or Dask) and progress;
+- :mod:`.cluster`: Dask clusters built from a ``[cluster]`` table (dask-jobqueue or local);
 - :mod:`.file`: the file's layout, its assembly from the pieces, its checks;
 - :mod:`.run`: :func:`run_atlas`, deciding what is left to do and doing it;
 - :mod:`.read`: :func:`open_atlas` and :func:`atlas_info`.

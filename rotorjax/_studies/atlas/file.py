@@ -30,6 +30,8 @@ FORMAT = "rotorjax-atlas"
 #: read (without those fields) but not resumed: their verdicts came from the old classifier.
 FORMAT_VERSION = 2
 READABLE_VERSIONS = (1, 2)
+#: Chunked, compressed storage (issue 20, :func:`storage`) changed no name, shape or dtype:
+#: it is not a layout change, and files written before it (contiguous) read the same.
 #: The label of a rotor whose chunk is not computed yet (motion code 0).
 NOT_COMPUTED = "not computed"
 
