@@ -6,6 +6,10 @@ example specs shipped in the package. Depends on ``_io``, ``_model``, ``_engine`
 Only the names below are used by other subpackages; everything else here is internal.
 """
 
+from .cluster import CLUSTER_KINDS as CLUSTER_KINDS
+from .cluster import ClusterSpec as ClusterSpec
+from .cluster import load_cluster as load_cluster
+from .cluster import parse_cluster as parse_cluster
 from .continuation import CONTINUATION_REFERENCE as CONTINUATION_REFERENCE
 from .continuation import ContinuationSpec as ContinuationSpec
 from .continuation import continue_spec as continue_spec

@@ -14,6 +14,7 @@ The format, shared by atlases and bifurcation sweeps::
     S1 = [0.0, 0.0, 0.0, 0.0]
     [integration]                # transient_cycles, record_cycles, solver, rtol, atol, ...
     [analysis]                   # lyapunov, max_period, section_points_kept, ...
+    [cluster]                    # optional: the Dask cluster it runs on (rotorjax._specs.cluster)
 
 A grid is *dimensionless* (keys ``r, he, hi, zeta_e, zeta_i, B0, B1, mu``; damping as ``he``/
 ``hi`` or as ``zeta_e``/``zeta_i``, converted with each point's ``r``: eq. 17 of the seed
@@ -123,6 +124,7 @@ ATLAS_TOP = (
     Key("initial_conditions", "table", NO_DEFAULT, "the named initial states (default: rest)"),
     Key("integration", "table", NO_DEFAULT, "the horizon and the engine settings"),
     Key("analysis", "table", NO_DEFAULT, "what is computed of each rotor"),
+    Key("cluster", "table", NO_DEFAULT, "the Dask cluster it runs on (not part of its identity)"),
 )
 TOP_KEYS = names(ATLAS_TOP)
 #: A table of scalar :class:`rotorjax.Params` (:func:`scalar_params`): its fields.
@@ -753,6 +755,10 @@ def parse_spec(data: dict) -> AtlasSpec:
         analysis=parse_analysis(data.get("analysis")),
         title=title,
     )
+    if "cluster" in data:  # where it runs: checked here, not part of the atlas's identity
+        from .cluster import parse_cluster
+
+        parse_cluster(data["cluster"])
     from .._io import check_memory
 
     # the parameter check below materialises the grid: refuse one that cannot fit first
