@@ -87,6 +87,24 @@ def add_spec(parser: argparse.ArgumentParser, help: str) -> None:
     )
 
 
+def add_outputs(
+    parser: argparse.ArgumentParser,
+    out: str,
+    *,
+    resume: str = "finish an unfinished file",
+    progress: str = "no progress bar",
+) -> None:
+    """The output flags of a command that writes a resumable file: ``--out`` (the file,
+    described by ``out``), ``--resume`` or ``--force`` (one of them), ``--quiet`` and
+    ``--json``."""
+    parser.add_argument("--out", required=True, help=out)
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument("--resume", action="store_true", help=resume)
+    mode.add_argument("--force", action="store_true", help="overwrite an existing file")
+    parser.add_argument("--quiet", action="store_true", help=progress)
+    parser.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+
+
 @contextlib.contextmanager
 def spec_path(args, kind: str):
     """The path of the spec of :func:`add_spec`'s arguments: ``SPEC`` as given, or the

@@ -7,7 +7,7 @@ import sys
 
 from .._studies import atlas_info, open_atlas, run_atlas
 from ..plot import plot_lyapunov_map, plot_motion_map
-from ._common import CLIError, add_spec, dump_json, spec_path
+from ._common import CLIError, add_outputs, add_spec, dump_json, spec_path
 
 
 def _selection(text: str) -> tuple[str, str]:
@@ -29,10 +29,7 @@ def register(sub) -> None:
 
     run = asub.add_parser("run", help="compute an atlas from a TOML spec")
     add_spec(run, "the TOML atlas specification")
-    run.add_argument("--out", required=True, help="the atlas HDF5 file")
-    mode = run.add_mutually_exclusive_group()
-    mode.add_argument("--resume", action="store_true", help="finish an unfinished file")
-    mode.add_argument("--force", action="store_true", help="overwrite an existing file")
+    add_outputs(run, "the atlas HDF5 file", progress="no progress output")
     run.add_argument(
         "--scheduler",
         default=None,
@@ -46,8 +43,6 @@ def register(sub) -> None:
         "the [cluster] table of this TOML file (default: the spec's own, if any)",
     )
     run.add_argument("--chunk-size", type=int, default=None, help="rotors per chunk")
-    run.add_argument("--quiet", action="store_true", help="no progress output")
-    run.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     run.set_defaults(func=cmd_run)
 
     info = asub.add_parser("info", help="spec summary, progress and motion counts")

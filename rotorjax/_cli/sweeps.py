@@ -18,7 +18,7 @@ from .._studies import (
     write_basins,
 )
 from ..plot import plot_basins, plot_bifurcation, plot_frequency_response
-from ._common import CLIError, add_spec, dump_json, spec_path
+from ._common import CLIError, add_outputs, add_spec, dump_json, spec_path
 
 
 def register(sub) -> None:
@@ -29,14 +29,9 @@ def register(sub) -> None:
         "condition sets; write a resumable HDF5 file and optionally the Fig. 6 diagrams.",
     )
     add_spec(p, "the TOML sweep specification")
-    p.add_argument("--out", required=True, help="the sweep HDF5 file")
-    mode = p.add_mutually_exclusive_group()
-    mode.add_argument("--resume", action="store_true", help="finish an unfinished file")
-    mode.add_argument("--force", action="store_true", help="overwrite an existing file")
+    add_outputs(p, "the sweep HDF5 file")
     p.add_argument("--plot", default=None, help="write the bifurcation diagrams to this PNG")
     p.add_argument("--response", default=None, help="write the frequency response (amplitude) PNG")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(func=cmd_bifurcation)
 
     b = sub.add_parser(
@@ -46,13 +41,8 @@ def register(sub) -> None:
         "attractor it reaches; write HDF5 and optionally the map.",
     )
     add_spec(b, "the TOML basins specification")
-    b.add_argument("--out", required=True, help="the basins HDF5 file")
-    bmode = b.add_mutually_exclusive_group()
-    bmode.add_argument("--resume", action="store_true", help="keep a complete existing file")
-    bmode.add_argument("--force", action="store_true", help="overwrite an existing file")
+    add_outputs(b, "the basins HDF5 file", resume="keep a complete existing file")
     b.add_argument("--plot", default=None, help="write the basin map to this PNG")
-    b.add_argument("--quiet", action="store_true", help="no progress bar")
-    b.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     b.set_defaults(func=cmd_basins)
 
 
