@@ -395,16 +395,14 @@ class AnalysisSettings(eqx.Module):
     num_peaks: int = eqx.field(default=5, static=True)
     classifier: tuple[tuple[str, Any], ...] = eqx.field(default=(), static=True)
 
+    def _plain(self) -> dict:
+        """The settings that are plain values, as ``analyse`` and the stored spec name them."""
+        names = ("lyapunov", "max_period", "section_points_kept", "spectrum")
+        return {n: getattr(self, n) for n in (*names, "samples_per_cycle", "num_peaks")}
+
     def kwargs(self) -> dict:
         """Keyword arguments for ``analyse`` (``settings`` built from ``classifier``)."""
-        out = {
-            "lyapunov": self.lyapunov,
-            "max_period": self.max_period,
-            "section_points_kept": self.section_points_kept,
-            "spectrum": self.spectrum,
-            "samples_per_cycle": self.samples_per_cycle,
-            "num_peaks": self.num_peaks,
-        }
+        out = self._plain()
         if self.classifier:
             from .._analysis import ClassifierSettings
 
@@ -416,14 +414,7 @@ class AnalysisSettings(eqx.Module):
         return {"none": 1, "largest": 1, "spectrum": 4}[self.lyapunov]
 
     def to_dict(self) -> dict:
-        out = {
-            "lyapunov": self.lyapunov,
-            "max_period": self.max_period,
-            "section_points_kept": self.section_points_kept,
-            "spectrum": self.spectrum,
-            "samples_per_cycle": self.samples_per_cycle,
-            "num_peaks": self.num_peaks,
-        }
+        out = self._plain()
         if self.classifier:
             out["classifier"] = dict(self.classifier)
         return out
