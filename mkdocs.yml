@@ -107,4 +107,5 @@ nav:
       - Studies: api/studies.md
       - Identification: api/identification.md
       - Input and output: api/io.md
+      - The seed paper: api/paper.md
       - Plots: api/plot.md

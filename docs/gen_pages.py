@@ -82,6 +82,14 @@ GROUPS = (
         "Measured records, durable file writes, the JAX set-up of the entry points, the version.",
     ),
     (
+        "paper",
+        "The seed paper",
+        ("paper",),
+        "The seed paper's cases, rig and laws as named constants (module `rotorjax.paper`: "
+        "`CASE_26`, `CASE_28`, `RIG`, `RIG_OMEGA`, `FIG4_DAMPING`, `EQ27_REFERENCE`, ...), "
+        "and the rig as the identification's defaults.",
+    ),
+    (
         "plot",
         "Plots",
         ("plot",),

@@ -213,6 +213,9 @@ FENCE = re.compile(r"^```(\S*)[^\n]*\n(.*?)^```\s*$", re.M | re.S)
 KINDS = {"python", "bash", "toml", "text"}
 
 
+SHOWN_FILE = re.compile(r"`([\w./-]+\.toml)`:\s*\n\s*\n```toml")
+
+
 def _blocks(page: str) -> list[tuple[str, str]]:
     return FENCE.findall((DOCS / page).read_text())
 
@@ -240,10 +243,12 @@ def test_shell_blocks_parse(page):
     from rotorjax._cli import _join_negative_values, build_parser
 
     parser = build_parser()
+    # a file the page itself shows (a caption "`slurm.toml`:" over a ```toml block)
+    shown = set(SHOWN_FILE.findall((DOCS / page).read_text()))
     for kind, block in _blocks(page):
         if kind != "bash":
             continue
-        written = set()  # files an earlier command of the block writes (`> fig4a.toml`)
+        written = set(shown)  # files an earlier command of the block writes (`> fig4a.toml`)
         for words in _shell_commands(block):
             if ">" in words:
                 written.update(words[words.index(">") + 1 :])
