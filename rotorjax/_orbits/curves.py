@@ -192,6 +192,15 @@ def _codim2(solver: CurveSolver, a: CurvePoint, b: CurvePoint, index: int, loc_t
     return out
 
 
+def closes(new: CurvePoint, first: CurvePoint, radius: float) -> bool:
+    """Whether ``new`` is back at the start: the same parameters and the same orbit, which
+    for a period-``n`` orbit means any of its ``n`` section points (a loop that came back on
+    a phase-shifted copy of the orbit has covered its curve of parameters already)."""
+    copies = [first.z[:4], *np.asarray(first.orbit)[: first.n]]
+    state = min(float(np.linalg.norm(new.z[:4] - y)) for y in copies)
+    return float(np.hypot(np.linalg.norm(new.z[4:] - first.z[4:]), state)) < radius
+
+
 def _walk(solver: CurveSolver, first: CurvePoint, control: _Control):
     """Step along the curve from ``first`` (its tangent set) until an end; returns the points
     (``first`` excluded), the codimension-two points and the end's reason."""
@@ -210,7 +219,7 @@ def _walk(solver: CurveSolver, first: CurvePoint, control: _Control):
         codim2 += _codim2(solver, prev, new, len(points) - 2, control.loc_tol)
         if not _inside(new.p, control.box):
             return points[1:], codim2, "bounds"
-        if len(points) > 4 and np.linalg.norm(new.z - first.z) < 0.5 * h:
+        if len(points) > 4 and closes(new, first, 0.5 * h):
             return points[1:], codim2, "closed"
         h = min(h * 1.3, control.ds_max) if iters <= 3 else (h * 0.7 if iters > 5 else h)
         h = max(h, control.ds_min)
@@ -356,6 +365,8 @@ def continue_curve(
     control = _Control(ds, ds_min, ds_max, max_points, box, loc_tol)
     borders = (solver.b, solver.c)
     fwd = _walk(solver, first, control)
+    if fwd[2] == "closed":  # the forward walk went round the whole loop: nothing is behind
+        return _assemble(model, solver, first, ([], [], "closed"), fwd)
     solver.b, solver.c = borders
     back_first = CurvePoint(kind, first.z, first.DF, first.J, first.orbit, n)
     back_first.tangent = -first.tangent

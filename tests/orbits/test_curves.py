@@ -13,7 +13,7 @@ from rotorjax._orbits.augmented import ParameterPlane, compound
 from rotorjax._orbits.branch import write_branch
 from rotorjax._orbits.continuation import continue_orbit
 from rotorjax._orbits.curve_file import read_curve, write_curve
-from rotorjax._orbits.curves import continue_curve, curve_from_branch
+from rotorjax._orbits.curves import CurvePoint, closes, continue_curve, curve_from_branch
 from rotorjax._specs.curve import parse_curve_spec
 
 HE, B1 = 0.1, 0.05
@@ -101,7 +101,7 @@ def test_fold_curve_of_the_whirl_is_exact_with_its_cusp(fold_curve, capsys):
         assert np.min(np.abs(m - 1)) < 1e-7
 
 
-def test_neimark_sacker_curve_passes_through_the_located_point():
+def test_neimark_sacker_curve_passes_through_the_located_point(monkeypatch):
     """Internal damping: the NS point of a one-parameter branch in r (hi = 0.06) lies on the
     NS curve in (r, hi) started elsewhere (hi = 0.066)."""
     he, hi = 0.02, 0.06
@@ -120,6 +120,23 @@ def test_neimark_sacker_curve_passes_through_the_located_point():
     mu = np.asarray(curve.multipliers)[:, :2]
     np.testing.assert_allclose(np.abs(mu), 1.0, atol=1e-7)
     assert not np.asarray(curve.neutral).any() and curve.codim2 == ()
+
+    # a loop closed by the forward walk is not walked again backwards (each of its points and
+    # codim-2 points would be found twice)
+    import rotorjax._orbits.curves as curves_module
+
+    walks = []
+
+    def closed_walk(solver, first, control):
+        walks.append(first)
+        return [first], [], "closed"
+
+    monkeypatch.setattr(curves_module, "_walk", closed_walk)
+    loop = continue_curve(
+        "coupled", "neimark_sacker", path, "hi", np.asarray(ns.state), (1 + he / 0.066, 0.066),
+        bounds=[[1.2, 1.5], [0.05, 0.08]], ds=0.02, ds_max=0.04,
+    )  # fmt: skip
+    assert len(walks) == 1 and loop.ends == ("closed", "closed") and len(loop.points) == 2
 
 
 @pytest.mark.slow
@@ -274,3 +291,21 @@ def test_atlas_labels_switch_across_the_ns_curve(tmp_path):
         assert sync[r < edge].all() and not sync[r > edge].any()
         step = r[1] - r[0]
         assert r[sync].max() > edge - step and r[~sync].min() < edge + step
+
+
+def test_a_loop_closes_on_any_copy_of_a_period_n_orbit():
+    """A period-2 orbit's section points y and P(y) are one orbit: a curve that comes back to
+    its start parameters on P(y) has covered its parameter curve and is closed (walking on
+    would find every point, and every codim-2 point, twice); elsewhere it is not."""
+    y, py = np.array([0.1, 0.0, -0.1, 0.0]), np.array([-0.1, 0.0, 0.1, 0.0])
+    eye = np.eye(4)
+
+    def point(state, p):
+        return CurvePoint("fold", np.concatenate([state, p]), np.zeros((5, 6)), eye,
+                          np.stack([state, py if state is y else y]), 2)  # fmt: skip
+
+    first = point(y, [0.10, 0.05])
+    assert closes(point(y, [0.10, 0.05 + 1e-4]), first, 1e-3)  # the start itself
+    assert closes(point(py, [0.10, 0.05 + 1e-4]), first, 1e-3)  # its phase-shifted copy
+    assert not closes(point(py, [0.12, 0.05]), first, 1e-3)  # the copy, other parameters
+    assert not closes(point(y + 0.01, [0.10, 0.05]), first, 1e-3)  # another orbit
