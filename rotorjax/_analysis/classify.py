@@ -20,6 +20,7 @@ deciding a lane.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import functools
 import math
@@ -203,17 +204,7 @@ class ClassifierSettings(eqx.Module):
     resolution_factor: float = eqx.field(default=1.0, static=True)
 
     def __check_init__(self):
-        for name in (
-            "period_rtol",
-            "chaos_threshold",
-            "quasi_periodic_band",
-            "transient_chaos_threshold",
-            "quasi_periodic_dimension_max",
-            "quasi_periodic_dimension_min",
-            "settling_threshold",
-            "sum_rule_tol",
-            "resolution_factor",
-        ):
+        for name in (f.name for f in dataclasses.fields(self)):  # every one a threshold
             v = getattr(self, name)
             if isinstance(v, bool) or not (
                 isinstance(v, int | float) and math.isfinite(v) and v > 0

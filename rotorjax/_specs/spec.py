@@ -31,14 +31,15 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from dataclasses import fields, is_dataclass
+from dataclasses import fields
 from typing import Any
 
 import equinox as eqx
 import numpy as np
 
+from .._analysis import ClassifierSettings
 from .._engine import Integrator
-from .._io import load_toml
+from .._io import MAX_COUNT, check_memory, load_toml
 from .._model import (
     DEFAULT_MU,
     G_STANDARD,
@@ -149,8 +150,6 @@ def check_number(where: str, value) -> float:
 
 
 def check_integer(where: str, value, lo: int, hi: int | None = None) -> int:
-    from .._io import MAX_COUNT
-
     hi = MAX_COUNT if hi is None else hi
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
         spec_error(where, f"must be an integer, got {value!r}")
@@ -404,8 +403,6 @@ class AnalysisSettings(eqx.Module):
         """Keyword arguments for ``analyse`` (``settings`` built from ``classifier``)."""
         out = self._plain()
         if self.classifier:
-            from .._analysis import ClassifierSettings
-
             out["settings"] = ClassifierSettings(**dict(self.classifier))
         return out
 
@@ -420,14 +417,8 @@ class AnalysisSettings(eqx.Module):
         return out
 
 
-def _classifier_fields() -> dict[str, Any] | None:
-    try:
-        from .._analysis import ClassifierSettings
-    except ImportError:  # the classifier module is not available in this build
-        return None
-    if is_dataclass(ClassifierSettings):
-        return {f.name: f.default for f in fields(ClassifierSettings)}
-    return {}
+#: The ``[analysis.classifier]`` keys: the fields of :class:`rotorjax.ClassifierSettings`.
+_CLASSIFIER_DEFAULTS = {f.name: f.default for f in fields(ClassifierSettings)}
 
 
 _ANALYSIS_DEFAULTS = {f.name: f.default for f in fields(AnalysisSettings)}
@@ -454,8 +445,6 @@ ANALYSIS_TABLE = tuple(
 
 def classifier_table() -> tuple[Key, ...]:
     """The ``[analysis.classifier]`` table: the :class:`rotorjax.ClassifierSettings` fields."""
-    from .._analysis import ClassifierSettings
-
     return field_keys(ClassifierSettings)
 
 
@@ -485,13 +474,9 @@ def parse_analysis(table: dict | None, where: str = "analysis") -> AnalysisSetti
         out["spectrum"] = table["spectrum"]
     if "classifier" in table:
         sub = check_table(f"{where}.classifier", table["classifier"])
-        known = _classifier_fields()
-        if known is None:
-            spec_error(f"{where}.classifier", "the classifier is not available in this build")
-        if known:
-            reject_unknown(f"{where}.classifier", sub, tuple(known))
+        reject_unknown(f"{where}.classifier", sub, tuple(_CLASSIFIER_DEFAULTS))
         for k, v in sub.items():
-            default = known.get(k) if known else None
+            default = _CLASSIFIER_DEFAULTS[k]
             if isinstance(default, bool) and not isinstance(v, bool):
                 spec_error(f"{where}.classifier.{k}", f"must be true or false, got {v!r}")
             if isinstance(default, int | float) and not isinstance(default, bool):
@@ -750,8 +735,6 @@ def parse_spec(data: dict) -> AtlasSpec:
         from .cluster import parse_cluster
 
         parse_cluster(data["cluster"])
-    from .._io import check_memory
-
     # the parameter check below materialises the grid: refuse one that cannot fit first
     size = float(np.prod(spec.shape[:-1], dtype=float))
     check_memory("grid", f"a grid of {size:.3g} points", size * 8 * 2 * (len(spec.fixed) + 8))
