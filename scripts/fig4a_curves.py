@@ -47,9 +47,20 @@ def atlas(out: str, args) -> str:
     return path
 
 
-def branch_curves(path, guess, period, box):
+def on_curve(point, curve, tol=1e-3) -> bool:
+    """Whether the parameter point lies on the curve (distance to its polyline below tol)."""
+    pts, q = np.asarray(curve.points), np.asarray(point, float)
+    a, b = pts[:-1], pts[1:]
+    t = np.clip(np.einsum("ij,ij->i", q - a, b - a) / np.maximum(
+        np.einsum("ij,ij->i", b - a, b - a), 1e-300), 0, 1)  # fmt: skip
+    return bool(np.min(np.linalg.norm(a + t[:, None] * (b - a) - q, axis=1)) < tol)
+
+
+def branch_curves(path, guess, period, box, known=()):
     """The bifurcations of one branch in B1 at fixed B0, each continued in (B1, B0) and
-    labelled by the period of the orbit that bifurcates (``"period-1"``, ``"period-2"``)."""
+    labelled by the period of the orbit that bifurcates (``"period-1"``, ``"period-2"``); a
+    bifurcation on a curve already continued (from another row, or another fold of the same
+    curve: `known`) is not continued again."""
     line = rj.ParameterPath.single(path, "B1")
     start = float(path.B1)
     br = rj.continue_orbit(
@@ -64,13 +75,12 @@ def branch_curves(path, guess, period, box):
         bounds=(0.0, 0.3),
         max_points=150,
     )
-    curves, seen = [], set()
+    curves = []
     for i, b in enumerate(br.bifurcations):
-        key = (b.kind, b.period, round(float(b.value), 6))
-        if b.kind in KINDS and key not in seen:  # a closed branch meets its folds again
-            seen.add(key)
+        label, here = f"period-{b.period}", (float(b.value), float(path.B0))
+        done = [c for lab, c in (*known, *curves) if lab == label and c.kind == b.kind]
+        if b.kind in KINDS and not any(on_curve(here, c) for c in done):
             c = rj.curve_from_branch(br, i, "B0", bounds=box, ds=0.005, ds_max=0.02)
-            label = f"period-{b.period}"
             curves.append((label, c))
             marks = [(x.type, round(x.p1, 4), round(x.p2, 4)) for x in c.codim2]
             print(f"  {label}: {b.kind} at B1 = {b.value:.5f} -> {len(c.points)} points, "
@@ -112,12 +122,13 @@ def side_table(ds, curves) -> dict:
     return {k: {"points": v[0], "on_implied_side": v[1]} for k, v in table.items()}
 
 
-def row_curves(ds, b0, box, args) -> list:
+def row_curves(ds, b0, box, args, known) -> list:
     """The curves of the synchronous orbit (from B1 = 0.02) and of the period-2 orbit of the
-    first atlas point of the nearest row labelled period 2, branches taken at ``B0 = b0``."""
+    first atlas point of the nearest row labelled period 2, branches taken at ``B0 = b0``,
+    that are not among the `known` ones."""
     base = rj.Params(r=3.5, he=0.05, hi=0.0, B0=b0, B1=0.02)
     settled = rj.simulate("coupled", base, np.zeros(4), transient_cycles=0, record_cycles=400)
-    _, curves = branch_curves(base, np.asarray(settled.final_state), 1, box)
+    _, curves = branch_curves(base, np.asarray(settled.final_state), 1, box, known)
     row = ds.sel(B0=b0, method="nearest").isel(ic=0)
     two = (row["motion"].values == rj.Motion.periodic) & (row["period"].values == 2)
     if two.any():
@@ -129,7 +140,7 @@ def row_curves(ds, b0, box, args) -> list:
         orbit = rj.shoot("coupled", p2, np.asarray(traj.section[0]), 2)
         print(f"  period-2 orbit at B0 = {b0}, B1 = {b1}: converged {bool(orbit.converged)}")
         if bool(orbit.converged) and int(orbit.minimal_period) == 2:
-            curves += branch_curves(p2, np.asarray(orbit.state), 2, box)[1]
+            curves += branch_curves(p2, np.asarray(orbit.state), 2, box, known + curves)[1]
     return curves
 
 
@@ -149,7 +160,7 @@ def main() -> None:
     box = [[0.0, 0.3], [0.0, 0.1]]  # a margin round the atlas box [0.02, 0.24] x [0.02, 0.08]
     curves = []
     for b0 in (float(x) for x in args.rows.split(",")):
-        curves += row_curves(ds, b0, box, args)
+        curves += row_curves(ds, b0, box, args, curves)
     files = []
     for k, (label, c) in enumerate(curves):
         files.append(os.path.join(args.out, f"curve{k}_{label}_{c.kind}.h5"))

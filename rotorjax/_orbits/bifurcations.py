@@ -21,6 +21,7 @@ import numpy as np
 from .branch import BifurcationPoint
 from .corrector import BranchPoint, Corrector
 from .floquet import BRANCH_POINT, FOLD, NEIMARK_SACKER, PERIOD_DOUBLING, is_real
+from .phases import COLLAPSE_TOL
 
 
 def _locate(
@@ -81,7 +82,7 @@ def detect(solver: Corrector, a: BranchPoint, b: BranchPoint, index: int, loc_to
         p = _locate(solver, a, b, "turn", loc_tol, 40)
         if p is not None:
             dist, d = p.subperiod_distance()
-            if solver.n > 1 and dist < 1e-3 * scale and solver.n == 2 * d:
+            if solver.n > 1 and dist < COLLAPSE_TOL * scale and solver.n == 2 * d:
                 sub = _sub_orbit(solver, p.z[:4], p.lam, d)
                 mult = sub.multipliers if sub is not None else p.multipliers
                 state = sub.z[:4] if sub is not None else p.z[:4]
@@ -98,7 +99,7 @@ def detect(solver: Corrector, a: BranchPoint, b: BranchPoint, index: int, loc_to
                     )
                 )
                 return out
-            kind = FOLD if "fold" in changed or dist >= 1e-3 * scale else BRANCH_POINT
+            kind = FOLD if "fold" in changed or dist >= COLLAPSE_TOL * scale else BRANCH_POINT
             out.append(_bif(kind, p, solver.n, index, "turn"))
     elif "fold" in changed:
         p = _locate(solver, a, b, "fold", loc_tol, 40)

@@ -68,7 +68,7 @@ class Branch(eqx.Module):
     - `stable`: ``(N,)``; `arclength`: ``(N,)`` in the ``(y, lam)`` space.
     - `bifurcations`: the located :class:`BifurcationPoint` s, in branch order.
     - `end`: why the continuation stopped (``"stop_reached"``, ``"max_points"``,
-      ``"step_failed"``, ``"period_doubling"``, ...).
+      ``"step_failed"``, ``"period_doubling"``, ``"closed"``).
     - `model`, `period`, `parameter`, `law`, `path`: what was continued (`path` a
       :class:`rotorjax.ParameterPath`).
     """

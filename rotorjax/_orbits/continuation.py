@@ -16,7 +16,9 @@ branch of a hardening frequency response:
 - between consecutive points the Floquet multipliers are monitored and each bifurcation is
   located and labelled (:mod:`.bifurcations`: ``fold``, ``period_doubling``,
   ``neimark_sacker``, ``branch_point``); a branch of period ``n`` that collapses onto an
-  orbit of period ``n/2`` ends there, at a period doubling of that orbit.
+  orbit of period ``n/2`` ends there, at a period doubling of that orbit; a branch that comes
+  back to its first point (on any phase of a period-``n`` orbit, :mod:`.phases`) is closed and
+  ends there, after one loop.
 
 The result is a :class:`rotorjax.Branch` (:mod:`.branch`, which also reads and writes it).
 """
@@ -35,6 +37,7 @@ from .._model import ParameterPath, VectorField, get_model, model_name
 from .bifurcations import detect as detect_bifurcations
 from .branch import BifurcationPoint, Branch
 from .corrector import BranchPoint, Corrector
+from .phases import closes
 from .shooting import SHOOTING_INTEGRATOR, _check_period
 
 
@@ -111,8 +114,9 @@ def continue_orbit(
 
     A :class:`rotorjax.Branch`. It stops outside `bounds` (``end = "stop_reached"``), after
     `max_points` points (``"max_points"``), when a step fails below `ds_min`
-    (``"step_failed"``) and where it ends on a period doubling of the half-period orbit
-    (``"period_doubling"``).
+    (``"step_failed"``), where it ends on a period doubling of the half-period orbit
+    (``"period_doubling"``), and when it is back at its first point after one loop, on any
+    phase of a period-`period` orbit (``"closed"``: an isola).
 
     **Raises:**
 
@@ -209,6 +213,8 @@ def _walk(solver: Corrector, first: BranchPoint, control: _Control, progress) ->
                 return _Walk(points, arclength, bifs, ends[0].kind)
         if not (control.lo <= new.lam <= control.hi):
             return _Walk(points, arclength, bifs, "stop_reached")
+        if len(points) > 4 and closes(new.z, first.z, first.orbit, solver.n, 0.5 * h):
+            return _Walk(points, arclength, bifs, "closed")
         h = _next_step(h, iters, control)
     return _Walk(points, arclength, bifs, "max_points")
 

@@ -17,8 +17,6 @@ monodromy, its Floquet multipliers, the bifurcation test functions).
 
 from __future__ import annotations
 
-import math
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -27,6 +25,7 @@ import numpy as np
 from .._engine import Status
 from .floquet import floquet_multipliers
 from .newton import Evaluation, NewtonStatus, newton
+from .phases import subperiod_distance
 from .shooting import map_lane
 
 #: The largest step (max-norm) of the fixed-``lam`` Newton solve.
@@ -94,13 +93,7 @@ class BranchPoint:
 
     def subperiod_distance(self) -> tuple[float, int]:
         """``min_d |P^d(y) - y|`` over the proper divisors ``d`` of ``n`` (and that ``d``)."""
-        best, arg = math.inf, self.n
-        for d in range(1, self.n):
-            if self.n % d == 0:
-                dist = float(np.max(np.abs(self.orbit[d] - self.z[:4])))
-                if dist < best:
-                    best, arg = dist, d
-        return best, arg
+        return subperiod_distance(self.z[:4], self.orbit, self.n)
 
     @property
     def stable(self) -> bool:

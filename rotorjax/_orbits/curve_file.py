@@ -23,10 +23,15 @@ from .._model import ParameterPath
 CURVE_FORMAT = "rotorjax-curve"
 CURVE_FORMAT_VERSION = 1
 
+#: A fold curve of a period-``2d`` orbit that ends on the period-doubling curve of the
+#: period-``d`` orbit it is born from (its flip's normal-form coefficient vanishes there).
+GENERALIZED_PD = "generalized_period_doubling"
+
 #: The codimension-two points labelled on the curves: ``cusp`` (two fold branches meet),
 #: ``1:1`` (a double multiplier +1: a fold or a Neimark-Sacker curve meets a neutral saddle),
-#: ``1:2`` (a double multiplier -1), ``fold_flip`` (+1 and -1 at once).
-CODIM2_TYPES = ("cusp", "1:1", "1:2", "fold_flip")
+#: ``1:2`` (a double multiplier -1), ``fold_flip`` (+1 and -1 at once), and
+#: :data:`GENERALIZED_PD`.
+CODIM2_TYPES = ("cusp", "1:1", "1:2", "fold_flip", GENERALIZED_PD)
 
 
 class Codim2Point(eqx.Module):
@@ -62,7 +67,9 @@ class BifurcationCurve(eqx.Module):
     - `codim2`: the :class:`Codim2Point` s, in curve order.
     - `ends`: why each end stopped: ``"bounds"`` (left the parameter box), ``"orbit_lost"``
       (no corrected point even at the smallest step), ``"max_points"``, ``"closed"`` (the
-      curve came back to its start); ``status`` joins them.
+      curve came back to its start, on any phase of its orbit), ``"collapsed"`` (its orbit
+      collapsed onto the half-period orbit it is born from: the curve's last point, a
+      ``generalized_period_doubling`` on a fold curve); ``status`` joins them.
     - `model`, `period`, `path`: what was continued (`path` the
       :class:`rotorjax.ParameterPath` of ``p1``; ``p2`` a field of its base).
     """

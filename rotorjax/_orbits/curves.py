@@ -37,9 +37,10 @@ from .augmented import (
     null_vectors,
 )
 from .bifurcations import _locate
-from .curve_file import BifurcationCurve, Codim2Point
+from .curve_file import GENERALIZED_PD, BifurcationCurve, Codim2Point
 from .floquet import FOLD, NEIMARK_SACKER, PERIOD_DOUBLING, floquet_multipliers
 from .newton import NewtonStatus
+from .phases import COLLAPSE_TOL, closes, subperiod_distance
 from .shooting import SHOOTING_INTEGRATOR, _check_period
 
 #: Which test function's sign change names which codimension-two point, per curve kind.
@@ -162,43 +163,57 @@ def _accept(solver: CurveSolver, prev: CurvePoint, h: float):
         return None, iters
     new.tangent = solver.tangent(new, prev.tangent)
     scale = 1 + np.abs(new.z).max()
-    subperiod = min(
-        (np.max(np.abs(new.orbit[d] - new.z[:4])) for d in range(1, new.n) if new.n % d == 0),
-        default=np.inf,
-    )
+    subperiod, _ = subperiod_distance(new.z[:4], new.orbit, new.n)
     if float(new.tangent @ prev.tangent) < 0.9 or subperiod < 1e-7 * scale:
         return None, iters
     return new, iters
 
 
 def _codim2(solver: CurveSolver, a: CurvePoint, b: CurvePoint, index: int, loc_tol: float):
-    """Locate and label the codimension-two points between two consecutive curve points."""
+    """Locate and label the codimension-two points between two consecutive curve points;
+    returns them and the located collapse point (``None`` when the orbit has not collapsed
+    between them, see :func:`_turn`)."""
     ta, tb = a.tests(), b.tests()
-    found = []
-    for test, label in CODIM2_LABELS[solver.kind].items():
-        if np.sign(ta[test]) != np.sign(tb[test]):
-            found.append((test, label))
-    if solver.kind == FOLD and float(a.tangent[4:] @ b.tangent[4:]) < 0:
-        comp = max(("cusp1", "cusp2"), key=lambda k: abs(ta[k]) + abs(tb[k]))
-        if np.sign(ta[comp]) != np.sign(tb[comp]):
-            found.append((comp, "cusp"))
+    found = [
+        (test, label)
+        for test, label in CODIM2_LABELS[solver.kind].items()
+        if np.sign(ta[test]) != np.sign(tb[test])
+    ]
+    collapse = None
+    if float(a.tangent[4:] @ b.tangent[4:]) < 0:
+        turn, collapse = _turn(solver, a, b, loc_tol)
+        found = [] if collapse is not None else found  # past it is the phase-shifted copy
+        if turn is not None:
+            found.append(turn)
     out = []
     for test, label in found:
-        p = _locate(solver, a, b, test, loc_tol, 40)
+        p = collapse if label == GENERALIZED_PD else _locate(solver, a, b, test, loc_tol, 40)
         if p is not None:
             out.append(
                 Codim2Point(label, float(p.z[4]), float(p.z[5]), p.z[:4], p.multipliers, index)
             )
-    return out
+    return out, collapse
 
 
-def closes(new: CurvePoint, first: CurvePoint, radius: float) -> bool:
-    """Whether ``new`` is back at the start: the same parameters and the same orbit, which
-    for a period-``n`` orbit means any of its ``n`` section points (a loop that came back on
-    a phase-shifted copy of the orbit has covered its curve of parameters already)."""
-    copies = [first.z[:4], *np.asarray(first.orbit)[: first.n]]
-    state = min(float(np.linalg.norm(new.z[:4] - y)) for y in copies)
-    return float(np.hypot(np.linalg.norm(new.z[4:] - first.z[4:]), state)) < radius
+def _turn(solver: CurveSolver, a: CurvePoint, b: CurvePoint, loc_tol: float):
+    """The parameter direction ``(dp1, dp2)/ds`` reverses between ``a`` and ``b``: locate
+    the turn. Where the period-``n`` orbit has collapsed there onto a period-``n/2`` one
+    (:func:`.phases.subperiod_distance`), the curve has reached the point where it is born
+    from the half-period orbit, and beyond it retraces itself on the phase-shifted copy: on
+    a fold curve that is a generalized period doubling of the half-period orbit. Otherwise,
+    on a fold curve, it is a cusp. Returns ``((test, label) or None, collapse point or
+    None)``."""
+    ta, tb = a.tests(), b.tests()
+    comp = max(("cusp1", "cusp2"), key=lambda k: abs(ta[k]) + abs(tb[k]))
+    if np.sign(ta[comp]) == np.sign(tb[comp]):
+        return None, None
+    p = _locate(solver, a, b, comp, loc_tol, 40)
+    if p is None:
+        return None, None
+    dist, d = subperiod_distance(p.z[:4], p.orbit, p.n)
+    if p.n > 1 and p.n == 2 * d and dist < COLLAPSE_TOL * (1 + np.abs(p.z).max()):
+        return ((comp, GENERALIZED_PD) if solver.kind == FOLD else None), p
+    return ((comp, "cusp") if solver.kind == FOLD else None), None
 
 
 def _walk(solver: CurveSolver, first: CurvePoint, control: _Control):
@@ -214,12 +229,15 @@ def _walk(solver: CurveSolver, first: CurvePoint, control: _Control):
             if h < control.ds_min:
                 return points[1:], codim2, "orbit_lost"
             continue
+        found, collapse = _codim2(solver, prev, new, len(points) - 1, control.loc_tol)
+        codim2 += found
+        if collapse is not None:  # the curve ends where its orbit is born (see _turn)
+            return points[1:] + [collapse], codim2, "collapsed"
         points.append(new)
         solver.refresh(new)
-        codim2 += _codim2(solver, prev, new, len(points) - 2, control.loc_tol)
         if not _inside(new.p, control.box):
             return points[1:], codim2, "bounds"
-        if len(points) > 4 and closes(new, first, 0.5 * h):
+        if len(points) > 4 and closes(new.z, first.z, first.orbit, first.n, 0.5 * h):
             return points[1:], codim2, "closed"
         h = min(h * 1.3, control.ds_max) if iters <= 3 else (h * 0.7 if iters > 5 else h)
         h = max(h, control.ds_min)

@@ -13,7 +13,8 @@ from rotorjax._orbits.augmented import ParameterPlane, compound
 from rotorjax._orbits.branch import write_branch
 from rotorjax._orbits.continuation import continue_orbit
 from rotorjax._orbits.curve_file import read_curve, write_curve
-from rotorjax._orbits.curves import CurvePoint, closes, continue_curve, curve_from_branch
+from rotorjax._orbits.curves import continue_curve, curve_from_branch
+from rotorjax._orbits.phases import closes, subperiod_distance
 from rotorjax._specs.curve import parse_curve_spec
 
 HE, B1 = 0.1, 0.05
@@ -294,18 +295,68 @@ def test_atlas_labels_switch_across_the_ns_curve(tmp_path):
 
 
 def test_a_loop_closes_on_any_copy_of_a_period_n_orbit():
-    """A period-2 orbit's section points y and P(y) are one orbit: a curve that comes back to
+    """A period-2 orbit's section points y and P(y) are one orbit: a walk that comes back to
     its start parameters on P(y) has covered its parameter curve and is closed (walking on
     would find every point, and every codim-2 point, twice); elsewhere it is not."""
     y, py = np.array([0.1, 0.0, -0.1, 0.0]), np.array([-0.1, 0.0, 0.1, 0.0])
-    eye = np.eye(4)
+    first, orbit = np.concatenate([y, [0.10, 0.05]]), np.stack([y, py])
+    assert closes(np.concatenate([y, [0.10, 0.05 + 1e-4]]), first, orbit, 2, 1e-3)  # itself
+    assert closes(np.concatenate([py, [0.10, 0.05 + 1e-4]]), first, orbit, 2, 1e-3)  # copy
+    assert not closes(np.concatenate([py, [0.12, 0.05]]), first, orbit, 2, 1e-3)
+    assert not closes(np.concatenate([y + 0.01, [0.10, 0.05]]), first, orbit, 2, 1e-3)
+    assert not closes(np.concatenate([py, [0.10, 0.05]]), first, orbit, 1, 1e-3)  # period 1
+    assert subperiod_distance(y, orbit, 2) == (0.2, 1) and subperiod_distance(y, orbit, 1)[1] == 1
 
-    def point(state, p):
-        return CurvePoint("fold", np.concatenate([state, p]), np.zeros((5, 6)), eye,
-                          np.stack([state, py if state is y else y]), 2)  # fmt: skip
 
-    first = point(y, [0.10, 0.05])
-    assert closes(point(y, [0.10, 0.05 + 1e-4]), first, 1e-3)  # the start itself
-    assert closes(point(py, [0.10, 0.05 + 1e-4]), first, 1e-3)  # its phase-shifted copy
-    assert not closes(point(py, [0.12, 0.05]), first, 1e-3)  # the copy, other parameters
-    assert not closes(point(y + 0.01, [0.10, 0.05]), first, 1e-3)  # another orbit
+#: A period-2 fold curve of Fig. 4a's plane (r = 3.5, he = 0.05, hi = 0) near where it ends:
+#: a point of it (B1, B0) and its orbit's section point, as continued from the fold located at
+#: B1 = 0.09963 on the period-2 branch of (B0, B1) = (0.03, 0.04) in B1.
+GPD_START, GPD_GUESS = (0.028214, 0.036426), (-0.0208746, 0.0015416, -0.0980636, -0.0428443)
+
+
+@pytest.mark.slow
+def test_a_period_two_fold_curve_ends_where_its_orbit_is_born():
+    """Walking a fold curve of period-2 orbits, the orbit's two section points merge: there
+    the period-1 orbit it is born from has a multiplier -1 with a fold of the doubled orbit (a
+    generalized period doubling). Beyond it the walk would retrace the curve on the phase-
+    shifted copy (each codim-2 point listed twice, and a false cusp at the turn); it ends
+    there instead, and the point is checked independently: the period-1 orbit shot there has
+    a multiplier -1."""
+    base = rj.Params(r=3.5, he=0.05, hi=0.0, B0=GPD_START[1], B1=GPD_START[0])
+    path = ParameterPath.single(base, "B1")
+    box = [[0.02, 0.05], [0.02, 0.045]]
+    curve = continue_curve("coupled", "fold", path, "B0", GPD_GUESS, GPD_START, 2, bounds=box,
+                           ds=0.005, ds_max=0.02)  # fmt: skip
+    assert sorted(curve.ends) == ["bounds", "collapsed"]
+    assert [c.type for c in curve.codim2] == ["generalized_period_doubling"]
+    (gpd,) = curve.codim2
+    end = 0 if curve.ends[0] == "collapsed" else -1
+    assert np.allclose(curve.points[end], [gpd.p1, gpd.p2]) and np.allclose(
+        curve.states[end], gpd.state
+    )
+    assert gpd.p1 == pytest.approx(0.02661, abs=2e-4) and gpd.p2 == pytest.approx(0.03348, abs=2e-4)
+    at = rj.Params(r=3.5, he=0.05, hi=0.0, B0=gpd.p2, B1=gpd.p1)
+    one = rj.shoot("coupled", at, np.asarray(gpd.state), 1)
+    assert bool(one.converged) and np.max(np.abs(np.asarray(one.state) - gpd.state)) < 1e-3
+    assert np.min(np.abs(np.asarray(one.multipliers) + 1.0)) < 1e-3
+    assert np.min(np.abs(np.asarray(curve.multipliers)[:, None] - 1.0)) < 1e-6  # a fold curve
+
+
+@pytest.mark.slow
+def test_a_closed_branch_ends_after_one_loop():
+    """The period-2 orbit of (B0, B1) = (0.07, 0.1) in Fig. 4a's plane lies on an isola in
+    B1 between two folds: its continuation comes back to its start (on the other section
+    point of the orbit) and ends "closed", each fold located once (it used to go round until
+    max_points, listing the folds again on every loop)."""
+    p2 = rj.Params(r=3.5, he=0.05, hi=0.0, B0=0.07, B1=0.1)
+    traj = rj.simulate("coupled", p2, np.zeros(4), transient_cycles=800, record_cycles=1)
+    orbit = rj.shoot("coupled", p2, np.asarray(traj.section[0]), 2)
+    assert int(orbit.minimal_period) == 2
+    path = ParameterPath.single(p2, "B1")
+    br = continue_orbit("coupled", path, np.asarray(orbit.state), 0.1, 0.3, 2, ds=0.01,
+                        ds_max=0.03, bounds=(0.0, 0.3), max_points=150)  # fmt: skip
+    assert br.end == "closed" and len(br.values) < 60
+    folds = sorted(round(float(b.value), 4) for b in br.bifurcations)
+    assert [b.kind for b in br.bifurcations] == ["fold", "fold"]
+    assert folds == pytest.approx([0.0517, 0.1230], abs=2e-4)
+    assert abs(br.values[-1] - 0.1) < 0.03
