@@ -360,3 +360,69 @@ def test_a_closed_branch_ends_after_one_loop():
     assert [b.kind for b in br.bifurcations] == ["fold", "fold"]
     assert folds == pytest.approx([0.0517, 0.1230], abs=2e-4)
     assert abs(br.values[-1] - 0.1) < 0.03
+
+
+#: A point of the period-2 fold curve from the fold at B1 = 0.11753 of the same branch (B0 =
+#: 0.03) and its orbit's section point, some steps before its 1:1 resonance.
+ONE_START, ONE_GUESS = (0.101101, 0.019693), (0.0452421, -0.0529751, 0.2267361, -0.1941350)
+
+
+@pytest.mark.slow
+def test_a_fold_curve_meets_a_one_to_one_resonance():
+    """On a period-2 fold curve of Fig. 4a's plane a second multiplier passes through +1 (a
+    double multiplier +1, 1:1): on one side of it the fold is of a saddle (another multiplier
+    > 1), on the other of a node (the others inside the unit circle). Checked independently
+    at the located point by shooting the orbit there: two multipliers at +1."""
+    base = rj.Params(r=3.5, he=0.05, hi=0.0, B0=ONE_START[1], B1=ONE_START[0])
+    path = ParameterPath.single(base, "B1")
+    box = [[0.075, 0.11], [0.015, 0.03]]
+    curve = continue_curve("coupled", "fold", path, "B0", ONE_GUESS, ONE_START, 2, bounds=box,
+                           ds=0.005, ds_max=0.02)  # fmt: skip
+    assert curve.ends == ("bounds", "bounds")
+    (one,) = curve.codim2
+    assert one.type == "1:1"
+    assert one.p1 == pytest.approx(0.08764, abs=2e-4) and one.p2 == pytest.approx(0.02307, abs=2e-4)
+    at = rj.Params(r=3.5, he=0.05, hi=0.0, B0=one.p2, B1=one.p1)
+    orbit = rj.shoot("coupled", at, np.asarray(one.state), 2)
+    mu = np.sort(np.abs(np.asarray(orbit.multipliers) - 1.0))
+    assert bool(orbit.converged) and mu[1] < 1e-3  # two multipliers at +1
+    others = [np.delete(m, np.argmin(np.abs(m - 1))) for m in np.asarray(curve.multipliers)]
+    saddle = np.array([np.max(np.abs(o)) > 1.0 for o in others])
+    (switch,) = np.nonzero(saddle[1:] != saddle[:-1])  # once, where the 1:1 point lies
+    assert switch.tolist() == [one.index]
+
+
+#: Points near the 1:2 resonance of the synchronous orbit in Fig. 4a's plane, on its
+#: Neimark-Sacker and its period-doubling curve (B1, B0), with the orbit's section point.
+NS_START, NS_GUESS = (0.0740563, 0.0497891), (-0.0884666, 0.0039284, -0.2836210, -0.1091325)
+PD_START, PD_GUESS = (0.1215030, 0.0473465), (-0.1446039, 0.0055195, -0.2527539, -0.1702929)
+
+
+@pytest.mark.slow
+def test_neimark_sacker_and_period_doubling_curves_meet_at_one_to_two():
+    """Fig. 4a's synchronous region is bounded by a Neimark-Sacker and a period-doubling
+    curve of the synchronous orbit. They meet at a 1:2 resonance (a double multiplier -1),
+    located on each curve by a different augmented system: the two locations agree, the orbit
+    shot there has two multipliers -1, and past it the Neimark-Sacker curve goes on as a
+    curve of neutral saddles (its pair real: mu, 1/mu)."""
+    found = {}
+    for kind, start, guess, box in (
+        ("neimark_sacker", NS_START, NS_GUESS, [[0.073, 0.1], [0.047, 0.051]]),
+        ("period_doubling", PD_START, PD_GUESS, [[0.08, 0.125], [0.045, 0.051]]),
+    ):
+        base = rj.Params(r=3.5, he=0.05, hi=0.0, B0=start[1], B1=start[0])
+        path = ParameterPath.single(base, "B1")
+        curve = continue_curve("coupled", kind, path, "B0", guess, start, 1, bounds=box,
+                               ds=0.005, ds_max=0.02)  # fmt: skip
+        (found[kind],) = curve.codim2
+        assert found[kind].type == "1:2" and curve.ends == ("bounds", "bounds")
+        if kind == "neimark_sacker":
+            (switch,) = np.nonzero(curve.neutral[1:] != curve.neutral[:-1])
+            assert switch.tolist() == [found[kind].index]
+    ns, pd = found["neimark_sacker"], found["period_doubling"]
+    assert abs(ns.p1 - pd.p1) < 1e-8 and abs(ns.p2 - pd.p2) < 1e-8
+    assert ns.p1 == pytest.approx(0.0903, abs=2e-4) and ns.p2 == pytest.approx(0.0490, abs=2e-4)
+    at = rj.Params(r=3.5, he=0.05, hi=0.0, B0=pd.p2, B1=pd.p1)
+    orbit = rj.shoot("coupled", at, np.asarray(pd.state), 1)
+    mu = np.sort(np.abs(np.asarray(orbit.multipliers) + 1.0))
+    assert bool(orbit.converged) and mu[1] < 1e-3  # two multipliers at -1
