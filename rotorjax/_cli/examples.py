@@ -12,6 +12,7 @@ RUNS = {
     "sweep": "bifurcation",
     "basins": "basins",
     "continuation": "orbits continue",
+    "curve": "orbits curve",
 }
 
 

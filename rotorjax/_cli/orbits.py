@@ -73,7 +73,7 @@ def register(sub) -> None:
         "(minimally augmented shooting system), with its codimension-two points; writes the "
         "curve to HDF5.",
     )
-    k.add_argument("spec", help="curve spec (TOML)")
+    add_spec(k, "curve spec (TOML)")
     k.add_argument("--out", required=True, help="HDF5 file for the curve")
     k.add_argument("--plot", default=None, help="also save a figure of the curve (PNG)")
     k.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
@@ -178,11 +178,12 @@ def curve_summary(curve, out: str) -> dict:
 
 
 def run_curve(args) -> int:
-    check_output(args.out, inputs=[args.spec])
-    spec = load_curve_spec(args.spec)
+    with spec_path(args, "curve") as path:
+        check_output(args.out, inputs=[path])
+        spec = load_curve_spec(path)
     with WriterLock(args.out):  # one curve per output at a time
         curve = curve_spec(spec)
-        write_curve(args.out, curve, extra={"spec": args.spec})
+        write_curve(args.out, curve, extra={"spec": args.spec or f"example {args.example}"})
     if args.plot:
         plot_curves(curve).savefig(args.plot, dpi=120)
     summary = curve_summary(curve, args.out)

@@ -167,6 +167,13 @@ def correct_point(field, plane, kind, n, cfg, z_pred, normal, b, c, tol, max_ite
     )
 
 
+@eqx.filter_jit
+def monodromy(field, plane, n, cfg, z):
+    """``J = DP^n`` at ``z = (y, p1, p2)`` (``jax.jacfwd`` through the engine)."""
+    params = plane(z[4], z[5])
+    return jax.jacfwd(lambda y: map_lane(field, params, y, n, cfg)[0])(z[:4])
+
+
 def null_vectors(kind: str, J) -> tuple[np.ndarray, np.ndarray]:
     """The left and right singular vectors of ``A(J)`` of its smallest singular value
     (host side): the borders ``b``, ``c`` of the next solve."""

@@ -21,7 +21,7 @@ import numpy as np
 from .branch import BifurcationPoint
 from .corrector import BranchPoint, Corrector
 from .floquet import BRANCH_POINT, FOLD, NEIMARK_SACKER, PERIOD_DOUBLING, is_real
-from .phases import COLLAPSE_TOL
+from .phases import COLLAPSE_TOL, collapsed
 
 
 def _locate(
@@ -72,6 +72,45 @@ def _sub_orbit(solver: Corrector, state, lam, d):
     return sub.solve_fixed(np.concatenate([state, [lam]]))
 
 
+def _located(solver: Corrector, a: BranchPoint, b: BranchPoint, test: str, loc_tol: float):
+    """The zero of ``test`` between ``a`` and ``b`` by regula falsi or, where a corrector
+    there fails, the one of ``a``, ``b`` nearer to it: a detected sign change is never
+    dropped, only located less accurately."""
+    p = _locate(solver, a, b, test, loc_tol, 40)
+    return p if p is not None else min((a, b), key=lambda q: abs(q.tests()[test]))
+
+
+def collapse_point(solver: Corrector, p: BranchPoint, index: int) -> BifurcationPoint:
+    """Where a period-``n`` branch ends on the orbit of period ``d = n/2`` it is born from:
+    a ``period_doubling`` of that orbit, with its multipliers (solved at fixed ``lam``)."""
+    _, d = p.subperiod_distance()
+    sub = _sub_orbit(solver, p.z[:4], p.lam, d)
+    return BifurcationPoint(
+        kind=PERIOD_DOUBLING,
+        value=p.lam,
+        state=sub.z[:4] if sub is not None else p.z[:4],
+        period=d,
+        multipliers=sub.multipliers if sub is not None else p.multipliers,
+        index=index,
+        test=p.tests()["turn"],
+        ends_branch=True,
+    )
+
+
+def locate_collapse(solver: Corrector, a: BranchPoint, b: BranchPoint, index: int, loc_tol):
+    """The collapse between ``a`` and ``b`` (a step that crossed it) located where the turn
+    ``dlam/ds`` changes sign, as a :func:`collapse_point`; ``None`` where it cannot be located
+    there (the corrector fails near the singular point, or the located point is not
+    collapsed)."""
+    if np.sign(a.tests()["turn"]) == np.sign(b.tests()["turn"]):
+        return None
+    p = _locate(solver, a, b, "turn", loc_tol, 40)
+    scale = 1.0 + float(np.abs(b.z).max())
+    if p is None or not collapsed(p.z[:4], p.orbit, p.n, scale):
+        return None
+    return collapse_point(solver, p, index)
+
+
 def detect(solver: Corrector, a: BranchPoint, b: BranchPoint, index: int, loc_tol: float):
     """Locate and label the bifurcations between two consecutive branch points."""
     ta, tb = a.tests(), b.tests()
@@ -79,36 +118,18 @@ def detect(solver: Corrector, a: BranchPoint, b: BranchPoint, index: int, loc_to
     out = []
     scale = 1.0 + float(np.abs(b.z).max())
     if "turn" in changed:
-        p = _locate(solver, a, b, "turn", loc_tol, 40)
-        if p is not None:
-            dist, d = p.subperiod_distance()
-            if solver.n > 1 and dist < COLLAPSE_TOL * scale and solver.n == 2 * d:
-                sub = _sub_orbit(solver, p.z[:4], p.lam, d)
-                mult = sub.multipliers if sub is not None else p.multipliers
-                state = sub.z[:4] if sub is not None else p.z[:4]
-                out.append(
-                    BifurcationPoint(
-                        kind=PERIOD_DOUBLING,
-                        value=p.lam,
-                        state=state,
-                        period=d,
-                        multipliers=mult,
-                        index=index,
-                        test=p.tests()["turn"],
-                        ends_branch=True,
-                    )
-                )
-                return out
-            kind = FOLD if "fold" in changed or dist >= COLLAPSE_TOL * scale else BRANCH_POINT
-            out.append(_bif(kind, p, solver.n, index, "turn"))
+        p = _located(solver, a, b, "turn", loc_tol)
+        dist, _ = p.subperiod_distance()
+        if collapsed(p.z[:4], p.orbit, p.n, scale):
+            return [collapse_point(solver, p, index)]
+        kind = FOLD if "fold" in changed or dist >= COLLAPSE_TOL * scale else BRANCH_POINT
+        out.append(_bif(kind, p, solver.n, index, "turn"))
     elif "fold" in changed:
-        p = _locate(solver, a, b, "fold", loc_tol, 40)
-        if p is not None:
-            out.append(_bif(BRANCH_POINT, p, solver.n, index, "fold"))
+        p = _located(solver, a, b, "fold", loc_tol)
+        out.append(_bif(BRANCH_POINT, p, solver.n, index, "fold"))
     if "pd" in changed:
-        p = _locate(solver, a, b, "pd", loc_tol, 40)
-        if p is not None:
-            out.append(_bif(PERIOD_DOUBLING, p, solver.n, index, "pd"))
+        p = _located(solver, a, b, "pd", loc_tol)
+        out.append(_bif(PERIOD_DOUBLING, p, solver.n, index, "pd"))
     if "ns" in changed:
         p = _locate(solver, a, b, "ns", loc_tol, 40)
         if p is not None:

@@ -34,13 +34,14 @@ from .augmented import (
     ParameterPlane,
     border_size,
     correct_point,
+    monodromy,
     null_vectors,
 )
 from .bifurcations import _locate
 from .curve_file import GENERALIZED_PD, BifurcationCurve, Codim2Point
 from .floquet import FOLD, NEIMARK_SACKER, PERIOD_DOUBLING, floquet_multipliers
 from .newton import NewtonStatus
-from .phases import COLLAPSE_TOL, closes, subperiod_distance
+from .phases import closes, collapsed, crosses_collapse, subperiod_distance
 from .shooting import SHOOTING_INTEGRATOR, _check_period
 
 #: Which test function's sign change names which codimension-two point, per curve kind.
@@ -112,6 +113,12 @@ class CurveSolver:
 
     def refresh(self, point: CurvePoint) -> None:
         self.b, self.c = null_vectors(self.kind, point.J)
+
+    def refresh_at(self, z) -> None:
+        """The borders from the monodromy at ``z`` (a guess: no corrected point yet)."""
+        J = monodromy(self.field, self.plane, self.n, self.cfg, jnp.asarray(z, float))
+        if np.all(np.isfinite(np.asarray(J))):
+            self.b, self.c = null_vectors(self.kind, J)
 
     def correct(self, z_pred, normal) -> tuple[CurvePoint | None, int]:
         """Newton on ``[G; g; normal . (z - z_pred)] = 0``: the point (``None`` when it does
@@ -187,12 +194,26 @@ def _codim2(solver: CurveSolver, a: CurvePoint, b: CurvePoint, index: int, loc_t
             found.append(turn)
     out = []
     for test, label in found:
-        p = collapse if label == GENERALIZED_PD else _locate(solver, a, b, test, loc_tol, 40)
-        if p is not None:
-            out.append(
-                Codim2Point(label, float(p.z[4]), float(p.z[5]), p.z[:4], p.multipliers, index)
-            )
+        p = collapse if label == GENERALIZED_PD else _located(solver, a, b, test, loc_tol)
+        out.append(Codim2Point(label, float(p.z[4]), float(p.z[5]), p.z[:4], p.multipliers, index))
     return out, collapse
+
+
+def _located(solver: CurveSolver, a: CurvePoint, b: CurvePoint, test: str, loc_tol: float):
+    """The zero of ``test`` between ``a`` and ``b`` by regula falsi or, where a corrector
+    there fails (a singular point of the augmented system), the one of ``a``, ``b`` nearer
+    to it: a detected sign change is never dropped, only located less accurately."""
+    p = _locate(solver, a, b, test, loc_tol, 40)
+    return p if p is not None else min((a, b), key=lambda q: abs(q.tests()[test]))
+
+
+def _collapse(solver: CurveSolver, point: CurvePoint, index: int) -> list[Codim2Point]:
+    """The codimension-two point where the curve ends on its collapsed orbit: on a fold curve
+    a generalized period doubling (see :func:`_turn`), on the others no label."""
+    if solver.kind != FOLD:
+        return []
+    p1, p2 = (float(v) for v in point.p)
+    return [Codim2Point(GENERALIZED_PD, p1, p2, point.z[:4], point.multipliers, index)]
 
 
 def _turn(solver: CurveSolver, a: CurvePoint, b: CurvePoint, loc_tol: float):
@@ -207,11 +228,8 @@ def _turn(solver: CurveSolver, a: CurvePoint, b: CurvePoint, loc_tol: float):
     comp = max(("cusp1", "cusp2"), key=lambda k: abs(ta[k]) + abs(tb[k]))
     if np.sign(ta[comp]) == np.sign(tb[comp]):
         return None, None
-    p = _locate(solver, a, b, comp, loc_tol, 40)
-    if p is None:
-        return None, None
-    dist, d = subperiod_distance(p.z[:4], p.orbit, p.n)
-    if p.n > 1 and p.n == 2 * d and dist < COLLAPSE_TOL * (1 + np.abs(p.z).max()):
+    p = _located(solver, a, b, comp, loc_tol)
+    if collapsed(p.z[:4], p.orbit, p.n, 1 + np.abs(p.z).max()):
         return ((comp, GENERALIZED_PD) if solver.kind == FOLD else None), p
     return ((comp, "cusp") if solver.kind == FOLD else None), None
 
@@ -224,6 +242,21 @@ def _walk(solver: CurveSolver, first: CurvePoint, control: _Control):
     while len(points) <= control.max_points:
         prev = points[-1]
         new, iters = _accept(solver, prev, h)
+        if new is not None and crosses_collapse(prev.z[:4], prev.orbit, new.z[:4], prev.n):
+            _, at = _turn(solver, prev, new, control.loc_tol)  # located where dp/ds reverses
+            scale = 1 + np.abs(prev.z).max()
+            if at is None and (
+                collapsed(prev.z[:4], prev.orbit, prev.n, scale) or 0.5 * h < control.ds_min
+            ):
+                at = prev
+            if at is not None:
+                end = [] if at is prev else [at]
+                return (
+                    points[1:] + end,
+                    codim2 + _collapse(solver, at, len(points) - 1),
+                    "collapsed",
+                )
+            new = None  # not located: close in on the collapse with a shorter step
         if new is None:
             h *= 0.5
             if h < control.ds_min:
@@ -245,10 +278,12 @@ def _walk(solver: CurveSolver, first: CurvePoint, control: _Control):
 
 
 def _first_point(solver: CurveSolver, guess, start) -> CurvePoint:
-    """Refine ``(guess, start)`` at fixed ``p2`` (twice: the borders from the first pass)."""
+    """Refine ``(guess, start)`` at fixed ``p2``: the borders from the monodromy at the
+    guess, then twice (the borders from the first pass)."""
     z0 = np.concatenate([np.asarray(guess, float), np.asarray(start, float)])
     normal = np.zeros(6)
     normal[5] = 1.0
+    solver.refresh_at(z0)  # borders near the guess's null vectors: a wider basin for Newton
     point = None
     for _ in range(2):
         point, _ = solver.correct(z0 if point is None else point.z, normal)

@@ -11,7 +11,8 @@ both walks:
 - a walk whose orbit collapses onto an orbit of a divisor period ``d`` (the distance of
   :func:`subperiod_distance` going to 0) reaches the point where the period-``n`` orbit is
   born from the period-``d`` one; past it the walk would retrace its own parameters on the
-  phase-shifted copy, so it ends there.
+  phase-shifted copy, so a step that crosses it (:func:`crosses_collapse`) is refused and
+  the walk closes in on it with shorter steps, and ends there (:func:`collapsed`).
 """
 
 from __future__ import annotations
@@ -35,6 +36,27 @@ def subperiod_distance(state, orbit, n: int) -> tuple[float, int]:
             if dist < best:
                 best, arg = dist, d
     return best, arg
+
+
+def collapsed(state, orbit, n: int, scale: float) -> bool:
+    """Whether a period-``n`` orbit has collapsed onto one of half its period (within
+    :data:`COLLAPSE_TOL` relative to ``scale``, ``1 + max |z|``)."""
+    dist, d = subperiod_distance(state, orbit, n)
+    return n > 1 and n == 2 * d and dist < COLLAPSE_TOL * scale
+
+
+def crosses_collapse(prev_state, prev_orbit, new_state, n: int) -> bool:
+    """Whether a step from ``prev_state`` to ``new_state`` passed the point where the orbit
+    collapses onto a divisor period: past it the walk is on a phase-shifted copy of its own
+    branch, so ``new_state`` lies nearer a copy ``P^k(prev)`` than ``prev`` itself (with the
+    state moving at a steady rate through the collapse, exactly when the step is longer than
+    the distance to it). It needs no corrected point at the collapse, where the shooting
+    system of the period-``n`` orbit is singular (the half-period branch crosses it there)."""
+    new_state, prev_state = np.asarray(new_state, float), np.asarray(prev_state, float)
+    own = float(np.linalg.norm(new_state - prev_state))
+    return any(
+        float(np.linalg.norm(new_state - np.asarray(prev_orbit[k]))) < own for k in range(1, n)
+    )
 
 
 def closes(z, first_z, first_orbit, n: int, radius: float) -> bool:

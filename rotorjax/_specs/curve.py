@@ -14,6 +14,7 @@ The format::
     period = 1
     start = { r = 1.16, B1 = 0.05 }          # a guess, refined first at fixed p2 ...
     guess = [-0.1, 0.48, -0.48, -0.1]        # ... with the orbit's section point
+                                # (the shipped example orbits_curve_whirl)
     # branch = "branch.h5"      # ... or a branch file (rotorjax orbits continue) and
     # index = 0                 #     the position of a bifurcation in it
     bounds = { r = [0.9, 1.6], B1 = [0.0, 0.08] }

@@ -17,8 +17,13 @@ from typing import NamedTuple
 from .spec import spec_error
 
 #: The kinds of spec, and the table that marks each (an atlas spec has none of them).
-EXAMPLE_KINDS = ("atlas", "sweep", "basins", "continuation")
-_MARKS = (("continuation", "continuation"), ("sweep", "sweep"), ("basins", "basins"))
+EXAMPLE_KINDS = ("atlas", "sweep", "basins", "continuation", "curve")
+_MARKS = (
+    ("continuation", "continuation"),
+    ("curve", "curve"),
+    ("sweep", "sweep"),
+    ("basins", "basins"),
+)
 
 
 class Example(NamedTuple):

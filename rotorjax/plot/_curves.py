@@ -28,6 +28,7 @@ CODIM2_MARKERS = {
     "1:1": dict(marker="D", s=60, c="tab:purple", edgecolors="k", zorder=5),
     "1:2": dict(marker="s", s=60, c="tab:orange", edgecolors="k", zorder=5),
     "fold_flip": dict(marker="P", s=90, c="tab:cyan", edgecolors="k", zorder=5),
+    "generalized_period_doubling": dict(marker="v", s=80, c="tab:red", edgecolors="k", zorder=5),
 }
 
 

@@ -104,6 +104,8 @@ def test_an_example_prints_as_its_file(capsys, tmp_path):
         (["bifurcation", "--example", "fig4a", "--out", "s.h5"], "is an atlas spec, not a sweep"),
         (["basins", "--example", "fig6", "--out", "b.h5"], "is a sweep spec, not a basins"),
         (["orbits", "continue", "--example", "fig6", "--out", "b.h5"], "not a continuation"),
+        (["orbits", "curve", "--out", "c.h5"], "give a spec file SPEC or --example NAME"),
+        (["orbits", "curve", "--example", "orbits_backbone", "--out", "c.h5"], "not a curve"),
         (["atlas", "run", "--example", "nope", "--out", "a.h5"], "unknown example 'nope'"),
     ],
 )

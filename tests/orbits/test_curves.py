@@ -238,12 +238,16 @@ def test_curve_file_and_overlay(tmp_path):
     from rotorjax._orbits.curve_file import BifurcationCurve, Codim2Point
     from rotorjax.plot._curves import CURVE_STYLES, overlay_curves
 
+    from rotorjax._orbits import CODIM2_TYPES
+
     pts = np.array([[0.1, 0.02], [0.12, 0.03], [0.14, 0.05]])
     c2 = Codim2Point("1:2", 0.13, 0.04, np.zeros(4), np.ones(4) + 0j, 1)
+    others = tuple(Codim2Point(t, 0.1 + 0.01 * i, 0.02, np.zeros(4), np.ones(4) + 0j, 0)
+                   for i, t in enumerate(CODIM2_TYPES) if t != "1:2")  # fmt: skip
     curve = BifurcationCurve(
         kind="neimark_sacker", parameters=("B1", "B0"), points=pts, states=np.zeros((3, 4)),
         multipliers=np.ones((3, 4)) + 0j, neutral=np.array([False, False, True]),
-        codim2=(c2,), ends=("bounds", "orbit_lost"), model="coupled", period=1,
+        codim2=(c2, *others), ends=("bounds", "orbit_lost"), model="coupled", period=1,
         path=ParameterPath.single(REF, "B1"),
     )  # fmt: skip
     write_curve(str(tmp_path / "c.h5"), curve)
@@ -258,6 +262,7 @@ def test_curve_file_and_overlay(tmp_path):
     styles = {(ln.get_linestyle(), ln.get_color()) for ln in ax.get_lines()}
     assert ("-.", CURVE_STYLES["neimark_sacker"]["color"]) in styles and ax.get_xlim() == (0, 0.3)
     assert ":" in {s for s, _ in styles}  # the neutral-saddle stretch
+    assert len(ax.collections) == len(CODIM2_TYPES)  # every type of codim-2 point is marked
     with pytest.raises(ValueError, match="cannot be drawn"):
         overlay_curves(fig, [curve], "B1", "r")
     (tmp_path / "x.h5").write_text("not hdf5")

@@ -9,6 +9,7 @@ from helpers import SPECS
 
 import rotorjax as rj
 from rotorjax._specs import EXAMPLE_KINDS, parse_continuation_spec
+from rotorjax._specs.curve import parse_curve_spec
 from rotorjax._studies import parse_basins_spec
 from rotorjax._studies.sweeps import parse_sweep_spec
 
@@ -18,13 +19,14 @@ PARSERS = {
     "sweep": parse_sweep_spec,
     "basins": parse_basins_spec,
     "continuation": parse_continuation_spec,
+    "curve": parse_curve_spec,
 }
 
 
 def test_every_file_is_listed_once():
     listed = rj.list_examples()
     assert [e.name for e in listed] == FILES
-    assert len(FILES) == 11 and {"fig4_quick", "fig4a", "fig6", "orbits_backbone"} <= set(FILES)
+    assert len(FILES) == 12 and {"fig4_quick", "fig4a", "fig6", "orbits_backbone"} <= set(FILES)
     assert {e.kind for e in listed} == set(EXAMPLE_KINDS)
     for e in listed:
         assert e.description and "\n" not in e.description, e
