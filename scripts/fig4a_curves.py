@@ -6,10 +6,10 @@ points lie on the side of the curves their label implies (issue 19).
 2. the synchronous orbit continued in B1 at B0 = `--b0` and the period-2 orbit of an atlas
    point labelled period 2: their located bifurcations (NS, PD, folds);
 3. each of them continued in (B1, B0) (:func:`rotorjax.continue_curve`) inside the atlas box;
-4. the table: a synchronous point should lie where the synchronous orbit is stable (below,
-   in B1, every curve of the period-1 orbit crossing its B0 row); a period-2 point where the
-   period-1 orbit is not (above the first such curve) and the period-2 orbit is (below the
-   first curve of the period-2 orbit above the period-1 boundary).
+4. the table: a synchronous point should lie where the synchronous orbit is stable (an even
+   number of its period-doubling / Neimark-Sacker curves crossed along its B0 row from
+   B1 = 0); a period-2 point where it is not, before the period-2 orbit's own first
+   period-doubling / Neimark-Sacker curve (see :func:`side_table`).
 
 Run:  python scripts/fig4a_curves.py --out /tmp/fig4a_curves   (about 5 minutes on 2 cores)
 """
@@ -100,23 +100,36 @@ def row_crossings(curve, b0):
 
 
 def side_table(ds, curves) -> dict:
-    """How many synchronous / period-2 grid points lie on the side their label implies."""
+    """How many synchronous / period-2 grid points lie on the side their label implies.
+
+    Along each B0 row from B1 = 0 (where the synchronous orbit is stable), every crossing of
+    a period-1 period-doubling or Neimark-Sacker curve changes the synchronous orbit's
+    stability: a synchronous point should lie after an even number of them; a period-2 point
+    after an odd number (the period-1 orbit unstable, the period-2 one born) and before the
+    next period-doubling or Neimark-Sacker curve of the period-2 orbit (where it loses its
+    stability). Folds do not bound the regions (another orbit of the same period lives on
+    past a fold), and a point that settled on a coexisting attractor counts against the rule.
+    """
     table = {"synchronous": [0, 0], "period-2": [0, 0]}
     motion = ds["motion"].isel(ic=0).transpose("B0", "B1").values
     period = ds["period"].isel(ic=0).transpose("B0", "B1").values
+
+    def edges(label, b0):
+        kinds = ("period_doubling", "neimark_sacker")
+        found = [row_crossings(c, b0) for lab, c in curves if lab == label and c.kind in kinds]
+        return np.sort(np.concatenate([[], *found]))
+
     for i, b0 in enumerate(ds["B0"].values):
-        c1 = [x for lab, c in curves if lab == "period-1" for x in row_crossings(c, b0)]
-        edge1 = min(c1) if c1 else np.inf
-        c2 = [x for lab, c in curves if lab == "period-2" for x in row_crossings(c, b0)]
-        edge2 = min([x for x in c2 if x > edge1], default=np.inf)
+        one, two = edges("period-1", b0), edges("period-2", b0)
         for j, b1 in enumerate(ds["B1"].values):
             if motion[i, j] == rj.Motion.synchronous:
-                key = "synchronous"
+                key, ok = "synchronous", np.sum(one < b1) % 2 == 0
             elif motion[i, j] == rj.Motion.periodic and period[i, j] == 2:
+                born = one[one < b1].max() if np.sum(one < b1) % 2 == 1 else None
+                ok = born is not None and not np.any((two > born) & (two < b1))
                 key = "period-2"
             else:
                 continue
-            ok = b1 < edge1 if key == "synchronous" else edge1 < b1 < edge2
             table[key][0] += 1
             table[key][1] += int(ok)
     return {k: {"points": v[0], "on_implied_side": v[1]} for k, v in table.items()}

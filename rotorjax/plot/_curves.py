@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.layout_engine import ConstrainedLayoutEngine
 
 from .._orbits import BifurcationCurve, read_curve
 
@@ -66,10 +67,13 @@ def draw_curves(ax, curves, x: str, y: str, *, seen: dict | None = None) -> dict
         i, j = _columns(curve, x, y)
         pts = np.asarray(curve.points)
         style = CURVE_STYLES[curve.kind]
+        label = CURVE_LABELS[curve.kind]
+        if curve.period > 1:  # the curves of a period-n orbit: thinner, named by their period
+            style, label = {**style, "linewidth": 1.0}, f"{label}, period {curve.period}"
         neutral = np.asarray(curve.neutral, bool)
         real = np.where(neutral, np.nan, 1.0)
         (line,) = ax.plot(pts[:, i] * real, pts[:, j] * real, **style)
-        seen.setdefault(CURVE_LABELS[curve.kind], line)
+        seen.setdefault(label, line)
         if neutral.any():
             dotted = {**style, "linestyle": ":"}
             mask = np.where(neutral, 1.0, np.nan)
@@ -85,7 +89,8 @@ def draw_curves(ax, curves, x: str, y: str, *, seen: dict | None = None) -> dict
 def overlay_curves(fig: Figure, curves, x: str, y: str) -> Figure:
     """Draw bifurcation curves over every panel of a figure (an atlas map of
     :func:`rotorjax.plot_motion_map` or :func:`rotorjax.plot_lyapunov_map`), with a legend of
-    the curves and codimension-two points in the first panel.
+    the curves and codimension-two points (beside the maps, under the figure's own legend,
+    on a figure with a constrained layout; else in the first panel).
 
     **Arguments:**
 
@@ -104,7 +109,11 @@ def overlay_curves(fig: Figure, curves, x: str, y: str) -> Figure:
         ax.set_xlim(*lims[0])
         ax.set_ylim(*lims[1])
     if panels and seen:
-        panels[0].legend(list(seen.values()), list(seen), loc="lower right", fontsize=7)
+        if isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine):  # beside the maps
+            fig.legend(list(seen.values()), list(seen), loc="outside right lower", fontsize=7,
+                       frameon=False)  # fmt: skip
+        else:
+            panels[0].legend(list(seen.values()), list(seen), loc="lower right", fontsize=7)
     return fig
 
 
