@@ -95,6 +95,16 @@ GROUPS = (
         ("plot",),
         "matplotlib figures: the paper's Figs. 4-10, sweeps, basins, run-ups, branches.",
     ),
+    (
+        "interactive",
+        "Interactive exploration",
+        ("interactive",),
+        "Explorers for Jupyter (the `[jupyter]` extra: ipywidgets and ipympl): one rotor on "
+        "sliders (Figs. 5 and 7), an atlas's Fig. 4 maps with click-to-load and a zoom that "
+        "recomputes, sections started by clicks, a Fig. 6 sweep with click-to-load. Their "
+        "logic is in `rotorjax.interactive` (`RotorState`, `AtlasNavigator`, `SectionRuns`, "
+        "`SweepNavigator`) and runs without widgets.",
+    ),
 )
 
 

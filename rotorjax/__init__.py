@@ -111,6 +111,10 @@ from ._studies import run_sweep as run_sweep
 from ._studies import run_up as run_up
 from ._studies import whirl_branches as whirl_branches
 from ._version import __version__ as __version__
+from .interactive import explore as explore
+from .interactive import explore_atlas as explore_atlas
+from .interactive import explore_section as explore_section
+from .interactive import explore_sweep as explore_sweep
 from .paper import PAPER_RIG as PAPER_RIG
 from .plot import eight_panel as eight_panel
 from .plot import lyapunov_plot as lyapunov_plot

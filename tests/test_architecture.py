@@ -29,6 +29,7 @@ LAYERS = [
     {"_specs"},
     {"_studies", "_identify"},
     {"plot"},
+    {"interactive"},
     {"_cli"},
     {"__init__", "__main__"},
 ]

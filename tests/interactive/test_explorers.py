@@ -1,0 +1,214 @@
+"""The explorers' logic, headless: widgets set by value and clicks sent through matplotlib's
+event machinery, checked against the atlas and sweep files (read with h5py) and against
+independent runs of the library; compilations counted by jax.monitoring."""
+
+import json
+import sys
+
+import h5py
+import numpy as np
+import pytest
+
+import rotorjax as rj
+from rotorjax.interactive import AtlasNavigator, RotorState, SectionRuns, compilations
+
+pytest.importorskip("ipywidgets")
+pytest.importorskip("ipympl")
+
+from matplotlib.backend_bases import MouseEvent  # noqa: E402
+
+#: One horizon for every run here, so the single-rotor runs share one compilation.
+CYCLES = dict(transient_cycles=200, record_cycles=100)
+SPEC = {
+    "model": "coupled",
+    "title": "explorer test atlas",
+    "grid": {
+        "r": 3.5,
+        "damping": {"he": [0.05, 0.02], "hi": [0.0, 0.01]},
+        "B0": [0.02, 0.04, 0.06],
+        "B1": [0.1, 0.15, 0.2],
+    },
+    "initial_conditions": {"rest": [0.0, 0.0, 0.0, 0.0], "kick": [0.5, 0.0, 0.0, 0.5]},
+    "integration": CYCLES,
+    "analysis": {"lyapunov": "largest", "max_period": 8},
+}
+
+
+@pytest.fixture(scope="module")
+def atlas(tmp_path_factory):
+    path = str(tmp_path_factory.mktemp("atlas") / "small.h5")
+    # chunks of 25 lanes: the zoom of 2 x 2 cells (5 x 5 rotors) reuses their compilation
+    rj.run_atlas(SPEC, path, chunk_size=25, quiet=True)
+    return path
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    path = str(tmp_path_factory.mktemp("sweep") / "sweep.h5")
+    spec = {
+        "model": "coupled",
+        "sweep": {"parameter": "r", "values": [2.5, 3.0, 3.5], "mode": "independent"},
+        "path": {"law": "fixed_rotor", "reference": rj.paper.CASE_26},
+        "initial_conditions": {"S1": [0.0, 0.0, 0.0, 0.0], "S3": [1.0, 0.0, 0.0, 1.0]},
+        "integration": CYCLES,
+        "analysis": {"lyapunov": "largest", "max_period": 8},
+    }
+    rj.run_sweep(spec, path)
+    return path
+
+
+def _event(canvas, name, ax, x, y, button=1):
+    """A mouse event at data point (x, y) of ``ax``, processed as the browser's would be."""
+    canvas.figure.canvas.draw()
+    px, py = ax.transData.transform((x, y))
+    MouseEvent(name, canvas, px, py, button=button)._process()
+
+
+def _click(canvas, ax, x, y):
+    _event(canvas, "button_press_event", ax, x, y)
+    _event(canvas, "button_release_event", ax, x, y)
+
+
+def _label(**params):
+    """The label rotorjax.analyse gives case (26) with ``params`` changed (the explorer's
+    settings, so its compilation is shared)."""
+    p = rj.Params(**{**rj.paper.CASE_26, **params})
+    kw = dict(spectrum=True, keep_trajectory=True, samples_per_cycle=32, **CYCLES)
+    return str(rj.analyse("coupled", p, None, lyapunov="largest", **kw).labels)
+
+
+def test_without_ipywidgets_the_error_names_the_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "ipywidgets", None)
+    with pytest.raises(ImportError, match=r"rotorjax\[jupyter\]"):
+        rj.explore()
+    # the logic still imports and validates without the widgets
+    with pytest.raises(ValueError, match="B7: not a parameter"):
+        RotorState().set(B7=1.0)
+
+
+def test_a_slider_recomputes_without_compiling():
+    app = rj.explore(**CYCLES)
+    before = app.state.summary()["label"]
+    section = np.asarray(app.state.analysis.trajectory.section).copy()
+    n = compilations()
+    app.sliders["B1"].value = 0.12
+    assert compilations() == n, "a new slider value compiled again"
+    after = app.state.summary()
+    assert after["label"] == _label(B1=0.12) != before
+    assert after["label"] in app.label.value and before not in app.label.value
+    new_section = app.figure.lines["section_u"].get_xdata()
+    assert not np.allclose(new_section[: len(section)], section[:, 0])
+    app.sliders["u"].value = 0.3  # the initial state
+    app.mode.value = "physical rig"  # the rig of section 7 through PhysicalRotor
+    app.rig_sliders["omega"].value = 120.0
+    assert compilations() == n
+    p = app.state.params()
+    expected = rj.PhysicalRotor(**{k: v for k, v in app.state.rig.items() if k != "omega"})
+    assert float(p.r) == pytest.approx(float(expected.params(120.0).r))
+    assert f"r = {float(p.r):.4g}" in app.label.value
+
+
+def test_a_click_on_the_map_loads_that_grid_point_with_a_zipped_axis_and_ic_sets(atlas):
+    app = rj.explore_atlas(atlas)
+    assert set(app.selectors) == {"damping", "ic"}
+    app.selectors["damping"].value = "he=0.02,hi=0.01"
+    app.selectors["ic"].value = "kick"
+    _click(app.map_canvas, app.map_axes, 0.152, 0.059)  # near B1 = 0.15, B0 = 0.06
+    state = app.rotor.state
+    with h5py.File(atlas) as f:  # lane (damping 1, B0 2, B1 1), the grid without ic
+        for k in ("r", "he", "hi", "B0", "B1", "mu"):
+            assert state.values[k] == f["params"][k][1, 2, 1], k
+        np.testing.assert_array_equal(state.state, f["coords"]["y0"][1])
+        lane = np.ravel_multi_index((1, 2, 1, 1), json.loads(f.attrs["shape"]))
+        stored_motion = int(f["results"]["motion"][lane])
+    assert (state.values["B0"], state.values["B1"], state.values["he"]) == (0.06, 0.15, 0.02)
+    stored = app.nav.point(app.nav.index_at(0.15, 0.06))["stored"]
+    assert stored["label"] == rj.motion_label(stored_motion, stored["period"])
+    assert app.recomputed["label"] == stored["label"]  # the same run, recomputed
+    assert "stored " + stored["label"] in app.compare.value
+    assert "recomputed " + stored["label"] in app.compare.value
+    _event(app.map_canvas, "motion_notify_event", app.map_axes, 0.1, 0.02)
+    assert "B1 = 0.1, B0 = 0.02: stored" in app.hover.value
+
+
+def test_a_zoom_of_two_by_two_cells_recomputes_the_finer_grid(atlas, tmp_path):
+    app = rj.explore_atlas(atlas, select={"damping": "he=0.05,hi=0", "ic": "rest"})
+    ax, canvas = app.map_axes, app.map_canvas
+    _event(canvas, "button_press_event", ax, 0.099, 0.019)  # drag over 2 x 2 cells
+    _event(canvas, "motion_notify_event", ax, 0.15, 0.04)
+    _event(canvas, "button_release_event", ax, 0.201, 0.061)
+    assert app.pending is not None and not app.zoom_button.disabled
+    n = compilations()
+    app.run_zoom()
+    assert compilations() == n  # one batch, of the atlas's chunk size
+    zoom = app.nav.ds
+    np.testing.assert_allclose(zoom["B1"].values, [0.1, 0.125, 0.15, 0.175, 0.2])
+    np.testing.assert_allclose(zoom["B0"].values, [0.02, 0.03, 0.04, 0.05, 0.06])
+    assert zoom.attrs["complete"] and zoom.attrs["num_chunks"] == 1
+    assert app.progress.value == app.progress.max == 25
+    first = rj.open_atlas(atlas).sel(damping="he=0.05,hi=0", ic="rest")["motion_label"]
+    again = zoom.isel(damping=0, ic=0).sel(B0=[0.02, 0.04, 0.06], B1=[0.1, 0.15, 0.2])
+    np.testing.assert_array_equal(again["motion_label"].values, first.values)
+    saved = app.nav.save(str(tmp_path / "zoom.h5"))
+    assert rj.atlas_info(saved)["complete"]
+    np.testing.assert_array_equal(rj.open_atlas(saved)["motion"].values, zoom["motion"].values)
+    with pytest.raises(FileExistsError):
+        app.nav.save(saved)
+    app.back_button.click()
+    assert app.nav.history.depth == 1 and app.nav.ds["B1"].size == 3
+    with pytest.raises(ValueError, match="nothing to save"):
+        app.nav.save(str(tmp_path / "again.h5"))
+
+
+def test_the_atlas_navigator_refuses_bad_axes(atlas):
+    with pytest.raises(ValueError, match="map axes must be numeric"):
+        AtlasNavigator(atlas, x="damping")
+    with pytest.raises(ValueError, match="x/y B7"):
+        AtlasNavigator(atlas, x="B7")
+    with pytest.raises(ValueError, match="select ic=S9: no such value"):
+        AtlasNavigator(atlas, select={"ic": "S9"})
+    with pytest.raises(ValueError, match="refine must be a positive integer"):
+        AtlasNavigator(atlas).zoom_spec((0.1, 0.2), (0.02, 0.04), refine=0)
+
+
+def test_clicks_on_the_section_add_trajectories_one_batch_each():
+    app = rj.explore_section(**CYCLES, auto=False)
+    ax_u, ax_v = app.axes["u"], app.axes["v"]
+    _click(app.canvas, ax_u, 0.4, 0.0)
+    _click(app.canvas, ax_u, -0.8, 0.2)
+    _click(app.canvas, ax_v, 0.5, -0.5)
+    assert len(app.runs.pending) == 3 and not app.runs.runs
+    app.run_button.click()
+    assert app.runs.batches == 1 and len(app.runs.runs) == 3
+    y0s = np.array([y for y, _ in app.runs.runs])
+    np.testing.assert_allclose(y0s[0], [0.4, 0.0, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(y0s[2], [0.0, 0.0, 0.5, -0.5], atol=1e-9)
+    # the same states in another order and padding: each lane's section is its own
+    order = [2, 1, 0, 0, 0, 0, 0, 0]
+    direct = rj.simulate("coupled", rj.Params(**rj.paper.CASE_26), y0s[order], **CYCLES)
+    for lane, k in enumerate(order[:3]):
+        np.testing.assert_allclose(app.runs.runs[k][1], np.asarray(direct.section)[lane], atol=1e-9)
+    colours = {line.get_color() for line in ax_u.lines if line.get_marker() == "."}
+    assert colours == {"C0", "C1", "C2"}
+    n = compilations()
+    app.auto.value = True
+    _click(app.canvas, ax_v, -0.2, 0.3)  # run at once: a batch of one, padded, not compiled
+    assert compilations() == n and app.runs.batches == 2 and len(app.runs.runs) == 4
+    with pytest.raises(ValueError, match="plane must be one of"):
+        SectionRuns().click("w", 0, 0)
+
+
+def test_a_click_on_the_sweep_diagram_loads_that_r(sweep):
+    app = rj.explore_sweep(sweep)
+    app.ic.value = "S3"
+    _click(app.canvas, app.axes[0], 3.05, 0.0)
+    state = app.rotor.state
+    with h5py.File(sweep) as f:
+        r = list(f["values"][:])
+        step = r.index(3.0)
+        for k in ("r", "he", "hi", "B0", "B1"):
+            assert state.values[k] == pytest.approx(f["params"][k][step], rel=1e-15), k
+    np.testing.assert_array_equal(state.state, [1.0, 0.0, 0.0, 1.0])
+    ref = rj.fixed_rotor_path(3.0, rj.Params(**rj.paper.CASE_26))
+    assert state.values["B1"] == pytest.approx(float(ref.B1))
+    assert "r = 3" in app.compare.value and "recomputed" in app.compare.value
