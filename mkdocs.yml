@@ -94,6 +94,7 @@ nav:
       - One rotor: notebooks/01_one_rotor.ipynb
       - Atlases and bifurcations: notebooks/02_atlases_and_bifurcations.ipynb
       - Identification: notebooks/03_identification.ipynb
+      - Interactive exploration: notebooks/04_interactive.ipynb
   - Reproducing the paper:
       - Overview: reproducing.md
       - The claims, one by one: REPRODUCTION.md

@@ -299,6 +299,7 @@ class AtlasExplorer:
         self.widget = widgets.VBox(
             [selectors, self.maps, self.hover, tools, saving, self.rotor_box]
         )
+        self.widget.add_class("rotorjax-explore-atlas")  # a handle for pages and tests
         self.draw_maps()
 
     def draw_maps(self) -> None:

@@ -66,6 +66,7 @@ def widget_canvas(fig):
     manager = nbagg.new_figure_manager_given_figure(id(fig), fig)
     canvas = manager.canvas
     canvas.header_visible = False
+    canvas.toolbar_visible = False  # its pan/zoom modes would take the explorers' clicks
     canvas.footer_visible = False
     canvas.resizable = False
     return canvas

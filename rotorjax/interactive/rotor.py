@@ -265,6 +265,7 @@ class RotorExplorer:
         controls = widgets.VBox([self.mode, self.dimensionless, self.physical, states])
         self._show_mode()
         self.widget = widgets.VBox([widgets.HBox([controls, self.canvas]), self.label])
+        self.widget.add_class("rotorjax-explore")  # a handle for pages and tests
         self.redraw()
 
     @staticmethod

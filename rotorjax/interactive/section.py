@@ -123,6 +123,7 @@ class SectionExplorer:
         self.clear_button.on_click(lambda _: self.clear())
         tools = widgets.HBox([self.auto, self.run_button, self.clear_button])
         self.widget = widgets.VBox([tools, self.canvas, self.label])
+        self.widget.add_class("rotorjax-explore-section")  # a handle for pages and tests
         self._say()
 
     def _say(self):
@@ -153,7 +154,7 @@ class SectionExplorer:
         for k, (_, section) in enumerate(self.runs.run(), start=first):
             for plane, ax in self.axes.items():
                 i, j = PLANES[plane]
-                ax.plot(section[:, i], section[:, j], ".", ms=2.5, color=f"C{k % 10}")
+                ax.plot(section[:, i], section[:, j], ".", ms=4, color=f"C{k % 10}")
         self._say()
         self.canvas.draw_idle()
 

@@ -128,6 +128,7 @@ class SweepExplorer:
         self.rotor_box = widgets.VBox([self.compare])
         selectors = widgets.HBox([self.direction, self.ic])
         self.widget = widgets.VBox([selectors, self.canvas, self.rotor_box])
+        self.widget.add_class("rotorjax-explore-sweep")  # a handle for pages and tests
 
     def _on_click(self, event):
         if event.inaxes in self.axes and event.xdata is not None and event.button == 1:
