@@ -69,6 +69,7 @@ def widget_canvas(fig):
     canvas.toolbar_visible = False  # its pan/zoom modes would take the explorers' clicks
     canvas.footer_visible = False
     canvas.resizable = False
+    canvas.layout.flex = "0 0 auto"  # its own size in a row of widgets, never squeezed
     return canvas
 
 

@@ -141,7 +141,7 @@ def test_the_explorers_respond_in_a_real_browser(voila):
     with sync_api.sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
         try:
-            page = browser.new_page(viewport={"width": 1500, "height": 1100})
+            page = browser.new_page(viewport={"width": 1700, "height": 1800})
             page.set_default_timeout(ACTION_TIMEOUT_MS)
             page.goto(url, timeout=PAGE_TIMEOUT_MS)
             sweep = page.locator(".rotorjax-explore-sweep")
