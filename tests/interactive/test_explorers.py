@@ -61,7 +61,7 @@ def _event(canvas, name, ax, x, y, button=1):
     """A mouse event at data point (x, y) of ``ax``, processed as the browser's would be."""
     canvas.figure.canvas.draw()
     px, py = ax.transData.transform((x, y))
-    MouseEvent(name, canvas, px, py, button=button)._process()
+    canvas.callbacks.process(name, MouseEvent(name, canvas, px, py, button=button))
 
 
 def _click(canvas, ax, x, y):
