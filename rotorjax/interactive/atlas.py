@@ -57,11 +57,7 @@ class AtlasNavigator:
     """
 
     def __init__(self, atlas, x: str = "B1", y: str = "B0", select=None, workdir=None):
-        ds = (
-            open_atlas(os.fspath(atlas), lazy=False)
-            if isinstance(atlas, str | os.PathLike)
-            else atlas
-        )
+        ds = open_atlas(os.fspath(atlas)) if isinstance(atlas, str | os.PathLike) else atlas
         dims = list(ds["motion"].dims)
         for name in (x, y):
             if name not in dims:
@@ -203,7 +199,7 @@ class AtlasNavigator:
         run_atlas(
             spec, out, force=True, chunk_size=spec.num_lanes, quiet=stream is None, stream=stream
         )
-        self.history.push(open_atlas(out, lazy=False))
+        self.history.push(open_atlas(out))
         return self.ds
 
     def back(self):
@@ -269,6 +265,7 @@ class AtlasExplorer:
     def __init__(self, nav: AtlasNavigator, refine: int = 2):
         widgets, _ = require_widgets()
         self.nav, self.rotor, self.pending = nav, None, None
+        self._holding = False
         self.selectors = {
             d: widgets.Dropdown(
                 options=[str(v) for v in vals], value=str(nav.select[d]), description=d
@@ -328,19 +325,24 @@ class AtlasExplorer:
         self.maps.children = children
 
     def _on_select(self, axis, value):
+        if self._holding:
+            return
         self.nav.choose(axis, value)
         self.draw_maps()
 
     def _show(self, _ds):
         self.pending = None
         self.zoom_button.disabled = True
-        for d, s in self.selectors.items():
-            options = [str(v) for v in self.nav.other_axes()[d]]
-            s.unobserve_all()
-            s.options = options
-            s.value = str(self.nav.select[d]) if str(self.nav.select[d]) in options else options[0]
-            self.nav.choose(d, s.value)
-            s.observe(lambda change, d=d: self._on_select(d, change["new"]), "value")
+        self._holding = True  # the selectors follow the view, drawn once below
+        try:
+            for d, s in self.selectors.items():
+                options = [str(v) for v in self.nav.other_axes()[d]]
+                wanted = str(self.nav.select[d])
+                s.options = options
+                s.value = wanted if wanted in options else options[0]
+                self.nav.choose(d, s.value)
+        finally:
+            self._holding = False
         self.status.value = f"view {self.nav.history.depth}: {self.nav.ds.attrs.get('title', '')}"
         self.draw_maps()
 

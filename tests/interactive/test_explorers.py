@@ -156,6 +156,10 @@ def test_a_zoom_of_two_by_two_cells_recomputes_the_finer_grid(atlas, tmp_path):
         app.nav.save(saved)
     app.back_button.click()
     assert app.nav.history.depth == 1 and app.nav.ds["B1"].size == 3
+    assert app.selectors["damping"].options == ("he=0.05,hi=0", "he=0.02,hi=0.01")
+    app.selectors["damping"].value = "he=0.02,hi=0.01"  # the selectors still work
+    assert app.nav.select["damping"] == "he=0.02,hi=0.01"
+    assert app.nav.point(app.nav.index_at(0.1, 0.02))["params"]["he"] == 0.02
     with pytest.raises(ValueError, match="nothing to save"):
         app.nav.save(str(tmp_path / "again.h5"))
 
