@@ -130,7 +130,7 @@ def _map_point(folder: pathlib.Path, b1: float, b0: float):
 
 
 def _save(page_locator, name: str, tmp: pathlib.Path):
-    time.sleep(3.0)  # the canvases' images, sent after the layout
+    time.sleep(3.0 if _screenshots() else 1.0)  # the canvases' images, sent after the layout
     target = _screenshots() or tmp
     page_locator.screenshot(path=str(target / f"explore_{name}.png"))
 
