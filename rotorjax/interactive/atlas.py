@@ -367,12 +367,15 @@ class AtlasExplorer:
 
     def _on_release(self, event):
         press, self._press = self._press, None
-        if press is None or event.xdata is None:
+        if press is None:
             return
         if abs(event.x - press[0]) + abs(event.y - press[1]) < 6:
-            self.click(event.xdata, event.ydata)
+            if event.xdata is not None:
+                self.click(event.xdata, event.ydata)
             return
-        self.pending = ((press[2], event.xdata), (press[3], event.ydata))
+        # a drag may end outside the axes: its corner in data coordinates all the same
+        x, y = self.map_axes.transData.inverted().transform((event.x, event.y))
+        self.pending = ((press[2], x), (press[3], y))
         self.zoom_button.disabled = False
         (x0, x1), (y0, y1) = self.pending
         self.status.value = (

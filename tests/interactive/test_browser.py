@@ -12,6 +12,7 @@ and it is the way such a notebook is served as an app.
 
 import os
 import pathlib
+import re
 import shutil
 import socket
 import subprocess
@@ -123,7 +124,7 @@ def _map_point(folder: pathlib.Path, b1: float, b0: float):
     ds = rj.open_atlas(str(folder / "fig4_small.h5"))
     fig = rj.plot_motion_map(ds, "B1", "B0", select={"damping": str(ds["damping"].values[0])},
                              title=ds.attrs.get("title"))  # fmt: skip
-    fig.canvas.draw()
+    fig.draw_without_rendering()  # the constrained layout, as the kernel's canvas draws it
     ax = fig.axes[0]
     px = ax.transData.transform((b1, b0))
     return tuple(fig.transFigure.inverted().transform(px))
@@ -193,7 +194,18 @@ def _atlas(page, folder):
         time.sleep(0.2)
     text = compare.inner_text()
     assert "B1 = 0.15, B0 = 0.04: stored" in text and "recomputed" in text
-    time.sleep(1.0)
+    # a drag over 2 x 2 cells: the region to zoom is taken, the button enabled
+    x0, y0 = _at(box, *_map_point(folder, 0.1, 0.02))
+    x1, y1 = _at(box, *_map_point(folder, 0.2, 0.06))
+    page.mouse.move(x0 - 3, y0 + 3)
+    page.mouse.down()
+    page.mouse.move((x0 + x1) / 2, (y0 + y1) / 2, steps=3)
+    page.mouse.move(x1 + 3, y1 - 3, steps=3)
+    page.mouse.up()
+    status = atlas.get_by_text(re.compile(r"^zoom B1 "))
+    status.wait_for()
+    assert re.match(r"zoom B1 0\.09\d+-0\.20\d+, B0 0\.019\d+-0\.060\d+", status.inner_text())
+    assert atlas.locator("button", has_text="zoom: recompute").is_enabled()
     _save(atlas, "atlas", folder)
 
 
