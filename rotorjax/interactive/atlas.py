@@ -376,6 +376,9 @@ class AtlasExplorer:
         # a drag may end outside the axes: its corner in data coordinates all the same
         x, y = self.map_axes.transData.inverted().transform((event.x, event.y))
         self.pending = ((press[2], x), (press[3], y))
+        if self._box is not None:  # the region as released
+            self._box.set_bounds(press[2], press[3], x - press[2], y - press[3])
+            self.map_canvas.draw_idle()
         self.zoom_button.disabled = False
         (x0, x1), (y0, y1) = self.pending
         self.status.value = (
