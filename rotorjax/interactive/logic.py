@@ -158,9 +158,10 @@ def summary(analysis, index=()) -> dict:
 
 def summary_text(values: dict, prefix: str = "") -> str:
     """One line for a verdict (:func:`summary`, or a row of an atlas): label, period,
-    lambda_1, margin."""
+    lambda_1, margin (no period for a motion without one: the stored period is 0)."""
+    period = f"period {values['period']}, " if values["period"] > 0 else ""
     text = (
-        f"{prefix}{values['label']}, period {values['period']}, "
+        f"{prefix}{values['label']}, {period}"
         f"λ1 = {values['lambda1']:+.4f} 1/τ, margin {values['margin']:+.3f}"
     )
     if values.get("consistent") is False:
