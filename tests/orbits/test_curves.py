@@ -235,10 +235,9 @@ def test_curve_file_and_overlay(tmp_path):
     on an atlas-like figure in its style; a curve in other parameters is refused."""
     from matplotlib.figure import Figure
 
+    from rotorjax._orbits import CODIM2_TYPES
     from rotorjax._orbits.curve_file import BifurcationCurve, Codim2Point
     from rotorjax.plot._curves import CURVE_STYLES, overlay_curves
-
-    from rotorjax._orbits import CODIM2_TYPES
 
     pts = np.array([[0.1, 0.02], [0.12, 0.03], [0.14, 0.05]])
     c2 = Codim2Point("1:2", 0.13, 0.04, np.zeros(4), np.ones(4) + 0j, 1)
