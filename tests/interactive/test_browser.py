@@ -168,7 +168,8 @@ def _rotor(page, folder):
     page.mouse.move(box["x"] - 5, box["y"] + box["height"] / 2, steps=5)
     page.mouse.up()
     after_text = _wait_text_change(label, before_text)
-    assert "B1 = 0.179" not in after_text and "period" in after_text
+    assert "B1 = 0.179" not in after_text, after_text
+    assert "λ1 = " in after_text and "margin" in after_text, after_text  # a new verdict
     time.sleep(1.0)  # the canvas's new image
     assert _canvas_png(rotor) != before_png, "the plot did not change"
     _save(rotor, "rotor", folder)
