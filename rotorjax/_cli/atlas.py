@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .._io import format_profile, process_start_time
 from .._studies import atlas_info, open_atlas, run_atlas
 from ..plot import plot_lyapunov_map, plot_motion_map
 from ._common import CLIError, add_outputs, add_spec, dump_json, spec_path
@@ -43,6 +44,12 @@ def register(sub) -> None:
         "the [cluster] table of this TOML file (default: the spec's own, if any)",
     )
     run.add_argument("--chunk-size", type=int, default=None, help="rotors per chunk")
+    run.add_argument(
+        "--profile",
+        action="store_true",
+        help="print where the wall time went (start-up, trace, compile, loop, analysis, "
+        "write); it is stored in the file either way (rotorjax atlas info shows it)",
+    )
     run.set_defaults(func=cmd_run)
 
     info = asub.add_parser("info", help="spec summary, progress and motion counts")
@@ -94,6 +101,7 @@ def cmd_run(args) -> int:
             scheduler=args.scheduler,
             quiet=args.quiet,
             cluster=args.cluster,
+            started=process_start_time(),
         )
     summary = {
         "path": report.path,
@@ -104,13 +112,18 @@ def cmd_run(args) -> int:
         "seconds": round(report.seconds, 3),
         "complete": report.complete,
     }
+    if args.profile:
+        summary["profile"] = report.profile
     if args.json:
         print(dump_json(summary))
-    elif not args.quiet:
+        return 0
+    if not args.quiet:
         print(
             f"{report.path}: {report.computed} rotors computed in {report.seconds:.1f} s "
             f"({report.num_lanes} in all, {report.num_chunks} chunks of {report.chunk_size})"
         )
+    if args.profile and report.profile is not None:
+        print("profile (wall time of this process):\n" + format_profile(report.profile))
     return 0
 
 
@@ -135,6 +148,9 @@ def format_info(info: dict) -> str:
     ]
     for label, count in info["motion_counts"].items():
         lines.append(f"    {label:<40s} {count}")
+    if info.get("profile"):
+        lines.append("  profile of the run that finished it:")
+        lines += ["  " + line for line in format_profile(info["profile"]).splitlines()]
     if info.get("inconsistent") is not None:
         lines.append(
             f"  inconsistent verdicts: {info['inconsistent']} (their tests disagree, or the "

@@ -16,7 +16,7 @@ import concurrent.futures
 import jax
 import numpy as np
 
-from .._io import check_memory
+from .._io import check_memory, span
 
 #: Lanes per device are padded to a multiple of this, so that every lane runs through the
 #: same vectorised machine code whatever the batch or device count (bitwise-equal results).
@@ -116,14 +116,17 @@ def map_chunks(
                 part = np.where(pad.reshape(-1, *[1] * (part.ndim - 1)), value, part)
             chunk.append(part)
         if devices is None:
-            out = jax.tree_util.tree_map(np.asarray, fn(*chunk))
+            with span("loop"):
+                out = jax.tree_util.tree_map(np.asarray, fn(*chunk))
         else:
 
             def run(d, chunk=chunk):
-                part = jax.tree_util.tree_map(
-                    lambda x: jax.device_put(x[d * share : (d + 1) * share], devices[d]), chunk
-                )
-                return jax.tree_util.tree_map(np.asarray, fn(*part))
+                with span("loop"):
+                    part = jax.tree_util.tree_map(
+                        lambda x: jax.device_put(x[d * share : (d + 1) * share], devices[d]),
+                        chunk,
+                    )
+                    return jax.tree_util.tree_map(np.asarray, fn(*part))
 
             parts = list(pool.map(run, range(ndev)))
             out = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, axis=0), *parts)

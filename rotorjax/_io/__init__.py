@@ -12,7 +12,9 @@ arrays, the atlas/sweep/basin/branch modules lay them out, this package puts the
 - :class:`WriterLock` lets one process at a time write an output;
 - :func:`check_output` and :func:`check_input_file` refuse bad paths before any work;
 - :func:`open_checked` opens a rotorjax file (or an unfinished job's pieces) and checks its
-  format and version by one policy (:func:`check_format`), one wording per refusal.
+  format and version by one policy (:func:`check_format`), one wording per refusal;
+- :class:`Profile` and :func:`span` tell where a job's wall time goes, stage by stage
+  (start-up, trace, compile, loop, analysis, write).
 """
 
 from .atomic import atomic_h5 as atomic_h5
@@ -38,4 +40,9 @@ from .records import pulse_times as pulse_times
 from .records import read_record as read_record
 from .records import write_csv as write_csv
 from .records import write_hdf5 as write_hdf5
+from .timing import STAGES as STAGES
+from .timing import Profile as Profile
+from .timing import format_profile as format_profile
+from .timing import process_start_time as process_start_time
+from .timing import span as span
 from .toml import load_toml as load_toml

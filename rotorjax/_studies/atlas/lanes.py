@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..._analysis import analyse
-from ..._io import check_disk, check_memory
+from ..._io import check_disk, check_memory, span
 from ..._model import PARAM_NAMES, Params
 from ..._specs import AtlasSpec
 
@@ -116,8 +116,14 @@ def compute_chunk(
 
     Analyse lanes ``start:stop`` in one vmapped call (padded to ``chunk_size`` lanes with
     copies of the first, so every chunk reuses one compilation). Returns the result fields
-    as numpy arrays with ``stop - start`` leading rows.
+    as numpy arrays with ``stop - start`` leading rows. Timed as the ``analysis`` stage
+    (its engine calls as ``loop``, :func:`rotorjax._io.span`).
     """
+    with span("analysis"):
+        return _compute_chunk(spec, start, stop, chunk_size, analyse_fn)
+
+
+def _compute_chunk(spec, start, stop, chunk_size, analyse_fn):
     analyse = _default_analyse() if analyse_fn is None else analyse_fn
     params, y0 = lane_inputs(spec)
     idx = np.arange(start, start + chunk_size)

@@ -335,7 +335,9 @@ def atlas_info(path: str) -> dict:
     ``new_run_chunks``: chunks committed by a run now under way, else ``None``),
     ``motion_counts`` (label -> rotors, most frequent first), ``flag_counts`` (verdict
     flag -> rotors) and ``inconsistent`` (rotors whose checks disagree; ``None`` for a file
-    without flags), and the environment (``rotorjax_version``, ``device``, ``created``).
+    without flags), the environment (``rotorjax_version``, ``device``, ``created``) and
+    ``profile``: where the wall time of the run that finished the file went, by stage
+    (``None`` for a file written before profiles were stored).
 
     **Raises:**
 
@@ -348,6 +350,7 @@ def atlas_info(path: str) -> dict:
         counts, flag_counts, inconsistent = _count_motions(f, lane_done)
         attrs = {k: f.attrs.get(k, "") for k in ("title", "model", "rotorjax_version")}
         attrs |= {k: f.attrs.get(k, "") for k in ("device", "created")}
+        attrs["profile"] = json.loads(f.attrs["profile"]) if "profile" in f.attrs else None
         complete = bool(f.attrs["complete"])
     return _summary(
         path, attrs, dict(zip(spec.dims, spec.shape, strict=True)), complete, done,
@@ -411,6 +414,7 @@ def _summary(path, attrs, dims, complete, done, lanes_done, counts, flag_counts,
         "rotorjax_version": attrs.get("rotorjax_version", ""),
         "device": attrs.get("device", ""),
         "created": attrs.get("created", ""),
+        "profile": attrs.get("profile"),
     }
 
 

@@ -24,7 +24,7 @@ import jax
 import numpy as np
 
 from ..._engine import require_x64
-from ..._io import PieceStore, WriterLock, check_input_file, check_output
+from ..._io import PieceStore, Profile, WriterLock, check_input_file, check_output, span
 from ..._specs import (
     AtlasSpec,
     ClusterSpec,
@@ -46,7 +46,9 @@ class AtlasReport(eqx.Module):
     - ``num_lanes``: the rotors of the grid; ``computed``: those computed by this call;
     - ``num_chunks``, ``chunk_size``: how the lanes were cut;
     - ``seconds``: the time this call spent computing;
-    - ``complete``: whether the file now holds every chunk (else ``--resume`` finishes it).
+    - ``complete``: whether the file now holds every chunk (else ``--resume`` finishes it);
+    - ``profile``: where this call's wall time went, by stage
+      (:meth:`rotorjax._io.Profile.summary`; also stored in the finished file).
     """
 
     path: str = eqx.field(static=True)
@@ -56,6 +58,7 @@ class AtlasReport(eqx.Module):
     chunk_size: int = eqx.field(static=True)
     seconds: float = eqx.field(static=True)
     complete: bool = eqx.field(static=True)
+    profile: dict | None = eqx.field(static=True, default=None)
 
 
 class _Options(NamedTuple):
@@ -71,6 +74,7 @@ class _Options(NamedTuple):
     analyse_fn: Callable | None
     devices: list
     cluster: ClusterSpec | None = None
+    profile: Profile | None = None
 
 
 class _Start(NamedTuple):
@@ -95,6 +99,7 @@ def run_atlas(
     analyse_fn: Callable | None = None,
     devices=None,
     cluster: ClusterSpec | dict | str | None = None,
+    started: float | None = None,
 ) -> AtlasReport:
     """Compute an atlas into an HDF5 file: the atlas of section 5 / Fig. 4 of the seed paper.
 
@@ -123,6 +128,8 @@ def run_atlas(
       a ``[cluster]`` table (dict) or the path of a TOML file holding one (a batch queue via
       dask-jobqueue, or a local cluster; see ``docs/guides/cluster.md``). Without it and
       without ``scheduler``, the spec's own ``[cluster]`` table is used if it has one.
+    - `started`: the ``time.time()`` the job began, for the profile's ``startup`` stage
+      (default: this call; the command line gives its process's start).
 
     **Returns:**
 
@@ -140,6 +147,18 @@ def run_atlas(
     - ``rotorjax.WriterBusy``: another process is writing ``out``.
     """
     require_x64()
+    with Profile(started) as profile:
+        return _run_atlas(
+            spec, out, resume, force, chunk_size, scheduler, quiet, stream, analyse_fn,
+            devices, cluster, profile,
+        )  # fmt: skip
+
+
+def _run_atlas(
+    spec, out, resume, force, chunk_size, scheduler, quiet, stream, analyse_fn, devices,
+    cluster, profile,
+) -> AtlasReport:  # fmt: skip
+    """:func:`run_atlas` inside its profile."""
     source = ""
     spec_path = None
     table = None  # the spec's own [cluster] table
@@ -165,8 +184,9 @@ def run_atlas(
         check_dask(scheduler or f"cluster.kind {cluster.kind}")
     devices = list(jax.local_devices()) if devices is None else list(devices)
     opts = _Options(
-        source, resume, force, chunk_size, scheduler, quiet, stream, analyse_fn, devices, cluster
-    )
+        source, resume, force, chunk_size, scheduler, quiet, stream, analyse_fn, devices,
+        cluster, profile,
+    )  # fmt: skip
     with WriterLock(out):
         return _run_locked(spec, out, opts)
 
@@ -205,7 +225,8 @@ def _run_locked(spec: AtlasSpec, out: str, opts: _Options) -> AtlasReport:
     computed = _compute_chunks(spec, out, store, chunk_size, bounds, done, opts)
     complete = bool(np.all(done))
     if complete:
-        store.finish(assemble)
+        with span("write"):
+            store.finish(_assemble_with(opts.profile))
     return AtlasReport(
         path=out,
         num_lanes=spec.num_lanes,
@@ -214,7 +235,20 @@ def _run_locked(spec: AtlasSpec, out: str, opts: _Options) -> AtlasReport:
         chunk_size=chunk_size,
         seconds=time.perf_counter() - t0,
         complete=complete,
+        profile=None if opts.profile is None else opts.profile.summary(),
     )
+
+
+def _assemble_with(profile: Profile | None):
+    """:func:`assemble`, then the profile of this run so far stored as the ``profile``
+    attribute (JSON) of the final file."""
+
+    def write(f, store):
+        assemble(f, store)
+        if profile is not None:
+            f.attrs["profile"] = json.dumps(profile.summary())
+
+    return write
 
 
 def _start(spec: AtlasSpec, out: str, store: PieceStore, opts: _Options) -> _Start:
@@ -317,11 +351,12 @@ def _compute_chunks(spec, out, store, chunk_size, bounds, done, opts: _Options) 
     try:
         for index, result in runner(todo):
             start, stop = bounds[index]
-            if schema is None:
-                store.start(layout_writer(spec, chunk_size, result, opts.source))
-                schema = {name: list(arr.shape[1:]) for name, arr in result.items()}
-            check_chunk(out, schema, result)
-            store.commit(index, result)
+            with span("write"):
+                if schema is None:
+                    store.start(layout_writer(spec, chunk_size, result, opts.source))
+                    schema = {name: list(arr.shape[1:]) for name, arr in result.items()}
+                check_chunk(out, schema, result)
+                store.commit(index, result)
             done[index] = True
             computed += stop - start
             progress.update(stop - start, index)
