@@ -38,4 +38,6 @@ def setup_jax(devices: int | None = None, cache: str | None = None) -> None:
     cache = cache or os.path.expanduser("~/.cache/rotorjax/jax")
     if cache != "0":
         jax.config.update("jax_compilation_cache_dir", cache)
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+        # every program, however small: a rerun then compiles nothing (loading a small
+        # program from the cache takes milliseconds, compiling it tens of them)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)

@@ -243,10 +243,12 @@ def _log_correlation_sums(points, scale, eps):
     """``log C(eps)`` for one lane: the fraction of point pairs closer than ``eps * scale``."""
     P = points.shape[0]
     d = jnp.max(jnp.abs(points[:, None, :] - points[None, :, :]), axis=-1) / scale
-    iu = jnp.triu_indices(P, k=1)
-    d = d[iu]
-    counts = jnp.sum(d[None, :] < eps[:, None], axis=1)
-    return jnp.log(counts / d.shape[0])
+    # the pairs i < j, masked rather than gathered: the same (integer) counts, and a program
+    # that compiles in a tenth of the time (no constant index arrays of P^2 / 2 entries)
+    upper = jnp.arange(P)[:, None] < jnp.arange(P)[None, :]
+    d = jnp.where(upper, d, jnp.inf)
+    counts = jnp.sum(d[None] < eps[:, None, None], axis=(1, 2))
+    return jnp.log(counts / (P * (P - 1) // 2))
 
 
 _batched_log_correlation_sums = jax.jit(jax.vmap(_log_correlation_sums, in_axes=(0, 0, None)))
@@ -308,11 +310,15 @@ def section_dimension(
     scale = recurrence_scale(pts, floor)
     eps = jnp.asarray(np.geomspace(lo, hi, num_eps))
     logc = []
-    for start in range(0, pts.shape[0], chunk_size):
-        stop = start + chunk_size
-        logc.append(
-            np.asarray(_batched_log_correlation_sums(pts[start:stop], scale[start:stop], eps))
-        )
+    lanes = pts.shape[0]
+    width = min(chunk_size, lanes)
+    for start in range(0, lanes, width):
+        # every call ``width`` lanes wide (the last padded with copies of its first lane),
+        # so one program serves them all
+        idx = np.arange(start, start + width)
+        idx = np.where(idx < lanes, idx, start)
+        out = _batched_log_correlation_sums(np.asarray(pts)[idx], np.asarray(scale)[idx], eps)
+        logc.append(np.asarray(out)[: min(width, lanes - start)])
     logc = np.concatenate(logc, axis=0) if logc else np.zeros((0, num_eps))
     loge = np.broadcast_to(np.log(np.asarray(eps)), logc.shape)
     w = np.isfinite(logc)  # an eps below every pair distance gives log 0: left out of the fit

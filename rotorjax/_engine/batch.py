@@ -62,9 +62,11 @@ def state_size(field, params: Params, y0) -> int:
         raise ValueError(
             f"y0 must have a last axis of length {n} (the state), got shape {tuple(y0.shape)}"
         )
-    p0 = jax.tree_util.tree_map(lambda x: jnp.asarray(x, float).reshape(-1)[0], params.broadcast())
+    # abstract values only: no eager op on the parameters (each would compile a program)
+    scalar = jax.ShapeDtypeStruct((), jnp.result_type(float))
+    p0 = jax.tree_util.tree_map(lambda x: scalar, params.broadcast())
     try:
-        out = jax.eval_shape(field, jnp.zeros(()), jnp.zeros(n), p0)
+        out = jax.eval_shape(field, scalar, jax.ShapeDtypeStruct((n,), scalar.dtype), p0)
     except Exception as err:  # a user field that cannot be traced
         raise ValueError(
             f"the vector field could not be evaluated on a state of size {n}: {err}"

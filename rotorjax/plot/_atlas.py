@@ -12,8 +12,6 @@ import itertools
 import math
 
 import numpy as np
-from matplotlib.colors import TwoSlopeNorm
-from matplotlib.figure import Figure
 
 from .._analysis import INCONSISTENT, MOTION_LABELS, Motion
 from .._studies import open_atlas
@@ -134,6 +132,8 @@ def _panels(ds, x: str, y: str):
 def _figure(n: int, width: float = 5.0, height: float = 4.2):
     cols = min(n, 3)
     rows = math.ceil(n / cols)
+    from matplotlib.figure import Figure  # lazily: importing matplotlib costs ~1 s
+
     fig = Figure(figsize=(width * cols + (2.6 if n else 0), height * rows), layout="constrained")
     axes = fig.subplots(rows, cols, squeeze=False).ravel()
     for ax in axes[n:]:
@@ -246,6 +246,8 @@ def plot_lyapunov_map(
     values = np.asarray(ds["lyapunov"].isel(exponent=0).values, float)
     finite = values[np.isfinite(values)]
     span = max(float(np.max(np.abs(finite))) if finite.size else 1.0, 1e-12)
+    from matplotlib.colors import TwoSlopeNorm  # lazily: importing matplotlib costs ~1 s
+
     norm = TwoSlopeNorm(vcenter=0.0, vmin=-span, vmax=span)
     mesh = None
     for ax, (sub, label) in zip(axes, panels, strict=False):

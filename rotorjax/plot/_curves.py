@@ -5,10 +5,14 @@ neutral-saddle stretches dotted, codimension-two points marked and named.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from matplotlib.figure import Figure
 
 from .._orbits import BifurcationCurve, read_curve
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: The line style of each kind of curve.
 CURVE_STYLES = {
@@ -126,6 +130,8 @@ def plot_curves(curves, x: str | None = None, y: str | None = None, *, title=Non
         raise ValueError("no curves to plot")
     x = curves[0].parameters[0] if x is None else x
     y = curves[0].parameters[1] if y is None else y
+    from matplotlib.figure import Figure  # lazily: importing matplotlib costs ~1 s
+
     fig = Figure(figsize=(6, 4.5), layout="constrained")
     ax = fig.subplots()
     seen = draw_curves(ax, curves, x, y)

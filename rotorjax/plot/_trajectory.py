@@ -11,15 +11,17 @@ time; the state's labels and indices come from ``rotorjax._model``.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from .._analysis import spectrum_peaks, trajectory_spectra
 from .._engine import STATUS_LABELS, TWO_PI, Status
 from .._io import check_count
 from .._model import DISPLACEMENTS, STATE_LABELS
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: Above this many section points they are not numbered.
 NUMBER_LIMIT = 30
@@ -241,6 +243,8 @@ def eight_panel(
     orders, rms = np.asarray(orders), np.asarray(rms)
     peaks = np.asarray(spectrum_peaks(orders, rms, num_peaks=num_peaks))
 
+    from matplotlib.figure import Figure  # lazily: importing matplotlib costs ~1 s
+
     fig = Figure(figsize=(11, 13.5), layout="constrained")
     axes = fig.subplots(4, 2)
     marker = _section_marker(k_total)
@@ -303,6 +307,8 @@ def orbit_plot(
     ncols = math.ceil(math.sqrt(n_axes)) if n_axes > 3 else n_axes
     nrows = math.ceil(n_axes / ncols)
     side = 4.6 if n_axes <= 3 else 3.6
+    from matplotlib.figure import Figure  # lazily: importing matplotlib costs ~1 s
+
     fig = Figure(figsize=(side * ncols + 0.6, side * nrows + 0.6), layout="constrained")
     grid = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
     for ax in grid[n_axes:]:
@@ -377,6 +383,8 @@ def lyapunov_plot(result, *, title: str | None = None) -> Figure:
     residual = float(np.asarray(result.sum_residual))
     k_total, k = running.shape
     cycles = np.arange(1, k_total + 1)
+    from matplotlib.figure import Figure  # lazily: importing matplotlib costs ~1 s
+
     fig = Figure(figsize=(8, 5), layout="constrained")
     ax = fig.subplots()
     ax.axhline(0.0, color="0.6", lw=0.8)
