@@ -292,7 +292,7 @@ def _run(prob: _Problem, flat_p, flat_y, transient, record, window, samples, pro
     )
     return map_chunks(
         fn, (flat_p, flat_y), flat_y.shape[0], cfg.chunk_size, progress,
-        devices=mesh_devices(mesh), fill=(None, np.nan),
+        devices=mesh_devices(mesh), fill=(None, np.nan), bucket=True,
     )  # fmt: skip
 
 

@@ -23,16 +23,35 @@ from .._io import check_memory, span
 LANE_ALIGN = 8
 
 
-def chunk_lanes(n: int, chunk_size: int | None, multiple: int = 1) -> int:
+#: The smallest device share that :func:`bucket_width` rounds to a bucket: below it a
+#: share stays a multiple of :data:`LANE_ALIGN` (an 8-lane batch compiles to code of its own).
+BUCKET_FROM = 16
+
+
+def bucket_width(share: int) -> int:
+    """The device share ``share`` rounded up to its bucket: a multiple of :data:`LANE_ALIGN`
+    up to :data:`BUCKET_FROM`, then the next of ``2^k`` and ``3 * 2^(k-1)`` (16, 24, 32, 48,
+    64, 96, ...). Grids of different sizes within a bucket then run the same compiled
+    program (one persistent-cache entry), for at most a third more lanes, all padding (the
+    padding lanes start flagged and cost no steps after the first compaction stage)."""
+    aligned = -(-share // LANE_ALIGN) * LANE_ALIGN
+    if aligned <= BUCKET_FROM:
+        return aligned
+    k = (aligned - 1).bit_length() - 1  # 2^k < aligned <= 2^(k+1)
+    return 3 << (k - 1) if aligned <= 3 << (k - 1) else 2 << k
+
+
+def chunk_lanes(n: int, chunk_size: int | None, multiple: int = 1, bucket: bool = False) -> int:
     """The lanes per compiled call for ``n`` lanes.
 
     About ``chunk_size or 8192``, the chunks balanced (10000 lanes run as two chunks of
     5000, not 8192 + 1808 padded to 8192), split over ``multiple`` devices with each
     device's share padded to a multiple of :data:`LANE_ALIGN` (a single lane stays a single
-    lane, on one device).
+    lane, on one device), or with ``bucket`` to its :func:`bucket_width`.
 
     **Arguments:** ``n`` the lanes to run, ``chunk_size`` the wished size (``None``: 8192),
-    ``multiple`` the devices a chunk is split over.
+    ``multiple`` the devices a chunk is split over, ``bucket`` whether to round the shares
+    to buckets (for inputs whose padding costs nothing, see :func:`map_chunks`'s ``fill``).
 
     **Returns:** the chunk size, a multiple of ``multiple``.
     """
@@ -42,6 +61,8 @@ def chunk_lanes(n: int, chunk_size: int | None, multiple: int = 1) -> int:
     n_chunks = -(-n // size)
     size = -(-n // n_chunks)
     share = -(-size // multiple)
+    if bucket:
+        return bucket_width(share) * multiple
     return -(-share // LANE_ALIGN) * LANE_ALIGN * multiple
 
 
@@ -70,6 +91,7 @@ def map_chunks(
     multiple: int = 1,
     devices=None,
     fill=None,
+    bucket: bool = False,
 ):
     """Apply a compiled lane-batched ``fn`` to ``n`` lanes in equal chunks.
 
@@ -93,7 +115,9 @@ def map_chunks(
     - ``fill``: one entry per input, or ``None``: padding lanes are copies of lane 0, except
       for an input whose entry is a value: there they are that value (the engine pads
       initial states with NaN, so padding lanes are flagged at the start and cost no
-      steps).
+      steps);
+    - ``bucket``: round every device's share up to its :func:`bucket_width` (for inputs
+      padded with a ``fill`` that costs nothing), so nearby batch sizes share one program.
 
     **Returns:** the outputs concatenated over the ``n`` lanes, as numpy arrays.
     """
@@ -101,12 +125,13 @@ def map_chunks(
     if devices is not None:
         multiple = len(devices)
         pool = concurrent.futures.ThreadPoolExecutor(len(devices))
-    size = chunk_lanes(n, chunk_size, multiple)
+    size = chunk_lanes(n, chunk_size, multiple, bucket)
+    step = chunk_lanes(n, chunk_size, multiple)  # the lanes of a chunk (balanced), <= size
     ndev = len(devices) if devices is not None else 1
     share = size // ndev
     outs = []
-    for start in range(0, n, size):
-        stop = min(start + size, n)
+    for start in range(0, n, step):
+        stop = min(start + step, n)
         idx, pad = _chunk_layout(start, stop, size, ndev)
         chunk = []
         for i, inputs in enumerate(flat_inputs):

@@ -99,7 +99,7 @@ def simulate(
     )
     out = map_chunks(
         fn, (flat_p, flat_y), n, cfg.chunk_size, progress, devices=mesh_devices(mesh),
-        fill=(None, np.nan),
+        fill=(None, np.nan), bucket=True,
     )  # fmt: skip
     return _trajectory(out, batch, n_state, int(transient_cycles), int(samples_per_cycle))
 
