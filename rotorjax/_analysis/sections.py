@@ -251,7 +251,12 @@ def _log_correlation_sums(points, scale, eps):
     return jnp.log(counts / (P * (P - 1) // 2))
 
 
-_batched_log_correlation_sums = jax.jit(jax.vmap(_log_correlation_sums, in_axes=(0, 0, None)))
+@jax.jit
+def _batched_log_correlation_sums(points, scale, eps):
+    """:func:`_log_correlation_sums` of a batch of lanes, one lane after the other
+    (``lax.map``): each lane's pair matrix stays in cache, about 3x faster on the CPU than
+    a ``vmap`` (the counts are integers: the same either way)."""
+    return jax.lax.map(lambda ps: _log_correlation_sums(ps[0], ps[1], eps), (points, scale))
 
 
 def section_dimension(
