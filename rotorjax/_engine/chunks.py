@@ -12,6 +12,7 @@ output would not fit.
 from __future__ import annotations
 
 import concurrent.futures
+from typing import NamedTuple
 
 import jax
 import numpy as np
@@ -23,22 +24,60 @@ from .._io import check_memory, span
 LANE_ALIGN = 8
 
 
-#: The smallest device share that :func:`bucket_width` rounds to a bucket: below it a
-#: share stays a multiple of :data:`LANE_ALIGN` (an 8-lane batch compiles to code of its own).
-BUCKET_FROM = 16
+#: The lanes of a compiled call on the CPU when no chunk size is given (all devices).
+CPU_CHUNK = 8192
+#: The narrowest compaction stage on the CPU (see ``rotorjax._engine.loop.MIN_STAGE``).
+CPU_MIN_STAGE = 16
+#: On a GPU, lanes per streaming multiprocessor of a chunk (a few resident warps each, so
+#: the device is full while the slowest lanes finish) ...
+GPU_LANES_PER_CORE = 256
+#: ... and of the narrowest compaction stage (one warp each: below that a stage leaves SMs
+#: idle and every iteration costs the same kernel launches as a full one).
+GPU_MIN_STAGE_PER_CORE = 32
+#: The multiprocessor count assumed for a GPU that does not report one.
+GPU_CORES_DEFAULT = 108
+
+
+class LanePlan(NamedTuple):
+    """How wide the engine runs on a kind of device: the default lanes of a compiled call
+    per device (``chunk``; ``None``: :data:`CPU_CHUNK` for the whole chunk, as on the CPU)
+    and the narrowest compaction stage (``min_stage``)."""
+
+    chunk: int | None
+    min_stage: int
+
+
+def lane_plan(platform: str, cores: int | None = None) -> LanePlan:
+    """The :class:`LanePlan` of a device of ``platform`` (``"cpu"``, ``"gpu"``, ``"cuda"``,
+    ``"rocm"``, ...) with ``cores`` streaming multiprocessors (a GPU's ``core_count``).
+
+    On the CPU: chunks of :data:`CPU_CHUNK` lanes, stages down to :data:`CPU_MIN_STAGE`
+    (what the engine always did). On a GPU, sized for its width: :data:`GPU_LANES_PER_CORE`
+    lanes per multiprocessor a chunk (bucketed, :func:`bucket_width`), stages no narrower
+    than :data:`GPU_MIN_STAGE_PER_CORE` lanes per multiprocessor (a multiple of 8).
+    """
+    if platform.lower() not in ("gpu", "cuda", "rocm"):
+        return LanePlan(None, CPU_MIN_STAGE)
+    sm = int(cores) if cores else GPU_CORES_DEFAULT
+    return LanePlan(bucket_width(sm * GPU_LANES_PER_CORE), sm * GPU_MIN_STAGE_PER_CORE)
+
+
+def device_lane_plan(device=None) -> LanePlan:
+    """The :class:`LanePlan` of ``device`` (default: the first device of JAX's default
+    backend)."""
+    device = jax.devices()[0] if device is None else device
+    return lane_plan(device.platform, getattr(device, "core_count", None))
 
 
 def bucket_width(share: int) -> int:
-    """The device share ``share`` rounded up to its bucket: a multiple of :data:`LANE_ALIGN`
-    up to :data:`BUCKET_FROM`, then the next of ``2^k`` and ``3 * 2^(k-1)`` (16, 24, 32, 48,
-    64, 96, ...). Grids of different sizes within a bucket then run the same compiled
-    program (one persistent-cache entry), for at most a third more lanes, all padding (the
-    padding lanes start flagged and cost no steps after the first compaction stage)."""
-    aligned = -(-share // LANE_ALIGN) * LANE_ALIGN
-    if aligned <= BUCKET_FROM:
-        return aligned
-    k = (aligned - 1).bit_length() - 1  # 2^k < aligned <= 2^(k+1)
-    return 3 << (k - 1) if aligned <= 3 << (k - 1) else 2 << k
+    """The device share ``share`` rounded up to its bucket: a multiple of a quarter of the
+    power of two below it, and of :data:`LANE_ALIGN` (so: the multiples of 8 up to 64, then
+    80, 96, 112, 128, 160, ..., 768, 896, 1024, 1280, ...). Grids of different sizes within a
+    bucket then run the same compiled program (one persistent-cache entry), for at most a
+    quarter more lanes, all padding (padding lanes start flagged and stop costing steps at
+    the first compaction stage)."""
+    step = max(LANE_ALIGN, 1 << max((int(share) - 1).bit_length() - 3, 0))
+    return -(-int(share) // step) * step
 
 
 def chunk_lanes(n: int, chunk_size: int | None, multiple: int = 1, bucket: bool = False) -> int:
@@ -57,7 +96,7 @@ def chunk_lanes(n: int, chunk_size: int | None, multiple: int = 1, bucket: bool 
     """
     if n <= 1:
         return 1
-    size = min(n, chunk_size or 8192)
+    size = min(n, chunk_size or CPU_CHUNK)
     n_chunks = -(-n // size)
     size = -(-n // n_chunks)
     share = -(-size // multiple)
@@ -105,7 +144,8 @@ def map_chunks(
 
     - ``fn``: ``fn(*inputs)`` of lanes-first inputs, giving a pytree of lanes-first outputs;
     - ``flat_inputs``: the inputs (pytrees), ``n`` lanes each;
-    - ``chunk_size``: the wished chunk size (``None``: 8192), see :func:`chunk_lanes`;
+    - ``chunk_size``: the wished chunk size (``None``: 8192 on the CPU, a GPU's width
+      there, :func:`device_lane_plan`), see :func:`chunk_lanes`;
     - ``progress``: ``progress(k)``, called with the number of lanes finished after each
       chunk;
     - ``multiple``: a chunk size multiple (so that a chunk splits evenly over that many
@@ -125,6 +165,9 @@ def map_chunks(
     if devices is not None:
         multiple = len(devices)
         pool = concurrent.futures.ThreadPoolExecutor(len(devices))
+    if chunk_size is None:  # a GPU's width (the CPU keeps CPU_CHUNK for the whole chunk)
+        plan = device_lane_plan(devices[0] if devices is not None else None)
+        chunk_size = None if plan.chunk is None else plan.chunk * multiple
     size = chunk_lanes(n, chunk_size, multiple, bucket)
     step = chunk_lanes(n, chunk_size, multiple)  # the lanes of a chunk (balanced), <= size
     ndev = len(devices) if devices is not None else 1

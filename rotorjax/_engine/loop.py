@@ -34,7 +34,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array
 
-from .chunks import LANE_ALIGN
+from .chunks import CPU_MIN_STAGE, LANE_ALIGN, device_lane_plan
 from .recording import LaneOutputs, Observer, Recording
 from .settings import TWO_PI, Integrator, Status
 from .step import Lane, Tableau, lanes_first, step_lanes, tableau
@@ -47,17 +47,18 @@ AUTO_COMPACTION_LANE_CYCLES = 2**17
 #: every stage is one more copy of the loop to compile. (XLA compiles an 8-lane batch to code
 #: whose results differ in the last bits from wider ones, seen in the tangent runs; from 16
 #: lanes up they are bitwise equal, so compaction never changes a result.)
-MIN_STAGE = 16
+MIN_STAGE = CPU_MIN_STAGE
 
 
-def stage_sizes(lanes: int, levels: int) -> list[int]:
+def stage_sizes(lanes: int, levels: int, min_stage: int = MIN_STAGE) -> list[int]:
     """Batch sizes of the fused loop's stages: ``lanes``, then halved (rounded up to a
     multiple of :data:`LANE_ALIGN`) at most ``levels`` times, while that still shrinks it
-    and stays at least :data:`MIN_STAGE` lanes wide."""
+    and stays at least ``min_stage`` lanes wide (:data:`MIN_STAGE` on the CPU; a GPU's
+    is :func:`rotorjax._engine.chunks.device_lane_plan`'s)."""
     sizes = [lanes]
     for _ in range(levels):
         half = -(-sizes[-1] // 2)
-        half = max(-(-half // LANE_ALIGN) * LANE_ALIGN, MIN_STAGE)
+        half = max(-(-half // LANE_ALIGN) * LANE_ALIGN, min_stage)
         if half >= sizes[-1]:
             break
         sizes.append(half)
@@ -350,7 +351,7 @@ def run_fused(
     # Between stages the whole batch is kept lanes first; a stage runs on lanes ``idx``.
     full = Batch(lanes_first(lane), obs, clock)
     executed = jnp.zeros(B, float)
-    sizes = stage_sizes(B, _compaction_levels(cfg, B, n_cycles))
+    sizes = stage_sizes(B, _compaction_levels(cfg, B, n_cycles), device_lane_plan().min_stage)
     for i, size in enumerate(sizes):
         fits = sizes[i + 1] if i + 1 < len(sizes) else 0
         if i == 0:

@@ -62,19 +62,32 @@ def lane_inputs(spec: AtlasSpec) -> tuple[Params, np.ndarray]:
     return Params(**flat), np.ascontiguousarray(y0)
 
 
-def auto_chunk_size(spec: AtlasSpec, num_devices: int = 1) -> int:
-    """auto_chunk_size(spec, num_devices=1) -> lanes per chunk
+#: The work one chunk aims at, in rotor-cycles (a tangent vector counted as another state):
+#: on the 2-core machine of the README about 10 s of integration, so that what every chunk
+#: pays once (its dispatch, the tail of its slowest rotor, its analysis) stays small.
+CHUNK_WORK = 2**22
+#: Chunks at least, when the grid allows: one is analysed and committed while the next one
+#: integrates (``runners.IN_FLIGHT``), and a killed run loses at most half of it.
+MIN_CHUNKS = 2
 
-    Sized so one chunk's working set (recorded samples, running exponents, sections) stays
-    under ``CHUNK_MEMORY``, at most ``MAX_CHUNK``, with at least two chunks per device when
-    the grid allows (crash granularity, device balance); chunks are then equalised.
+
+def auto_chunk_size(spec: AtlasSpec, num_devices: int = 1, max_chunk: int = MAX_CHUNK) -> int:
+    """auto_chunk_size(spec, num_devices=1, max_chunk=MAX_CHUNK) -> lanes per chunk
+
+    Chosen from the run's cost: about :data:`CHUNK_WORK` rotor-cycles a chunk (its cycles
+    times one plus its exponents per rotor), at least :data:`MIN_CHUNKS` chunks when the grid
+    allows, one chunk's working set (recorded samples, running exponents, sections) under
+    ``CHUNK_MEMORY`` and at most ``max_chunk`` lanes; chunks are then equalised. Every chunk
+    is split over all ``num_devices`` by the engine, so it needs no chunk per device.
     """
     a, it = spec.analysis, spec.integration
     samples = a.samples_per_cycle if a.spectrum else 1
     per_lane = 8 * it.record_cycles * (4 * (samples + 1) + a.num_exponents * 2) + 8 * 4096
-    cap = max(1, min(MAX_CHUNK, CHUNK_MEMORY // per_lane))
+    cap = max(1, min(max_chunk, CHUNK_MEMORY // per_lane))
     n = spec.num_lanes
-    cap = min(cap, max(1, math.ceil(n / (2 * max(num_devices, 1)))))
+    work = (it.transient_cycles + it.record_cycles) * (1 + a.num_exponents)
+    cap = min(cap, max(1, CHUNK_WORK // max(work, 1), 8 * max(num_devices, 1)))
+    cap = min(cap, max(1, math.ceil(n / MIN_CHUNKS)))
     chunks = math.ceil(n / cap)
     return math.ceil(n / chunks)
 

@@ -66,8 +66,15 @@ class Progress:
             self.bar.close()
 
 
+#: Chunks in flight at least in the local runner: while one is analysed and committed, the
+#: next one integrates (JAX releases the interpreter while it computes).
+IN_FLIGHT = 2
+
+
 def local_runner(spec, chunk_size, analyse_fn, devices):
-    """Yield ``(index, results)`` as chunks finish, one worker thread per device."""
+    """Yield ``(index, results)`` as chunks finish: one worker thread per device, and at
+    least :data:`IN_FLIGHT`, so that the analysis and the commit of a chunk overlap the
+    integration of the next."""
 
     def task(item):
         index, (start, stop), device = item
@@ -76,20 +83,18 @@ def local_runner(spec, chunk_size, analyse_fn, devices):
         with jax.default_device(device):
             return index, compute_chunk(spec, start, stop, chunk_size, analyse_fn)
 
+    width = max(len(devices), IN_FLIGHT)
+
     def run(todo):
-        if len(devices) <= 1:
-            for index, bounds in todo:
-                yield task((index, bounds, None))
-            return
-        with ThreadPoolExecutor(max_workers=len(devices)) as pool:
+        with ThreadPoolExecutor(max_workers=width) as pool:
             queue = list(todo)
             running = set()
             slot = 0
             try:
                 while queue or running:
-                    while queue and len(running) < len(devices):
+                    while queue and len(running) < width:
                         index, bounds = queue.pop(0)
-                        device = devices[slot % len(devices)]
+                        device = devices[slot % len(devices)] if len(devices) > 1 else None
                         slot += 1
                         running.add(pool.submit(task, (index, bounds, device)))
                     finished, running = wait(running, return_when=FIRST_COMPLETED)
