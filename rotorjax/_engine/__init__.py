@@ -45,6 +45,7 @@ else here is internal.
 from .batch import batch_lanes as batch_lanes
 from .batch import flatten_batch as flatten_batch
 from .batch import state_size as state_size
+from .chunks import bucket_width as bucket_width
 from .chunks import check_output_memory as check_output_memory
 from .chunks import map_chunks as map_chunks
 from .devices import lane_mesh as lane_mesh

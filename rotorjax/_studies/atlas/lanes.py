@@ -14,6 +14,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..._analysis import analyse
+from ..._engine import bucket_width
 from ..._io import check_disk, check_memory, span
 from ..._model import PARAM_NAMES, Params
 from ..._specs import AtlasSpec
@@ -85,7 +86,8 @@ def auto_chunk_size(spec: AtlasSpec, num_devices: int = 1, max_chunk: int = MAX_
     per_lane = 8 * it.record_cycles * (4 * (samples + 1) + a.num_exponents * 2) + 8 * 4096
     cap = max(1, min(max_chunk, CHUNK_MEMORY // per_lane))
     n = spec.num_lanes
-    work = (it.transient_cycles + it.record_cycles) * (1 + a.num_exponents)
+    tangents = {"none": 0, "largest": 1, "spectrum": 4}.get(a.lyapunov, a.num_exponents)
+    work = (it.transient_cycles + it.record_cycles) * (1 + tangents)
     cap = min(cap, max(1, CHUNK_WORK // max(work, 1), 8 * max(num_devices, 1)))
     cap = min(cap, max(1, math.ceil(n / MIN_CHUNKS)))
     chunks = math.ceil(n / cap)
@@ -127,8 +129,10 @@ def compute_chunk(
 ) -> dict[str, np.ndarray]:
     """compute_chunk(spec, start, stop, chunk_size, analyse_fn=None) -> {field: array}
 
-    Analyse lanes ``start:stop`` in one vmapped call (padded to ``chunk_size`` lanes with
-    copies of the first, so every chunk reuses one compilation). Returns the result fields
+    Analyse lanes ``start:stop`` in one vmapped call, padded to the bucket of
+    ``chunk_size`` (:func:`rotorjax._engine.bucket_width`) with lanes that start from NaN
+    (flagged at once, they cost no steps): every chunk, and the chunks of another grid
+    whose chunk size falls in the same bucket, reuse one compilation. Returns the result fields
     as numpy arrays with ``stop - start`` leading rows. Timed as the ``analysis`` stage
     (its engine calls as ``loop``, :func:`rotorjax._io.span`).
     """
@@ -139,16 +143,20 @@ def compute_chunk(
 def _compute_chunk(spec, start, stop, chunk_size, analyse_fn):
     analyse = _default_analyse() if analyse_fn is None else analyse_fn
     params, y0 = lane_inputs(spec)
-    idx = np.arange(start, start + chunk_size)
-    idx = np.where(idx < stop, idx, start)
+    width = bucket_width(chunk_size) if chunk_size > 1 else 1
+    idx = np.arange(start, start + width)
+    pad = idx >= stop
+    idx = np.where(pad, start, idx)
     p = Params(**{n: np.asarray(getattr(params, n))[idx] for n in PARAM_NAMES})
+    # padding lanes start from NaN: flagged at once, they cost no steps (and are dropped)
+    y = np.where(pad[:, None], np.nan, y0[idx])
     result = analyse(
         spec.model,
         p,
-        y0[idx],
+        y,
         transient_cycles=spec.integration.transient_cycles,
         record_cycles=spec.integration.record_cycles,
-        integrator=spec.integration.integrator(chunk_size=chunk_size),
+        integrator=spec.integration.integrator(chunk_size=width),
         **spec.analysis.kwargs(),
     )
     count = stop - start
