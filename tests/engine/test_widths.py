@@ -59,6 +59,6 @@ def test_lane_plan_of_a_gpu_fills_its_multiprocessors():
     # compaction on such a device stops at its narrowest stage, far above the CPU's
     assert stage_sizes(plan.chunk, 3, plan.min_stage) == [40960, 20480, 10240, 5120]
     assert stage_sizes(plan.chunk, 8, plan.min_stage)[-1] == plan.min_stage
-    assert stage_sizes(plan.chunk, 8)[-1] == CPU_MIN_STAGE
+    assert stage_sizes(plan.chunk, 20)[-1] == CPU_MIN_STAGE  # the CPU goes on to 16
     # chunks are sized per device: two such devices share chunks twice as wide
     assert chunk_lanes(10**6, plan.chunk * 2, 2, bucket=True) == 2 * plan.chunk
