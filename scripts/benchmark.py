@@ -1,6 +1,7 @@
 """The rotorjax performance benchmark (issue 4): every comparison in one run.
 
-    python scripts/benchmark.py [--quick] [--out results.json] [--no-fig4]
+    python scripts/benchmark.py [--quick] [--out results.json] [--no-fig4] [--process]
+    python scripts/benchmark.py --process-only [--quick]   # whole processes vs numba
 
 Workload: the 84 rotors of the seed paper's Fig. 4a grid (r = 3.5, he = 0.05, hi = 0,
 B0 = 0.02..0.08 step 0.01, B1 = 0.02..0.24 step 0.02), from rest, Tsit5, rtol 1e-8,
@@ -514,6 +515,13 @@ def _parse(argv):
         "--rows",
         help=f"comma-separated subset of the comparison rows (default: all): {', '.join(ROWS)}",
     )
+    ap.add_argument(
+        "--process",
+        action="store_true",
+        help="also time whole `rotorjax atlas run` processes, cold and warm cache, against "
+        "numba (scripts/bench_process.py)",
+    )
+    ap.add_argument("--process-only", action="store_true", help="only that part")
     ap.add_argument("--row", help=argparse.SUPPRESS)
     ap.add_argument("--tmp", help=argparse.SUPPRESS)
     ap.add_argument("--cycles", type=int, default=None, help=argparse.SUPPRESS)
@@ -592,6 +600,8 @@ def main(argv=None) -> int:
 
     _setup_jax()
     t_start = time.perf_counter()
+    if args.process_only:
+        return _process_part(args, dict(machine=_machine(), quick=args.quick))
     results = dict(machine=_machine(), quick=args.quick, cycles=args.cycles, rows={})
     _compare(_row_names(args), args, results)
     sizes = (
@@ -610,6 +620,19 @@ def main(argv=None) -> int:
     results["total_s"] = time.perf_counter() - t_start
 
     _print(results)
+    _write(args.out, results)
+    if args.process:
+        _process_part(args, results)
+    return 0
+
+
+def _process_part(args, results) -> int:
+    """The whole-process rows (:mod:`bench_process`), printed and written with the rest."""
+    sys.path.insert(0, HERE)
+    import bench_process
+
+    results["process"] = bench_process.run_process_rows(args.quick)
+    bench_process.print_process(results["process"])
     _write(args.out, results)
     return 0
 
