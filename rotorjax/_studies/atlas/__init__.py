@@ -12,7 +12,8 @@ File schema (``format = "rotorjax-atlas"``, ``format_version = 2``)::
                       TOML text, if any), title, model, kind, dims, shape (JSON), num_lanes,
                       chunk_size, num_chunks, complete, motion_labels, status_labels (JSON
                       code -> label), fields (JSON), created, rotorjax/jax/diffrax versions,
-                      device
+                      device, profile (JSON: the wall time of the run that finished the file
+                      by stage, rotorjax._io.Profile.summary; files of older versions lack it)
     /coords/<name>    one per grid axis member (attr dim = its axis); zipped axes also get
                       /coords/<axis> (labels "he=0.05,hi=0"); /coords/ic (names), /coords/y0
     /params/<p>       r, he, hi, B0, B1, mu on the grid (shape without ic): the dimensionless
