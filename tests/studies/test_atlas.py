@@ -67,9 +67,7 @@ def test_chunking():
     assert chunk_bounds(10, 4) == [(0, 4), (4, 8), (8, 10)]
     spec = parse_spec(SPEC)
     cs = auto_chunk_size(spec, 2)
-    # a cheap grid: the fewest chunks that still overlap (two; the engine splits each over
-    # every device, so there is no chunk per device)
-    assert 1 <= cs <= spec.num_lanes and len(chunk_bounds(spec.num_lanes, cs)) == 2
+    assert 1 <= cs <= spec.num_lanes and len(chunk_bounds(spec.num_lanes, cs)) >= 4
     big = parse_spec(
         {
             **SPEC,

@@ -37,7 +37,7 @@ def _spec(cycles, lyapunov="largest", B1_step=0.02):
 def test_chunks_follow_the_cost_of_a_rotor():
     cheap, long, tangent = _spec(10), _spec(2000, "none"), _spec(2000)
     n = cheap.num_lanes
-    assert len(chunk_bounds(n, auto_chunk_size(cheap, 2))) == MIN_CHUNKS
+    assert len(chunk_bounds(n, auto_chunk_size(cheap, 2))) == 2 * MIN_CHUNKS  # per device
     # 4000 cycles a rotor: about CHUNK_WORK rotor-cycles a chunk, not a fixed lane count
     fine = _spec(2000, "none", B1_step=0.0005)
     cs = auto_chunk_size(fine, 2)

@@ -67,19 +67,21 @@ def lane_inputs(spec: AtlasSpec) -> tuple[Params, np.ndarray]:
 #: on the 2-core machine of the README about 10 s of integration, so that what every chunk
 #: pays once (its dispatch, the tail of its slowest rotor, its analysis) stays small.
 CHUNK_WORK = 2**22
-#: Chunks at least, when the grid allows: one is analysed and committed while the next one
-#: integrates (``runners.IN_FLIGHT``), and a killed run loses at most half of it.
+#: Chunks per device at least, when the grid allows: one is analysed and committed while
+#: the next one integrates (``runners.IN_FLIGHT``), a killed run loses little, and the
+#: devices stay balanced. (Fewer, wider chunks cost less warm but compile one more compaction
+#: stage cold: see the README's performance section.)
 MIN_CHUNKS = 2
 
 
 def auto_chunk_size(spec: AtlasSpec, num_devices: int = 1, max_chunk: int = MAX_CHUNK) -> int:
     """auto_chunk_size(spec, num_devices=1, max_chunk=MAX_CHUNK) -> lanes per chunk
 
-    Chosen from the run's cost: about :data:`CHUNK_WORK` rotor-cycles a chunk (its cycles
-    times one plus its exponents per rotor), at least :data:`MIN_CHUNKS` chunks when the grid
-    allows, one chunk's working set (recorded samples, running exponents, sections) under
-    ``CHUNK_MEMORY`` and at most ``max_chunk`` lanes; chunks are then equalised. Every chunk
-    is split over all ``num_devices`` by the engine, so it needs no chunk per device.
+    Chosen from the run's cost: at most about :data:`CHUNK_WORK` rotor-cycles a chunk (its
+    cycles times one plus its tangent vectors per rotor), at least :data:`MIN_CHUNKS` chunks
+    per device when the grid allows, one chunk's working set (recorded samples, running
+    exponents, sections) under ``CHUNK_MEMORY`` and at most ``max_chunk`` lanes; chunks are
+    then equalised.
     """
     a, it = spec.analysis, spec.integration
     samples = a.samples_per_cycle if a.spectrum else 1
@@ -89,7 +91,7 @@ def auto_chunk_size(spec: AtlasSpec, num_devices: int = 1, max_chunk: int = MAX_
     tangents = {"none": 0, "largest": 1, "spectrum": 4}.get(a.lyapunov, a.num_exponents)
     work = (it.transient_cycles + it.record_cycles) * (1 + tangents)
     cap = min(cap, max(1, CHUNK_WORK // max(work, 1), 8 * max(num_devices, 1)))
-    cap = min(cap, max(1, math.ceil(n / MIN_CHUNKS)))
+    cap = min(cap, max(1, math.ceil(n / (MIN_CHUNKS * max(num_devices, 1)))))
     chunks = math.ceil(n / cap)
     return math.ceil(n / chunks)
 
