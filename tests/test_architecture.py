@@ -141,3 +141,18 @@ def test_the_walk_sees_real_imports():
     found = list(_imports())
     crossing = [t for _, unit, t, _, _ in found if t and t[0] != unit]
     assert len(found) > 100 and len(crossing) > 50
+
+
+def test_importing_rotorjax_draws_in_no_plotting_or_widget_library():
+    """`import rotorjax` (what every command and task pays) loads matplotlib and the widget
+    libraries only where a figure or an explorer is made."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, rotorjax; "
+        "print(sorted(m for m in ('matplotlib', 'ipywidgets', 'ipympl', 'dask', 'xarray') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["[]"], out.stdout

@@ -12,36 +12,96 @@ output would not fit.
 from __future__ import annotations
 
 import concurrent.futures
+from typing import NamedTuple
 
 import jax
 import numpy as np
 
-from .._io import check_memory
+from .._io import check_memory, span
 
 #: Lanes per device are padded to a multiple of this, so that every lane runs through the
 #: same vectorised machine code whatever the batch or device count (bitwise-equal results).
 LANE_ALIGN = 8
 
 
-def chunk_lanes(n: int, chunk_size: int | None, multiple: int = 1) -> int:
+#: The lanes of a compiled call on the CPU when no chunk size is given (all devices).
+CPU_CHUNK = 8192
+#: The narrowest compaction stage on the CPU (see ``rotorjax._engine.loop.MIN_STAGE``).
+CPU_MIN_STAGE = 16
+#: On a GPU, lanes per streaming multiprocessor of a chunk (a few resident warps each, so
+#: the device is full while the slowest lanes finish) ...
+GPU_LANES_PER_CORE = 256
+#: ... and of the narrowest compaction stage (one warp each: below that a stage leaves SMs
+#: idle and every iteration costs the same kernel launches as a full one).
+GPU_MIN_STAGE_PER_CORE = 32
+#: The multiprocessor count assumed for a GPU that does not report one.
+GPU_CORES_DEFAULT = 108
+
+
+class LanePlan(NamedTuple):
+    """How wide the engine runs on a kind of device: the default lanes of a compiled call
+    per device (``chunk``; ``None``: :data:`CPU_CHUNK` for the whole chunk, as on the CPU)
+    and the narrowest compaction stage (``min_stage``)."""
+
+    chunk: int | None
+    min_stage: int
+
+
+def lane_plan(platform: str, cores: int | None = None) -> LanePlan:
+    """The :class:`LanePlan` of a device of ``platform`` (``"cpu"``, ``"gpu"``, ``"cuda"``,
+    ``"rocm"``, ...) with ``cores`` streaming multiprocessors (a GPU's ``core_count``).
+
+    On the CPU: chunks of :data:`CPU_CHUNK` lanes, stages down to :data:`CPU_MIN_STAGE`
+    (what the engine always did). On a GPU, sized for its width: :data:`GPU_LANES_PER_CORE`
+    lanes per multiprocessor a chunk (bucketed, :func:`bucket_width`), stages no narrower
+    than :data:`GPU_MIN_STAGE_PER_CORE` lanes per multiprocessor (a multiple of 8).
+    """
+    if platform.lower() not in ("gpu", "cuda", "rocm"):
+        return LanePlan(None, CPU_MIN_STAGE)
+    sm = int(cores) if cores else GPU_CORES_DEFAULT
+    return LanePlan(bucket_width(sm * GPU_LANES_PER_CORE), sm * GPU_MIN_STAGE_PER_CORE)
+
+
+def device_lane_plan(device=None) -> LanePlan:
+    """The :class:`LanePlan` of ``device`` (default: the first device of JAX's default
+    backend)."""
+    device = jax.devices()[0] if device is None else device
+    return lane_plan(device.platform, getattr(device, "core_count", None))
+
+
+def bucket_width(share: int) -> int:
+    """The device share ``share`` rounded up to its bucket: a multiple of a quarter of the
+    power of two below it, and of :data:`LANE_ALIGN` (so: the multiples of 8 up to 64, then
+    80, 96, 112, 128, 160, ..., 768, 896, 1024, 1280, ...). Grids of different sizes within a
+    bucket then run the same compiled program (one persistent-cache entry), for at most a
+    quarter more lanes, all padding (padding lanes start flagged and stop costing steps at
+    the first compaction stage)."""
+    step = max(LANE_ALIGN, 1 << max((int(share) - 1).bit_length() - 3, 0))
+    return -(-int(share) // step) * step
+
+
+def chunk_lanes(n: int, chunk_size: int | None, multiple: int = 1, bucket: bool = False) -> int:
     """The lanes per compiled call for ``n`` lanes.
 
     About ``chunk_size or 8192``, the chunks balanced (10000 lanes run as two chunks of
     5000, not 8192 + 1808 padded to 8192), split over ``multiple`` devices with each
     device's share padded to a multiple of :data:`LANE_ALIGN` (a single lane stays a single
-    lane, on one device).
+    lane, on one device), or with ``bucket`` to its :func:`bucket_width`.
 
     **Arguments:** ``n`` the lanes to run, ``chunk_size`` the wished size (``None``: 8192),
-    ``multiple`` the devices a chunk is split over.
+    ``multiple`` the devices a chunk is split over, ``bucket`` whether to round the shares
+    to buckets (for inputs whose padding costs nothing, see :func:`map_chunks`'s ``fill``).
 
     **Returns:** the chunk size, a multiple of ``multiple``.
     """
     if n <= 1:
         return 1
-    size = min(n, chunk_size or 8192)
+    size = min(n, chunk_size or CPU_CHUNK)
     n_chunks = -(-n // size)
     size = -(-n // n_chunks)
     share = -(-size // multiple)
+    if bucket:
+        return bucket_width(share) * multiple
     return -(-share // LANE_ALIGN) * LANE_ALIGN * multiple
 
 
@@ -70,6 +130,7 @@ def map_chunks(
     multiple: int = 1,
     devices=None,
     fill=None,
+    bucket: bool = False,
 ):
     """Apply a compiled lane-batched ``fn`` to ``n`` lanes in equal chunks.
 
@@ -83,7 +144,8 @@ def map_chunks(
 
     - ``fn``: ``fn(*inputs)`` of lanes-first inputs, giving a pytree of lanes-first outputs;
     - ``flat_inputs``: the inputs (pytrees), ``n`` lanes each;
-    - ``chunk_size``: the wished chunk size (``None``: 8192), see :func:`chunk_lanes`;
+    - ``chunk_size``: the wished chunk size (``None``: 8192 on the CPU, a GPU's width
+      there, :func:`device_lane_plan`), see :func:`chunk_lanes`;
     - ``progress``: ``progress(k)``, called with the number of lanes finished after each
       chunk;
     - ``multiple``: a chunk size multiple (so that a chunk splits evenly over that many
@@ -93,7 +155,9 @@ def map_chunks(
     - ``fill``: one entry per input, or ``None``: padding lanes are copies of lane 0, except
       for an input whose entry is a value: there they are that value (the engine pads
       initial states with NaN, so padding lanes are flagged at the start and cost no
-      steps).
+      steps);
+    - ``bucket``: round every device's share up to its :func:`bucket_width` (for inputs
+      padded with a ``fill`` that costs nothing), so nearby batch sizes share one program.
 
     **Returns:** the outputs concatenated over the ``n`` lanes, as numpy arrays.
     """
@@ -101,12 +165,16 @@ def map_chunks(
     if devices is not None:
         multiple = len(devices)
         pool = concurrent.futures.ThreadPoolExecutor(len(devices))
-    size = chunk_lanes(n, chunk_size, multiple)
+    if chunk_size is None:  # a GPU's width (the CPU keeps CPU_CHUNK for the whole chunk)
+        plan = device_lane_plan(devices[0] if devices is not None else None)
+        chunk_size = None if plan.chunk is None else plan.chunk * multiple
+    size = chunk_lanes(n, chunk_size, multiple, bucket)
+    step = chunk_lanes(n, chunk_size, multiple)  # the lanes of a chunk (balanced), <= size
     ndev = len(devices) if devices is not None else 1
     share = size // ndev
     outs = []
-    for start in range(0, n, size):
-        stop = min(start + size, n)
+    for start in range(0, n, step):
+        stop = min(start + step, n)
         idx, pad = _chunk_layout(start, stop, size, ndev)
         chunk = []
         for i, inputs in enumerate(flat_inputs):
@@ -116,14 +184,17 @@ def map_chunks(
                 part = np.where(pad.reshape(-1, *[1] * (part.ndim - 1)), value, part)
             chunk.append(part)
         if devices is None:
-            out = jax.tree_util.tree_map(np.asarray, fn(*chunk))
+            with span("loop"):
+                out = jax.tree_util.tree_map(np.asarray, fn(*chunk))
         else:
 
             def run(d, chunk=chunk):
-                part = jax.tree_util.tree_map(
-                    lambda x: jax.device_put(x[d * share : (d + 1) * share], devices[d]), chunk
-                )
-                return jax.tree_util.tree_map(np.asarray, fn(*part))
+                with span("loop"):
+                    part = jax.tree_util.tree_map(
+                        lambda x: jax.device_put(x[d * share : (d + 1) * share], devices[d]),
+                        chunk,
+                    )
+                    return jax.tree_util.tree_map(np.asarray, fn(*part))
 
             parts = list(pool.map(run, range(ndev)))
             out = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, axis=0), *parts)

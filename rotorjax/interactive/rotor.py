@@ -12,7 +12,6 @@ compiling again.
 from __future__ import annotations
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from .._analysis import trajectory_spectra
 from .._engine import TWO_PI
@@ -170,6 +169,8 @@ class RotorFigure:
 
     def __init__(self, cycles: int = 20, figsize=(12.0, 9.0)):
         self.cycles = int(cycles)
+        from matplotlib.figure import Figure  # matplotlib only where a figure is drawn
+
         self.figure = Figure(figsize=figsize, layout="constrained", dpi=72)
         grid = self.figure.add_gridspec(4, 3)
         self.axes = {}

@@ -9,7 +9,6 @@ nothing); :class:`SectionExplorer` (:func:`explore_section`) is its widgets.
 from __future__ import annotations
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from .._engine import simulate
 from .._model import STATE_LABELS, Params
@@ -103,6 +102,8 @@ class SectionExplorer:
     def __init__(self, runs: SectionRuns, auto: bool = True):
         widgets, _ = require_widgets()
         self.runs = runs
+        from matplotlib.figure import Figure  # matplotlib only where a figure is drawn
+
         self.figure = Figure(figsize=(10.0, 4.6), layout="constrained", dpi=72)
         self.axes = dict(zip(PLANES, self.figure.subplots(1, 2), strict=True))
         for plane, ax in self.axes.items():

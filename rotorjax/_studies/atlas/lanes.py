@@ -14,7 +14,8 @@ from collections.abc import Callable
 import numpy as np
 
 from ..._analysis import analyse
-from ..._io import check_disk, check_memory
+from ..._engine import bucket_width
+from ..._io import check_disk, check_memory, span
 from ..._model import PARAM_NAMES, Params
 from ..._specs import AtlasSpec
 
@@ -62,19 +63,35 @@ def lane_inputs(spec: AtlasSpec) -> tuple[Params, np.ndarray]:
     return Params(**flat), np.ascontiguousarray(y0)
 
 
-def auto_chunk_size(spec: AtlasSpec, num_devices: int = 1) -> int:
-    """auto_chunk_size(spec, num_devices=1) -> lanes per chunk
+#: The work one chunk aims at, in rotor-cycles (a tangent vector counted as another state):
+#: on the 2-core machine of the README about 10 s of integration, so that what every chunk
+#: pays once (its dispatch, the tail of its slowest rotor, its analysis) stays small.
+CHUNK_WORK = 2**22
+#: Chunks per device at least, when the grid allows: one is analysed and committed while
+#: the next one integrates (``runners.IN_FLIGHT``), a killed run loses little, and the
+#: devices stay balanced. (Fewer, wider chunks cost less warm but compile one more compaction
+#: stage cold: see the README's performance section.)
+MIN_CHUNKS = 2
 
-    Sized so one chunk's working set (recorded samples, running exponents, sections) stays
-    under ``CHUNK_MEMORY``, at most ``MAX_CHUNK``, with at least two chunks per device when
-    the grid allows (crash granularity, device balance); chunks are then equalised.
+
+def auto_chunk_size(spec: AtlasSpec, num_devices: int = 1, max_chunk: int = MAX_CHUNK) -> int:
+    """auto_chunk_size(spec, num_devices=1, max_chunk=MAX_CHUNK) -> lanes per chunk
+
+    Chosen from the run's cost: at most about :data:`CHUNK_WORK` rotor-cycles a chunk (its
+    cycles times one plus its tangent vectors per rotor), at least :data:`MIN_CHUNKS` chunks
+    per device when the grid allows, one chunk's working set (recorded samples, running
+    exponents, sections) under ``CHUNK_MEMORY`` and at most ``max_chunk`` lanes; chunks are
+    then equalised.
     """
     a, it = spec.analysis, spec.integration
     samples = a.samples_per_cycle if a.spectrum else 1
     per_lane = 8 * it.record_cycles * (4 * (samples + 1) + a.num_exponents * 2) + 8 * 4096
-    cap = max(1, min(MAX_CHUNK, CHUNK_MEMORY // per_lane))
+    cap = max(1, min(max_chunk, CHUNK_MEMORY // per_lane))
     n = spec.num_lanes
-    cap = min(cap, max(1, math.ceil(n / (2 * max(num_devices, 1)))))
+    tangents = {"none": 0, "largest": 1, "spectrum": 4}.get(a.lyapunov, a.num_exponents)
+    work = (it.transient_cycles + it.record_cycles) * (1 + tangents)
+    cap = min(cap, max(1, CHUNK_WORK // max(work, 1), 8 * max(num_devices, 1)))
+    cap = min(cap, max(1, math.ceil(n / (MIN_CHUNKS * max(num_devices, 1)))))
     chunks = math.ceil(n / cap)
     return math.ceil(n / chunks)
 
@@ -114,22 +131,34 @@ def compute_chunk(
 ) -> dict[str, np.ndarray]:
     """compute_chunk(spec, start, stop, chunk_size, analyse_fn=None) -> {field: array}
 
-    Analyse lanes ``start:stop`` in one vmapped call (padded to ``chunk_size`` lanes with
-    copies of the first, so every chunk reuses one compilation). Returns the result fields
-    as numpy arrays with ``stop - start`` leading rows.
+    Analyse lanes ``start:stop`` in one vmapped call, padded to the bucket of
+    ``chunk_size`` (:func:`rotorjax._engine.bucket_width`) with lanes that start from NaN
+    (flagged at once, they cost no steps): every chunk, and the chunks of another grid
+    whose chunk size falls in the same bucket, reuse one compilation. Returns the result fields
+    as numpy arrays with ``stop - start`` leading rows. Timed as the ``analysis`` stage
+    (its engine calls as ``loop``, :func:`rotorjax._io.span`).
     """
+    with span("analysis"):
+        return _compute_chunk(spec, start, stop, chunk_size, analyse_fn)
+
+
+def _compute_chunk(spec, start, stop, chunk_size, analyse_fn):
     analyse = _default_analyse() if analyse_fn is None else analyse_fn
     params, y0 = lane_inputs(spec)
-    idx = np.arange(start, start + chunk_size)
-    idx = np.where(idx < stop, idx, start)
+    width = bucket_width(chunk_size) if chunk_size > 1 else 1
+    idx = np.arange(start, start + width)
+    pad = idx >= stop
+    idx = np.where(pad, start, idx)
     p = Params(**{n: np.asarray(getattr(params, n))[idx] for n in PARAM_NAMES})
+    # padding lanes start from NaN: flagged at once, they cost no steps (and are dropped)
+    y = np.where(pad[:, None], np.nan, y0[idx])
     result = analyse(
         spec.model,
         p,
-        y0[idx],
+        y,
         transient_cycles=spec.integration.transient_cycles,
         record_cycles=spec.integration.record_cycles,
-        integrator=spec.integration.integrator(chunk_size=chunk_size),
+        integrator=spec.integration.integrator(chunk_size=width),
         **spec.analysis.kwargs(),
     )
     count = stop - start
