@@ -21,6 +21,7 @@ theme:
 
 exclude_docs: |
   /gen_pages.py
+  /notebook_cache.py
   /javascripts/katex/README
 
 hooks:
@@ -29,6 +30,8 @@ hooks:
 plugins:
   - search
   - mkdocs-jupyter:
+      # the hook (docs/gen_pages.py) hands it the notebooks already executed, at reduced size,
+      # from the cache of docs/notebook_cache.py
       execute: false
       include: ["*.ipynb"]
       include_source: false

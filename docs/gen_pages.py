@@ -12,8 +12,11 @@ At every build, before any page is read:
 - the spec reference, ``guides/spec-reference.md``: every table and key of the atlas, sweep,
   basins and continuation specs, from the key tables their parsers check against
   (:func:`spec_reference_page`);
-- the notebooks, ``notebooks/*.ipynb``, taken from the repository's ``notebooks/`` folder
-  (mkdocs-jupyter renders them; they are not executed).
+- the notebooks, ``notebooks/*.ipynb``: every notebook of the repository's ``notebooks/``
+  folder executed at the reduced sizes of its metadata, with a note saying so, from the cache
+  of docs/notebook_cache.py (executed there first if it is not cached: a plain ``mkdocs build``
+  runs them; the test suite shares that cache with the notebook tests); mkdocs-jupyter renders
+  the executed copies, figures and printed outputs included.
 
 Nothing generated is written into ``docs/``. The functions are importable (tests/docs/test_docs.py
 compares :func:`public_names` with the names the built reference pages document).
@@ -24,12 +27,29 @@ from __future__ import annotations
 import argparse
 import ast
 import importlib
+import importlib.util
+import logging
 import os
 import pathlib
 import re
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "rotorjax"
+LOG = logging.getLogger("mkdocs.hooks.gen_pages")
+
+
+def notebook_cache():
+    """The module docs/notebook_cache.py (loaded by its path: docs/ is not a package)."""
+    import sys
+
+    name = "rotorjax_notebook_cache"
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, ROOT / "docs" / "notebook_cache.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module  # (its dataclass looks its module up)
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
 
 #: API groups, in the order of the site: (page, title, the subpackages it documents, intro).
 GROUPS = (
@@ -257,7 +277,7 @@ except ImportError:  # imported by a test without mkdocs: the hook events are no
 
 @event_priority(100)  # before mkdocs-jupyter's on_files, which must see the notebooks
 def on_files(files, config):
-    """MkDocs hook: add the generated pages and the repository's notebooks."""
+    """MkDocs hook: add the generated pages and the repository's notebooks, executed."""
     from mkdocs.structure.files import File
 
     groups = api_groups()
@@ -266,9 +286,14 @@ def on_files(files, config):
         _generated(config, files, f"api/{page}.md", api_page(page, names))
     _generated(config, files, "cli.md", cli_page())
     _generated(config, files, SPEC_REFERENCE_PAGE, spec_reference_page())
-    for nb in sorted((ROOT / "notebooks").glob("*.ipynb")):
-        uri = f"notebooks/{nb.name}"  # a real File (mkdocs-jupyter reads it from src_dir)
-        files.append(File(uri, str(ROOT), config.site_dir, config.use_directory_urls))
+    cache = notebook_cache()
+    LOG.info("Notebooks: executed at reduced size, cached in %s", cache.cache_root())
+    for done in cache.execute_all():
+        how = "from the cache" if done.cached else f"executed in {done.seconds:.0f} s"
+        LOG.info("notebooks/%s: %s (%s)", done.source.name, how, done.path.parent.name)
+        # mkdocs-jupyter renders the executed copy, found by its abs_src_path
+        uri = f"notebooks/{done.source.name}"
+        files.append(File.generated(config, uri, abs_src_path=str(done.path)))
     return files
 
 

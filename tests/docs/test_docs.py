@@ -1,8 +1,11 @@
 """The documentation site is a test: ``mkdocs build --strict`` into a temporary folder (no
 warning, no broken link), every public name documented on the API reference pages, every
 command in the CLI reference, nothing loaded from the network, and screenshots of the home
-page and of a guide in headless Chromium (``ROTORJAX_UPDATE_SCREENSHOTS=1`` also writes them
-to docs/figures/site_home.png and site_guide.png for the README).
+page, of a guide and of an executed notebook in headless Chromium
+(``ROTORJAX_UPDATE_SCREENSHOTS=1`` also writes them to docs/figures/site_home.png,
+site_guide.png and site_notebook.png for the README). The notebook pages are the notebooks
+executed at reduced size, from the session's notebook cache (docs/notebook_cache.py), which the
+notebook tests read too: the build executes those not yet there.
 
 Every fenced code block of the hand-written pages is checked: ``python`` blocks run, page by
 page, in a fresh float64 process (slow); ``bash`` blocks' ``rotorjax`` commands must parse with
@@ -60,15 +63,15 @@ def _env() -> dict:
 
 
 @pytest.fixture(scope="module")
-def site(tmp_path_factory):
+def site(tmp_path_factory, notebook_cache):
     out = tmp_path_factory.mktemp("site")
     proc = subprocess.run(
         [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(out)],
         cwd=ROOT,
-        env=_env(),
+        env={**_env(), "ROTORJAX_NOTEBOOK_CACHE": str(notebook_cache)},
         capture_output=True,
         text=True,
-        timeout=600,
+        timeout=1500,  # it may execute every notebook (at reduced size)
     )
     log = proc.stdout + proc.stderr
     assert proc.returncode == 0, f"mkdocs build --strict failed:\n{log[-5000:]}"
@@ -92,6 +95,19 @@ def test_build_has_every_page(site):
         *[f"api/{page}/index.html" for page, *_ in gen_pages.GROUPS],
     ]:
         assert (site / page).is_file(), page
+
+
+def test_notebook_pages_are_executed_at_reduced_size(site, nbcache):
+    """Every notebook's page is its executed copy: the note on the reduced size, the reduced
+    cell, no error, its figures and printed outputs."""
+    for source in nbcache.notebooks():
+        text = (site / "notebooks" / source.stem / "index.html").read_text()
+        assert "Executed at reduced size" in text, source.name
+        assert f"jupyter nbconvert --to notebook --execute notebooks/{source.name}" in text
+        assert "rotorjax.reduced), inserted for the documentation" in text, source.name
+        assert "Traceback" not in text, source.name  # no cell failed
+        assert text.count('src="data:image/png;base64,') >= 2, source.name  # figures
+        assert text.count('class="output_') >= 4 or text.count("jp-OutputArea-output") >= 4
 
 
 def test_public_names_match_the_package():
@@ -161,6 +177,8 @@ def test_site_loads_nothing_from_the_network(site):
 
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+#: The notebook page of the screenshot.
+NOTEBOOK_SHOT = "02_atlases_and_bifurcations"
 
 
 def _screenshot(url: str, out: pathlib.Path, size=(1280, 900)) -> None:
@@ -190,9 +208,10 @@ def test_screenshots_of_the_site(site, tmp_path):
     import matplotlib.image as mpimg
     import numpy as np
 
-    shots = {  # the home page, and the models guide with its first equations
+    shots = {  # the home page, the models guide with its first equations, a notebook
         "site_home.png": (site / "index.html", (1280, 900)),
         "site_guide.png": (site / "models" / "index.html", (1280, 1250)),
+        "site_notebook.png": (site / "notebooks" / NOTEBOOK_SHOT / "index.html", (1280, 1800)),
     }
     for name, (page, size) in shots.items():
         out = tmp_path / name

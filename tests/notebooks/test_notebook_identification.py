@@ -1,38 +1,19 @@
-"""Run notebooks/03_identification.ipynb with reduced sizes (nbclient) and check its summary."""
-
-import json
-import os
-import pathlib
+"""notebooks/03_identification.ipynb executed at the reduced sizes of its metadata (from the
+cache the docs build renders, docs/notebook_cache.py): the parameters are recovered."""
 
 import pytest
 
-nbformat = pytest.importorskip("nbformat")
-nbclient = pytest.importorskip("nbclient")
+pytest.importorskip("nbformat")
+pytest.importorskip("nbclient")
 
-NOTEBOOK = pathlib.Path(__file__).resolve().parents[2] / "notebooks" / "03_identification.ipynb"
-REDUCED = """FREE_DURATION = 2.0
-FREE_RATE = 250.0
-FORCED_DURATION = 0.8
-FORCED_RATE = 500.0
-MAKE_PLOTS = False"""
+from test_notebooks import outputs  # noqa: E402
 
 
 @pytest.mark.slow
-def test_notebook_runs_reduced_and_recovers_the_parameters():
-    nb = nbformat.read(NOTEBOOK, as_version=4)
-    assert all(c.get("outputs", []) == [] for c in nb.cells if c.cell_type == "code")
-    i = next(i for i, c in enumerate(nb.cells) if "parameters" in c.metadata.get("tags", []))
-    nb.cells.insert(i + 1, nbformat.v4.new_code_cell(REDUCED))
-    os.environ.setdefault("MPLBACKEND", "Agg")
-    client = nbclient.NotebookClient(
-        nb,
-        timeout=900,
-        kernel_name="python3",
-        resources={"metadata": {"path": str(NOTEBOOK.parent)}},
-    )
-    client.execute()
-    out = "".join(o.get("text", "") for o in nb.cells[-1].outputs if o.output_type == "stream")
-    summary = json.loads(out.strip().splitlines()[-1])
+def test_notebook_runs_reduced_and_recovers_the_parameters(nbcache, notebook_cache):
+    executed = nbcache.execute(nbcache.NOTEBOOKS / "03_identification.ipynb", notebook_cache)
+    summary, images = outputs(executed)
+    assert images >= 2  # the free decay, the forced orbit
     assert summary["converged"] == [True, True]
     # eq. (30) is biased at the notebook's large amplitude (nonlinear, x-y energy exchange)
     assert summary["logdec_x"] == pytest.approx(2e-3, rel=0.25)

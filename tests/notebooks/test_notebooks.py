@@ -1,16 +1,17 @@
-"""Run notebooks 01 (one rotor) and 02 (atlases and bifurcations) with reduced sizes (nbclient,
-sizes injected after the "parameters" cell, working directory a temporary folder) and check
-their outputs: no error, figures drawn, the printed summary."""
+"""The notebooks of ``notebooks/``: committed without outputs, with their reduced sizes in
+their metadata (``rotorjax.reduced``); executed at those sizes (docs/notebook_cache.py, from the
+same cache the docs build renders, so in the suite each notebook runs once for both) and their
+outputs checked: no error, figures drawn, the printed summary.
+
+03_identification is checked in test_notebook_identification.py."""
 
 import json
-import pathlib
 
 import pytest
 
 nbformat = pytest.importorskip("nbformat")
-nbclient = pytest.importorskip("nbclient")
+pytest.importorskip("nbclient")
 
-NOTEBOOKS = pathlib.Path(__file__).resolve().parents[2] / "notebooks"
 LABELS = {
     "synchronous",
     "synchronous-after-chaotic-transient",
@@ -24,31 +25,42 @@ def _valid(label: str) -> bool:
     return label in LABELS or (label.startswith("period-") and int(label[7:]) >= 2)
 
 
-def _run(name: str, reduced: str, cwd: pathlib.Path):
-    nb = nbformat.read(NOTEBOOKS / name, as_version=4)
-    assert all(c.get("outputs", []) == [] for c in nb.cells if c.cell_type == "code"), (
-        f"{name}: outputs must be cleared in git"
-    )
-    i = next(i for i, c in enumerate(nb.cells) if "parameters" in c.metadata.get("tags", []))
-    nb.cells.insert(i + 1, nbformat.v4.new_code_cell(reduced))
-    client = nbclient.NotebookClient(
-        nb, timeout=900, kernel_name="python3", resources={"metadata": {"path": str(cwd)}}
-    )
-    client.execute()
-    images = sum(
-        "image/png" in o.get("data", {})
-        for c in nb.cells
-        if c.cell_type == "code"
-        for o in c.outputs
-    )
-    out = "".join(o.get("text", "") for o in nb.cells[-1].outputs if o.output_type == "stream")
+def test_every_notebook_is_clean_and_carries_its_reduced_sizes(nbcache):
+    """Each notebook (any added to notebooks/ too): no outputs in git, one ``parameters`` cell,
+    reduced sizes that only reassign its names, inserted right after it."""
+    sources = nbcache.notebooks()
+    assert len(sources) >= 3
+    for source in sources:
+        nb = nbformat.read(source, as_version=4)
+        assert all(c.get("outputs", []) == [] for c in nb.cells if c.cell_type == "code"), (
+            f"{source.name}: outputs must be cleared in git"
+        )
+        assert all(c.get("execution_count") is None for c in nb.cells if c.cell_type == "code")
+        reduced = nbcache.reduced_code(nb, source.name)  # raises, naming it, if missing or bad
+        run = nbcache.prepared(nb, source.name)
+        i = nbcache.parameters_index(run, source.name)
+        assert run.cells[i + 1].metadata["tags"] == [nbcache.INJECTED_TAG]
+        assert reduced.strip() in run.cells[i + 1].source
+        assert nbcache.NOTE_TAG in run.cells[1].metadata["tags"]
+        assert len(run.cells) == len(nb.cells) + 2
+
+
+def outputs(executed):
+    """(the JSON summary printed by the last cell, the number of figures) of an executed
+    notebook; fails on any error output."""
+    nb = executed.read()
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    errors = [o for c in code for o in c.outputs if o.output_type == "error"]
+    assert not errors, errors
+    images = sum("image/png" in o.get("data", {}) for c in code for o in c.outputs)
+    out = "".join(o.get("text", "") for o in code[-1].outputs if o.output_type == "stream")
     return json.loads(out.strip().splitlines()[-1]), images
 
 
 @pytest.mark.slow
-def test_notebook_01_one_rotor(tmp_path):
-    reduced = "TRANSIENT = 150\nRECORD = 200\nSAMPLES = 16\nPLOT_CYCLES = 5"
-    summary, images = _run("01_one_rotor.ipynb", reduced, tmp_path)
+def test_notebook_01_one_rotor(nbcache, notebook_cache):
+    executed = nbcache.execute(nbcache.NOTEBOOKS / "01_one_rotor.ipynb", notebook_cache)
+    summary, images = outputs(executed)
     assert images >= 5  # Lyapunov plot, two eight-panel figures, two orbit plots
     assert _valid(summary["case26"]) and _valid(summary["case28"])
     assert summary["case26"] == "chaotic"  # eq. (26): chaotic already after 150 cycles
@@ -60,12 +72,10 @@ def test_notebook_01_one_rotor(tmp_path):
 
 
 @pytest.mark.slow
-def test_notebook_02_atlases_and_bifurcations(tmp_path):
-    reduced = (
-        "B0 = [0.03, 0.045]\nB1 = [0.10, 0.18]\nTRANSIENT = 100\nRECORD = 100\n"
-        "R_VALUES = [2.5, 3.5]\nSWEEP_TRANSIENT = 100\nSWEEP_RECORD = 20"
-    )
-    summary, images = _run("02_atlases_and_bifurcations.ipynb", reduced, tmp_path)
+def test_notebook_02_atlases_and_bifurcations(nbcache, notebook_cache):
+    source = nbcache.NOTEBOOKS / "02_atlases_and_bifurcations.ipynb"
+    executed = nbcache.execute(source, notebook_cache)
+    summary, images = outputs(executed)
     assert images >= 3  # the motion map, the Lyapunov map, the bifurcation diagram
     assert summary["num_rotors"] == 3 * 2 * 2
     assert set(summary["atlas"]) == {"he=0.05,hi=0", "he=0,hi=0.05", "he=0.005,hi=0.005"}
@@ -74,4 +84,4 @@ def test_notebook_02_atlases_and_bifurcations(tmp_path):
     assert set(summary["sweep"]) == {"S1", "S2", "S3"}
     for labs in summary["sweep"].values():
         assert len(labs) == 2 and all(_valid(k) for k in labs)
-    assert (tmp_path / "fig4_atlas.h5").exists() and (tmp_path / "fig6_sweep.h5").exists()
+    assert (executed.work / "fig4_atlas.h5").exists() and (executed.work / "fig6_sweep.h5").exists()
