@@ -290,10 +290,11 @@ def on_files(files, config):
     LOG.info("Notebooks: executed at reduced size, cached in %s", cache.cache_root())
     for done in cache.execute_all():
         how = "from the cache" if done.cached else f"executed in {done.seconds:.0f} s"
-        LOG.info("notebooks/%s: %s (%s)", done.source.name, how, done.path.parent.name)
-        # mkdocs-jupyter renders the executed copy, found by its abs_src_path
+        LOG.info("notebooks/%s: %s (%s)", done.source.name, how, done.path.parent.parent.name)
+        # a real File, under notebooks/ of the entry (mkdocs-jupyter reads it from src_dir)
+        src_dir = str(done.path.parent.parent)
         uri = f"notebooks/{done.source.name}"
-        files.append(File.generated(config, uri, abs_src_path=str(done.path)))
+        files.append(File(uri, src_dir, config.site_dir, config.use_directory_urls))
     return files
 
 

@@ -14,9 +14,10 @@ executing (the docs build and the notebook tests then share the work instead of 
 
 The cache folder is ``$ROTORJAX_NOTEBOOK_CACHE``, else ``$XDG_CACHE_HOME/rotorjax/notebooks``
 (``~/.cache/rotorjax/notebooks``); the test suite points it at a folder of its own session. An
-entry is ``<cache>/<stem>-<hash>/``: the executed notebook ``<name>.ipynb`` (written last, so its
-presence means complete) and ``work/``, the kernel's working directory (the files the notebook
-wrote). A failed execution raises :class:`NotebookError` and caches nothing.
+entry is ``<cache>/<stem>-<hash>/``: the executed notebook ``notebooks/<name>.ipynb`` (written
+last, so its presence means complete; under ``notebooks/`` as in the site, which reads it from
+the entry as its source folder) and ``work/``, the kernel's working directory (the files the
+notebook wrote). A failed execution raises :class:`NotebookError` and caches nothing.
 
 This is build tooling, not part of the ``rotorjax`` package (it needs nbclient and a Jupyter
 kernel, which the package does not): docs/gen_pages.py and the tests load it by its path.
@@ -52,17 +53,18 @@ NOTE_TAG = "reduced-size-note"
 CELL_TIMEOUT = 900
 
 NOTE = """> **Executed at reduced size.** This page was executed when the documentation was built,
-> with the smaller sizes of the cell marked *reduced sizes* below (they replace values of the
-> `parameters` cell above it; the notebook keeps them in its metadata, `rotorjax.reduced`), so
-> its figures and numbers are quick previews, not the horizons of the paper. To run it at full
+> with the smaller sizes of the cell tagged `injected-parameters` below (they replace values
+> of the `parameters` cell above it; the notebook keeps them in its metadata,
+> `rotorjax.reduced`), so its figures and numbers are quick previews, not the horizons of the
+> paper. To run it at full
 > size, open `notebooks/{name}` of the repository in Jupyter and run all its cells as they are
 > (the reduced cell is not in the notebook), or run
 > `jupyter nbconvert --to notebook --execute notebooks/{name}` (add `--inplace` to keep the
 > outputs in place of the cleared ones)."""
 
 INJECTED_HEADER = (
-    "# reduced sizes (the notebook's metadata rotorjax.reduced), inserted for the documentation\n"
-    "# site and the tests; the notebook itself runs the sizes of the parameters cell above\n"
+    "# reduced sizes (the notebook's metadata rotorjax.reduced), inserted\n"
+    "# for the docs and the tests; the notebook runs the cell above\n"
 )
 
 
@@ -77,7 +79,7 @@ class Executed:
     **Arguments:**
 
     - `source`: the notebook of the repository.
-    - `path`: the executed copy (``<entry>/<name>``), what the site renders.
+    - `path`: the executed copy (``<entry>/notebooks/<name>``), what the site renders.
     - `work`: the kernel's working directory (the files the notebook wrote).
     - `seconds`: how long the execution took (0 for a cache hit).
     - `cached`: True if this call found it in the cache.
@@ -167,9 +169,11 @@ def source_digest(package: pathlib.Path = PACKAGE) -> str:
 
 
 def cache_key(source: pathlib.Path, reduced: str, digest: str) -> str:
-    """The hash of (notebook file, reduced code, package digest, :data:`FORMAT`)."""
+    """The hash of (notebook file, reduced code, package digest, :data:`FORMAT` and the texts
+    inserted)."""
     h = hashlib.sha256()
-    for part in (str(FORMAT), source.read_bytes().decode(), reduced, digest):
+    parts = (str(FORMAT), NOTE, INJECTED_HEADER, source.read_bytes().decode(), reduced, digest)
+    for part in parts:
         h.update(part.encode() + b"\0")
     return h.hexdigest()[:20]
 
@@ -230,7 +234,7 @@ def _kernel_env() -> dict:
 
 
 def _run(source: pathlib.Path, entry: pathlib.Path) -> float:
-    """Execute the prepared notebook in ``entry/work`` and write ``entry/<name>`` last."""
+    """Execute the prepared notebook in ``entry/work``; write ``entry/notebooks/<name>`` last."""
     import nbclient
     import nbformat
 
@@ -244,15 +248,20 @@ def _run(source: pathlib.Path, entry: pathlib.Path) -> float:
         timeout=CELL_TIMEOUT,
         kernel_name="python3",
         resources={"metadata": {"path": str(work)}},
+        # the kernel's own log (ipykernel warns of TCP without encryption at every start) on
+        # stderr would read as a warning of the build; cells' outputs are all kept
+        extra_arguments=["--IPKernelApp.log_level=ERROR"],
     )
     try:
         client.execute(env=_kernel_env())  # in work/: resources' path
     except nbclient.exceptions.CellExecutionError as exc:
         raise NotebookError(f"notebooks/{source.name} failed at reduced size:\n{exc}") from exc
     seconds = time.perf_counter() - start
-    partial = entry / f".{source.name}.partial"
+    done = entry / "notebooks" / source.name
+    done.parent.mkdir(exist_ok=True)
+    partial = done.with_name(f".{source.name}.partial")
     nbformat.write(nb, partial)
-    os.replace(partial, entry / source.name)
+    os.replace(partial, done)
     return seconds
 
 
@@ -274,7 +283,7 @@ def execute(
     """
     source = pathlib.Path(source).resolve()
     entry = entry_of(source, cache)
-    done = entry / source.name
+    done = entry / "notebooks" / source.name
     if done.is_file():
         return Executed(source, done, entry / "work", 0.0, True)
     with _locked(entry.with_name(entry.name + ".lock"), blocking) as held:

@@ -104,7 +104,7 @@ def test_notebook_pages_are_executed_at_reduced_size(site, nbcache):
         text = (site / "notebooks" / source.stem / "index.html").read_text()
         assert "Executed at reduced size" in text, source.name
         assert f"jupyter nbconvert --to notebook --execute notebooks/{source.name}" in text
-        assert "rotorjax.reduced), inserted for the documentation" in text, source.name
+        assert "rotorjax.reduced), inserted" in text, source.name
         assert "Traceback" not in text, source.name  # no cell failed
         assert text.count('src="data:image/png;base64,') >= 2, source.name  # figures
         assert text.count('class="output_') >= 4 or text.count("jp-OutputArea-output") >= 4
@@ -178,7 +178,7 @@ def test_site_loads_nothing_from_the_network(site):
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 #: The notebook page of the screenshot.
-NOTEBOOK_SHOT = "02_atlases_and_bifurcations"
+NOTEBOOK_SHOT = "01_one_rotor"
 
 
 def _screenshot(url: str, out: pathlib.Path, size=(1280, 900)) -> None:
@@ -211,7 +211,8 @@ def test_screenshots_of_the_site(site, tmp_path):
     shots = {  # the home page, the models guide with its first equations, a notebook
         "site_home.png": (site / "index.html", (1280, 900)),
         "site_guide.png": (site / "models" / "index.html", (1280, 1250)),
-        "site_notebook.png": (site / "notebooks" / NOTEBOOK_SHOT / "index.html", (1280, 1800)),
+        # its note on the reduced size, the sizes, printed outputs, the first figure
+        "site_notebook.png": (site / "notebooks" / NOTEBOOK_SHOT / "index.html", (1280, 3400)),
     }
     for name, (page, size) in shots.items():
         out = tmp_path / name

@@ -415,19 +415,32 @@ def test_a_model_error_the_parameters_absorb_is_flagged():
 def test_stated_errors_are_calibrated_over_noise_draws():
     """Issue 17: 30 noise draws (fixed seeds) of one synthetic free decay: the scatter of each
     free parameter's estimates is 0.7-1.3x its mean stated standard error, and the mean
-    estimate is within 3 standard errors of the mean of the truth."""
+    estimate is within 3 standard errors of the mean of the truth.
+
+    The fits start at the truth (5-6 Levenberg-Marquardt iterations instead of 21-41 from the
+    usual start): an estimate is the minimum of the least squares, not a function of the
+    start, which the first draw checks by fitting it from the usual start too (the same
+    estimates to 1e-4 of their standard errors; measured: 4e-6); convergence from far is what
+    the other free-decay tests check."""
     t = np.arange(0.0, 3.0, 1.0 / 500)
     truth = dict(zeta_e=2e-3, T0=170.0, m=0.4, u0=4e-3, v0=-1.5e-3, up0=0.0, vp0=0.0)
     clean = synthesize("coupled", t, truth, omega=0.0)
     draws = 30
     est = {n: [] for n in FREE_DECAY}
     err = {n: [] for n in FREE_DECAY}
+    near = {n: truth[n] for n in ("zeta_e", "T0", "m")}
     for seed in range(draws):
         noise = NOISE * np.random.default_rng(1000 + seed).standard_normal((len(t), 2))
         rec = Record(t, clean.x + noise[:, 0], clean.y + noise[:, 1])
-        fit = identify("coupled", rec, FREE_DECAY, omega=0.0, init=dict(zeta_e=3e-3, T0=160.0),
-                       check_model=False)  # fmt: skip
+        fit = identify("coupled", rec, FREE_DECAY, omega=0.0, init=near, check_model=False)
         assert fit.converged
+        if seed == 0:  # the same minimum from the usual start
+            far = identify("coupled", rec, FREE_DECAY, omega=0.0,
+                           init=dict(zeta_e=3e-3, T0=160.0), check_model=False)  # fmt: skip
+            assert far.converged and far.iterations > fit.iterations
+            for n in FREE_DECAY:
+                assert abs(far.estimates[n] - fit.estimates[n]) < 1e-4 * fit.stderr[n], n
+                assert far.stderr[n] == pytest.approx(fit.stderr[n], rel=1e-6), n
         for n in FREE_DECAY:
             est[n].append(fit.estimates[n])
             err[n].append(fit.stderr[n])

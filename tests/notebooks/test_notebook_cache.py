@@ -110,4 +110,4 @@ def test_a_failing_notebook_raises_and_caches_nothing(nbcache, tmp_path):
     source = _notebook(tmp_path / "nb.ipynb", "raise RuntimeError('boom')")
     with pytest.raises(nbcache.NotebookError, match="(?s)notebooks/nb.ipynb failed.*boom"):
         nbcache.execute(source, tmp_path / "cache")
-    assert not nbcache.entry_of(source, tmp_path / "cache").joinpath("nb.ipynb").exists()
+    assert not (nbcache.entry_of(source, tmp_path / "cache") / "notebooks/nb.ipynb").exists()
