@@ -178,7 +178,7 @@ def test_site_loads_nothing_from_the_network(site):
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 #: The notebook page of the screenshot.
-NOTEBOOK_SHOT = "01_one_rotor"
+NOTEBOOK_SHOT = "03_identification"
 
 
 def _screenshot(url: str, out: pathlib.Path, size=(1280, 900)) -> None:
@@ -212,7 +212,7 @@ def test_screenshots_of_the_site(site, tmp_path):
         "site_home.png": (site / "index.html", (1280, 900)),
         "site_guide.png": (site / "models" / "index.html", (1280, 1250)),
         # its note on the reduced size, the sizes, printed outputs, the first figure
-        "site_notebook.png": (site / "notebooks" / NOTEBOOK_SHOT / "index.html", (1280, 3400)),
+        "site_notebook.png": (site / "notebooks" / NOTEBOOK_SHOT / "index.html", (1280, 2600)),
     }
     for name, (page, size) in shots.items():
         out = tmp_path / name
