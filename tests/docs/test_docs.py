@@ -8,9 +8,11 @@ executed at reduced size, from the session's notebook cache (docs/notebook_cache
 notebook tests read too: the build executes those not yet there.
 
 Every fenced code block of the hand-written pages is checked: ``python`` blocks run, page by
-page, in a fresh float64 process (slow); ``bash`` blocks' ``rotorjax`` commands must parse with
-the real argument parser and name files that exist; ``toml`` atlas specs must validate;
-``text`` blocks are output. A block of any other kind fails, so every block is one of these.
+page, in a fresh float64 process (test_python_blocks.py: slow, and a file of its own so that
+pytest-xdist can run it beside the build here); ``bash`` blocks' ``rotorjax`` commands must
+parse with the real argument parser and name files that exist; ``toml`` atlas specs must
+validate; ``text`` blocks are output. A block of any other kind fails, so every block is one
+of these.
 """
 
 from __future__ import annotations
@@ -296,27 +298,3 @@ def test_toml_blocks_validate(page):
             data = tomllib.loads(block)
             if "grid" in data and "basins" not in data:
                 rj.parse_spec(data)  # raises, naming the key, if the example is stale
-
-
-PYTHON_PAGES = [p for p in PAGES if any(kind == "python" for kind, _ in _blocks(p))]
-PRELUDE = 'import jax\njax.config.update("jax_enable_x64", True)\n'
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("page", PYTHON_PAGES)
-def test_python_blocks_run(page, tmp_path):
-    """The python blocks of one page run in order, as one script, in a fresh process (in a
-    temporary folder that sees the repository's ``scripts/``)."""
-    (tmp_path / "scripts").symlink_to(ROOT / "scripts")
-    code = [block for kind, block in _blocks(page) if kind == "python"]
-    script = tmp_path / "page.py"
-    script.write_text(PRELUDE + "\n".join(code))
-    proc = subprocess.run(
-        [sys.executable, str(script)],
-        cwd=tmp_path,
-        env=_env(),
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
-    assert proc.returncode == 0, f"{page}:\n{proc.stdout[-2000:]}\n{proc.stderr[-4000:]}"
