@@ -1,6 +1,7 @@
 """Bad input fails fast and clearly (issue 15, lists 4-6): for each, the exit status, one
 line naming the thing that is wrong, no traceback, nothing computed or allocated first."""
 
+import glob
 import os
 import pathlib
 import subprocess
@@ -180,19 +181,22 @@ def test_a_changed_spec_names_the_key_on_resume(tmp_path):
     calls = []
 
     def once(*a, **kw):
-        if calls:
+        if calls:  # the other chunk (two are in flight): stop once the first is committed
+            deadline = time.monotonic() + 60
+            while not glob.glob(f"{out}.parts/piece-*.h5") and time.monotonic() < deadline:
+                time.sleep(0.05)
             raise Stop
         calls.append(1)
         return fake_analyse(*a, **kw)
 
     import jax
 
-    with pytest.raises(Stop):  # one device: the chunks in order, the first one committed
+    with pytest.raises(Stop):  # one chunk committed, the next one stopped
         run_atlas(
             parse_spec(data), out, chunk_size=1, quiet=True, analyse_fn=once,
             devices=jax.local_devices()[:1],
         )  # fmt: skip
-    assert os.path.exists(f"{out}.parts/piece-0000000.h5")
+    assert len(glob.glob(f"{out}.parts/piece-*.h5")) == 1
     data["integration"]["record_cycles"] = 6
     with pytest.raises(ValueError, match=r"integration\.record_cycles \(stored 5, now 6\)"):
         run_atlas(parse_spec(data), pathlib.Path(out), resume=True, quiet=True)

@@ -108,7 +108,10 @@ def test_notebook_pages_are_executed_at_reduced_size(site, nbcache):
         assert f"jupyter nbconvert --to notebook --execute notebooks/{source.name}" in text
         assert "rotorjax.reduced), inserted" in text, source.name
         assert "Traceback" not in text, source.name  # no cell failed
-        assert text.count('src="data:image/png;base64,') >= 2, source.name  # figures
+        if "rj.explore" in source.read_text():  # the explorers: live widgets, one per cell
+            assert text.count("application/vnd.jupyter.widget-view+json") >= 4, source.name
+        else:
+            assert text.count('src="data:image/png;base64,') >= 2, source.name  # figures
         assert text.count('class="output_') >= 4 or text.count("jp-OutputArea-output") >= 4
 
 

@@ -98,7 +98,8 @@ def local_runner(spec, chunk_size, analyse_fn, devices):
                         slot += 1
                         running.add(pool.submit(task, (index, bounds, device)))
                     finished, running = wait(running, return_when=FIRST_COMPLETED)
-                    for fut in finished:
+                    # the chunks that finished are committed before a failed one raises
+                    for fut in sorted(finished, key=lambda f: f.exception() is not None):
                         yield fut.result()
             finally:
                 for fut in running:
