@@ -22,7 +22,7 @@ from .._specs import AtlasSpec
 from .._studies import open_atlas, run_atlas
 from ..plot import plot_lyapunov_map, plot_motion_map
 from .logic import History, require_widgets, summary_text, widget_canvas
-from .rotor import RotorExplorer, RotorState
+from .rotor import RotorState, show_rotor
 
 
 def _refined(values: np.ndarray, lo: float, hi: float, refine: int) -> np.ndarray:
@@ -392,12 +392,7 @@ class AtlasExplorer:
         index = self.nav.index_at(xdata, ydata)
         point = self.nav.point(index)
         state = self.nav.rotor(index)
-        if self.rotor is None:
-            self.rotor = RotorExplorer(state)
-            self.rotor_box.children = [self.compare, self.rotor.widget]
-        else:
-            self.rotor.load(state)
-        self.recomputed = self.rotor.state.summary()
+        self.recomputed = show_rotor(self, state)
         self.compare.value = (
             f"<b>{self.nav.hover_text(xdata, ydata)}</b><br>"
             f"<b>{summary_text(self.recomputed, 'recomputed ')}</b>"

@@ -367,3 +367,16 @@ def explore(model="coupled", params=None, y0=None, *, rig=None, transient_cycles
         integrator=integrator,
     )  # fmt: skip
     return RotorExplorer(state, cycles=cycles, continuous=continuous)
+
+
+def show_rotor(view, state: RotorState) -> dict:
+    """Load a clicked rotor into an explorer's single-rotor view: ``view.rotor``, a
+    :class:`RotorExplorer` made on first use and shown in ``view.rotor_box`` under
+    ``view.compare``, or the existing one loaded with `state`; returns its recomputed
+    :func:`summary`."""
+    if view.rotor is None:
+        view.rotor = RotorExplorer(state)
+        view.rotor_box.children = [view.compare, view.rotor.widget]
+    else:
+        view.rotor.load(state)
+    return view.rotor.state.summary()

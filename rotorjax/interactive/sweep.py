@@ -18,7 +18,7 @@ from .._specs import parse_analysis, parse_integration
 from .._studies import open_sweep
 from ..plot import plot_bifurcation
 from .logic import require_widgets, summary_text, widget_canvas
-from .rotor import RotorExplorer, RotorState
+from .rotor import RotorState, show_rotor
 
 
 class SweepNavigator:
@@ -140,12 +140,7 @@ class SweepExplorer:
         step = self.nav.index_at(xdata)
         point = self.nav.point(step)
         state = self.nav.rotor(step)
-        if self.rotor is None:
-            self.rotor = RotorExplorer(state)
-            self.rotor_box.children = [self.compare, self.rotor.widget]
-        else:
-            self.rotor.load(state)
-        self.recomputed = self.rotor.state.summary()
+        self.recomputed = show_rotor(self, state)
         stored = point["stored"]
         self.compare.value = (
             f"<b>{self.nav.parameter} = {point['value']:.4g} "

@@ -90,11 +90,12 @@ def test_a_slider_recomputes_without_compiling():
     app = rj.explore(**CYCLES)
     before = app.state.summary()["label"]
     section = np.asarray(app.state.analysis.trajectory.section).copy()
+    expected_label = _label(B1=0.12)  # the direct run compiles its own programs: before counting
     n = compilations()
     app.sliders["B1"].value = 0.12
     assert compilations() == n, "a new slider value compiled again"
     after = app.state.summary()
-    assert after["label"] == _label(B1=0.12) != before
+    assert after["label"] == expected_label != before
     assert after["label"] in app.label.value and before not in app.label.value
     new_section = app.figure.lines["section_u"].get_xdata()
     assert not np.allclose(new_section[: len(section)], section[:, 0])
