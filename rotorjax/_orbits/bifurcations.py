@@ -72,10 +72,11 @@ def _sub_orbit(solver: Corrector, state, lam, d):
     return sub.solve_fixed(np.concatenate([state, [lam]]))
 
 
-def _located(solver: Corrector, a: BranchPoint, b: BranchPoint, test: str, loc_tol: float):
-    """The zero of ``test`` between ``a`` and ``b`` by regula falsi or, where a corrector
-    there fails, the one of ``a``, ``b`` nearer to it: a detected sign change is never
-    dropped, only located less accurately."""
+def located(solver, a, b, test: str, loc_tol: float):
+    """The zero of ``test`` between ``a`` and ``b`` (branch or curve points, with their
+    solver) by regula falsi or, where a corrector there fails (near a singular point of the
+    system), the one of ``a``, ``b`` nearer to it: a detected sign change is never dropped,
+    only located less accurately."""
     p = _locate(solver, a, b, test, loc_tol, 40)
     return p if p is not None else min((a, b), key=lambda q: abs(q.tests()[test]))
 
@@ -118,17 +119,17 @@ def detect(solver: Corrector, a: BranchPoint, b: BranchPoint, index: int, loc_to
     out = []
     scale = 1.0 + float(np.abs(b.z).max())
     if "turn" in changed:
-        p = _located(solver, a, b, "turn", loc_tol)
+        p = located(solver, a, b, "turn", loc_tol)
         dist, _ = p.subperiod_distance()
         if collapsed(p.z[:4], p.orbit, p.n, scale):
             return [collapse_point(solver, p, index)]
         kind = FOLD if "fold" in changed or dist >= COLLAPSE_TOL * scale else BRANCH_POINT
         out.append(_bif(kind, p, solver.n, index, "turn"))
     elif "fold" in changed:
-        p = _located(solver, a, b, "fold", loc_tol)
+        p = located(solver, a, b, "fold", loc_tol)
         out.append(_bif(BRANCH_POINT, p, solver.n, index, "fold"))
     if "pd" in changed:
-        p = _located(solver, a, b, "pd", loc_tol)
+        p = located(solver, a, b, "pd", loc_tol)
         out.append(_bif(PERIOD_DOUBLING, p, solver.n, index, "pd"))
     if "ns" in changed:
         p = _locate(solver, a, b, "ns", loc_tol, 40)

@@ -38,7 +38,7 @@ from .bifurcations import collapse_point, locate_collapse
 from .bifurcations import detect as detect_bifurcations
 from .branch import BifurcationPoint, Branch
 from .corrector import BranchPoint, Corrector
-from .phases import closes, collapsed, crosses_collapse
+from .phases import closes, crosses_collapse, stop_closing_in
 from .shooting import SHOOTING_INTEGRATOR, _check_period
 
 
@@ -199,10 +199,7 @@ def _walk(solver: Corrector, first: BranchPoint, control: _Control, progress) ->
         new, iters = _predict_and_correct(solver, prev, h)
         if new is not None and crosses_collapse(prev.z[:4], prev.orbit, new.z[:4], solver.n):
             end = locate_collapse(solver, prev, new, len(points) - 1, control.loc_tol)
-            scale = 1 + np.abs(prev.z).max()
-            if end is None and (
-                collapsed(prev.z[:4], prev.orbit, solver.n, scale) or 0.5 * h < control.ds_min
-            ):
+            if end is None and stop_closing_in(prev, h, control.ds_min):
                 end = collapse_point(solver, prev, len(points) - 1)
             if end is not None:
                 return _Walk(points, arclength, [*bifs, end], end.kind)

@@ -8,7 +8,7 @@ turns back), both ways from its start, until each end leaves the parameter box
 (``"bounds"``), the corrector fails at the smallest step (``"orbit_lost"``), the curve closes
 (``"closed"``) or ``max_points`` is reached. Between consecutive points the codimension-two
 test functions are compared and every sign change is located by regula falsi
-(:func:`.bifurcations._locate`) and labelled (:data:`.curve_file.CODIM2_TYPES`):
+(:func:`.bifurcations.located`) and labelled (:data:`.curve_file.CODIM2_TYPES`):
 
 - on a fold curve: ``cusp`` where the parameter-plane direction ``(dp1, dp2)/ds`` reverses
   (the two fold branches meet), ``1:1`` where a second multiplier reaches ``+1``,
@@ -37,11 +37,11 @@ from .augmented import (
     monodromy,
     null_vectors,
 )
-from .bifurcations import _locate
+from .bifurcations import located
 from .curve_file import GENERALIZED_PD, BifurcationCurve, Codim2Point
 from .floquet import FOLD, NEIMARK_SACKER, PERIOD_DOUBLING, floquet_multipliers
 from .newton import NewtonStatus
-from .phases import closes, collapsed, crosses_collapse, subperiod_distance
+from .phases import closes, collapsed, crosses_collapse, stop_closing_in, subperiod_distance
 from .shooting import SHOOTING_INTEGRATOR, _check_period
 
 #: Which test function's sign change names which codimension-two point, per curve kind.
@@ -194,17 +194,9 @@ def _codim2(solver: CurveSolver, a: CurvePoint, b: CurvePoint, index: int, loc_t
             found.append(turn)
     out = []
     for test, label in found:
-        p = collapse if label == GENERALIZED_PD else _located(solver, a, b, test, loc_tol)
+        p = collapse if label == GENERALIZED_PD else located(solver, a, b, test, loc_tol)
         out.append(Codim2Point(label, float(p.z[4]), float(p.z[5]), p.z[:4], p.multipliers, index))
     return out, collapse
-
-
-def _located(solver: CurveSolver, a: CurvePoint, b: CurvePoint, test: str, loc_tol: float):
-    """The zero of ``test`` between ``a`` and ``b`` by regula falsi or, where a corrector
-    there fails (a singular point of the augmented system), the one of ``a``, ``b`` nearer
-    to it: a detected sign change is never dropped, only located less accurately."""
-    p = _locate(solver, a, b, test, loc_tol, 40)
-    return p if p is not None else min((a, b), key=lambda q: abs(q.tests()[test]))
 
 
 def _collapse(solver: CurveSolver, point: CurvePoint, index: int) -> list[Codim2Point]:
@@ -228,7 +220,7 @@ def _turn(solver: CurveSolver, a: CurvePoint, b: CurvePoint, loc_tol: float):
     comp = max(("cusp1", "cusp2"), key=lambda k: abs(ta[k]) + abs(tb[k]))
     if np.sign(ta[comp]) == np.sign(tb[comp]):
         return None, None
-    p = _located(solver, a, b, comp, loc_tol)
+    p = located(solver, a, b, comp, loc_tol)
     if collapsed(p.z[:4], p.orbit, p.n, 1 + np.abs(p.z).max()):
         return ((comp, GENERALIZED_PD) if solver.kind == FOLD else None), p
     return ((comp, "cusp") if solver.kind == FOLD else None), None
@@ -244,10 +236,7 @@ def _walk(solver: CurveSolver, first: CurvePoint, control: _Control):
         new, iters = _accept(solver, prev, h)
         if new is not None and crosses_collapse(prev.z[:4], prev.orbit, new.z[:4], prev.n):
             _, at = _turn(solver, prev, new, control.loc_tol)  # located where dp/ds reverses
-            scale = 1 + np.abs(prev.z).max()
-            if at is None and (
-                collapsed(prev.z[:4], prev.orbit, prev.n, scale) or 0.5 * h < control.ds_min
-            ):
+            if at is None and stop_closing_in(prev, h, control.ds_min):
                 at = prev
             if at is not None:
                 end = [] if at is prev else [at]

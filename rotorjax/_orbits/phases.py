@@ -45,6 +45,14 @@ def collapsed(state, orbit, n: int, scale: float) -> bool:
     return n > 1 and n == 2 * d and dist < COLLAPSE_TOL * scale
 
 
+def stop_closing_in(point, h: float, ds_min: float) -> bool:
+    """Whether a walk closing in on a collapse stops at ``point`` (a branch or curve point:
+    ``z``, ``orbit``, ``n``): it has collapsed itself, or the step ``h`` cannot be halved
+    again above ``ds_min``."""
+    scale = 1 + float(np.abs(point.z).max())
+    return collapsed(point.z[:4], point.orbit, point.n, scale) or 0.5 * h < ds_min
+
+
 def crosses_collapse(prev_state, prev_orbit, new_state, n: int) -> bool:
     """Whether a step from ``prev_state`` to ``new_state`` passed the point where the orbit
     collapses onto a divisor period: past it the walk is on a phase-shifted copy of its own
