@@ -18,6 +18,7 @@ import jax
 import numpy as np
 
 from .._io import check_memory, span
+from .devices import share_targets
 
 #: Lanes per device are padded to a multiple of this, so that every lane runs through the
 #: same vectorised machine code whatever the batch or device count (bitwise-equal results).
@@ -137,8 +138,9 @@ def map_chunks(
     The chunk size is :func:`chunk_lanes`; the last chunk and every device's share are
     padded to it, so ``fn`` compiles once. With several ``devices``, each chunk is split
     evenly over them and every device's share runs in its own host thread, placed on that
-    device: the devices (CPU cores as XLA host devices, or GPUs) then work concurrently,
-    each on the same per-share program, so the results are identical to one device.
+    device (on the CPU on the first one, :func:`rotorjax._engine.devices.share_targets`):
+    the shares (on CPU cores, or GPUs) then run concurrently, each through the same
+    per-share program, so the results are identical to one device.
 
     **Arguments:**
 
@@ -165,6 +167,7 @@ def map_chunks(
     if devices is not None:
         multiple = len(devices)
         pool = concurrent.futures.ThreadPoolExecutor(len(devices))
+        targets = share_targets(devices)
     if chunk_size is None:  # a GPU's width (the CPU keeps CPU_CHUNK for the whole chunk)
         plan = device_lane_plan(devices[0] if devices is not None else None)
         chunk_size = None if plan.chunk is None else plan.chunk * multiple
@@ -191,7 +194,7 @@ def map_chunks(
             def run(d, chunk=chunk):
                 with span("loop"):
                     part = jax.tree_util.tree_map(
-                        lambda x: jax.device_put(x[d * share : (d + 1) * share], devices[d]),
+                        lambda x: jax.device_put(x[d * share : (d + 1) * share], targets[d]),
                         chunk,
                     )
                     return jax.tree_util.tree_map(np.asarray, fn(*part))

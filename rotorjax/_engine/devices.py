@@ -1,9 +1,12 @@
 """Local devices for the lane batch: a one-axis mesh and the per-device split of a chunk.
 
 The engine's lanes are independent, so a chunk of lanes is split evenly over the local
-devices (:func:`rotorjax._engine.map_chunks`): every device's share is placed on that device
-and dispatched from its own host thread, so the devices run their adaptive loops
-concurrently, with no collective and no cross-device lockstep. (A ``jax.shard_map`` over
+devices (:func:`rotorjax._engine.map_chunks`): every device's share is dispatched from its
+own host thread, so the devices run their adaptive loops concurrently, with no collective
+and no cross-device lockstep. On the CPU every share runs on the first device
+(:func:`share_targets`): XLA's CPU client runs calls from several host threads at once on
+all cores, and one device means one compiled program (a program is compiled for the device
+it runs on, so N host devices would compile it N times). (A ``jax.shard_map`` over
 XLA host devices, :func:`shard_lanes`, runs its shards one after the other on the CPU: it
 is kept for tracing a whole chunk at once, e.g. for XLA's memory analysis.) The results are
 bitwise those of one device: every share runs the same compiled program.
@@ -71,6 +74,20 @@ def mesh_size(mesh: Mesh | None) -> int:
 def mesh_devices(mesh: Mesh | None) -> list | None:
     """The devices of ``mesh`` as a list (``None`` for ``None``)."""
     return None if mesh is None else list(mesh.devices.flat)
+
+
+def share_targets(devices: list) -> list:
+    """share_targets(devices)
+
+    Where each of the concurrent shares split over ``devices`` runs: on the CPU the first
+    device for all of them (its host threads run at once on every core, and all share one
+    compiled program; on N host devices each would compile its own copy), elsewhere (a GPU)
+    one device each.
+    """
+    devices = list(devices)
+    if devices and all(getattr(d, "platform", None) == "cpu" for d in devices):
+        return [devices[0]] * len(devices)
+    return devices
 
 
 def shard_lanes(fn, mesh: Mesh | None):

@@ -10,7 +10,7 @@ import pytest
 
 from rotorjax._engine import Integrator
 from rotorjax._engine.chunks import chunk_lanes
-from rotorjax._engine.devices import lane_mesh, local_devices, mesh_size
+from rotorjax._engine.devices import lane_mesh, local_devices, mesh_size, share_targets
 from rotorjax._engine.trajectory import lockstep_efficiency
 
 _SCRIPT = textwrap.dedent(
@@ -36,6 +36,18 @@ _SCRIPT = textwrap.dedent(
     for a, b in zip(out[1], out[2]):
         assert a.shape == b.shape, (a.shape, b.shape)
         assert np.array_equal(a, b, equal_nan=True), np.max(np.abs(a - b))
+    # two shares of a chunk run side by side through one compiled program, not one each
+    import logging
+    compiled = []
+    class Count(logging.Handler):
+        def emit(self, record):
+            if "XLA compilation of jit(_simulate_chunk)" in record.getMessage():
+                compiled.append(record.getMessage())
+    log = logging.getLogger("jax._src.dispatch")
+    log.addHandler(Count()); log.setLevel(logging.DEBUG)
+    p9 = rj.Params(3.5, 0.05, 0.0, np.linspace(0.02, 0.08, 9), 0.179)
+    rj.simulate("coupled", p9, record_cycles=3, integrator=rj.Integrator(devices=2))
+    assert len(compiled) == 1, compiled
     print("IDENTICAL")
     """
 )
@@ -49,6 +61,18 @@ def test_two_devices_give_identical_results():
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "IDENTICAL" in proc.stdout
+
+
+def test_cpu_shares_run_on_one_device_and_gpu_shares_on_their_own():
+    class Dev:
+        def __init__(self, platform, id):
+            self.platform, self.id = platform, id
+
+    cpus = [Dev("cpu", 0), Dev("cpu", 1), Dev("cpu", 2)]
+    assert share_targets(cpus) == [cpus[0]] * 3  # one compiled program for every thread
+    gpus = [Dev("gpu", 0), Dev("gpu", 1)]
+    assert share_targets(gpus) == gpus
+    assert share_targets([None]) == [None]  # a runner's "no device" stays as it is
 
 
 def test_one_device_mesh_is_none_and_bad_counts_raise():

@@ -66,6 +66,26 @@ def test_local_runner_overlaps_chunks_on_one_device():
     assert peak[0] == IN_FLIGHT  # the next chunk integrates while one is committed
 
 
+def test_local_runner_runs_whole_chunks_side_by_side():
+    """With at least as many chunks as devices, each chunk runs on one worker, unsplit (a
+    wider batch a call); with fewer, a chunk is split over all of them."""
+    spec = parse_spec(SPEC)
+    seen, lock = [], threading.Lock()
+
+    def record(*args, integrator, **kw):
+        with lock:
+            seen.append(integrator.devices)
+        return fake_analyse(*args, integrator=integrator, **kw)
+
+    devices = [None, None]  # two workers (what they are does not matter here)
+    bounds = chunk_bounds(spec.num_lanes, 48)
+    list(local_runner(spec, 48, record, devices)([(i, b) for i, b in enumerate(bounds)]))
+    assert seen == [1] * len(bounds)
+    seen.clear()
+    list(local_runner(spec, 48, record, devices)([(0, bounds[0])]))
+    assert seen == [None]  # one chunk: split over every device
+
+
 def test_profile_is_stored_shown_and_adds_up(tmp_path):
     out = str(tmp_path / "a.h5")
     t0 = time.time()

@@ -8,6 +8,7 @@ compilation. :data:`RESULT_FIELDS` is the schema of what one lane yields.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 
@@ -128,21 +129,24 @@ def compute_chunk(
     stop: int,
     chunk_size: int,
     analyse_fn: Callable | None = None,
+    devices: int | None = None,
 ) -> dict[str, np.ndarray]:
-    """compute_chunk(spec, start, stop, chunk_size, analyse_fn=None) -> {field: array}
+    """compute_chunk(spec, start, stop, chunk_size, analyse_fn=None, devices=None) -> {field: array}
 
     Analyse lanes ``start:stop`` in one vmapped call, padded to the bucket of
     ``chunk_size`` (:func:`rotorjax._engine.bucket_width`) with lanes that start from NaN
     (flagged at once, they cost no steps): every chunk, and the chunks of another grid
     whose chunk size falls in the same bucket, reuse one compilation. Returns the result fields
     as numpy arrays with ``stop - start`` leading rows. Timed as the ``analysis`` stage
-    (its engine calls as ``loop``, :func:`rotorjax._io.span`).
+    (its engine calls as ``loop``, :func:`rotorjax._io.span`). ``devices``: the local devices
+    the chunk's lanes are split over (``None``: all; the local runner gives 1 when it runs
+    chunks side by side, one a worker).
     """
     with span("analysis"):
-        return _compute_chunk(spec, start, stop, chunk_size, analyse_fn)
+        return _compute_chunk(spec, start, stop, chunk_size, analyse_fn, devices)
 
 
-def _compute_chunk(spec, start, stop, chunk_size, analyse_fn):
+def _compute_chunk(spec, start, stop, chunk_size, analyse_fn, devices=None):
     analyse = _default_analyse() if analyse_fn is None else analyse_fn
     params, y0 = lane_inputs(spec)
     width = bucket_width(chunk_size) if chunk_size > 1 else 1
@@ -158,7 +162,9 @@ def _compute_chunk(spec, start, stop, chunk_size, analyse_fn):
         y,
         transient_cycles=spec.integration.transient_cycles,
         record_cycles=spec.integration.record_cycles,
-        integrator=spec.integration.integrator(chunk_size=width),
+        integrator=dataclasses.replace(
+            spec.integration.integrator(chunk_size=width), devices=devices
+        ),
         **spec.analysis.kwargs(),
     )
     count = stop - start

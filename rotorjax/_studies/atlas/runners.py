@@ -19,6 +19,7 @@ from typing import NamedTuple
 import jax
 
 from ..._engine import require_x64
+from ..._engine.devices import share_targets
 from ..._setup import setup_jax
 from ..._specs import ClusterSpec, parse_spec
 from ..._version import __version__
@@ -74,18 +75,28 @@ IN_FLIGHT = 2
 def local_runner(spec, chunk_size, analyse_fn, devices):
     """Yield ``(index, results)`` as chunks finish: one worker thread per device, and at
     least :data:`IN_FLIGHT`, so that the analysis and the commit of a chunk overlap the
-    integration of the next."""
+    integration of the next.
 
-    def task(item):
-        index, (start, stop), device = item
-        if device is None:
-            return index, compute_chunk(spec, start, stop, chunk_size, analyse_fn)
-        with jax.default_device(device):
-            return index, compute_chunk(spec, start, stop, chunk_size, analyse_fn)
-
+    With at least as many chunks as devices, each chunk runs whole on one worker (its lanes
+    are not split again over the devices: a wider batch a call, fewer threads than cores
+    never); with fewer, each chunk is split over all of them. On the CPU every worker uses
+    the first device (:func:`rotorjax._engine.devices.share_targets`): one compiled program
+    for all.
+    """
+    targets = share_targets(devices)
     width = max(len(devices), IN_FLIGHT)
 
     def run(todo):
+        todo = list(todo)
+        split = None if len(todo) < len(devices) else 1
+
+        def task(item):
+            index, (start, stop), device = item
+            if device is None:
+                return index, compute_chunk(spec, start, stop, chunk_size, analyse_fn, split)
+            with jax.default_device(device):
+                return index, compute_chunk(spec, start, stop, chunk_size, analyse_fn, split)
+
         with ThreadPoolExecutor(max_workers=width) as pool:
             queue = list(todo)
             running = set()
@@ -94,7 +105,7 @@ def local_runner(spec, chunk_size, analyse_fn, devices):
                 while queue or running:
                     while queue and len(running) < width:
                         index, bounds = queue.pop(0)
-                        device = devices[slot % len(devices)] if len(devices) > 1 else None
+                        device = targets[slot % len(targets)] if len(targets) > 1 else None
                         slot += 1
                         running.add(pool.submit(task, (index, bounds, device)))
                     finished, running = wait(running, return_when=FIRST_COMPLETED)
