@@ -225,12 +225,13 @@ def settling_rate(section, periods) -> np.ndarray:
     for p in np.unique(n):
         if p < 1 or K < 4 * p:
             continue
-        e = np.max(np.abs(x[..., p:, :] - x[..., :-p, :]), axis=-1)  # (..., K - p)
+        lanes = n == p  # only the lanes of this period (not every lane once per period)
+        xp = x[lanes]
+        e = np.max(np.abs(xp[:, p:, :] - xp[:, :-p, :]), axis=-1)  # (lanes, K - p)
         half = e.shape[-1] // 2
         with np.errstate(divide="ignore", invalid="ignore"):
-            r = np.log(np.median(e[..., half:], axis=-1) / np.median(e[..., :half], axis=-1))
-        r = r / (2 * math.pi * half)
-        out = np.where(n == p, r, out)
+            r = np.log(np.median(e[:, half:], axis=-1) / np.median(e[:, :half], axis=-1))
+        out[lanes] = r / (2 * math.pi * half)
     return np.where(np.isfinite(out), out, np.nan)
 
 

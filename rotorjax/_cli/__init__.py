@@ -117,5 +117,27 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def entry() -> None:
+    """The ``rotorjax`` console command (and ``python -m rotorjax``): :func:`main`, then the
+    process ends at once with its exit status.
+
+    Every file a command writes is closed, and its output flushed, before :func:`main`
+    returns; what the interpreter would do after that (freeing XLA's programs, buffers and
+    thread pools) only delays the prompt, by about half a second measured on the README's
+    machine. So the process exits without it (``os._exit``), once the standard streams and
+    the logging handlers are flushed.
+    """
+    import logging
+
+    code = main()
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream: nothing left to show
+            pass
+    os._exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()

@@ -37,30 +37,43 @@ GPU_LANES_PER_CORE = 256
 GPU_MIN_STAGE_PER_CORE = 32
 #: The multiprocessor count assumed for a GPU that does not report one.
 GPU_CORES_DEFAULT = 108
+#: The halvings ``Integrator(compaction=None)`` asks for in a long run on the CPU: one.
+#: Each is one more copy of the loop to compile (about a second), and measured on the
+#: README's 2-core machine (``scripts/bench_process.py``, compaction 0..3, cold and warm)
+#: the second and third did not repay it even warm: below a few hundred lanes an
+#: iteration's fixed cost (its kernel launches) dominates, so a narrower stage saves little.
+CPU_COMPACTION = 1
+#: ... and on a GPU: three (its stages stay thousands of lanes wide).
+GPU_COMPACTION = 3
 
 
 class LanePlan(NamedTuple):
     """How wide the engine runs on a kind of device: the default lanes of a compiled call
-    per device (``chunk``; ``None``: :data:`CPU_CHUNK` for the whole chunk, as on the CPU)
-    and the narrowest compaction stage (``min_stage``)."""
+    per device (``chunk``; ``None``: :data:`CPU_CHUNK` for the whole chunk, as on the CPU),
+    the narrowest compaction stage (``min_stage``) and the halvings of a long run when the
+    integrator leaves them to the engine (``compaction``)."""
 
     chunk: int | None
     min_stage: int
+    compaction: int
 
 
 def lane_plan(platform: str, cores: int | None = None) -> LanePlan:
     """The :class:`LanePlan` of a device of ``platform`` (``"cpu"``, ``"gpu"``, ``"cuda"``,
     ``"rocm"``, ...) with ``cores`` streaming multiprocessors (a GPU's ``core_count``).
 
-    On the CPU: chunks of :data:`CPU_CHUNK` lanes, stages down to :data:`CPU_MIN_STAGE`
-    (what the engine always did). On a GPU, sized for its width: :data:`GPU_LANES_PER_CORE`
+    On the CPU: chunks of :data:`CPU_CHUNK` lanes, stages down to :data:`CPU_MIN_STAGE`,
+    :data:`CPU_COMPACTION` halving. On a GPU, sized for its width: :data:`GPU_LANES_PER_CORE`
     lanes per multiprocessor a chunk (bucketed, :func:`bucket_width`), stages no narrower
-    than :data:`GPU_MIN_STAGE_PER_CORE` lanes per multiprocessor (a multiple of 8).
+    than :data:`GPU_MIN_STAGE_PER_CORE` lanes per multiprocessor (a multiple of 8),
+    :data:`GPU_COMPACTION` halvings.
     """
     if platform.lower() not in ("gpu", "cuda", "rocm"):
-        return LanePlan(None, CPU_MIN_STAGE)
+        return LanePlan(None, CPU_MIN_STAGE, CPU_COMPACTION)
     sm = int(cores) if cores else GPU_CORES_DEFAULT
-    return LanePlan(bucket_width(sm * GPU_LANES_PER_CORE), sm * GPU_MIN_STAGE_PER_CORE)
+    return LanePlan(
+        bucket_width(sm * GPU_LANES_PER_CORE), sm * GPU_MIN_STAGE_PER_CORE, GPU_COMPACTION
+    )
 
 
 def device_lane_plan(device=None) -> LanePlan:

@@ -65,11 +65,12 @@ def stage_sizes(lanes: int, levels: int, min_stage: int = MIN_STAGE) -> list[int
     return sizes
 
 
-def _compaction_levels(cfg: Integrator, lanes: int, n_cycles: int) -> int:
-    """The halvings ``cfg.compaction`` asks for (``None``: 3 for long runs, else none)."""
+def _compaction_levels(cfg: Integrator, lanes: int, n_cycles: int, plan) -> int:
+    """The halvings ``cfg.compaction`` asks for (``None``: the device's ``plan.compaction``
+    for long runs, none for short ones)."""
     if cfg.compaction is not None:
         return cfg.compaction
-    return 3 if lanes * n_cycles >= AUTO_COMPACTION_LANE_CYCLES else 0
+    return plan.compaction if lanes * n_cycles >= AUTO_COMPACTION_LANE_CYCLES else 0
 
 
 def _where_lanes(mask, new, old):
@@ -351,7 +352,8 @@ def run_fused(
     # Between stages the whole batch is kept lanes first; a stage runs on lanes ``idx``.
     full = Batch(lanes_first(lane), obs, clock)
     executed = jnp.zeros(B, float)
-    sizes = stage_sizes(B, _compaction_levels(cfg, B, n_cycles), device_lane_plan().min_stage)
+    plan = device_lane_plan()
+    sizes = stage_sizes(B, _compaction_levels(cfg, B, n_cycles, plan), plan.min_stage)
     for i, size in enumerate(sizes):
         fits = sizes[i + 1] if i + 1 < len(sizes) else 0
         if i == 0:

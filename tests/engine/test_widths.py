@@ -47,6 +47,7 @@ def test_bucket_padding_changes_no_bit():
 def test_lane_plan_of_a_cpu_is_the_engine_as_it_was():
     plan = lane_plan("cpu")
     assert plan.chunk is None and plan.min_stage == CPU_MIN_STAGE == MIN_STAGE
+    assert plan.compaction == 1  # a long run halves once: each halving is a compile
     assert device_lane_plan() == plan  # the tests run on the CPU
 
 
@@ -55,6 +56,7 @@ def test_lane_plan_of_a_gpu_fills_its_multiprocessors():
     plan = device_lane_plan(h100)
     assert plan.chunk == bucket_width(132 * 256) and plan.chunk >= 132 * 256
     assert plan.min_stage == 132 * 32 and plan.min_stage % LANE_ALIGN == 0
+    assert plan.compaction == 3
     assert lane_plan("cuda").min_stage > CPU_MIN_STAGE  # no core count: a default
     # compaction on such a device stops at its narrowest stage, far above the CPU's
     assert stage_sizes(plan.chunk, 3, plan.min_stage) == [40960, 20480, 10240, 5120]

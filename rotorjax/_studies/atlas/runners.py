@@ -18,8 +18,7 @@ from typing import NamedTuple
 
 import jax
 
-from ..._engine import require_x64
-from ..._engine.devices import share_targets
+from ..._engine import require_x64, share_targets
 from ..._setup import setup_jax
 from ..._specs import ClusterSpec, parse_spec
 from ..._version import __version__
