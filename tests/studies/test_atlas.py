@@ -67,7 +67,8 @@ def test_chunking():
     assert chunk_bounds(10, 4) == [(0, 4), (4, 8), (8, 10)]
     spec = parse_spec(SPEC)
     cs = auto_chunk_size(spec, 2)
-    assert 1 <= cs <= spec.num_lanes and len(chunk_bounds(spec.num_lanes, cs)) >= 4
+    # 192 lanes on 2 devices: one chunk each (halving them again would make them narrow)
+    assert 1 <= cs <= spec.num_lanes and len(chunk_bounds(spec.num_lanes, cs)) == 2
     big = parse_spec(
         {
             **SPEC,

@@ -18,7 +18,7 @@ from rotorjax._cli.atlas import format_info
 from rotorjax._io import STAGES
 from rotorjax._specs.spec import parse_spec
 from rotorjax._studies.atlas import atlas_info, auto_chunk_size, chunk_bounds, run_atlas
-from rotorjax._studies.atlas.lanes import CHUNK_WORK, MIN_CHUNKS
+from rotorjax._studies.atlas.lanes import CHUNK_WORK, MIN_CHUNK_WIDTH, MIN_CHUNKS
 from rotorjax._studies.atlas.runners import IN_FLIGHT, local_runner
 
 
@@ -37,7 +37,12 @@ def _spec(cycles, lyapunov="largest", B1_step=0.02):
 def test_chunks_follow_the_cost_of_a_rotor():
     cheap, long, tangent = _spec(10), _spec(2000, "none"), _spec(2000)
     n = cheap.num_lanes
-    assert len(chunk_bounds(n, auto_chunk_size(cheap, 2))) == 2 * MIN_CHUNKS  # per device
+    assert n < 2 * MIN_CHUNKS * MIN_CHUNK_WIDTH
+    # a small grid: one chunk per device (narrower ones would pay the loop's fixed cost)
+    assert len(chunk_bounds(n, auto_chunk_size(cheap, 2))) == 2
+    wide = _spec(10, B1_step=0.0005)  # a large cheap grid: two chunks per device, still wide
+    cs = auto_chunk_size(wide, 2)
+    assert len(chunk_bounds(wide.num_lanes, cs)) == 2 * MIN_CHUNKS and cs >= MIN_CHUNK_WIDTH
     # 4000 cycles a rotor: about CHUNK_WORK rotor-cycles a chunk, not a fixed lane count
     fine = _spec(2000, "none", B1_step=0.0005)
     cs = auto_chunk_size(fine, 2)
@@ -131,16 +136,26 @@ _RUN = textwrap.dedent(
             "B1": {"start": 0.02, "stop": 0.24, "step": step}},
             "integration": {"transient_cycles": 2, "record_cycles": 12},
             "analysis": {"lyapunov": "none", "section_points_kept": 8}}
-    kw = {"resume": True} if len(sys.argv) > 4 else {"force": True}
+    # two chunks of half the grid each (96 or 88 rotors: one bucket); a resume takes the file's
+    from rotorjax._specs.spec import parse_spec
+    halves = -(-parse_spec(spec).num_lanes // 2)
+    kw = {"resume": True} if len(sys.argv) > 4 else {"force": True, "chunk_size": halves}
     if len(sys.argv) > 4 and sys.argv[4] == "half":
+        import threading, time
         class Stop(Exception): pass
-        calls = []
-        def dies(*a, **k):
+        calls, first_done = [], threading.Event()
+        def dies(*a, **k):  # the second chunk dies once the first has finished (in flight)
             calls.append(1)
-            if len(calls) > 1: raise Stop
-            return rj.analyse(*a, **k)
+            if len(calls) > 1:
+                first_done.wait(300)
+                time.sleep(2)  # the first chunk's future completes and is committed first
+                raise Stop
+            try:
+                return rj.analyse(*a, **k)
+            finally:
+                first_done.set()
         try:
-            rj.run_atlas(spec, out, quiet=True, analyse_fn=dies, force=True)
+            rj.run_atlas(spec, out, quiet=True, analyse_fn=dies, force=True, chunk_size=halves)
         except Stop:
             pass
         print(json.dumps({"cache_misses": -1}))
@@ -176,5 +191,6 @@ def test_persistent_cache_hits_across_runs(tmp_path):
     other_size = run(0.022, 0.05, tmp_path / "c.h5")
     assert other_size["cache_misses"] == 0 and other_size["cache_hits"] > 0
     run(0.02, 0.03, tmp_path / "d.h5", "half")  # one chunk committed, then killed
+    assert not (tmp_path / "d.h5").exists() and (tmp_path / "d.h5.parts").is_dir()
     resumed = run(0.02, 0.03, tmp_path / "d.h5", "resume")
     assert resumed["cache_misses"] == 0 and resumed["cache_hits"] > 0

@@ -70,9 +70,13 @@ def lane_inputs(spec: AtlasSpec) -> tuple[Params, np.ndarray]:
 CHUNK_WORK = 2**22
 #: Chunks per device at least, when the grid allows: one is analysed and committed while
 #: the next one integrates (``runners.IN_FLIGHT``), a killed run loses little, and the
-#: devices stay balanced. (Fewer, wider chunks cost less warm but compile one more compaction
-#: stage cold: see the README's performance section.)
+#: devices stay balanced ...
 MIN_CHUNKS = 2
+#: ... but not by cutting chunks narrower than this (or than a device's whole share): below
+#: a few hundred lanes a loop iteration's fixed cost (its kernel launches, about 3 us on the
+#: CPU) dominates. Measured on the README's 2-core machine, the Fig. 4 x3 spec (252 rotors),
+#: warm: 6.1, 5.9, 7.7 s as two chunks of 126, 7.1, 8.0, 8.9 s as four of 63 (interleaved).
+MIN_CHUNK_WIDTH = 256
 
 
 def auto_chunk_size(spec: AtlasSpec, num_devices: int = 1, max_chunk: int = MAX_CHUNK) -> int:
@@ -80,9 +84,10 @@ def auto_chunk_size(spec: AtlasSpec, num_devices: int = 1, max_chunk: int = MAX_
 
     Chosen from the run's cost: at most about :data:`CHUNK_WORK` rotor-cycles a chunk (its
     cycles times one plus its tangent vectors per rotor), at least :data:`MIN_CHUNKS` chunks
-    per device when the grid allows, one chunk's working set (recorded samples, running
-    exponents, sections) under ``CHUNK_MEMORY`` and at most ``max_chunk`` lanes; chunks are
-    then equalised.
+    per device when that leaves them at least :data:`MIN_CHUNK_WIDTH` lanes wide (or a
+    device's whole share), one chunk's working set (recorded samples, running exponents,
+    sections) under ``CHUNK_MEMORY`` and at most ``max_chunk`` lanes; chunks are then
+    equalised.
     """
     a, it = spec.analysis, spec.integration
     samples = a.samples_per_cycle if a.spectrum else 1
@@ -92,7 +97,9 @@ def auto_chunk_size(spec: AtlasSpec, num_devices: int = 1, max_chunk: int = MAX_
     tangents = {"none": 0, "largest": 1, "spectrum": 4}.get(a.lyapunov, a.num_exponents)
     work = (it.transient_cycles + it.record_cycles) * (1 + tangents)
     cap = min(cap, max(1, CHUNK_WORK // max(work, 1), 8 * max(num_devices, 1)))
-    cap = min(cap, max(1, math.ceil(n / (MIN_CHUNKS * max(num_devices, 1)))))
+    ndev = max(num_devices, 1)
+    share = min(math.ceil(n / ndev), MIN_CHUNK_WIDTH)  # the narrowest chunk worth cutting
+    cap = min(cap, max(1, math.ceil(n / (MIN_CHUNKS * ndev)), share))
     chunks = math.ceil(n / cap)
     return math.ceil(n / chunks)
 
