@@ -145,6 +145,21 @@ def test_malformed_y0_exits_nonzero():
     assert "--y0" in proc.stderr and "Traceback" not in proc.stderr
 
 
+def test_the_command_exits_with_its_status_and_all_its_output():
+    """The console entry point ends the process at once (``os._exit``) after the command:
+    what the command printed to a pipe still arrives whole, and its exit status is main's."""
+    listing = subprocess.run(
+        [sys.executable, "-m", "rotorjax", "example"], capture_output=True, text=True
+    )
+    assert listing.returncode == 0 and "fig4_quick" in listing.stdout
+    assert listing.stdout.endswith("\n") and len(listing.stdout.splitlines()) >= 3
+    missing = subprocess.run(
+        [sys.executable, "-m", "rotorjax", "atlas", "info", "/no/such/atlas.h5"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert missing.returncode == 2 and "no such file" in missing.stderr
+
+
 def test_convert_paper_rig(capsys):
     code, out, _ = run_cli(
         capsys,

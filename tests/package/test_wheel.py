@@ -85,7 +85,7 @@ def test_wheel_installs_and_runs_the_main_job(tmp_path):
             n.endswith(".dist-info/licenses/LICENSE") or n.endswith("/LICENSE") for n in names
         )
         entry = zf.read(f"rotorjax-{version}.dist-info/entry_points.txt").decode()
-        assert "rotorjax = rotorjax._cli:main" in entry
+        assert "rotorjax = rotorjax._cli:entry" in entry
     with tarfile.open(sdist) as tf:
         members = {m.name.split("/", 1)[1] for m in tf.getmembers() if "/" in m.name}
     assert "rotorjax/examples/fig4_quick.toml" in members
