@@ -7,6 +7,23 @@ from __future__ import annotations
 
 import os
 
+#: XLA flags the entry points add (unless ``XLA_FLAGS`` already sets them): XLA's legacy
+#: elemental emitters for CPU fusions, not its newer fusion emitters. The engine's loop
+#: program then compiles in about 60 % of the time (1.1 s against 1.9 s for a 128-lane,
+#: one-halving chunk, three interleaved pairs) and runs as fast, with bitwise the same
+#: results (every result field of the README's three benchmark atlases compared).
+XLA_CPU_FLAGS = {"xla_cpu_use_fusion_emitters": "false"}
+
+
+def _xla_cpu_flags() -> None:
+    """Add :data:`XLA_CPU_FLAGS` to ``$XLA_FLAGS`` (read when XLA starts; a flag the user
+    set there is kept)."""
+    flags = os.environ.get("XLA_FLAGS", "")
+    for name, value in XLA_CPU_FLAGS.items():
+        if f"--{name}=" not in flags:
+            flags = f"{flags} --{name}={value}".strip()
+    os.environ["XLA_FLAGS"] = flags
+
 
 def setup_jax(devices: int | None = None, cache: str | None = None) -> None:
     """Set JAX up as rotorjax's entry points do: float64, every core a device, a compile cache.
@@ -27,6 +44,7 @@ def setup_jax(devices: int | None = None, cache: str | None = None) -> None:
 
     **Returns:** nothing; it changes JAX's process-wide configuration, so call it once, first.
     """
+    _xla_cpu_flags()
     import jax
 
     jax.config.update("jax_enable_x64", True)
