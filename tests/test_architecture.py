@@ -145,14 +145,15 @@ def test_the_walk_sees_real_imports():
 
 def test_importing_rotorjax_draws_in_no_plotting_or_widget_library():
     """`import rotorjax` (what every command and task pays) loads matplotlib and the widget
-    libraries only where a figure or an explorer is made."""
+    libraries only where a figure or an explorer is made, and diffrax and optimistix only
+    where the reference backend or a fit runs (the fused loop has its tableaux)."""
     import subprocess
     import sys
 
     code = (
         "import sys, rotorjax; "
-        "print(sorted(m for m in ('matplotlib', 'ipywidgets', 'ipympl', 'dask', 'xarray') "
-        "if m in sys.modules))"
+        "print(sorted(m for m in ('matplotlib', 'ipywidgets', 'ipympl', 'dask', 'xarray', "
+        "'diffrax', 'optimistix') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["[]"], out.stdout

@@ -11,7 +11,6 @@ the :class:`~rotorjax._engine.recording.Recording` of the fused loop.
 
 from __future__ import annotations
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -23,6 +22,8 @@ from .step import Lane, lanes_first
 
 def _advance_diffeqsolve(field, args, lane: Lane, t_end, budget, cfg: Integrator):
     """Reference path: ``diffrax.diffeqsolve`` from ``lane.t`` to ``t_end`` (one lane)."""
+    import diffrax  # only this backend needs it (the fused loop starts without it)
+
     solver = SOLVERS[cfg.solver]()
     controller = diffrax.PIDController(
         rtol=cfg.rtol,

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Mapping
 
-import diffrax
 import equinox as eqx
 import jax
 
@@ -32,11 +32,31 @@ class Status(enum.IntEnum):
 
 STATUS_LABELS = {s.value: s.name for s in Status}
 
-SOLVERS = {
-    "tsit5": diffrax.Tsit5,
-    "dopri5": diffrax.Dopri5,
-    "dopri8": diffrax.Dopri8,
-}
+
+class _Solvers(Mapping):
+    """Solver name -> diffrax solver class, diffrax imported at the first lookup (the fused
+    loop needs only the names and :mod:`rotorjax._engine.tableaux`)."""
+
+    _NAMES = {"tsit5": "Tsit5", "dopri5": "Dopri5", "dopri8": "Dopri8"}
+
+    def __getitem__(self, name: str):
+        import diffrax
+
+        return getattr(diffrax, self._NAMES[name])
+
+    def __contains__(self, name) -> bool:  # a name check imports nothing
+        return name in self._NAMES
+
+    def __iter__(self):
+        return iter(self._NAMES)
+
+    def __len__(self) -> int:
+        return len(self._NAMES)
+
+
+#: The solvers on offer: name -> diffrax solver class (``SOLVERS["tsit5"]`` is
+#: ``diffrax.Tsit5``).
+SOLVERS = _Solvers()
 
 BACKENDS = ("fused", "diffeqsolve")
 

@@ -12,13 +12,13 @@ bitwise equal across batches, chunks, devices, compaction and resumes.
 
 from __future__ import annotations
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 from jaxtyping import Array
 
 from .settings import SOLVERS, Integrator, Status
+from .tableaux import TABLEAUX, Tableau
 
 
 class Lane(eqx.Module):
@@ -34,30 +34,12 @@ class Lane(eqx.Module):
     status: Array
 
 
-class Tableau(eqx.Module):
-    """A diffrax Butcher tableau as plain numbers, so the stages unroll at trace time."""
-
-    c: tuple = eqx.field(static=True)
-    a: tuple = eqx.field(static=True)
-    b: tuple = eqx.field(static=True)
-    e: tuple = eqx.field(static=True)
-    fsal: bool = eqx.field(static=True)
-    order: int = eqx.field(static=True)
-
-
 def tableau(name: str) -> Tableau:
-    """The Butcher tableau and error order of the solver ``SOLVERS[name]``."""
-    solver = SOLVERS[name]()
-    tab = solver.tableau
-    order = solver.error_order(diffrax.ODETerm(lambda t, y, a: y))
-    return Tableau(
-        c=tuple(float(x) for x in tab.c),
-        a=tuple(tuple(float(x) for x in row) for row in tab.a_lower),
-        b=tuple(float(x) for x in tab.b_sol),
-        e=tuple(float(x) for x in tab.b_error),
-        fsal=bool(tab.fsal),
-        order=int(order),
-    )
+    """The Butcher tableau and error order of the solver ``SOLVERS[name]`` (diffrax's,
+    :data:`rotorjax._engine.tableaux.TABLEAUX`)."""
+    if name not in SOLVERS:
+        raise ValueError(f"unknown solver {name!r}: choose one of {', '.join(SOLVERS)}")
+    return TABLEAUX[name]
 
 
 def _combo(y, h, coeffs, ks):

@@ -32,7 +32,6 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 
 from .._engine import SOLVERS
 
@@ -97,6 +96,8 @@ def levenberg_marquardt(
     **Returns:** a :class:`Solution`, with the Jacobians at the optimum for
     :func:`gauss_newton`.
     """
+    import optimistix as optx  # imported where used: commands that do not fit start without it
+
     solver = optx.LevenbergMarquardt(rtol=settings.fit_rtol, atol=settings.fit_atol)
 
     def fn(z, _):

@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -59,6 +58,8 @@ def split_segments(n: int, segments: int):
 
 def solve_segments(field, params, ts, y0, cfg: FitSettings):
     """The model's state at ``ts`` ``(S, M)`` from ``y0`` ``(S, 4)`` at ``ts[:, 0]``."""
+    import diffrax  # imported where used: commands that do not fit start without it
+
     term = diffrax.ODETerm(lambda t, y, args: field(t, y, args))
     solver = SOLVERS[cfg.solver]()
     controller = diffrax.PIDController(rtol=cfg.rtol, atol=cfg.atol)

@@ -1,0 +1,36 @@
+"""The fused loop's tableaux are diffrax's, float for float, and it runs without diffrax."""
+
+import subprocess
+import sys
+
+import pytest
+
+from rotorjax._engine import SOLVERS
+from rotorjax._engine.step import tableau
+from rotorjax._engine.tableaux import TABLEAUX, from_diffrax
+
+
+@pytest.mark.parametrize("name", sorted(SOLVERS))
+def test_the_written_out_tableaux_are_diffraxs(name):
+    ours, theirs = TABLEAUX[name], from_diffrax(name)
+    for field in ("c", "a", "b", "e", "fsal", "order"):
+        assert getattr(ours, field) == getattr(theirs, field), (name, field)
+    assert tableau(name) is ours
+    assert len(ours.b) == len(ours.c) + 1 and len(ours.a) == len(ours.c)
+
+
+def test_every_solver_has_a_tableau_and_an_unknown_one_is_named():
+    assert set(TABLEAUX) == set(SOLVERS)
+    with pytest.raises(ValueError, match="unknown solver 'rk4'"):
+        tableau("rk4")
+    assert "tsit5" in SOLVERS and "rk4" not in SOLVERS
+
+
+def test_a_fused_run_imports_no_diffrax():
+    code = (
+        "import sys, jax; jax.config.update('jax_enable_x64', True); import rotorjax as rj; "
+        "tr = rj.simulate('coupled', rj.Params(3.5, 0.05, 0.0, 0.05, 0.1), record_cycles=2); "
+        "assert tr.section.shape == (2, 4); print('diffrax' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False"], out.stderr[-2000:]
