@@ -31,7 +31,8 @@ def setup_jax(devices: int | None = None, cache: str | None = None) -> None:
     Switch JAX to float64, expose ``devices`` CPU cores as XLA host devices (default: all
     cores; the engine splits its lanes over them) and turn on the persistent compilation
     cache in ``cache`` (default ``$ROTORJAX_CACHE`` or ``~/.cache/rotorjax/jax``; ``"0"``
-    turns it off), so a second run starts without recompiling.
+    turns it off), so a second run starts without recompiling; and add
+    :data:`XLA_CPU_FLAGS` to ``$XLA_FLAGS`` (faster compilation, the same results).
 
     The device count can only be set before JAX's backend starts: if it already has, the
     current devices are kept (float64 and the cache are still set).
