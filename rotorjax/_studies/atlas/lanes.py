@@ -96,8 +96,8 @@ def auto_chunk_size(spec: AtlasSpec, num_devices: int = 1, max_chunk: int = MAX_
     n = spec.num_lanes
     tangents = {"none": 0, "largest": 1, "spectrum": 4}.get(a.lyapunov, a.num_exponents)
     work = (it.transient_cycles + it.record_cycles) * (1 + tangents)
-    cap = min(cap, max(1, CHUNK_WORK // max(work, 1), 8 * max(num_devices, 1)))
     ndev = max(num_devices, 1)
+    cap = min(cap, max(1, CHUNK_WORK // max(work, 1), 8 * ndev))
     share = min(math.ceil(n / ndev), MIN_CHUNK_WIDTH)  # the narrowest chunk worth cutting
     cap = min(cap, max(1, math.ceil(n / (MIN_CHUNKS * ndev)), share))
     chunks = math.ceil(n / cap)

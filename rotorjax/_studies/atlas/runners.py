@@ -14,6 +14,7 @@ import os
 import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, CancelledError, ThreadPoolExecutor, wait
+from contextlib import nullcontext
 from typing import NamedTuple
 
 import jax
@@ -91,9 +92,8 @@ def local_runner(spec, chunk_size, analyse_fn, devices):
 
         def task(item):
             index, (start, stop), device = item
-            if device is None:
-                return index, compute_chunk(spec, start, stop, chunk_size, analyse_fn, split)
-            with jax.default_device(device):
+            place = nullcontext() if device is None else jax.default_device(device)
+            with place:
                 return index, compute_chunk(spec, start, stop, chunk_size, analyse_fn, split)
 
         with ThreadPoolExecutor(max_workers=width) as pool:
