@@ -91,3 +91,13 @@ def slow_fake_analyse(model, params, y0, **kw):
         raise RuntimeError("float64 is off in this process")
     time.sleep(0.3)
     return fake_analyse(model, params, y0, **kw)
+
+
+def first_chunk_fails_analyse(model, params, y0, **kw):
+    """:func:`slow_fake_analyse`, except on the chunk holding the grid's first rotor
+    (``SPEC``'s B0 = B1 = 0.02, he = 0.05, at rest), which fails at once: a chunk that
+    fails while others are being computed."""
+    first = [float(np.asarray(getattr(params, n))[0]) for n in ("B0", "B1", "he")]
+    if np.allclose(first, [0.02, 0.02, 0.05]) and not np.asarray(y0)[0].any():
+        raise RuntimeError("this chunk fails")
+    return slow_fake_analyse(model, params, y0, **kw)

@@ -8,8 +8,11 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
+import time
 
 import h5py
+import jax
 import numpy as np
 import pytest
 from helpers import SPEC, assert_same_results, fake_analyse
@@ -31,15 +34,26 @@ class Boom(Exception):
     pass
 
 
-def failing_after(chunks: int):
-    """An analysis that dies (like a killed job) when asked for chunk number ``chunks``."""
-    calls = []
+def failing_chunk(spec, chunk: int, size: int):
+    """An analysis that dies (like a crashed job) on chunk number ``chunk`` of ``size``
+    lanes, and only once the next chunk is in flight (which then takes a moment longer):
+    the chunks in flight when one fails are still committed."""
+    params, _ = lane_inputs(parse_spec(spec))
+    lanes = np.stack([np.asarray(getattr(params, n)) for n in ("B0", "B1", "he")])
+    next_started = threading.Event()
 
-    def analyse(*args, **kw):
-        calls.append(1)
-        if len(calls) > chunks:
+    def is_chunk(p, k):
+        these = np.stack([np.asarray(getattr(p, n)) for n in ("B0", "B1", "he")])
+        return np.array_equal(these, lanes[:, k * size : (k + 1) * size])
+
+    def analyse(model, p, y0, **kw):
+        if is_chunk(p, chunk):
+            assert next_started.wait(timeout=30), "the next chunk never started"
             raise Boom("killed")
-        return fake_analyse(*args, **kw)
+        if is_chunk(p, chunk + 1):
+            next_started.set()
+            time.sleep(0.2)
+        return fake_analyse(model, p, y0, **kw)
 
     return analyse
 
@@ -115,17 +129,22 @@ def test_run_and_read(tmp_path):
 def test_interrupted_then_resumed_equals_uninterrupted(tmp_path):
     full, part = tmp_path / "full.h5", tmp_path / "part.h5"
     quiet_run(SPEC, full, chunk_size=16)
+    one_worker = jax.local_devices()[:1]  # two chunks in flight (IN_FLIGHT), no more
     with pytest.raises(Boom):
-        quiet_run(SPEC, part, chunk_size=16, analyse_fn=failing_after(5))
+        run = failing_chunk(SPEC, 4, 16)
+        quiet_run(SPEC, part, chunk_size=16, analyse_fn=run, devices=one_worker)
     assert not part.exists()  # the file appears only complete; the run is in its pieces
+    done = [1] * 4 + [0, 1] + [0] * 6  # chunk 5, in flight when 4 failed, is committed too
     with open_file(str(part)) as f:
         assert not f.attrs["complete"]
-        assert f["done"][:].tolist() == [1] * 5 + [0] * 7
+        assert f["done"][:].tolist() == done
     ds = open_atlas(str(part))
     assert not ds.attrs["complete"] and ds.attrs["chunks_done"] == 5
+    computed = np.repeat(np.array(done, bool), 16)
     flat = ds["motion_label"].values.reshape(-1)
-    assert (flat[: 5 * 16] != "not computed").all() and (flat[5 * 16 :] == "not computed").all()
-    assert np.isnan(ds["lyapunov"].values.reshape(-1)[5 * 16 :]).all()
+    assert (flat[computed] != "not computed").all() and (flat[~computed] == "not computed").all()
+    assert np.isnan(ds["lyapunov"].values.reshape(-1)[~computed]).all()
+    assert not np.isnan(ds["lyapunov"].values.reshape(-1)[computed]).any()
     info = atlas_info(str(part))
     assert (info["chunks_done"], info["rotors_done"], info["complete"]) == (5, 80, False)
     assert sum(info["motion_counts"].values()) == 80

@@ -23,6 +23,7 @@ from helpers import (  # noqa: E402
     ROOT,
     assert_same_results,
     fake_analyse,
+    first_chunk_fails_analyse,
     slow_fake_analyse,
 )
 from helpers import SPEC as GRID  # noqa: E402
@@ -150,6 +151,28 @@ def test_worker_killed_mid_run_gives_the_same_file(tmp_path, local_file):
         assert victim.wait(timeout=10) == -signal.SIGKILL
         assert watcher.count < 24  # killed mid-run
     assert report.complete and report.computed == 192
+    assert_same_results(local_file, out)
+
+
+@pytest.mark.slow
+def test_failed_chunk_keeps_the_chunks_being_computed(tmp_path, local_file):
+    """Chunk 0 fails at once while the other worker computes chunk 1: chunk 1 (and any
+    other already under way) is committed, no new chunk starts, and resume finishes."""
+    out = tmp_path / "a.h5"
+    with dask_processes(tmp_path) as cluster:
+        with pytest.raises(ClusterError, match=r"chunk 0 failed on the cluster.*this chunk fails"):
+            run_atlas(
+                GRID, str(out), chunk_size=CHUNK, quiet=True, scheduler=cluster.address,
+                analyse_fn=first_chunk_fails_analyse,
+            )  # fmt: skip
+        store = PieceStore(str(out))
+        kept = store.count()
+        assert 1 <= kept <= 8, kept  # the chunks under way, not the 23 others
+        report = run_atlas(
+            GRID, str(out), resume=True, quiet=True, scheduler=cluster.address,
+            analyse_fn=slow_fake_analyse,
+        )  # fmt: skip
+    assert report.complete and report.computed == 192 - kept * CHUNK
     assert_same_results(local_file, out)
 
 

@@ -82,6 +82,9 @@ def local_runner(spec, chunk_size, analyse_fn, devices):
     never); with fewer, each chunk is split over all of them. On the CPU every worker uses
     the first device (:func:`rotorjax._engine.devices.share_targets`): one compiled program
     for all.
+
+    When a chunk fails, no new chunk starts; those in flight finish and are committed, then
+    the first failure is raised (``resume=True`` computes the rest).
     """
     targets = share_targets(devices)
     width = max(len(devices), IN_FLIGHT)
@@ -99,18 +102,25 @@ def local_runner(spec, chunk_size, analyse_fn, devices):
         with ThreadPoolExecutor(max_workers=width) as pool:
             queue = list(todo)
             running = set()
+            failed = None  # the first chunk that raised: no new chunk starts after it
             slot = 0
             try:
-                while queue or running:
-                    while queue and len(running) < width:
+                while running or (queue and failed is None):
+                    while queue and failed is None and len(running) < width:
                         index, bounds = queue.pop(0)
                         device = targets[slot % len(targets)] if len(targets) > 1 else None
                         slot += 1
                         running.add(pool.submit(task, (index, bounds, device)))
                     finished, running = wait(running, return_when=FIRST_COMPLETED)
-                    # the chunks that finished are committed before a failed one raises
-                    for fut in sorted(finished, key=lambda f: f.exception() is not None):
-                        yield fut.result()
+                    # every chunk that finishes is committed, also those still in flight
+                    # when another failed; the first failure is raised once they are
+                    for fut in finished:
+                        if fut.exception() is None:
+                            yield fut.result()
+                        elif failed is None:
+                            failed = fut
+                if failed is not None:
+                    failed.result()
             finally:
                 for fut in running:
                     fut.cancel()
@@ -249,13 +259,40 @@ def _result(fut, index: int, where: str):
         ) from err
 
 
+def _drain(client, futures: dict, where: str):
+    """After a chunk failed: cancel the tasks not started yet and yield ``(index, results)``
+    of those that finish (already finished or being computed), so that no computed chunk is
+    lost; failures among them are dropped (the first one is raised). With the scheduler
+    gone, nothing is left to wait for."""
+    from distributed import as_completed
+
+    busy = set()
+    if client.status == "running":
+        try:
+            busy = {key for keys in client.processing().values() for key in keys}
+        except Exception:  # the scheduler went away meanwhile: nothing is computing
+            busy = set()
+    keep = [f for f in futures if f.status == "finished" or f.key in busy]
+    for fut in set(futures) - set(keep):
+        fut.cancel()
+    for fut in as_completed(keep):
+        try:
+            result = _result(fut, futures[fut], where)
+        except ClusterError:
+            continue
+        fut.release()
+        yield futures[fut], result
+
+
 def dask_runner(spec, chunk_size, analyse_fn, scheduler, cluster_spec=None):
     """Yield ``(index, results)`` as chunks finish on a Dask cluster: one built from a
     ``[cluster]`` table (``cluster_spec``), a ``LocalCluster`` of worker processes
     (``scheduler="local"``) or the scheduler at ``"tcp://host:port"``.
 
     Each chunk is a pure task with a key of its own (:func:`_task_key`): Dask reruns the
-    task of a worker that died, and a client that resubmits gets the same task."""
+    task of a worker that died, and a client that resubmits gets the same task. When a
+    chunk fails, the tasks not started yet are cancelled, those being computed finish and
+    are committed (:func:`_drain`), then the failure is raised."""
 
     def run(todo):
         from distributed import as_completed
@@ -277,11 +314,19 @@ def dask_runner(spec, chunk_size, analyse_fn, scheduler, cluster_spec=None):
                     _dask_task, spec_json, *bounds, chunk_size, analyse_fn, setup, key=key
                 )
                 futures[fut] = index
+            failed = None
             for fut in as_completed(list(futures)):
                 index = futures.pop(fut)
-                result = _result(fut, index, where)
+                try:
+                    result = _result(fut, index, where)
+                except ClusterError as err:
+                    failed = err
+                    break
                 fut.release()  # the cluster keeps no result the file has
                 yield index, result
+            if failed is not None:
+                yield from _drain(client, futures, where)
+                raise failed
         finally:
             client.close()
             if cluster is not None:
