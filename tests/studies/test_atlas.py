@@ -366,6 +366,53 @@ def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
     assert ds.sel(B0=0.045, B1=0.179)["lyapunov"].values.shape == (1, 1)
 
 
+INTERRUPTED = """
+import json, os, signal, sys, threading, time
+import jax
+jax.config.update("jax_enable_x64", True)
+from helpers import SPEC, fake_analyse
+from rotorjax._studies.atlas import run_atlas
+calls, asleep = [], threading.Event()
+def analyse(*a, **k):  # the second chunk takes a minute: Ctrl-C comes while it computes
+    calls.append(1)
+    if len(calls) == 2:
+        asleep.set()
+        time.sleep(60)
+    return fake_analyse(*a, **k)
+def interrupt():
+    asleep.wait(60)
+    time.sleep(0.2)
+    interrupt.at = time.monotonic()
+    os.kill(os.getpid(), signal.SIGINT)
+threading.Thread(target=interrupt, daemon=True).start()
+try:
+    run_atlas(SPEC, sys.argv[1], chunk_size=16, quiet=True, analyse_fn=analyse)
+except KeyboardInterrupt:
+    print(json.dumps({"stopped_after": time.monotonic() - interrupt.at}), flush=True)
+    os._exit(130)  # as the command does: no wait for the sleeping thread at exit
+"""
+
+
+def test_ctrl_c_stops_at_once_and_the_run_resumes(tmp_path):
+    """Ctrl-C (SIGINT) while a chunk computes: the run stops without waiting for the chunks
+    in flight (it waited for them, and then dropped them), and resume finishes it."""
+    from helpers import ROOT
+
+    part, full = tmp_path / "part.h5", tmp_path / "full.h5"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "tests")])}
+    child = subprocess.run(
+        [sys.executable, "-c", INTERRUPTED, str(part)],
+        capture_output=True, text=True, env=env, timeout=300,
+    )  # fmt: skip
+    assert child.returncode == 130, child.stderr[-2000:]
+    assert json.loads(child.stdout)["stopped_after"] < 10  # the chunk in flight sleeps 60 s
+    assert not part.exists()
+    report = quiet_run(SPEC, part, resume=True)
+    assert report.complete
+    quiet_run(SPEC, full, chunk_size=16)
+    assert_same_results(full, part)
+
+
 def test_one_thread_per_device_gives_the_same_file(tmp_path):
     import jax
 

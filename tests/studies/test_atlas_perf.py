@@ -141,19 +141,13 @@ _RUN = textwrap.dedent(
     halves = -(-parse_spec(spec).num_lanes // 2)
     kw = {"resume": True} if len(sys.argv) > 4 else {"force": True, "chunk_size": halves}
     if len(sys.argv) > 4 and sys.argv[4] == "half":
-        import threading, time
         class Stop(Exception): pass
-        calls, first_done = [], threading.Event()
-        def dies(*a, **k):  # the second chunk dies once the first has finished (in flight)
-            calls.append(1)
+        calls = []
+        def dies(*a, **k):  # the second chunk to start dies at once; the first, in flight,
+            calls.append(1)  # is still committed
             if len(calls) > 1:
-                first_done.wait(300)
-                time.sleep(2)  # the first chunk's future completes and is committed first
                 raise Stop
-            try:
-                return rj.analyse(*a, **k)
-            finally:
-                first_done.set()
+            return rj.analyse(*a, **k)
         try:
             rj.run_atlas(spec, out, quiet=True, analyse_fn=dies, force=True, chunk_size=halves)
         except Stop:

@@ -72,6 +72,30 @@ class Progress:
 IN_FLIGHT = 2
 
 
+def _schedule(pool, todo, task, targets, width):
+    """Run ``task((index, bounds, device))`` for the chunks of ``todo`` on ``pool``, at most
+    ``width`` at once, yielding each result as it finishes. After a failure no new chunk
+    starts; those in flight finish and are yielded, then the first failure is raised."""
+    queue = list(todo)
+    running = set()
+    failed = None  # the first chunk that raised
+    slot = 0
+    while running or (queue and failed is None):
+        while queue and failed is None and len(running) < width:
+            index, bounds = queue.pop(0)
+            device = targets[slot % len(targets)] if len(targets) > 1 else None
+            slot += 1
+            running.add(pool.submit(task, (index, bounds, device)))
+        finished, running = wait(running, return_when=FIRST_COMPLETED)
+        for fut in finished:
+            if fut.exception() is None:
+                yield fut.result()
+            elif failed is None:
+                failed = fut
+    if failed is not None:
+        failed.result()
+
+
 def local_runner(spec, chunk_size, analyse_fn, devices):
     """Yield ``(index, results)`` as chunks finish: one worker thread per device, and at
     least :data:`IN_FLIGHT`, so that the analysis and the commit of a chunk overlap the
@@ -84,7 +108,9 @@ def local_runner(spec, chunk_size, analyse_fn, devices):
     for all.
 
     When a chunk fails, no new chunk starts; those in flight finish and are committed, then
-    the first failure is raised (``resume=True`` computes the rest).
+    the first failure is raised (``resume=True`` computes the rest). When the run is
+    interrupted (``KeyboardInterrupt``) the chunks in flight are not waited for: it stops at
+    once, keeping what was committed.
     """
     targets = share_targets(devices)
     width = max(len(devices), IN_FLIGHT)
@@ -99,31 +125,18 @@ def local_runner(spec, chunk_size, analyse_fn, devices):
             with place:
                 return index, compute_chunk(spec, start, stop, chunk_size, analyse_fn, split)
 
-        with ThreadPoolExecutor(max_workers=width) as pool:
-            queue = list(todo)
-            running = set()
-            failed = None  # the first chunk that raised: no new chunk starts after it
-            slot = 0
-            try:
-                while running or (queue and failed is None):
-                    while queue and failed is None and len(running) < width:
-                        index, bounds = queue.pop(0)
-                        device = targets[slot % len(targets)] if len(targets) > 1 else None
-                        slot += 1
-                        running.add(pool.submit(task, (index, bounds, device)))
-                    finished, running = wait(running, return_when=FIRST_COMPLETED)
-                    # every chunk that finishes is committed, also those still in flight
-                    # when another failed; the first failure is raised once they are
-                    for fut in finished:
-                        if fut.exception() is None:
-                            yield fut.result()
-                        elif failed is None:
-                            failed = fut
-                if failed is not None:
-                    failed.result()
-            finally:
-                for fut in running:
-                    fut.cancel()
+        pool = ThreadPoolExecutor(max_workers=width)
+        drained = False  # whether every chunk started has finished
+        try:
+            yield from _schedule(pool, todo, task, targets, width)
+            drained = True
+        except Exception:  # a chunk failed: _schedule waited for the others
+            drained = True
+            raise
+        finally:
+            # interrupted (Ctrl-C), or the caller stopped reading: the chunks in flight are
+            # not waited for (nothing would commit them); those queued never start
+            pool.shutdown(wait=drained, cancel_futures=True)
 
     return run
 
