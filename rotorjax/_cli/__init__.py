@@ -112,8 +112,9 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # the reader went away (e.g. `| head`): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    except KeyboardInterrupt:
-        print(f"rotorjax {args.command}: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as stop:  # a command may say what is kept and how to go on
+        print(f"rotorjax {args.command}: interrupted" + (f": {stop}" if str(stop) else ""),
+              file=sys.stderr)  # fmt: skip
         return 130
 
 

@@ -91,18 +91,23 @@ def cmd_run(args) -> int:
     # the command line takes the two forms it documents (Dask itself also takes host:port)
     if args.scheduler is not None and not (args.scheduler == "local" or "://" in args.scheduler):
         raise CLIError(f"--scheduler must be 'local' or tcp://HOST:PORT, got {args.scheduler!r}")
-    with spec_path(args, "atlas") as spec:
-        report = run_atlas(
-            spec,
-            args.out,
-            resume=args.resume,
-            force=args.force,
-            chunk_size=args.chunk_size,
-            scheduler=args.scheduler,
-            quiet=args.quiet,
-            cluster=args.cluster,
-            started=process_start_time(),
-        )
+    try:
+        with spec_path(args, "atlas") as spec:
+            report = run_atlas(
+                spec,
+                args.out,
+                resume=args.resume,
+                force=args.force,
+                chunk_size=args.chunk_size,
+                scheduler=args.scheduler,
+                quiet=args.quiet,
+                cluster=args.cluster,
+                started=process_start_time(),
+            )
+    except KeyboardInterrupt:  # what to do next, said by main's one line
+        raise KeyboardInterrupt(
+            f"the chunks committed are kept; the same command with --resume finishes {args.out}"
+        ) from None
     summary = {
         "path": report.path,
         "rotors": report.num_lanes,

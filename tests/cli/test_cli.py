@@ -135,6 +135,22 @@ def test_an_existing_atlas_is_refused_in_flags(capsys, tmp_path):
     assert "finished atlas exists; finish it with --resume or overwrite it with --force" in err
 
 
+def test_an_interrupted_atlas_run_says_how_to_finish_it(capsys, tmp_path, monkeypatch):
+    import rotorjax._cli.atlas as atlas_cli
+
+    def interrupted(*args, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(atlas_cli, "run_atlas", interrupted)
+    spec = tmp_path / "s.toml"
+    spec.write_text('model = "coupled"\n[grid]\nr = 3.5\nB0 = [0.03]\nB1 = [0.1]\n')
+    out = tmp_path / "a.h5"
+    code, _, err = run_cli(capsys, "atlas", "run", str(spec), "--out", str(out), "--quiet")
+    assert code == 130 and len(err.strip().splitlines()) == 1
+    assert err.startswith("rotorjax atlas: interrupted: the chunks committed are kept")
+    assert f"--resume finishes {out}" in err
+
+
 def test_malformed_y0_exits_nonzero():
     proc = subprocess.run(
         [sys.executable, "-m", "rotorjax", "simulate", "--y0", "1,2,x"],
