@@ -192,3 +192,33 @@ def test_integration_resolution_follows_the_tolerances(rng):
     r = integration_resolution(sync, rtol=1e-5, atol=1e-10)
     np.testing.assert_allclose(r, (1e-5 + 1e-10) / PERIOD_FLOOR, rtol=1e-6)
     assert integration_resolution(sync, 1e-8, 1e-10) < 1e-5  # the default: period_rtol rules
+
+
+@pytest.mark.parametrize("P", [10, 11, 64, 301])
+def test_correlation_sums_count_every_pair_once(P, rng):
+    """The pair counts behind the dimension equal a brute-force count over every pair
+    i < j (numpy, the same max-norm distance over the same scale), for odd and even point
+    counts, with repeated points (ties at the same distance) and a lane with a NaN point."""
+    import jax.numpy as jnp
+
+    from rotorjax._analysis.sections import (
+        DIMENSION_FLOOR,
+        _batched_log_correlation_sums,
+        recurrence_scale,
+    )
+
+    pts = rng.uniform(-1, 1, (4, P, 4))
+    pts[1] = np.round(pts[1], 1)  # many equal distances
+    pts[2, ::2] = pts[2, 0]  # a point visited every other cycle
+    pts[3, P // 3, 2] = np.nan
+    scale = np.asarray(recurrence_scale(jnp.asarray(pts), DIMENSION_FLOOR))
+    eps = np.geomspace(0.02, 0.2, 8)
+    logc = np.asarray(_batched_log_correlation_sums(pts, scale, jnp.asarray(eps)))
+    total = P * (P - 1) // 2
+    i, j = np.triu_indices(P, k=1)
+    for lane in range(4):
+        d = np.max(np.abs(pts[lane, i] - pts[lane, j]), axis=-1) / scale[lane]
+        want = (d[None, :] < eps[:, None]).sum(axis=1)
+        with np.errstate(divide="ignore"):
+            got = np.rint(np.exp(logc[lane]) * total).astype(int)
+        np.testing.assert_array_equal(got, want)
