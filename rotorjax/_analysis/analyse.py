@@ -17,11 +17,10 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import equinox as eqx
-import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Complex, Float, Int
 
-from .._engine import Integrator, Trajectory, simulate
+from .._engine import Integrator, Trajectory, simulate, to_device
 from .._model import DISPLACEMENTS, Params, VectorField
 from .._orbits import confirm_periods
 from .classify import (
@@ -342,7 +341,7 @@ def _shoot(model, params, reading: _SectionReading, verdict: Verdict, max_period
         ),
         period=np.where(settled, minimal, reading.period),
         multipliers=multipliers,
-        confirmed=jnp.asarray(np.asarray(conf.confirmed) | settled),
+        confirmed=to_device(np.asarray(conf.confirmed) | settled),
     )
 
 
@@ -431,24 +430,24 @@ def analyse(
     shot = _shoot(model, params, reading, verdict, int(max_period)) if shoot else None
     final = verdict if shot is None else shot.verdict
     return Analysis(
-        motion=jnp.asarray(final.motion),
-        period=jnp.asarray(reading.period if shot is None else shot.period),
-        period_residual=jnp.asarray(reading.residual),
-        margin=jnp.asarray(final.margin),
-        flags=jnp.asarray(final.flags),
-        settling_rate=jnp.asarray(reading.rate),
-        period_tolerance=jnp.asarray(reading.tolerance),
-        lyapunov=jnp.asarray(run.exponents),
-        lyapunov_transient_max=jnp.asarray(run.transient_max),
-        sum_residual=jnp.asarray(run.sum_residual),
-        spread=jnp.asarray(reading.spread),
-        dimension=jnp.asarray(reading.dimension),
-        section=jnp.asarray(kept),
+        motion=to_device(final.motion),
+        period=to_device(reading.period if shot is None else shot.period),
+        period_residual=to_device(reading.residual),
+        margin=to_device(final.margin),
+        flags=to_device(final.flags),
+        settling_rate=to_device(reading.rate),
+        period_tolerance=to_device(reading.tolerance),
+        lyapunov=to_device(run.exponents),
+        lyapunov_transient_max=to_device(run.transient_max),
+        sum_residual=to_device(run.sum_residual),
+        spread=to_device(reading.spread),
+        dimension=to_device(reading.dimension),
+        section=to_device(kept),
         final_state=traj.final_state,
         status=traj.status,
         num_steps=traj.num_steps,
-        spectrum_peaks=None if peaks is None else jnp.asarray(peaks),
-        multipliers=None if shot is None else jnp.asarray(shot.multipliers),
+        spectrum_peaks=None if peaks is None else to_device(peaks),
+        multipliers=None if shot is None else to_device(shot.multipliers),
         period_confirmed=None if shot is None else shot.confirmed,
         trajectory=traj if keep_trajectory else None,
         lyapunov_result=run.result if keep_trajectory else None,

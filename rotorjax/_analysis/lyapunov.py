@@ -47,6 +47,7 @@ from .._engine import (
     run_lanes,
     shard_lanes,
     state_size,
+    to_device,
 )
 from .._model import MODELS, Params, VectorField, get_model
 
@@ -340,7 +341,7 @@ def _exponents(prob: _Problem, out: _ChunkOutputs, flat_p, transient_cycles, K, 
 def _result(prob, out: _ChunkOutputs, est: _Exponents, batch, K, transient_cycles, samples):
     """The :class:`LyapunovResult` of batch shape ``batch``."""
     n, k = prob.n, prob.k
-    shape = lambda x, *tail: jnp.asarray(np.reshape(x, (*batch, *tail)))
+    shape = lambda x, *tail: to_device(np.reshape(x, (*batch, *tail)))
     traj = Trajectory(
         section=shape(out.section, K, n),
         samples=shape(out.samples, *out.samples.shape[1:]) if samples else None,

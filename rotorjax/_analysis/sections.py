@@ -327,7 +327,7 @@ def section_dimension(
         return np.full(batch, np.nan)
     pts = x[..., -min(K, max_points) :, :].reshape(-1, min(K, max_points), n)
     scale = recurrence_scale(pts, floor)
-    eps = jnp.asarray(np.geomspace(lo, hi, num_eps))
+    eps = np.geomspace(lo, hi, num_eps)  # a NumPy argument of the jitted call
     logc = []
     lanes = pts.shape[0]
     width = min(chunk_size, lanes)

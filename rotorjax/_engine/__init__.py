@@ -52,6 +52,7 @@ from .devices import lane_mesh as lane_mesh
 from .devices import mesh_devices as mesh_devices
 from .devices import shard_lanes as shard_lanes
 from .devices import share_targets as share_targets
+from .devices import to_device as to_device
 from .lanes import init_lanes as init_lanes
 from .lanes import lane_steps as lane_steps
 from .lanes import run_cycles as run_cycles

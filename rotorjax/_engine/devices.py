@@ -21,10 +21,23 @@ from __future__ import annotations
 import functools
 
 import jax
+import numpy as np
 from jax.sharding import Mesh, PartitionSpec
 
 #: Name of the mesh axis the lanes are split over.
 LANES = "lanes"
+
+
+def to_device(x) -> jax.Array:
+    """to_device(x) -> jax.Array
+
+    A JAX array holding a copy of the host array ``x`` (same dtype, same bits), as the
+    result pytrees give back what was computed on the host. Not ``jnp.asarray``: outside a
+    trace that compiles an identity program for every new shape and dtype (about 20 ms
+    each, a dozen a chunk); ``jax.device_put`` compiles nothing, and the copy keeps the
+    array immutable (on the CPU ``device_put`` may alias a NumPy buffer).
+    """
+    return jax.device_put(np.array(x, copy=True))
 
 
 def local_devices(count: int | None = None) -> list:

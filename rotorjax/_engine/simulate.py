@@ -15,7 +15,7 @@ from jaxtyping import Array
 from .._model import Params, VectorField, get_model
 from .batch import batch_lanes, flatten_batch, state_size
 from .chunks import check_output_memory, map_chunks
-from .devices import lane_mesh, mesh_devices, shard_lanes
+from .devices import lane_mesh, mesh_devices, shard_lanes, to_device
 from .lanes import init_lanes, lane_steps, run_lanes
 from .recording import Recording
 from .settings import Integrator, Status, check_cycles, require_x64
@@ -109,16 +109,16 @@ def _trajectory(out: _ChunkOutputs, batch, n_state, transient_cycles, samples_pe
     samples, steps = out.samples, out.steps
     section = samples[:, :, 0, :]
     return Trajectory(
-        section=jnp.asarray(section.reshape(*batch, *section.shape[1:])),
+        section=to_device(section.reshape(*batch, *section.shape[1:])),
         samples=(
-            jnp.asarray(samples.reshape(*batch, *samples.shape[1:])) if samples_per_cycle else None
+            to_device(samples.reshape(*batch, *samples.shape[1:])) if samples_per_cycle else None
         ),
-        final_state=jnp.asarray(out.final.reshape(*batch, n_state)),
-        status=jnp.asarray(out.status.reshape(batch)),
-        num_steps=jnp.asarray(out.n_acc.reshape(batch)),
-        num_rejected=jnp.asarray(out.n_rej.reshape(batch)),
+        final_state=to_device(out.final.reshape(*batch, n_state)),
+        status=to_device(out.status.reshape(batch)),
+        num_steps=to_device(out.n_acc.reshape(batch)),
+        num_rejected=to_device(out.n_rej.reshape(batch)),
         transient_cycles=transient_cycles,
         samples_per_cycle=samples_per_cycle,
-        cycle_steps=jnp.asarray(steps.reshape(*batch, steps.shape[-1])),
-        lane_steps=jnp.asarray(out.executed.reshape(batch)),
+        cycle_steps=to_device(steps.reshape(*batch, steps.shape[-1])),
+        lane_steps=to_device(out.executed.reshape(batch)),
     )

@@ -30,6 +30,7 @@ from .._engine import (
     require_x64,
     run_cycles,
     state_size,
+    to_device,
 )
 from .._model import Params, VectorField, get_model
 from .floquet import bifurcation_hint, floquet_multipliers
@@ -224,7 +225,7 @@ def shoot(
     y, jac, orbit, flag, it, res = map_chunks(fn, (flat_p, flat_y), count, cfg.chunk_size)
     mult = floquet_multipliers(jac)
     minimal = _minimal_period(orbit, y, n, period_tol)
-    shape = lambda x, *tail: jnp.asarray(np.asarray(x).reshape((*batch, *tail)))
+    shape = lambda x, *tail: to_device(np.asarray(x).reshape((*batch, *tail)))
     return ShootingResult(
         state=shape(y, m),
         orbit=shape(orbit, n, m),
@@ -279,7 +280,7 @@ def poincare_map(
     batch, flat_p, flat_y = flatten_batch(params, y, m)
     fn = lambda p, z: _map_chunk(field, p, z, n, cfg)
     y1, _, status = map_chunks(fn, (flat_p, flat_y), flat_y.shape[0], cfg.chunk_size)
-    return jnp.asarray(y1.reshape((*batch, m))), jnp.asarray(status.reshape(batch))
+    return to_device(y1.reshape((*batch, m))), to_device(status.reshape(batch))
 
 
 class ConfirmedPeriods(eqx.Module):
@@ -383,7 +384,7 @@ def confirm_periods(
         minimal[idx] = np.where(ok, np.asarray(res.minimal_period), 0)
         residual[idx] = np.asarray(res.residual)
     stable = converged & np.all(np.abs(np.nan_to_num(mult, nan=np.inf)) < 1.0, axis=-1)
-    shape = lambda x, *tail: jnp.asarray(x.reshape((*batch, *tail)))
+    shape = lambda x, *tail: to_device(x.reshape((*batch, *tail)))
     return ConfirmedPeriods(
         period=shape(flat_n.astype(int)),
         attempted=shape(attempted),

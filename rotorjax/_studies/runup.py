@@ -30,7 +30,16 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
 
-from .._engine import TWO_PI, Integrator, Recording, init_lane, map_chunks, require_x64, run_cycles
+from .._engine import (
+    TWO_PI,
+    Integrator,
+    Recording,
+    init_lane,
+    map_chunks,
+    require_x64,
+    run_cycles,
+    to_device,
+)
 from .._model import PhysicalRotor, sincos
 
 FORCES = ("exact", "cubic")
@@ -320,11 +329,11 @@ def run_up(
     state = out / scale[:, None, :]
     N = t.shape[-1]
     return RunUp(
-        t=jnp.asarray(t.reshape(*batch, N)),
-        omega=jnp.asarray(np.asarray(omega).reshape(*batch, N)),
-        omega_dot=jnp.asarray(np.asarray(omega_dot).reshape(*batch, N)),
-        state=jnp.asarray(state.reshape(*batch, N, 4)),
-        status=jnp.asarray(np.asarray(status).reshape(batch)),
-        omega0=jnp.asarray(flat["omega0"].reshape(batch)),
+        t=to_device(t.reshape(*batch, N)),
+        omega=to_device(np.asarray(omega).reshape(*batch, N)),
+        omega_dot=to_device(np.asarray(omega_dot).reshape(*batch, N)),
+        state=to_device(state.reshape(*batch, N, 4)),
+        status=to_device(np.asarray(status).reshape(batch)),
+        omega0=to_device(flat["omega0"].reshape(batch)),
         force=force,
     )

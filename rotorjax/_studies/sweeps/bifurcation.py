@@ -14,12 +14,11 @@ from collections.abc import Callable
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
 
 from ..._analysis import analyse, motion_label
-from ..._engine import Integrator, Status, require_x64, simulate
+from ..._engine import Integrator, Status, require_x64, simulate, to_device
 from ..._model import (
     PARAM_NAMES,
     STATE_COMPONENTS,
@@ -346,15 +345,15 @@ def bifurcation(
             out_arrays[k][step.d, idx] = a
     return Sweep(
         parameter=path.parameter,
-        values=jnp.asarray(values),
+        values=to_device(values),
         params=params,
         ic_names=names,
-        initial_states=jnp.asarray(states),
+        initial_states=to_device(states),
         directions=directions,
         mode=mode,
         model=model_name(model),
         transient_cycles=int(transient_cycles),
-        **{k: jnp.asarray(v) for k, v in out_arrays.items()},
+        **{k: to_device(v) for k, v in out_arrays.items()},
     )
 
 
