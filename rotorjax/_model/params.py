@@ -156,5 +156,8 @@ class Params(eqx.Module):
         return {n: getattr(self, n) for n in PARAM_NAMES}
 
     def contraction_rate(self):
-        """The phase-space contraction rate ``-2 (he + hi)`` of models (18)-(22)."""
-        return -2 * (jnp.asarray(self.he) + jnp.asarray(self.hi))
+        """The phase-space contraction rate ``-2 (he + hi)`` of models (18)-(22): a JAX
+        array when a field is one (or traced), else NumPy's (the same bits; no program to
+        compile for host values)."""
+        xp = jnp if any(isinstance(v, jax.Array) for v in (self.he, self.hi)) else np
+        return -2 * (xp.asarray(self.he) + xp.asarray(self.hi))

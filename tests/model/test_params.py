@@ -45,6 +45,12 @@ def test_params_is_a_vmappable_pytree():
     p = rj.Params(r=jnp.array([1.0, 2.0]), he=0.1)
     rates = jax.vmap(lambda q: q.contraction_rate())(p.broadcast())
     np.testing.assert_allclose(rates, [-0.2, -0.2])
+    # host fields give NumPy's result, JAX fields JAX's: the same bits
+    host = rj.Params(r=1.0, he=np.array([0.1, 0.03]), hi=np.array([0.0, 0.07]))
+    on_jax = rj.Params(r=1.0, he=jnp.array([0.1, 0.03]), hi=jnp.array([0.0, 0.07]))
+    assert isinstance(host.contraction_rate(), np.ndarray)
+    assert isinstance(on_jax.contraction_rate(), jax.Array)
+    np.testing.assert_array_equal(host.contraction_rate(), np.asarray(on_jax.contraction_rate()))
 
 
 def test_damping_conversion_is_eq17_in_one_place():
