@@ -40,7 +40,7 @@ def failing_chunk(spec, chunk: int, size: int):
     the chunks in flight when one fails are still committed."""
     params, _ = lane_inputs(parse_spec(spec))
     lanes = np.stack([np.asarray(getattr(params, n)) for n in ("B0", "B1", "he")])
-    next_started = threading.Event()
+    next_started, failing = threading.Event(), threading.Event()
 
     def is_chunk(p, k):
         these = np.stack([np.asarray(getattr(p, n)) for n in ("B0", "B1", "he")])
@@ -49,9 +49,11 @@ def failing_chunk(spec, chunk: int, size: int):
     def analyse(model, p, y0, **kw):
         if is_chunk(p, chunk):
             assert next_started.wait(timeout=30), "the next chunk never started"
+            failing.set()
             raise Boom("killed")
-        if is_chunk(p, chunk + 1):
+        if is_chunk(p, chunk + 1):  # still computing when the failure is seen
             next_started.set()
+            assert failing.wait(timeout=30), "the failing chunk never failed"
             time.sleep(0.2)
         return fake_analyse(model, p, y0, **kw)
 

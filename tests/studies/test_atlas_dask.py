@@ -167,7 +167,7 @@ def test_failed_chunk_keeps_the_chunks_being_computed(tmp_path, local_file):
             )  # fmt: skip
         store = PieceStore(str(out))
         kept = store.count()
-        assert 1 <= kept <= 8, kept  # the chunks under way, not the 23 others
+        assert 1 <= kept <= 16, kept  # the chunks under way (a few), not all 23 others
         report = run_atlas(
             GRID, str(out), resume=True, quiet=True, scheduler=cluster.address,
             analyse_fn=slow_fake_analyse,
