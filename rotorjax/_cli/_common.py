@@ -106,6 +106,18 @@ def add_outputs(
 
 
 @contextlib.contextmanager
+def resumable(out: str):
+    """Run a command's crash-safe job: an interrupt (Ctrl-C) says, in the command's one
+    line, that what was committed is kept and that ``--resume`` finishes ``out``."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        raise KeyboardInterrupt(
+            f"the work committed is kept; the same command with --resume finishes {out}"
+        ) from None
+
+
+@contextlib.contextmanager
 def spec_path(args, kind: str):
     """The path of the spec of :func:`add_spec`'s arguments: ``SPEC`` as given, or the
     shipped example's file (a ``kind`` spec) for the duration of the block."""

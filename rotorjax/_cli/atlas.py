@@ -8,7 +8,7 @@ import sys
 from .._io import format_profile, process_start_time
 from .._studies import atlas_info, open_atlas, run_atlas
 from ..plot import plot_lyapunov_map, plot_motion_map
-from ._common import CLIError, add_outputs, add_spec, dump_json, spec_path
+from ._common import CLIError, add_outputs, add_spec, dump_json, resumable, spec_path
 
 
 def _selection(text: str) -> tuple[str, str]:
@@ -91,23 +91,18 @@ def cmd_run(args) -> int:
     # the command line takes the two forms it documents (Dask itself also takes host:port)
     if args.scheduler is not None and not (args.scheduler == "local" or "://" in args.scheduler):
         raise CLIError(f"--scheduler must be 'local' or tcp://HOST:PORT, got {args.scheduler!r}")
-    try:
-        with spec_path(args, "atlas") as spec:
-            report = run_atlas(
-                spec,
-                args.out,
-                resume=args.resume,
-                force=args.force,
-                chunk_size=args.chunk_size,
-                scheduler=args.scheduler,
-                quiet=args.quiet,
-                cluster=args.cluster,
-                started=process_start_time(),
-            )
-    except KeyboardInterrupt:  # what to do next, said by main's one line
-        raise KeyboardInterrupt(
-            f"the chunks committed are kept; the same command with --resume finishes {args.out}"
-        ) from None
+    with spec_path(args, "atlas") as spec, resumable(args.out):
+        report = run_atlas(
+            spec,
+            args.out,
+            resume=args.resume,
+            force=args.force,
+            chunk_size=args.chunk_size,
+            scheduler=args.scheduler,
+            quiet=args.quiet,
+            cluster=args.cluster,
+            started=process_start_time(),
+        )
     summary = {
         "path": report.path,
         "rotors": report.num_lanes,

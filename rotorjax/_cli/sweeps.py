@@ -18,7 +18,7 @@ from .._studies import (
     write_basins,
 )
 from ..plot import plot_basins, plot_bifurcation, plot_frequency_response
-from ._common import CLIError, add_outputs, add_spec, dump_json, spec_path
+from ._common import CLIError, add_outputs, add_spec, dump_json, resumable, spec_path
 
 
 def register(sub) -> None:
@@ -61,7 +61,8 @@ def cmd_bifurcation(args) -> int:
     total = len(directions_of(spec.mode)) * len(spec.values) * len(spec.initial_conditions)
     bar, update = _bar(total, args.quiet, "bifurcation")
     try:
-        run_sweep(spec, args.out, resume=args.resume, force=args.force, progress=update)
+        with resumable(args.out):
+            run_sweep(spec, args.out, resume=args.resume, force=args.force, progress=update)
     finally:
         if bar is not None:
             bar.close()

@@ -147,7 +147,21 @@ def test_an_interrupted_atlas_run_says_how_to_finish_it(capsys, tmp_path, monkey
     out = tmp_path / "a.h5"
     code, _, err = run_cli(capsys, "atlas", "run", str(spec), "--out", str(out), "--quiet")
     assert code == 130 and len(err.strip().splitlines()) == 1
-    assert err.startswith("rotorjax atlas: interrupted: the chunks committed are kept")
+    assert err.startswith("rotorjax atlas: interrupted: the work committed is kept")
+    assert f"--resume finishes {out}" in err
+
+
+def test_an_interrupted_sweep_says_how_to_finish_it(capsys, tmp_path, monkeypatch):
+    import rotorjax._cli.sweeps as sweeps_cli
+
+    def interrupted(*args, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweeps_cli, "run_sweep", interrupted)
+    out = tmp_path / "s.h5"
+    code, _, err = run_cli(capsys, "bifurcation", "--example", "fig6", "--out", str(out), "--quiet")
+    assert code == 130 and len(err.strip().splitlines()) == 1
+    assert err.startswith("rotorjax bifurcation: interrupted: the work committed is kept")
     assert f"--resume finishes {out}" in err
 
 
