@@ -406,7 +406,7 @@ def lyapunov(
     if not (isinstance(window, int) and window >= 1):
         raise ValueError(f"window must be a positive integer, got {window!r}")
     if y0 is None:
-        y0 = jnp.zeros(4)
+        y0 = np.zeros(4)
     prob = _problem(field, params, y0, num_exponents, cfg)
     check_output_memory(
         batch_lanes(params, y0),

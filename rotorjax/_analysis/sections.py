@@ -19,6 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._engine import bucket_width
 from .._io import check_memory
 
 #: Relative floor of the recurrence scale of :func:`find_period`: a period-1 section has no
@@ -330,10 +331,10 @@ def section_dimension(
     eps = np.geomspace(lo, hi, num_eps)  # a NumPy argument of the jitted call
     logc = []
     lanes = pts.shape[0]
-    width = min(chunk_size, lanes)
+    width = min(chunk_size, bucket_width(lanes))
     for start in range(0, lanes, width):
         # every call ``width`` lanes wide (the last padded with copies of its first lane),
-        # so one program serves them all
+        # so one program serves them all, and a batch of another size in the same bucket
         idx = np.arange(start, start + width)
         idx = np.where(idx < lanes, idx, start)
         out = _batched_log_correlation_sums(np.asarray(pts)[idx], np.asarray(scale)[idx], eps)

@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._model import MODELS, Params
+from .._model import MODELS, PARAM_NAMES, Params
 
 
 def flatten_batch(params: Params, y0, n_state: int):
@@ -26,21 +26,27 @@ def flatten_batch(params: Params, y0, n_state: int):
     **Raises:** ``ValueError`` when ``y0``'s last axis is not the state or the two do not
     broadcast.
     """
-    y0 = jnp.asarray(y0, float)
+    y0 = np.asarray(y0, float)  # host arrays: the chunks are cut from them on the host
     if y0.ndim == 0 or y0.shape[-1] != n_state:
         raise ValueError(
             f"y0 must have a last axis of length {n_state} (the state), got shape {tuple(y0.shape)}"
         )
     try:
-        batch = jnp.broadcast_shapes(params.batch_shape, y0.shape[:-1])
+        batch = np.broadcast_shapes(tuple(params.batch_shape), y0.shape[:-1])
     except ValueError as err:
         raise ValueError(
             f"params (batch shape {params.batch_shape}) and y0 (batch shape "
             f"{y0.shape[:-1]}) do not broadcast together"
         ) from err
     n = int(np.prod(batch)) if batch else 1
-    flat_p = jax.tree_util.tree_map(lambda x: x.reshape(n), params.broadcast(batch))
-    flat_y = jnp.broadcast_to(y0, (*batch, n_state)).reshape(n, n_state)
+    # NumPy's broadcasts, not JAX's: an eager JAX op compiles a program for every new shape
+    flat_p = Params(
+        **{
+            name: np.broadcast_to(np.asarray(getattr(params, name), float), batch).reshape(n)
+            for name in PARAM_NAMES
+        }
+    )
+    flat_y = np.broadcast_to(y0, (*batch, n_state)).reshape(n, n_state)
     return batch, flat_p, flat_y
 
 
@@ -55,7 +61,7 @@ def state_size(field, params: Params, y0) -> int:
     **Raises:** ``ValueError`` when ``y0`` has the wrong last axis, or the field cannot be
     evaluated on such a state or does not return one.
     """
-    y0 = jnp.asarray(y0, float)
+    y0 = np.asarray(y0, float)
     builtin = any(field is f for f in MODELS.values())
     n = 4 if builtin or y0.ndim == 0 else y0.shape[-1]
     if y0.ndim == 0 or y0.shape[-1] != n:
@@ -64,7 +70,7 @@ def state_size(field, params: Params, y0) -> int:
         )
     # abstract values only: no eager op on the parameters (each would compile a program)
     scalar = jax.ShapeDtypeStruct((), jnp.result_type(float))
-    p0 = jax.tree_util.tree_map(lambda x: scalar, params.broadcast())
+    p0 = jax.tree_util.tree_map(lambda x: scalar, params)  # not broadcast: no eager op
     try:
         out = jax.eval_shape(field, scalar, jax.ShapeDtypeStruct((n,), scalar.dtype), p0)
     except Exception as err:  # a user field that cannot be traced

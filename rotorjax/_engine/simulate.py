@@ -88,7 +88,7 @@ def simulate(
     field = get_model(model)
     check_cycles(transient_cycles, record_cycles, samples_per_cycle)
     if y0 is None:
-        y0 = jnp.zeros(4)
+        y0 = np.zeros(4)
     n_state = state_size(field, params, y0)
     check_output_memory(batch_lanes(params, y0), record_cycles, samples_per_cycle, n_state)
     batch, flat_p, flat_y = flatten_batch(params, y0, n_state)

@@ -262,3 +262,26 @@ def test_split_models_at_the_papers_chaotic_values_are_chaotic(model):
     for a in (spec, one):
         assert str(a.labels) == "chaotic" and bool(a.consistent)
     np.testing.assert_allclose(float(one.lyapunov[0]), lam[0], atol=1e-2)
+
+
+def test_results_come_back_without_compiling_a_program():
+    """A second batch of another size in the same bucket (so the engine's programs are
+    reused) compiles nothing: the inputs are broadcast and flattened with NumPy and the
+    host results handed back with ``device_put``; eager JAX ops (``jnp.asarray`` of NumPy,
+    ``jnp.broadcast_to``) compiled a program for every new shape and dtype."""
+    import rotorjax as rj
+    from rotorjax._io import Profile
+
+    cfg = rj.Integrator(chunk_size=16)
+    kw = dict(transient_cycles=2, record_cycles=12, integrator=cfg, lyapunov="largest")
+
+    def batch(n):
+        return rj.Params(3.5, 0.05, 0.0, np.linspace(0.02, 0.08, n), 0.1)
+
+    rj.analyse("coupled", batch(10), **kw)  # compiles what a 16-lane chunk needs
+    rj.simulate("coupled", batch(10), record_cycles=3, integrator=cfg)
+    with Profile() as prof:  # 12 and 13 lanes: the same bucket of 16
+        again = rj.analyse("coupled", batch(12), **kw)
+        traj = rj.simulate("coupled", batch(13), record_cycles=3, integrator=cfg)
+    assert again.motion.shape == (12,) and traj.section.shape == (13, 3, 4)
+    assert prof.summary()["programs"] == 0
