@@ -327,8 +327,7 @@ def _exponents(prob: _Problem, out: _ChunkOutputs, flat_p, transient_cycles, K, 
     if prob.divergence:
         contraction = np.asarray(out.div)
     elif _builtin(prob.field):
-        host = jax.tree_util.tree_map(np.asarray, flat_p)  # NumPy's sum: no program
-        contraction = host.contraction_rate()
+        contraction = flat_p.contraction_rate()  # host fields (flatten_batch): NumPy's
     else:
         contraction = np.full(exps.shape[0], np.nan)
     full = prob.k == prob.n
