@@ -21,7 +21,8 @@ def flatten_batch(params: Params, y0, n_state: int):
     **Arguments:** ``params`` (:class:`rotorjax.Params`), ``y0`` ``(..., n_state)``.
 
     **Returns:** ``(batch, flat_params, flat_y0)``: the broadcast batch shape, the
-    parameters with fields ``(B,)`` and the states ``(B, n_state)``, ``B = prod(batch)``.
+    parameters with fields ``(B,)`` and the states ``(B, n_state)``, ``B = prod(batch)``, as
+    NumPy arrays (JAX arrays given are copied to the host).
 
     **Raises:** ``ValueError`` when ``y0``'s last axis is not the state or the two do not
     broadcast.
