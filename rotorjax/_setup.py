@@ -14,12 +14,38 @@ import os
 #: results (every result field of the README's three benchmark atlases compared).
 XLA_CPU_FLAGS = {"xla_cpu_use_fusion_emitters": "false"}
 
+#: What the entry points add on a CPU with AVX-512 (:func:`cpu_has_avx512`): XLA then
+#: vectorises for 512-bit registers (8 doubles a lane group, not its default 256-bit 4). The
+#: engine's loop runs across the lanes, elementwise, so every lane's arithmetic is the same,
+#: only 8 lanes at a time: on a Zen 5 EPYC the loop stage of the README's three benchmark
+#: atlases took 16-27 % less time, with every result field bitwise equal.
+XLA_AVX512_FLAGS = {"xla_cpu_prefer_vector_width": "512"}
+
+
+def cpu_has_avx512(cpuinfo: str = "/proc/cpuinfo") -> bool:
+    """Whether this host's CPU has AVX-512F, from the ``flags`` line of ``cpuinfo`` (Linux);
+    ``False`` where that file cannot be read (macOS, Windows: XLA's default stays)."""
+    try:
+        with open(cpuinfo) as f:
+            for line in f:
+                if line.startswith("flags"):
+                    return "avx512f" in line.split()
+    except OSError:
+        pass
+    return False
+
+
+def entry_xla_flags() -> dict[str, str]:
+    """The XLA flags :func:`setup_jax` adds on this host: :data:`XLA_CPU_FLAGS`, and
+    :data:`XLA_AVX512_FLAGS` where the CPU has AVX-512."""
+    return {**XLA_CPU_FLAGS, **(XLA_AVX512_FLAGS if cpu_has_avx512() else {})}
+
 
 def _xla_cpu_flags() -> None:
-    """Add :data:`XLA_CPU_FLAGS` to ``$XLA_FLAGS`` (read when XLA starts; a flag the user
+    """Add :func:`entry_xla_flags` to ``$XLA_FLAGS`` (read when XLA starts; a flag the user
     set there is kept)."""
     flags = os.environ.get("XLA_FLAGS", "")
-    for name, value in XLA_CPU_FLAGS.items():
+    for name, value in entry_xla_flags().items():
         if f"--{name}=" not in flags:
             flags = f"{flags} --{name}={value}".strip()
     os.environ["XLA_FLAGS"] = flags
@@ -32,7 +58,8 @@ def setup_jax(devices: int | None = None, cache: str | None = None) -> None:
     cores; the engine splits its lanes over them) and turn on the persistent compilation
     cache in ``cache`` (default ``$ROTORJAX_CACHE`` or ``~/.cache/rotorjax/jax``; ``"0"``
     turns it off), so a second run starts without recompiling; and add
-    :data:`XLA_CPU_FLAGS` to ``$XLA_FLAGS`` (faster compilation, the same results).
+    :func:`entry_xla_flags` to ``$XLA_FLAGS`` (faster compilation and, on a CPU with AVX-512,
+    wider vectors; the same results).
 
     The device count can only be set before JAX's backend starts: if it already has, the
     current devices are kept (float64 and the cache are still set).

@@ -1,5 +1,5 @@
 """The entry points' JAX set-up (:func:`rotorjax.setup_jax`): its XLA flags change how fast
-programs compile, never a result."""
+programs compile and run, never a result."""
 
 import os
 import subprocess
@@ -30,24 +30,58 @@ _RUN = textwrap.dedent(
 
 
 def test_entry_flags_are_added_and_a_users_own_are_kept(monkeypatch):
+    monkeypatch.setattr(_setup, "cpu_has_avx512", lambda: False)
     monkeypatch.setenv("XLA_FLAGS", "--xla_force_host_platform_device_count=3")
     _setup._xla_cpu_flags()
     flags = os.environ["XLA_FLAGS"].split()
-    assert flags[0] == "--xla_force_host_platform_device_count=3"
-    assert "--xla_cpu_use_fusion_emitters=false" in flags
+    assert flags == [
+        "--xla_force_host_platform_device_count=3",
+        "--xla_cpu_use_fusion_emitters=false",
+    ]
     monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=true")
     _setup._xla_cpu_flags()
     assert os.environ["XLA_FLAGS"] == "--xla_cpu_use_fusion_emitters=true"  # the user's
 
 
+def test_wide_vectors_only_where_the_cpu_has_avx512(monkeypatch):
+    monkeypatch.setattr(_setup, "cpu_has_avx512", lambda: True)
+    monkeypatch.setenv("XLA_FLAGS", "")
+    _setup._xla_cpu_flags()
+    flags = os.environ["XLA_FLAGS"].split()
+    assert "--xla_cpu_prefer_vector_width=512" in flags
+    assert "--xla_cpu_use_fusion_emitters=false" in flags
+    monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_prefer_vector_width=256")
+    _setup._xla_cpu_flags()
+    assert "--xla_cpu_prefer_vector_width=512" not in os.environ["XLA_FLAGS"]  # the user's
+
+
+@pytest.mark.parametrize(
+    ("flags", "expected"),
+    [
+        ("fpu sse2 avx2 fma avx512f avx512dq avx512bw", True),
+        ("fpu sse2 avx2 fma avx512_bf16", False),  # an AVX-512 extension named, no AVX-512F
+        ("fpu sse2 avx2 fma", False),
+    ],
+)
+def test_avx512_is_read_off_the_cpu_flags(tmp_path, flags, expected):
+    info = tmp_path / "cpuinfo"
+    info.write_text(f"processor\t: 0\nmodel name\t: Some CPU\nflags\t\t: {flags}\n\n")
+    assert _setup.cpu_has_avx512(str(info)) is expected
+    assert _setup.cpu_has_avx512(str(tmp_path / "missing")) is False
+
+
 @pytest.mark.slow
 def test_entry_flags_change_no_bit(tmp_path):
-    """The same runs (two models, a tangent run) with XLA's fusion emitters, as a library
-    user gets them, and without, as the entry points set it: bitwise equal."""
+    """The same runs (two models, a tangent run) with XLA's defaults, as a library user gets
+    them, and with the flags the entry points may add: no fusion emitters, 512-bit vectors
+    (forced here, so that a host without AVX-512 checks them too). Bitwise equal."""
     script = tmp_path / "run.py"
     script.write_text(_RUN)
     outs = {}
-    for name, flags in (("default", "--xla_cpu_use_fusion_emitters=true"), ("entry", "")):
+    for name, flags in (
+        ("default", "--xla_cpu_use_fusion_emitters=true --xla_cpu_prefer_vector_width=256"),
+        ("entry", "--xla_cpu_use_fusion_emitters=false --xla_cpu_prefer_vector_width=512"),
+    ):
         env = {**os.environ, "XLA_FLAGS": flags, "JAX_PLATFORMS": "cpu"}
         out = tmp_path / f"{name}.npz"
         done = subprocess.run(
