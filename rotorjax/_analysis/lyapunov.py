@@ -98,14 +98,21 @@ def tangent_field(field: VectorField, n: int, k: int, divergence: bool):
 
     def g(t, Y, args):
         y = Y[:n]
-        Q = Y[n : n + n * k].reshape(n, k)
         fy, jvp = jax.linearize(lambda z: field(t, z, args), y)
-        JQ = jax.vmap(jvp, in_axes=1, out_axes=1)(Q)
-        parts = [fy, JQ.reshape(-1)]
+        # Column j of Q (n x k, row-major in Y) is the strided slice Y[n + j :: k], and the
+        # result is one stack of its entries, in the order of Y. Slices and stacks keep the
+        # lane axis of the engine's vmap where it is; a reshape or a concatenate moves it to
+        # the front, and XLA then lays every stage's tangents out lanes-first and transposes
+        # them at each use (a 256-lane run took 1.1x as long for one exponent, 1.7-2.1x for
+        # four). One exponent's results are bitwise those of the reshape; with more, the
+        # error estimate can round differently in its last bits (XLA compiles its sum to
+        # other instructions), and a lane then takes other steps.
+        JQ = [jvp(Y[n + j : n + n * k : k]) for j in range(k)]
+        entries = [fy[i] for i in range(n)] + [JQ[j][i] for i in range(n) for j in range(k)]
         if divergence:
             J = jax.vmap(jvp, in_axes=1, out_axes=1)(jnp.eye(n, dtype=y.dtype))
-            parts.append(jnp.trace(J)[None])
-        return jnp.concatenate(parts)
+            entries.append(jnp.trace(J))
+        return jnp.stack(entries)
 
     return g
 

@@ -223,3 +223,56 @@ def test_split_models_give_the_union_of_their_blocks(model, params):
     # the largest-exponent mode sees the largest exponent of the whole system
     one = lyapunov(model, p, y0, num_exponents=1, **kw)
     np.testing.assert_allclose(float(one.largest), lam[0], atol=1e-2)
+
+
+@pytest.mark.parametrize("k", [1, 2, 4])
+def test_tangent_field_orders_its_entries_as_the_flat_state(k, rng):
+    """``[y, Q (n x k, row-major), int div]`` in, ``[f(y), J Q, tr J]`` out, in that order: a
+    linear field ``A y`` with a non-symmetric ``A`` gives ``A Q`` entry for entry."""
+    from rotorjax._analysis.lyapunov import tangent_field
+
+    n = 4
+    A = jnp.asarray(rng.standard_normal((n, n)))
+    g = tangent_field(lambda t, y, p: A @ y, n, k, True)
+    y, Q = rng.standard_normal(n), rng.standard_normal((n, k))
+    out = np.asarray(g(0.0, jnp.concatenate([y, Q.reshape(-1), jnp.zeros(1)]), None))
+    np.testing.assert_allclose(out[:n], A @ y, rtol=1e-14)
+    np.testing.assert_allclose(out[n : n + n * k].reshape(n, k), A @ Q, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(out[-1], np.trace(A), rtol=1e-14)
+
+
+def _primitives(jaxpr):
+    """Every equation of ``jaxpr`` and of the jaxprs inside it."""
+    for eqn in jaxpr.eqns:
+        yield eqn
+        for v in eqn.params.values():
+            inner = getattr(v, "jaxpr", v)
+            if hasattr(inner, "eqns"):
+                yield from _primitives(inner)
+
+
+@pytest.mark.parametrize("k", [1, 4])
+def test_tangent_field_keeps_the_lane_axis_last(k):
+    """Batched as the engine batches it (state ``(n + n k, B)``), the tangent field moves no
+    lane axis: no concatenate, no transpose of more than one row. (A reshape or concatenate
+    inside it moved the lanes first, and XLA then transposed every stage's tangents at each
+    use: 1.1x slower for one exponent, 1.7-2.1x for four.)"""
+    import jax
+
+    from rotorjax._analysis.lyapunov import tangent_field
+
+    B, n = 16, 4
+    g = tangent_field(rj.get_model("coupled"), n, k, False)
+    p = jax.tree_util.tree_map(
+        lambda x: jnp.broadcast_to(jnp.asarray(x, float), (B,)),
+        rj.Params(3.5, 0.05, 0.01, 0.05, 0.1),
+    )
+    fb = jax.vmap(g, in_axes=(0, 1, 0), out_axes=1)
+    jaxpr = jax.make_jaxpr(fb)(jnp.zeros(B), jnp.zeros((n + n * k, B)), p).jaxpr
+    moves = [
+        str(e.primitive)
+        for e in _primitives(jaxpr)
+        if str(e.primitive) == "concatenate"
+        or (str(e.primitive) == "transpose" and min(e.invars[0].aval.shape) > 1)
+    ]
+    assert moves == []
