@@ -47,9 +47,9 @@ R = CASE_26["r"]  # Fig. 4's speed ratio, that of case (26)
 RTOL, ATOL = 1e-8, 1e-10
 CHAOS_THRESHOLD = 1e-3  # largest exponent (1/tau) above which a rotor counts as chaotic
 # Throughput rows run the engine compacted, as its default does for long runs (at least
-# rotorjax._engine.AUTO_COMPACTION_LANE_CYCLES lanes x cycles per device); "rotorjax-auto" is
-# the default settings on this short workload (no compaction: it would not repay its
-# compile time in one 200-cycle call); the Fig. 4 row uses the defaults (it compacts).
+# rotorjax._engine.chunks.CPU_COMPACT_FROM lanes x cycles per device on a CPU);
+# "rotorjax-auto" is the default settings on this short workload (no compaction: it would
+# not repay its compile time in one 200-cycle call); the Fig. 4 row uses the defaults.
 COMPACTION = 3
 
 

@@ -45,17 +45,30 @@ GPU_CORES_DEFAULT = 108
 CPU_COMPACTION = 1
 #: ... and on a GPU: three (its stages stay thousands of lanes wide).
 GPU_COMPACTION = 3
+#: The lanes x cycles per device from which ``Integrator(compaction=None)`` compacts on the
+#: CPU. The halving's loop copy costs 1.0-1.2 s of compilation (1.4-2.9 s with the tangents
+#: of one exponent) on a cold cache, and saves 5-10 % of the loop, which takes about 8 us a
+#: lane-cycle (15 us with the tangents; Tsit5, rtol 1e-8): it repays its compilation from
+#: about two million lane-cycles. Measured on the README's 2-core machine, first runs:
+#: Fig. 4 x3 (0.5 M lane-cycles a device) 8.3-8.6 s without it against 9.2-9.7 s with it,
+#: the same with the exponent 12.0-12.9 s against 14.5-15.8 s, the 3,375 rotors (1.0 M)
+#: 13.5-14.1 s against 14.0-14.4 s.
+CPU_COMPACT_FROM = 2**21
+#: ... and on a GPU, whose loop takes much longer per lane-cycle of a narrow stage.
+GPU_COMPACT_FROM = 2**17
 
 
 class LanePlan(NamedTuple):
     """How wide the engine runs on a kind of device: the default lanes of a compiled call
     per device (``chunk``; ``None``: :data:`CPU_CHUNK` for the whole chunk, as on the CPU),
-    the narrowest compaction stage (``min_stage``) and the halvings of a long run when the
-    integrator leaves them to the engine (``compaction``)."""
+    the narrowest compaction stage (``min_stage``), the halvings of a long run when the
+    integrator leaves them to the engine (``compaction``) and the lanes x cycles per device
+    from which a run counts as long (``compact_from``)."""
 
     chunk: int | None
     min_stage: int
     compaction: int
+    compact_from: int
 
 
 def lane_plan(platform: str, cores: int | None = None) -> LanePlan:
@@ -63,17 +76,19 @@ def lane_plan(platform: str, cores: int | None = None) -> LanePlan:
     ``"rocm"``, ...) with ``cores`` streaming multiprocessors (a GPU's ``core_count``).
 
     On the CPU: chunks of :data:`CPU_CHUNK` lanes, stages down to :data:`CPU_MIN_STAGE`,
-    :data:`CPU_COMPACTION` halving. On a GPU, sized for its width: :data:`GPU_LANES_PER_CORE`
-    lanes per multiprocessor a chunk (bucketed, :func:`bucket_width`), stages no narrower
-    than :data:`GPU_MIN_STAGE_PER_CORE` lanes per multiprocessor (a multiple of 8),
-    :data:`GPU_COMPACTION` halvings.
+    :data:`CPU_COMPACTION` halving from :data:`CPU_COMPACT_FROM` lane-cycles. On a GPU, sized
+    for its width: :data:`GPU_LANES_PER_CORE` lanes per multiprocessor a chunk (bucketed,
+    :func:`bucket_width`), stages no narrower than :data:`GPU_MIN_STAGE_PER_CORE` lanes per
+    multiprocessor (a multiple of 8), :data:`GPU_COMPACTION` halvings from
+    :data:`GPU_COMPACT_FROM` lane-cycles.
     """
     if platform.lower() not in ("gpu", "cuda", "rocm"):
-        return LanePlan(None, CPU_MIN_STAGE, CPU_COMPACTION)
+        return LanePlan(None, CPU_MIN_STAGE, CPU_COMPACTION, CPU_COMPACT_FROM)
     sm = int(cores) if cores else GPU_CORES_DEFAULT
     return LanePlan(
-        bucket_width(sm * GPU_LANES_PER_CORE), sm * GPU_MIN_STAGE_PER_CORE, GPU_COMPACTION
-    )
+        bucket_width(sm * GPU_LANES_PER_CORE), sm * GPU_MIN_STAGE_PER_CORE, GPU_COMPACTION,
+        GPU_COMPACT_FROM,
+    )  # fmt: skip
 
 
 def device_lane_plan(device=None) -> LanePlan:

@@ -39,10 +39,6 @@ from .recording import LaneOutputs, Observer, Recording
 from .settings import TWO_PI, Integrator, Status
 from .step import Lane, Tableau, lanes_first, step_lanes, tableau
 
-#: ``Integrator(compaction=None)`` compacts a run of at least this many lanes x cycles (per
-#: device): below it, the compile time of the extra loop copies outweighs what they save.
-AUTO_COMPACTION_LANE_CYCLES = 2**17
-
 #: The narrowest compaction stage: below this a loop iteration's fixed cost dominates, and
 #: every stage is one more copy of the loop to compile. (XLA compiles an 8-lane batch to code
 #: whose results differ in the last bits from wider ones, seen in the tangent runs; from 16
@@ -67,10 +63,11 @@ def stage_sizes(lanes: int, levels: int, min_stage: int = MIN_STAGE) -> list[int
 
 def _compaction_levels(cfg: Integrator, lanes: int, n_cycles: int, plan) -> int:
     """The halvings ``cfg.compaction`` asks for (``None``: the device's ``plan.compaction``
-    for long runs, none for short ones)."""
+    for runs of at least ``plan.compact_from`` lanes x cycles, none for shorter ones: below
+    that the compile time of the extra loop copies outweighs what they save)."""
     if cfg.compaction is not None:
         return cfg.compaction
-    return plan.compaction if lanes * n_cycles >= AUTO_COMPACTION_LANE_CYCLES else 0
+    return plan.compaction if lanes * n_cycles >= plan.compact_from else 0
 
 
 def _where_lanes(mask, new, old):

@@ -98,8 +98,8 @@ class Integrator(eqx.Module):
       costing lane-steps; ``0``: every lane runs to the end of the costliest). Each halving
       is one more copy of the loop for XLA to compile (about a second on a CPU core), so
       ``None`` (default) halves once on the CPU and 3 times on a GPU for long runs (at
-      least :data:`rotorjax._engine.loop.AUTO_COMPACTION_LANE_CYCLES` lanes x cycles per
-      device; :func:`rotorjax._engine.chunks.lane_plan`) and not at all for short ones.
+      least 2**21 lanes x cycles per device on a CPU, 2**17 on a GPU:
+      :func:`rotorjax._engine.chunks.lane_plan`) and not at all for shorter ones.
       Results do not depend on it.
     - ``bounded``: how many leading state components the bound applies to (``None``: all).
       :func:`rotorjax.lyapunov` sets it to the model's state size, so the tangent vectors

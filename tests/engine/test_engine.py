@@ -285,20 +285,20 @@ def test_compaction_carries_the_observer_state_along():
 
 
 def test_automatic_compaction_only_for_long_runs():
-    """``compaction=None`` compacts when lanes x cycles reach the threshold."""
-    from rotorjax._engine import loop
+    """``compaction=None`` compacts when lanes x cycles reach the device's threshold."""
+    from rotorjax._engine import chunks, loop
 
     p = rj.Params(3.5, 0.05, 0.0, 0.045, np.linspace(0.03, 0.24, 24))
     cfg = rj.Integrator(devices=1)
     short = rj.simulate("coupled", p, record_cycles=4, integrator=cfg)
     assert np.all(np.asarray(short.lane_steps) == float(np.max(short.lane_steps)))  # one stage
-    old = loop.AUTO_COMPACTION_LANE_CYCLES
+    plan = loop.device_lane_plan()
     try:
-        loop.AUTO_COMPACTION_LANE_CYCLES = 24 * 4
+        loop.device_lane_plan = lambda: plan._replace(compact_from=24 * 4)
         jax.clear_caches()  # the threshold is read when the loop is traced
         long = rj.simulate("coupled", p, record_cycles=4, integrator=cfg)
     finally:
-        loop.AUTO_COMPACTION_LANE_CYCLES = old
+        loop.device_lane_plan = chunks.device_lane_plan
         jax.clear_caches()
     np.testing.assert_array_equal(long.section, short.section)
     assert float(np.sum(long.lane_steps)) < float(np.sum(short.lane_steps))

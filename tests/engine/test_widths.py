@@ -51,6 +51,21 @@ def test_lane_plan_of_a_cpu_is_the_engine_as_it_was():
     assert device_lane_plan() == plan  # the tests run on the CPU
 
 
+def test_a_cpu_compacts_only_runs_long_enough_to_repay_the_compile():
+    """On a CPU a halving's extra compile (1-3 s, cold) is repaid from about 2M lane-cycles
+    per device: Fig. 4 x3's chunks (126 lanes x 4000 cycles) and the 3,375 rotors' (1688 x
+    600) run in one stage; ten times the cycles of the latter halve. A GPU halves from far
+    shorter runs."""
+    from rotorjax._engine.loop import _compaction_levels
+
+    cfg, cpu, gpu = rj.Integrator(), lane_plan("cpu"), lane_plan("cuda", 132)
+    assert _compaction_levels(cfg, 126, 4000, cpu) == 0
+    assert _compaction_levels(cfg, 1688, 600, cpu) == 0
+    assert _compaction_levels(cfg, 1688, 6000, cpu) == 1
+    assert _compaction_levels(cfg, 126, 4000, gpu) == 3
+    assert _compaction_levels(rj.Integrator(compaction=2), 126, 4000, cpu) == 2  # asked for
+
+
 def test_lane_plan_of_a_gpu_fills_its_multiprocessors():
     h100 = SimpleNamespace(platform="gpu", core_count=132)  # a fake device of that kind
     plan = device_lane_plan(h100)
