@@ -114,8 +114,11 @@ def chunk_lanes(n: int, chunk_size: int | None, multiple: int = 1, bucket: bool 
 
     About ``chunk_size or 8192``, the chunks balanced (10000 lanes run as two chunks of
     5000, not 8192 + 1808 padded to 8192), split over ``multiple`` devices with each
-    device's share padded to a multiple of :data:`LANE_ALIGN` (a single lane stays a single
-    lane, on one device), or with ``bucket`` to its :func:`bucket_width`.
+    device's share padded to a multiple of :data:`LANE_ALIGN`, or with ``bucket`` to its
+    :func:`bucket_width`. A single rotor too runs on :data:`LANE_ALIGN` lanes: XLA compiles
+    a one-lane program to code whose results can differ in the last bits from the same
+    rotor's in a batch (seen in the tangent run, with XLA's default CPU emitters), so a
+    rotor gives the same bits alone as in an atlas.
 
     **Arguments:** ``n`` the lanes to run, ``chunk_size`` the wished size (``None``: 8192),
     ``multiple`` the devices a chunk is split over, ``bucket`` whether to round the shares
@@ -123,9 +126,7 @@ def chunk_lanes(n: int, chunk_size: int | None, multiple: int = 1, bucket: bool 
 
     **Returns:** the chunk size, a multiple of ``multiple``.
     """
-    if n <= 1:
-        return 1
-    size = min(n, chunk_size or CPU_CHUNK)
+    size = max(min(n, chunk_size or CPU_CHUNK), 1)
     n_chunks = -(-n // size)
     size = -(-n // n_chunks)
     share = -(-size // multiple)

@@ -276,3 +276,18 @@ def test_tangent_field_keeps_the_lane_axis_last(k):
         or (str(e.primitive) == "transpose" and min(e.invars[0].aval.shape) > 1)
     ]
     assert moves == []
+
+
+def test_a_rotor_alone_gives_the_bits_it_gets_in_a_batch():
+    """One rotor runs on a padded 8-lane program, not a one-lane one (whose machine code,
+    with XLA's default CPU emitters, rounded the tangent run differently): the same rotor
+    gives the same bits alone, in a batch and in an atlas."""
+    B1 = np.linspace(0.06, 0.179, 16)
+    kw = dict(transient_cycles=30, record_cycles=60, num_exponents=1)
+    cfg = rj.Integrator(devices=1)
+    batch = lyapunov("coupled", rj.Params(3.5, 0.05, 0.0, 0.045, B1), integrator=cfg, **kw)
+    for i in (0, 5, 15):
+        alone = lyapunov("coupled", rj.Params(3.5, 0.05, 0.0, 0.045, B1[i]), integrator=cfg, **kw)
+        np.testing.assert_array_equal(alone.exponents, batch.exponents[i])
+        np.testing.assert_array_equal(alone.trajectory.final_state, batch.trajectory.final_state[i])
+        np.testing.assert_array_equal(alone.trajectory.num_steps, batch.trajectory.num_steps[i])

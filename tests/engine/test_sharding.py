@@ -95,14 +95,14 @@ def test_one_device_mesh_is_none_and_bad_counts_raise():
         (10000, None, 2, 5008),
         (9, None, 1, 16),
         (84, 30, 2, 32),
-        (1, 3, 4, 1),
+        (1, 3, 4, 32),  # one rotor too: 8 lanes a device
+        (1, None, 1, 8),
     ],
 )
 def test_chunk_lanes(n, chunk, multiple, expected):
     size = chunk_lanes(n, chunk, multiple)
     assert size == expected
-    if n > 1:
-        assert size % (8 * multiple) == 0
+    assert size % (8 * multiple) == 0
     # enough chunks cover the lanes, with less than one chunk of padding
     chunks = -(-n // size)
     assert 0 <= chunks * size - n < size
