@@ -23,8 +23,11 @@ _RUN = textwrap.dedent(
     ex = rj.simulate("exact", rj.Params(3.5, 0.05, 0.01, 0.05, np.linspace(0.03, 0.2, 16)),
                      record_cycles=4)
     ly = rj.lyapunov("coupled", p, transient_cycles=2, record_cycles=5)
+    one = rj.lyapunov("coupled", rj.Params(3.5, 0.05, 0.0, 0.045, 0.179), transient_cycles=30,
+                      record_cycles=60, num_exponents=1)  # a single rotor: 8 padded lanes
     np.savez(sys.argv[1], section=tr.section, steps=tr.cycle_steps, exact=ex.section,
-             exact_steps=ex.cycle_steps, exponents=ly.exponents)
+             exact_steps=ex.cycle_steps, exponents=ly.exponents, one=one.exponents,
+             one_final=one.trajectory.final_state)
     """
 )
 
@@ -72,9 +75,10 @@ def test_avx512_is_read_off_the_cpu_flags(tmp_path, flags, expected):
 
 @pytest.mark.slow
 def test_entry_flags_change_no_bit(tmp_path):
-    """The same runs (two models, a tangent run) with XLA's defaults, as a library user gets
-    them, and with the flags the entry points may add: no fusion emitters, 512-bit vectors
-    (forced here, so that a host without AVX-512 checks them too). Bitwise equal."""
+    """The same runs (two models, a tangent run, a single rotor's) with XLA's defaults, as a
+    library user gets them, and with the flags the entry points may add: no fusion emitters,
+    512-bit vectors (forced here, so that a host without AVX-512 checks them too). Bitwise
+    equal."""
     script = tmp_path / "run.py"
     script.write_text(_RUN)
     outs = {}
