@@ -36,9 +36,8 @@ from .classify import (
 from .lyapunov import LyapunovResult
 from .lyapunov import lyapunov as _lyapunov
 from .sections import (
-    candidate_period,
-    find_period,
     integration_resolution,
+    read_periods,
     section_dimension,
     section_spread,
     settling_rate,
@@ -264,8 +263,9 @@ def _read_section(section, integrator, s: ClassifierSettings, max_period: int):
     cfg = Integrator() if integrator is None else integrator
     resolution = s.resolution_factor * integration_resolution(section, cfg.rtol, cfg.atol)
     tolerance = np.where(np.isfinite(resolution), np.maximum(s.period_rtol, resolution), np.nan)
-    period, residual = find_period(section, max_period, np.nan_to_num(tolerance, nan=1.0))
-    candidate = np.where(period > 0, 0, candidate_period(section, max_period))
+    period, residual, candidate = read_periods(
+        section, max_period, np.nan_to_num(tolerance, nan=1.0)
+    )
     return _SectionReading(
         section=section,
         tolerance=tolerance,

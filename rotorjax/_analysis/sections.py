@@ -130,6 +130,12 @@ def _check_rtol(rtol) -> np.ndarray:
     return r
 
 
+def _check_floor(floor) -> float:
+    if not (isinstance(floor, int | float) and math.isfinite(floor) and floor >= 0):
+        raise ValueError(f"floor must be a finite number >= 0, got {floor!r}")
+    return floor
+
+
 def find_period(section, max_period: int = 32, rtol=1e-5, floor: float = PERIOD_FLOOR):
     """The minimal period of a Poincare section, in forcing cycles: ``T = n T_s``.
 
@@ -156,12 +162,14 @@ def find_period(section, max_period: int = 32, rtol=1e-5, floor: float = PERIOD_
     section, whose spread is only the integration error, measurable). Section 4 of the seed
     paper (the periods ``T = n T_s`` of its Figs. 4 and 6).
     """
-    rtol = _check_rtol(rtol)
-    if not (isinstance(floor, int | float) and math.isfinite(floor) and floor >= 0):
-        raise ValueError(f"floor must be a finite number >= 0, got {floor!r}")
+    rtol, floor = _check_rtol(rtol), _check_floor(floor)
     # shifts beyond K // 2 are never tested: no need to hold them (max_period may be huge)
     x = _as_sections(section)
-    errs = recurrence_errors(x, _testable(x, max_period), floor)
+    return _period_of(recurrence_errors(x, _testable(x, max_period), floor), rtol)
+
+
+def _period_of(errs, rtol):
+    """:func:`find_period` of the recurrence errors ``errs`` and the checked ``rtol``."""
     if errs.shape[-1] == 0:
         return np.zeros(errs.shape[:-1], int), np.full(errs.shape[:-1], np.nan)
     ok = errs <= rtol[..., None]
@@ -192,7 +200,11 @@ def candidate_period(section, max_period: int = 32, floor: float = PERIOD_FLOOR)
     periodic orbit at all); 0 for a lane with a NaN point.
     """
     x = _as_sections(section)
-    errs = recurrence_errors(x, _testable(x, max_period), floor)
+    return _candidate_of(recurrence_errors(x, _testable(x, max_period), floor))
+
+
+def _candidate_of(errs):
+    """:func:`candidate_period` of the recurrence errors ``errs``."""
     if errs.shape[-1] == 0:
         return np.zeros(errs.shape[:-1], int)
     with np.errstate(invalid="ignore"):
@@ -201,6 +213,17 @@ def candidate_period(section, max_period: int = 32, floor: float = PERIOD_FLOOR)
         close = np.isfinite(clean) & (clean <= CANDIDATE_FACTOR * best)
     out = np.where(np.any(close, axis=-1), np.argmax(close, axis=-1) + 1, 0)
     return np.where(np.any(np.isnan(errs), axis=-1), 0, out).astype(int)
+
+
+def read_periods(section, max_period: int = 32, rtol=1e-5, floor: float = PERIOD_FLOOR):
+    """:func:`find_period` and :func:`candidate_period` of the same section from one pass
+    over its recurrence errors: ``(period, residual, candidate)``, ``candidate`` 0 where a
+    period was found."""
+    rtol, floor = _check_rtol(rtol), _check_floor(floor)
+    x = _as_sections(section)
+    errs = recurrence_errors(x, _testable(x, max_period), floor)
+    period, residual = _period_of(errs, rtol)
+    return period, residual, np.where(period > 0, 0, _candidate_of(errs))
 
 
 def settling_rate(section, periods) -> np.ndarray:

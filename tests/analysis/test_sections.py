@@ -222,3 +222,29 @@ def test_correlation_sums_count_every_pair_once(P, rng):
         with np.errstate(divide="ignore"):
             got = np.rint(np.exp(logc[lane]) * total).astype(int)
         np.testing.assert_array_equal(got, want)
+
+
+def test_read_periods_is_find_period_and_candidate_period_in_one_pass(rng):
+    """Periodic, unsettled, NaN and too-short sections, a per-lane tolerance."""
+    from rotorjax._analysis.sections import candidate_period, find_period, read_periods
+
+    K = 40
+    base = rng.standard_normal((3, 4))
+    periodic = np.tile(base, (K // 3 + 1, 1))[:K]  # period 3
+    settling = periodic + np.exp(-0.2 * np.arange(K))[:, None] * rng.standard_normal((K, 4))
+    noisy = rng.standard_normal((K, 4))
+    nan = periodic.copy()
+    nan[7, 2] = np.nan
+    sections = np.stack([periodic, settling, noisy, nan])
+    rtol = np.array([1e-9, 1e-3, 1e-5, 1e-5])
+    for x, max_period in ((sections, 8), (sections[:, :3], 8), (sections, 1)):
+        period, residual, candidate = read_periods(x, max_period, rtol)
+        p_ref, r_ref = find_period(x, max_period, rtol)
+        np.testing.assert_array_equal(period, p_ref)
+        np.testing.assert_array_equal(residual, r_ref)
+        np.testing.assert_array_equal(
+            candidate, np.where(p_ref > 0, 0, candidate_period(x, max_period))
+        )
+    assert read_periods(sections, 8, rtol)[0][0] == 3
+    with pytest.raises(ValueError, match="floor"):
+        read_periods(sections, 8, 1e-5, floor=-1.0)
