@@ -49,12 +49,14 @@ GPU_COMPACTION = 3
 #: CPU. The halving's loop copy costs 1.0-1.2 s of compilation (1.4-2.9 s with the tangents
 #: of one exponent) on a cold cache, and saves 5-10 % of the loop, which takes about 8 us a
 #: lane-cycle (15 us with the tangents; Tsit5, rtol 1e-8): it repays its compilation from
-#: about two million lane-cycles. Measured on the README's 2-core machine, first runs:
+#: about two million lane-cycles. Measured on a 2-core Zen 5 EPYC (the README's fourth
+#: round), first runs:
 #: Fig. 4 x3 (0.5 M lane-cycles a device) 8.3-8.6 s without it against 9.2-9.7 s with it,
 #: the same with the exponent 12.0-12.9 s against 14.5-15.8 s, the 3,375 rotors (1.0 M)
 #: 13.5-14.1 s against 14.0-14.4 s.
 CPU_COMPACT_FROM = 2**21
-#: ... and on a GPU, whose loop takes much longer per lane-cycle of a narrow stage.
+#: ... and on a GPU: the threshold all devices had before (not measured on one: no GPU was
+#: lent to that work).
 GPU_COMPACT_FROM = 2**17
 
 
