@@ -156,7 +156,7 @@ def compute_chunk(
 def _compute_chunk(spec, start, stop, chunk_size, analyse_fn, devices=None):
     analyse = _default_analyse() if analyse_fn is None else analyse_fn
     params, y0 = lane_inputs(spec)
-    width = bucket_width(chunk_size) if chunk_size > 1 else 1
+    width = bucket_width(chunk_size)  # one rotor too: the engine runs it on 8 lanes anyway
     idx = np.arange(start, start + width)
     pad = idx >= stop
     idx = np.where(pad, start, idx)
