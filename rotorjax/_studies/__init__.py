@@ -13,6 +13,7 @@ from .atlas import atlas_info as atlas_info
 from .atlas import make_cluster as make_cluster
 from .atlas import open_atlas as open_atlas
 from .atlas import run_atlas as run_atlas
+from .atlas import splits_chunks as splits_chunks
 from .basins import BASINS_REFERENCE as BASINS_REFERENCE
 from .basins import COMPONENTS as COMPONENTS
 from .basins import Basins as Basins

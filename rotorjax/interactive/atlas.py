@@ -14,12 +14,13 @@ import os
 import shutil
 import tempfile
 
+import jax
 import numpy as np
 
 from .._analysis import INCONSISTENT
 from .._model import PARAM_NAMES
 from .._specs import AtlasSpec
-from .._studies import open_atlas, run_atlas
+from .._studies import open_atlas, run_atlas, splits_chunks
 from ..plot import plot_lyapunov_map, plot_motion_map
 from .logic import History, require_widgets, summary_text, widget_canvas
 from .rotor import RotorState, show_rotor
@@ -69,6 +70,11 @@ class AtlasNavigator:
         self.x, self.y = x, y
         self.workdir = workdir or tempfile.mkdtemp(prefix="rotorjax-zoom-")
         self.history = History(ds)
+        # the devices of every zoom: one when the atlas ran its chunks whole, one to a
+        # worker, so that a zoom runs through the program those chunks compiled
+        devices = jax.local_devices()
+        whole = not splits_chunks(int(ds.attrs.get("num_chunks", 1)), len(devices))
+        self.devices = devices[:1] if whole else devices
         self.select = {}
         for dim in self.other_axes():
             value = (select or {}).get(dim, self.other_axes()[dim][0])
@@ -197,7 +203,13 @@ class AtlasNavigator:
         spec = self.zoom_spec(xrange, yrange, refine)
         out = os.path.join(self.workdir, f"zoom-{self.history.depth:03d}.h5")
         run_atlas(
-            spec, out, force=True, chunk_size=spec.num_lanes, quiet=stream is None, stream=stream
+            spec,
+            out,
+            force=True,
+            chunk_size=spec.num_lanes,
+            quiet=stream is None,
+            stream=stream,
+            devices=self.devices,
         )
         self.history.push(open_atlas(out))
         return self.ds

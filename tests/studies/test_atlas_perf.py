@@ -72,8 +72,9 @@ def test_local_runner_overlaps_chunks_on_one_device():
 
 
 def test_local_runner_runs_whole_chunks_side_by_side():
-    """With at least as many chunks as devices, each chunk runs on one worker, unsplit (a
-    wider batch a call); with fewer, a chunk is split over all of them."""
+    """With at least as many chunks in the atlas as devices, each chunk runs on one worker,
+    unsplit (a wider batch a call), also when it is the only one left (a resume); with
+    fewer, a chunk is split over all of them."""
     spec = parse_spec(SPEC)
     seen, lock = [], threading.Lock()
 
@@ -87,8 +88,70 @@ def test_local_runner_runs_whole_chunks_side_by_side():
     list(local_runner(spec, 48, record, devices)([(i, b) for i, b in enumerate(bounds)]))
     assert seen == [1] * len(bounds)
     seen.clear()
-    list(local_runner(spec, 48, record, devices)([(0, bounds[0])]))
-    assert seen == [None]  # one chunk: split over every device
+    list(local_runner(spec, 48, record, devices)([(3, bounds[3])]))
+    assert seen == [1]  # the last chunk of four, resumed: as the others ran
+    seen.clear()
+    lone = chunk_bounds(spec.num_lanes, spec.num_lanes)
+    list(local_runner(spec, spec.num_lanes, record, devices)([(0, lone[0])]))
+    assert seen == [None]  # an atlas of one chunk: split over every device
+
+
+_RESUME_ON_TWO_DEVICES = textwrap.dedent(
+    """
+    import json, sys
+    import jax
+    jax.config.update("jax_enable_x64", True)
+    jax.config.update("jax_num_cpu_devices", 2)
+    import rotorjax as rj
+    from rotorjax.interactive import compilations
+    assert len(jax.devices()) == 2
+    spec = json.loads(sys.argv[1])
+    out = sys.argv[2]
+    calls = []
+    def failing_third(*args, **kw):  # the third chunk fails: the first two are committed
+        calls.append(1)
+        if len(calls) == 3:
+            raise RuntimeError("chunk lost")
+        return rj.analyse(*args, **kw)
+    try:  # three chunks, two at a time
+        rj.run_atlas(spec, out, chunk_size=int(sys.argv[3]), quiet=True, analyse_fn=failing_third)
+    except RuntimeError:
+        pass
+    info = rj.atlas_info(out)
+    assert (info["chunks_done"], info["num_chunks"]) == (2, 3), info
+    n = compilations()
+    rj.run_atlas(spec, out, resume=True, quiet=True)
+    print("NEW_PROGRAMS", compilations() - n)
+    # a smaller grid in one chunk of the same width on the first device alone (as the atlas
+    # explorer runs a zoom): the same program, the call unplaced like the atlas's workers
+    spec["grid"]["B1"] = {"start": 0.02, "stop": 0.08, "step": 0.02}
+    n = compilations()
+    rj.run_atlas(spec, out + ".zoom.h5", chunk_size=int(sys.argv[3]), quiet=True,
+                 devices=jax.devices()[:1])
+    print("ZOOM_PROGRAMS", compilations() - n)
+    """
+)
+
+
+@pytest.mark.slow
+def test_a_resume_with_one_chunk_left_compiles_nothing_on_two_devices(tmp_path):
+    """The chunk left to a resume runs whole on one worker, as the others did: through the
+    program they compiled (it was split over both devices, a program of its own). A run on
+    the first device alone reuses it too (it was placed otherwise, another cache entry)."""
+    spec = {**SPEC, "grid": {**SPEC["grid"], "damping": {"he": [0.05], "hi": [0.0]}}}
+    spec = {**spec, "analysis": {"section_points_kept": 8, "lyapunov": "none"}}
+    n = parse_spec(spec).num_lanes
+    size = -(-n // 3)
+    assert len(chunk_bounds(n, size)) == 3
+    env = dict(os.environ, JAX_PLATFORMS="cpu", ROTORJAX_CACHE="0")
+    args = [json.dumps(spec), str(tmp_path / "a.h5"), str(size)]
+    proc = subprocess.run(
+        [sys.executable, "-c", _RESUME_ON_TWO_DEVICES, *args],
+        capture_output=True, text=True, env=env, timeout=600,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "NEW_PROGRAMS 0" in proc.stdout, proc.stdout
+    assert "ZOOM_PROGRAMS 0" in proc.stdout, proc.stdout
 
 
 def test_profile_is_stored_shown_and_adds_up(tmp_path):

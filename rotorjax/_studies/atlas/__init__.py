@@ -63,3 +63,4 @@ from .read import open_atlas as open_atlas
 from .run import AtlasReport as AtlasReport
 from .run import run_atlas as run_atlas
 from .runners import ClusterError as ClusterError
+from .runners import splits_chunks as splits_chunks

@@ -24,7 +24,7 @@ from ..._setup import setup_jax
 from ..._specs import ClusterSpec, parse_spec
 from ..._version import __version__
 from .cluster import make_cluster
-from .lanes import compute_chunk
+from .lanes import chunk_bounds, compute_chunk
 
 
 class Progress:
@@ -67,6 +67,14 @@ class Progress:
             self.bar.close()
 
 
+def splits_chunks(num_chunks: int, num_devices: int) -> bool:
+    """Whether the local runner splits every chunk of an atlas of ``num_chunks`` chunks over
+    its ``num_devices`` devices (fewer chunks than devices), rather than running each whole
+    on one worker. A property of the atlas, not of the chunks left to compute: a resume
+    with one chunk left runs it as the others ran, through the same compiled program."""
+    return num_chunks < num_devices
+
+
 #: Chunks in flight at least in the local runner: while one is analysed and committed, the
 #: next one integrates (JAX releases the interpreter while it computes).
 IN_FLIGHT = 2
@@ -101,9 +109,11 @@ def local_runner(spec, chunk_size, analyse_fn, devices):
     least :data:`IN_FLIGHT`, so that the analysis and the commit of a chunk overlap the
     integration of the next.
 
-    With at least as many chunks as devices, each chunk runs whole on one worker (its lanes
-    are not split again over the devices: a wider batch a call, fewer threads than cores
-    never); with fewer, each chunk is split over all of them. On the CPU every worker uses
+    With at least as many chunks in the atlas as devices, each chunk runs whole on one
+    worker (its lanes are not split again over the devices: a wider batch a call, fewer
+    threads than cores never); with fewer, each chunk is split over all of them
+    (:func:`splits_chunks`: decided from the atlas's chunks, not from those left in
+    ``todo``, so that a resume compiles nothing new). On the CPU every worker uses
     the first device (:func:`rotorjax._engine.devices.share_targets`): one compiled program
     for all.
 
@@ -112,12 +122,17 @@ def local_runner(spec, chunk_size, analyse_fn, devices):
     interrupted (``KeyboardInterrupt``) the chunks in flight are not waited for: it stops at
     once, keeping what was committed.
     """
-    targets = share_targets(devices)
+    # no placement where a worker runs on the default device anyway (every CPU worker): a
+    # call placed with ``jax.default_device`` is another entry of JAX's compilation cache
+    # than the same call unplaced (a zoom, a rerun on one device, the library's own calls)
+    default = jax.devices()[0] if devices else None
+    targets = [None if t == default else t for t in share_targets(devices)]
     width = max(len(devices), IN_FLIGHT)
+    num_chunks = len(chunk_bounds(spec.num_lanes, chunk_size))
 
     def run(todo):
         todo = list(todo)
-        split = None if len(todo) < len(devices) else 1
+        split = None if splits_chunks(num_chunks, len(devices)) else 1
 
         def task(item):
             index, (start, stop), device = item
