@@ -17,7 +17,7 @@ from .loop import run_fused
 from .recording import LaneOutputs, Observer, Recording
 from .reference import run_reference
 from .settings import Integrator
-from .step import Lane, init_lane, lanes_first
+from .step import Lane, batched_field, init_lane, lanes_first
 
 
 def init_lanes(field, args, y0, cfg: Integrator) -> Lane:
@@ -29,8 +29,8 @@ def init_lanes(field, args, y0, cfg: Integrator) -> Lane:
     **Returns:** the lanes, lanes last (``y``, ``f`` of shape ``(n, B)``), as
     :func:`run_lanes` takes them.
     """
-    lane = jax.vmap(lambda a, y: init_lane(field, a, 0.0, y, cfg))(args, y0)
-    return lanes_first(lane)  # the transpose is its own inverse
+    y0 = jnp.asarray(y0, float)
+    return init_lane(batched_field(field), args, jnp.zeros(y0.shape[0]), y0.T, cfg)
 
 
 def run_lanes(

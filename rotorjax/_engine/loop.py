@@ -37,7 +37,7 @@ from jaxtyping import Array
 from .chunks import CPU_MIN_STAGE, LANE_ALIGN, device_lane_plan
 from .recording import LaneOutputs, Observer, Recording
 from .settings import TWO_PI, Integrator, Status
-from .step import Lane, Tableau, lanes_first, step_lanes, tableau
+from .step import Lane, Tableau, batched_field, lanes_first, step_lanes, tableau
 
 #: The narrowest compaction stage: below this a loop iteration's fixed cost dominates, and
 #: every stage is one more copy of the loop to compile. (XLA compiles an 8-lane batch to code
@@ -138,8 +138,7 @@ class Loop(NamedTuple):
 def _plan(field, lane: Lane, k0, n_cycles, cfg, rec: Recording, observe, obs) -> Loop:
     """The :class:`Loop` of a run (traces the observer once for its output shapes)."""
     tab = tableau(cfg.solver)
-    # traced once per program, not once per stage of every step (XLA inlines the call)
-    fb = jax.jit(jax.vmap(field, in_axes=(0, 1, 0), out_axes=1))
+    fb = batched_field(field)  # traced once per program (XLA inlines the call)
     B = lane.t.shape[0]
     itype = lane.n_acc.dtype
     proj = jax.vmap(rec.projection, in_axes=1, out_axes=0)

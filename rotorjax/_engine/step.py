@@ -12,6 +12,8 @@ bitwise equal across batches, chunks, devices, compaction and resumes.
 
 from __future__ import annotations
 
+import functools
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -85,24 +87,28 @@ def _initial_step(field, args, t0, y0, f0, order, cfg: Integrator):
 
 
 def init_lane(field, args, t0, y0, cfg: Integrator) -> Lane:
-    """The starting lane of one rotor: its state, the field there and the first step.
+    """The starting lane of one rotor (or, lanes last, of a batch): its state, the field
+    there and the first step.
 
     **Arguments:** the vector field ``field(t, y, args)`` and its ``args``, the start time
-    ``t0`` and state ``y0`` ``(n,)``, the :class:`Integrator` ``cfg``.
+    ``t0`` and state ``y0`` ``(n,)`` (lanes last: ``t0`` ``(B,)``, ``y0`` ``(n, B)`` and a
+    field batched that way, :func:`batched_field`), the :class:`Integrator` ``cfg``.
 
     **Returns:** a :class:`Lane` with no steps taken, flagged ``nonfinite`` or ``unbounded``
     already when its start is.
     """
     tab = tableau(cfg.solver)
     y0 = jnp.asarray(y0, float)
+    t0 = jnp.asarray(t0, float)
     f0 = field(t0, y0, args)
-    finite = jnp.all(jnp.isfinite(y0)) & jnp.all(jnp.isfinite(f0))
+    finite = jnp.all(jnp.isfinite(y0), axis=0) & jnp.all(jnp.isfinite(f0), axis=0)
     h = _initial_step(field, args, t0, y0, f0, tab.order, cfg)
-    zero = jnp.zeros((), jnp.int64 if jax.config.jax_enable_x64 else jnp.int32)
+    zero = jnp.zeros(t0.shape, jnp.int64 if jax.config.jax_enable_x64 else jnp.int32)
     status = jnp.where(finite, Status.ok, Status.nonfinite).astype(zero.dtype)
-    status = jnp.where(jnp.max(jnp.abs(y0[: cfg.bounded])) > cfg.bound, Status.unbounded, status)
+    too_big = jnp.max(jnp.abs(y0[: cfg.bounded]), axis=0) > cfg.bound
+    status = jnp.where(too_big, Status.unbounded, status)
     return Lane(
-        t=jnp.asarray(t0, float),
+        t=t0,
         y=y0,
         f=f0,
         h=jnp.where(finite, h, 1.0),
@@ -110,6 +116,27 @@ def init_lane(field, args, t0, y0, cfg: Integrator) -> Lane:
         n_rej=zero,
         status=status.astype(zero.dtype),
     )
+
+
+def _batch(field):
+    return jax.jit(jax.vmap(field, in_axes=(0, 1, 0), out_axes=1))
+
+
+_batched = functools.cache(_batch)
+
+
+def batched_field(field):
+    """``field(t, y, args)`` of one lane as a jitted field of a batch, lanes last:
+    ``(t (B,), y (n, B), args (B, ...)) -> (n, B)``.
+
+    One function per ``field`` (cached), so that the start of a run and every stage of its
+    steps trace the field once per program (a trace of the tangent field costs about a
+    tenth of a second); XLA inlines the call, so the compiled program is as without it.
+    """
+    try:
+        return _batched(field)
+    except TypeError:  # an unhashable callable: not cached
+        return _batch(field)
 
 
 def step_lanes(field, args, tab: Tableau, cfg: Integrator, lane: Lane, t_end, budget):
