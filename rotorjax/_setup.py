@@ -5,6 +5,7 @@ Library code never calls this behind the user's back; an entry point calls it on
 
 from __future__ import annotations
 
+import gc
 import os
 
 #: XLA flags the entry points add (unless ``XLA_FLAGS`` already sets them): XLA's legacy
@@ -49,6 +50,15 @@ def _xla_cpu_flags() -> None:
         if f"--{name}=" not in flags:
             flags = f"{flags} --{name}={value}".strip()
     os.environ["XLA_FLAGS"] = flags
+
+
+def freeze_imports() -> None:
+    """Put every object alive now out of the cyclic garbage collector's reach
+    (``gc.freeze``): after the imports, the interpreter's, NumPy's and JAX's objects,
+    hundreds of thousands, which every full collection walks otherwise, and JAX's tracing
+    sets off many. For the command line once its imports are done (a library user's
+    process is left alone); refcounting still frees what becomes unreferenced."""
+    gc.freeze()
 
 
 def setup_jax(devices: int | None = None, cache: str | None = None) -> None:

@@ -16,7 +16,7 @@ import re
 import sys
 
 from .._io import WriterBusy
-from .._setup import setup_jax
+from .._setup import freeze_imports, setup_jax
 from .._studies import ClusterError
 from . import atlas, convert, examples, identify, orbits, simulate, sweeps
 from ._common import CLIError, in_flags
@@ -101,6 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "allow_large", False):
         os.environ["ROTORJAX_ALLOW_LARGE"] = "1"
     setup_jax()
+    freeze_imports()
     try:
         return int(args.func(args) or 0)
     except (CLIError, ValueError, FileNotFoundError, FileExistsError, ClusterError) as err:

@@ -74,6 +74,24 @@ def test_avx512_is_read_off_the_cpu_flags(tmp_path, flags, expected):
 
 
 @pytest.mark.slow
+def test_the_command_line_freezes_what_its_imports_made():
+    """The command line moves the objects of its imports out of the garbage collector's
+    walks (``gc.freeze``) before it runs a command; a library import does not."""
+    code = textwrap.dedent(
+        """
+        import gc, sys
+        import rotorjax, rotorjax._cli
+        assert gc.get_freeze_count() == 0, "the import froze the heap"
+        rotorjax._cli.main(["example"])
+        assert gc.get_freeze_count() > 100_000, gc.get_freeze_count()
+        print("FROZEN")
+        """
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "FROZEN" in proc.stdout
+
+
 def test_entry_flags_change_no_bit(tmp_path):
     """The same runs (two models, a tangent run, a single rotor's) with XLA's defaults, as a
     library user gets them, and with the flags the entry points may add: no fusion emitters,
