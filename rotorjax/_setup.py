@@ -42,7 +42,7 @@ def entry_xla_flags() -> dict[str, str]:
     return {**XLA_CPU_FLAGS, **(XLA_AVX512_FLAGS if cpu_has_avx512() else {})}
 
 
-def _xla_cpu_flags() -> None:
+def add_xla_flags() -> None:
     """Add :func:`entry_xla_flags` to ``$XLA_FLAGS`` (read when XLA starts; a flag the user
     set there is kept)."""
     flags = os.environ.get("XLA_FLAGS", "")
@@ -69,7 +69,8 @@ def setup_jax(devices: int | None = None, cache: str | None = None) -> None:
     cache in ``cache`` (default ``$ROTORJAX_CACHE`` or ``~/.cache/rotorjax/jax``; ``"0"``
     turns it off), so a second run starts without recompiling; and add
     :func:`entry_xla_flags` to ``$XLA_FLAGS`` (faster compilation and, on a CPU with AVX-512,
-    wider vectors; the same results).
+    wider vectors; the same results for the built-in ``coupled``, ``exact`` and ``uncoupled``
+    models, results that agree to rounding for ``high_speed`` and user fields).
 
     The device count can only be set before JAX's backend starts: if it already has, the
     current devices are kept (float64 and the cache are still set).
@@ -82,7 +83,7 @@ def setup_jax(devices: int | None = None, cache: str | None = None) -> None:
 
     **Returns:** nothing; it changes JAX's process-wide configuration, so call it once, first.
     """
-    _xla_cpu_flags()
+    add_xla_flags()
     import jax
 
     jax.config.update("jax_enable_x64", True)

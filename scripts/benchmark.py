@@ -54,9 +54,9 @@ COMPACTION = 3
 
 
 def _setup_jax(devices: int | None = None) -> None:
-    from rotorjax._setup import _xla_cpu_flags
+    from rotorjax._setup import add_xla_flags
 
-    _xla_cpu_flags()  # the entry points' XLA flags, as the CLI rows get them
+    add_xla_flags()  # the entry points' XLA flags, as the CLI rows get them
     import jax
 
     jax.config.update("jax_enable_x64", True)

@@ -1,6 +1,16 @@
+import os
 import pathlib
 
-import jax
+# The command line's XLA flags for every test (read when XLA starts, so before any test runs
+# a computation), so that each test checks the programs a `rotorjax` command runs whatever
+# ran first in its pytest-xdist worker; ROTORJAX_TEST_XLA=default keeps JAX's own
+# (tests/engine/test_widths.py runs a check that way in a subprocess).
+if os.environ.get("ROTORJAX_TEST_XLA") != "default":
+    from rotorjax._setup import add_xla_flags
+
+    add_xla_flags()
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 

@@ -305,26 +305,32 @@ def test_automatic_compaction_only_for_long_runs():
 
 
 def test_compaction_keeps_failed_lanes_flagged_and_the_rest_unchanged():
-    """Lanes that fail mid-run drop out of the running set like finished ones."""
+    """Lanes that fail mid-run drop out of the running set like finished ones.
+
+    A built-in model: its programs give the same bits at every stage width (see
+    ``test_builtin_models_give_the_same_bits_at_every_width``); a user field's need not, so
+    the rotors that fail are forced beyond the bound rather than given a field of their own.
+    """
     n = 24
-    mu = np.where(np.arange(n) % 6 == 1, 3.0, 1.0)  # every sixth lane blows up
+    B1 = np.linspace(0.05, 0.2, n)
+    B1[1::6] = 8.0  # every sixth lane is forced beyond the bound within its first cycle
     y0 = np.tile([0.1, 0.0, 0.0, 0.0], (n, 1)) * (1 + np.arange(n))[:, None] / n
-    y0[1::6, 0] = 0.5  # large enough to blow up within the run
     y0[5] = np.nan
-    p = rj.Params(1.5, 0.05, 0.0, 0.01, np.linspace(0.05, 0.2, n), mu=mu)
+    p = rj.Params(1.5, 0.05, 0.0, 0.01, B1)
     runs = [
         rj.simulate(
-            _blowup,
+            "coupled",
             p,
             y0,
             record_cycles=5,
-            integrator=rj.Integrator(bound=50.0, devices=1, compaction=c),
+            integrator=rj.Integrator(bound=1.5, devices=1, compaction=c),
         )  # fmt: skip
         for c in (0, 2)
     ]
     status = np.asarray(runs[1].status)
     assert status[5] == rj.Status.nonfinite
-    assert np.all(status[1::6] != rj.Status.ok)
+    assert np.all(status[1::6] == rj.Status.unbounded)
+    assert np.all(np.asarray(runs[1].num_steps)[1::6] > 0)  # mid-run, not at the start
     assert np.sum(status == rj.Status.ok) == n - 5
     for name in ("section", "final_state", "status", "num_steps", "num_rejected"):
         np.testing.assert_array_equal(getattr(runs[1], name), getattr(runs[0], name))

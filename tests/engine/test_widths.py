@@ -1,9 +1,15 @@
 """Widths: device shares rounded to buckets (one program for nearby batch sizes, padding
 that changes no bit) and the lane plan of a device kind (a GPU's path, checked on the CPU)."""
 
+import os
+import pathlib
+import subprocess
+import sys
 from types import SimpleNamespace
 
+import jax.numpy as jnp
 import numpy as np
+import pytest
 
 import rotorjax as rj
 from rotorjax._engine.chunks import (
@@ -79,3 +85,133 @@ def test_lane_plan_of_a_gpu_fills_its_multiprocessors():
     assert stage_sizes(plan.chunk, 20)[-1] == CPU_MIN_STAGE  # the CPU goes on to 16
     # chunks are sized per device: two such devices share chunks twice as wide
     assert chunk_lanes(10**6, plan.chunk * 2, 2, bucket=True) == 2 * plan.chunk
+
+
+# --- which programs give the same bits at every width -------------------------------------
+#
+# XLA's CPU compiler contracts a * b + c into fused multiply-adds, and which ones it contracts
+# follows how it fuses the loop, which can depend on the batch width. Whether a model's
+# results are the same bits at every chunk width and compaction stage is therefore a property
+# of its compiled programs, checked here for the built-in models that promise it, under the
+# XLA configuration of this test process (the command line's: tests/conftest.py) and, in a
+# subprocess, under JAX's default one (a library user's).
+
+#: The built-in models promised the same bits at every width (README, "Performance").
+BITWISE_WIDTH_MODELS = ("coupled", "exact", "uncoupled")
+_WIDTH_CASE = dict(n=48, seed=1)
+
+
+def _width_case():
+    n, rng = _WIDTH_CASE["n"], np.random.default_rng(_WIDTH_CASE["seed"])
+    y0 = rng.normal(size=(n, 4)) * 0.1
+    p = rj.Params(
+        r=rng.uniform(1.2, 4.0, n),
+        he=rng.uniform(0.01, 0.1, n),
+        hi=rng.uniform(0.0, 0.02, n),
+        B0=rng.uniform(0.0, 0.08, n),
+        B1=rng.uniform(0.02, 0.24, n),
+    )
+    return p, y0
+
+
+def _width_runs(model):
+    """One model's results at lane widths 48 (one chunk) and 16 (chunks of that width) and
+    with compaction (48 lanes, then 24): ``{layout: {what: array}}``, what being the samples
+    and step counts of a sampled run, and the four exponents, section and step counts of a
+    tangent run."""
+    p, y0 = _width_case()
+    layouts = {
+        "48": dict(chunk_size=48, compaction=0),
+        "16": dict(chunk_size=16, compaction=0),
+        "compacted": dict(chunk_size=48, compaction=1),
+    }
+    out = {}
+    for label, layout in layouts.items():
+        cfg = rj.Integrator(devices=1, **layout)
+        t = rj.simulate(model, p, y0, record_cycles=12, samples_per_cycle=4, integrator=cfg)
+        ly = rj.lyapunov(model, p, y0, record_cycles=8, num_exponents=4, integrator=cfg)
+        out[label] = {
+            "samples": np.asarray(t.samples).reshape(48, -1),
+            "steps": np.asarray(t.num_steps)[:, None],
+            "exponents": np.asarray(ly.exponents),
+            "tangent section": np.asarray(ly.trajectory.section).reshape(48, -1),
+            "tangent steps": np.asarray(ly.trajectory.num_steps)[:, None],
+        }
+    return out
+
+
+def _differing_rotors(runs):
+    """``{layout: {what: rotors whose results differ from the 48-lane chunk's}}``."""
+    ref = runs["48"]
+    same = lambda a, b: np.all((a == b) | (np.isnan(a) & np.isnan(b)), axis=-1)  # noqa: E731
+    return {
+        k: {w: int(np.sum(~same(a, ref[w]))) for w, a in r.items()}
+        for k, r in runs.items()
+        if k != "48"
+    }
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", BITWISE_WIDTH_MODELS)
+def test_builtin_models_give_the_same_bits_at_every_width(model):
+    """coupled, exact and uncoupled: samples, step counts, all four exponents and the tangent
+    run's section are the same bits in chunks of 16 and 48 lanes and across compaction."""
+    differ = _differing_rotors(_width_runs(model))
+    assert all(n == 0 for r in differ.values() for n in r.values()), differ
+
+
+@pytest.mark.slow
+def test_the_same_bits_hold_under_jaxs_default_xla_configuration():
+    """The check above in a fresh process under JAX's own XLA flags (a library user who does
+    not call ``rj.setup_jax``), for the default model."""
+    env = {**os.environ, "ROTORJAX_TEST_XLA": "default", "XLA_FLAGS": ""}
+    here = pathlib.Path(__file__)
+    cmd = [
+        sys.executable, "-m", "pytest", "-q", "-n", "0", "-p", "no:cacheprovider",
+        f"{here}::test_builtin_models_give_the_same_bits_at_every_width[coupled]",
+        f"{here}::test_the_test_process_runs_the_xla_configuration_it_was_asked_for",
+    ]  # fmt: skip
+    run = subprocess.run(cmd, env=env, cwd=here.parents[2], capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    assert "2 passed" in run.stdout
+
+
+def test_the_test_process_runs_the_xla_configuration_it_was_asked_for():
+    """tests/conftest.py gives the suite the command line's XLA flags, so that every test
+    checks the programs a ``rotorjax`` command runs, whatever ran first in its worker;
+    ``ROTORJAX_TEST_XLA=default`` leaves JAX's own."""
+    from rotorjax._setup import entry_xla_flags
+
+    flags = os.environ.get("XLA_FLAGS", "")
+    wanted = [f"--{k}={v}" for k, v in entry_xla_flags().items()]
+    if os.environ.get("ROTORJAX_TEST_XLA") == "default":
+        assert not any(f in flags for f in wanted)
+    else:
+        assert all(f in flags for f in wanted)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", ["high_speed", "user field"])
+def test_other_fields_agree_to_rounding_at_other_widths(model):
+    """high_speed and user fields are not promised the same bits at every width (seen here:
+    they differ in the last bits on an AVX-512 CPU); they agree to rounding, so a
+    non-chaotic run over a few cycles agrees to 1e-9."""
+    field = model if model == "high_speed" else _user_field
+    p, y0 = _width_case()
+    runs = {
+        w: rj.simulate(
+            field,
+            p,
+            y0,
+            record_cycles=6,
+            integrator=rj.Integrator(devices=1, chunk_size=w, compaction=0),
+        )  # fmt: skip
+        for w in (48, 16)
+    }
+    np.testing.assert_array_equal(runs[16].status, runs[48].status)
+    np.testing.assert_allclose(runs[16].section, runs[48].section, rtol=1e-9, atol=1e-12)
+
+
+def _user_field(t, y, p):
+    """The coupled model plus a quadratic term: a field a user might write."""
+    return rj.coupled(t, y, p) + jnp.array([0.0, 0.01 * y[0] ** 2, 0.0, 0.0])

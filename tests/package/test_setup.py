@@ -35,26 +35,26 @@ _RUN = textwrap.dedent(
 def test_entry_flags_are_added_and_a_users_own_are_kept(monkeypatch):
     monkeypatch.setattr(_setup, "cpu_has_avx512", lambda: False)
     monkeypatch.setenv("XLA_FLAGS", "--xla_force_host_platform_device_count=3")
-    _setup._xla_cpu_flags()
+    _setup.add_xla_flags()
     flags = os.environ["XLA_FLAGS"].split()
     assert flags == [
         "--xla_force_host_platform_device_count=3",
         "--xla_cpu_use_fusion_emitters=false",
     ]
     monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=true")
-    _setup._xla_cpu_flags()
+    _setup.add_xla_flags()
     assert os.environ["XLA_FLAGS"] == "--xla_cpu_use_fusion_emitters=true"  # the user's
 
 
 def test_wide_vectors_only_where_the_cpu_has_avx512(monkeypatch):
     monkeypatch.setattr(_setup, "cpu_has_avx512", lambda: True)
     monkeypatch.setenv("XLA_FLAGS", "")
-    _setup._xla_cpu_flags()
+    _setup.add_xla_flags()
     flags = os.environ["XLA_FLAGS"].split()
     assert "--xla_cpu_prefer_vector_width=512" in flags
     assert "--xla_cpu_use_fusion_emitters=false" in flags
     monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_prefer_vector_width=256")
-    _setup._xla_cpu_flags()
+    _setup.add_xla_flags()
     assert "--xla_cpu_prefer_vector_width=512" not in os.environ["XLA_FLAGS"]  # the user's
 
 
