@@ -3,8 +3,11 @@ time, each chunk split evenly over the local devices.
 
 A chunk has a fixed size (:func:`chunk_lanes`), so the program compiles once; the last
 chunk and every device's share are padded, with each share a multiple of :data:`LANE_ALIGN`
-lanes, so every lane runs through the same vectorised machine code whatever the batch,
-chunk or device count: the results are bitwise equal. :func:`map_chunks` drives the chunks
+lanes, so that every lane runs through vectorised machine code of the same kind whatever
+the batch, chunk or device count. For the built-in ``coupled``, ``exact`` and ``uncoupled``
+models the results are then bitwise equal; ``high_speed`` and user fields agree to rounding
+(XLA contracts multiply-adds into FMAs as it fuses the loop, and its fusion can follow the
+width: :mod:`rotorjax._engine.step`). :func:`map_chunks` drives the chunks
 (one host thread per device), and :func:`check_output_memory` refuses up front a run whose
 output would not fit.
 """
@@ -20,8 +23,9 @@ import numpy as np
 from .._io import check_memory, span
 from .devices import share_targets
 
-#: Lanes per device are padded to a multiple of this, so that every lane runs through the
-#: same vectorised machine code whatever the batch or device count (bitwise-equal results).
+#: Lanes per device are padded to a multiple of this, so that every lane runs through whole
+#: vectors whatever the batch or device count (bitwise-equal results for the models
+#: :mod:`rotorjax._engine.step` names).
 LANE_ALIGN = 8
 
 

@@ -8,8 +8,9 @@ and no cross-device lockstep. On the CPU every share runs on the first device
 all cores, and one device means one compiled program (a program is compiled for the device
 it runs on, so N host devices would compile it N times). (A ``jax.shard_map`` over
 XLA host devices, :func:`shard_lanes`, runs its shards one after the other on the CPU: it
-is kept for tracing a whole chunk at once, e.g. for XLA's memory analysis.) The results are
-bitwise those of one device: every share runs the same compiled program.
+is kept for tracing a whole chunk at once, e.g. for XLA's memory analysis.) A whole chunk
+to a device gives the bits of one device (the same program); a chunk split over devices
+runs narrower shares, bitwise the same for the models :mod:`rotorjax._engine.step` names.
 
 On the CPU the cores become XLA host devices only when the entry point asks for them before
 the backend starts, ``jax.config.update("jax_num_cpu_devices", N)`` (the command line and the

@@ -42,7 +42,8 @@ from .step import Lane, Tableau, batched_field, lanes_first, step_lanes, tableau
 #: The narrowest compaction stage: below this a loop iteration's fixed cost dominates, and
 #: every stage is one more copy of the loop to compile. (XLA compiles an 8-lane batch to code
 #: whose results differ in the last bits from wider ones, seen in the tangent runs; from 16
-#: lanes up they are bitwise equal, so compaction never changes a result.)
+#: lanes up they are bitwise equal for the models :mod:`rotorjax._engine.step` names, so
+#: compaction changes none of their results; other fields' agree to rounding.)
 MIN_STAGE = CPU_MIN_STAGE
 
 

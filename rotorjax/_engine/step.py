@@ -7,7 +7,16 @@ The tableau is unrolled at trace time from plain Python floats, and the controll
 diffrax's ``PIDController`` semantics (as an I controller), so that the fused loop takes
 steps like ``diffrax.diffeqsolve`` (the reference backend agrees to the tolerance). The
 order of the floating-point operations here is part of the engine's contract: results are
-bitwise equal across batches, chunks, devices, compaction and resumes.
+deterministic, and a resume reruns a chunk as it ran.
+
+Whether a rotor's results are the same bits in a batch of another width (another chunk
+size, device count or compaction stage) is a property of the compiled programs, not of this
+code: XLA's CPU compiler contracts ``a * b + c`` into fused multiply-adds, and which ones
+follows how it fuses the loop, which can depend on the width. For the built-in ``coupled``,
+``exact`` and ``uncoupled`` models the programs from 16 lanes up give the same bits (8 lanes
+do not for a tangent run of 4 vectors), checked under both the command line's XLA flags and
+JAX's own (``tests/engine/test_widths.py``); ``high_speed`` and user fields differ in the
+last bits between widths on an AVX-512 CPU, and agree to rounding.
 """
 
 from __future__ import annotations
