@@ -191,24 +191,31 @@ def test_cli_identify_json(tmp_path, capsys, cli_main):
 @pytest.mark.slow
 def test_multiple_shooting_converges_where_a_single_shot_does_not():
     """8 s (68 cycles) of free decay, the fit started at T0 = 230 N (35 % high: the model's
-    phase drifts by several cycles over the record). One long shot stalls in a local minimum
-    (its residual is 30 times the noise); 16 segments with continuity penalties converge to the
-    truth at the noise level."""
+    phase drifts by several cycles over the record), both fits given the same budget of 40
+    Levenberg-Marquardt iterations. 16 segments with continuity penalties converge to the
+    truth at the noise level in about 16; one long shot is still far off (its residual about
+    50 times the noise; left to run, it stops after about 175 in a local minimum at T0 = 84 N,
+    its residual 30 times the noise)."""
     t = np.arange(0.0, 8.0, 1.0 / 250)
     truth = dict(zeta_e=2e-3, T0=170.0, m=0.4, u0=4e-3, v0=-1.5e-3)
     rec = synthesize("coupled", t, truth, omega=0.0, noise=NOISE, seed=1)
     init = dict(zeta_e=3e-3, T0=230.0)
-    single = identify("coupled", rec, FREE_DECAY, omega=0.0, init=init, check_model=False)
-    assert single.residual > 10 * NOISE
-    assert abs(single.estimates["T0"] - 170.0) > 10.0
+    budget = FitSettings(max_iterations=40)
     multi = identify(
-        "coupled", rec, FREE_DECAY, omega=0.0, init=init, segments=16, check_model=False
-    )
-    assert multi.converged and multi.segment_states.shape == (16, 4)
+        "coupled", rec, FREE_DECAY, omega=0.0, init=init, segments=16, check_model=False,
+        settings=budget,
+    )  # fmt: skip
+    assert multi.converged and multi.iterations < 30 and multi.segment_states.shape == (16, 4)
     assert multi.residual == pytest.approx(NOISE, rel=0.1)
     assert multi.max_defect < 0.01
     _within(multi, truth, "T0", rel=0.01)
     _within(multi, truth, "zeta_e", rel=0.02)
+    single = identify(
+        "coupled", rec, FREE_DECAY, omega=0.0, init=init, check_model=False, settings=budget
+    )
+    assert not single.converged
+    assert single.residual > 10 * NOISE
+    assert abs(single.estimates["T0"] - 170.0) > 10.0
 
 
 def test_cli_identify_errors(tmp_path, capsys, cli_main):
