@@ -39,6 +39,8 @@ def _as_sections(section) -> np.ndarray:
             f"section must have shape (..., K, n) (K points of an n-dimensional state), "
             f"got shape {x.shape}"
         )
+    if x.shape[-2] == 0:
+        raise ValueError(f"section has no points (shape {x.shape}): record at least one cycle")
     return x
 
 

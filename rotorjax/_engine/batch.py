@@ -79,9 +79,16 @@ def state_size(field, params: Params, y0) -> int:
             f"the vector field could not be evaluated on a state of size {n}: {err}"
         ) from err
     if getattr(out, "shape", None) != (n,):
+        shape = getattr(out, "shape", None)
+        hint = (
+            f" (a model of {shape[0]} states needs y0 of {shape[0]} components; without y0"
+            " the state is the rotor's four)"
+            if not builtin and shape is not None and len(shape) == 1
+            else ""
+        )
         raise ValueError(
             f"the vector field must return a state of shape ({n},), "
-            f"got {getattr(out, 'shape', out)}"
+            f"got {getattr(out, 'shape', out)}{hint}"
         )
     return n
 

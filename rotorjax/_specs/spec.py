@@ -621,6 +621,21 @@ def _check_value(where: str, name: str, values: np.ndarray) -> None:
         spec_error(where, f"must be >= 0, got {values.min():g}")
 
 
+def _check_distinct(key: str, members, columns) -> None:
+    """Refuse an axis that repeats a point: the atlas is indexed by its values, and a
+    repeated one would make two cells of one coordinate."""
+    seen: dict[tuple, int] = {}
+    for i, point in enumerate(zip(*(map(float, c) for c in columns), strict=True)):
+        if point in seen:
+            shown = point[0] if len(point) == 1 else dict(zip(members, point, strict=True))
+            spec_error(
+                key,
+                f"repeats the point {shown} (positions {seen[point]} and {i}): an axis's points "
+                "must differ, since the atlas is indexed by them",
+            )
+        seen[point] = i
+
+
 def parse_grid(table: dict, where: str = "grid"):
     """parse_grid(table, where="grid") -> (kind, axes, fixed)
 
@@ -679,6 +694,7 @@ def parse_grid(table: dict, where: str = "grid"):
                     f"{where}.{key}",
                     f"zipped members have different lengths {[len(v) for v in vals]}",
                 )
+            _check_distinct(f"{where}.{key}", tuple(value), vals)
             axes.append(Axis(key, tuple(value), tuple(tuple(map(float, v)) for v in vals)))
             continue
         arr = parse_values(f"{where}.{key}", value)
@@ -686,6 +702,7 @@ def parse_grid(table: dict, where: str = "grid"):
         if arr.ndim == 0:
             fixed[key] = float(arr)
         else:
+            _check_distinct(f"{where}.{key}", (key,), [arr])
             axes.append(Axis(key, (key,), (tuple(map(float, arr)),)))
     for m, v in _DEFAULTS[kind].items():
         if m not in members:

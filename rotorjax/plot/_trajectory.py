@@ -42,6 +42,12 @@ def _one_rotor(traj, what: str = "trajectory"):
         )
     if samples.shape[1] < 2:
         raise ValueError(f"{what} needs samples_per_cycle >= 2, got {samples.shape[1]}")
+    if samples.shape[-1] != len(STATE_LABELS):
+        raise ValueError(
+            f"{what} has a state of {samples.shape[-1]} components: these figures draw the "
+            f"rotor's {len(STATE_LABELS)} ({', '.join(STATE_LABELS)}); plot another model's "
+            "trajectory.samples with matplotlib"
+        )
     return samples, np.asarray(traj.section)
 
 

@@ -72,6 +72,8 @@ def test_max_period_bounds(rng):
         find_period(x, rtol=0.0)
     with pytest.raises(ValueError, match="section"):
         find_period(np.zeros(4))
+    with pytest.raises(ValueError, match="section has no points"):
+        find_period(np.zeros((0, 4)))
 
 
 def test_rtol_decides_a_perturbed_period(rng):

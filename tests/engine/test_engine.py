@@ -139,6 +139,9 @@ def test_input_errors():
         rj.Integrator(compaction=1.5)
     with pytest.raises(ValueError, match="must return a state"):
         rj.simulate(lambda t, y, q: y[:2], p)
+    # a model of another state size, run without y0: the message says what to pass
+    with pytest.raises(ValueError, match="a model of 2 states needs y0 of 2 components"):
+        rj.simulate(lambda t, y, q: jnp.stack([y[1], -y[0]]), p)
 
 
 def test_refuses_float32():

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import equinox as eqx
 import jax
+import jax.numpy as jnp
 import matplotlib.image
 import numpy as np
 import pytest
@@ -205,6 +206,15 @@ def test_errors_trajectory(traj26):
     assert len(orbit_plot(one).axes) == 2
     with pytest.raises(ValueError, match="per_panel"):
         orbit_plot(traj26, per_panel=0)
+    # another model's state (here 2 components): a clear refusal, not an IndexError
+    oscillator = lambda t, y, q: jnp.stack([y[1], -0.1 * y[1] - y[0] + jnp.cos(t)])  # noqa: E731
+    two = rj.simulate(
+        oscillator, rj.Params(**CASE_26), np.array([0.1, 0.0]), record_cycles=4,
+        samples_per_cycle=8,
+    )  # fmt: skip
+    for fn in (eight_panel, orbit_plot):
+        with pytest.raises(ValueError, match="a state of 2 components"):
+            fn(two)
     with pytest.raises(ValueError, match="u_per_x"):
         eight_panel(traj26, scales=rj.Scales(u_per_x=-1.0, uprime_per_xdot=1.0, tau_per_t=1.0))
 

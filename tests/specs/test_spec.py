@@ -214,6 +214,8 @@ REJECTIONS = [
     (("grid", "B0"), float("nan"), "grid.B0: must be finite"),
     (("grid", "B0"), [], "grid.B0: empty list"),
     (("grid", "B0"), [0.1, "x"], r"grid.B0\[1\]: must be a number"),
+    (("grid", "B0"), [0.02, 0.04, 0.02], r"grid.B0: repeats the point 0.02 \(positions 0 and 2\)"),
+    (("grid", "damp"), {"he": [0.1, 0.1], "hi": [0.0, 0.0]}, "grid.damp: repeats the point"),
     (("grid", "B0"), {"start": 0.08, "stop": 0.02, "step": 0.01}, "grid.B0: descending"),
     (("grid", "B0"), {"start": 0.02, "stop": 0.08, "step": 0.0}, "grid.B0.step: must be > 0"),
     (("grid", "B0"), {"start": 0.02, "stop": 0.08, "step": -0.01}, "grid.B0.step"),
