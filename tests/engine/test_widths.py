@@ -183,11 +183,11 @@ def test_the_test_process_runs_the_xla_configuration_it_was_asked_for():
     from rotorjax._setup import entry_xla_flags
 
     flags = os.environ.get("XLA_FLAGS", "")
-    wanted = [f"--{k}={v}" for k, v in entry_xla_flags().items()]
+    names = [f"--{k}=" for k in entry_xla_flags()]  # (a value set by the user is kept)
     if os.environ.get("ROTORJAX_TEST_XLA") == "default":
-        assert not any(f in flags for f in wanted)
+        assert not any(f in flags for f in names)
     else:
-        assert all(f in flags for f in wanted)
+        assert all(f in flags for f in names)
 
 
 @pytest.mark.slow
