@@ -69,8 +69,8 @@ def setup_jax(devices: int | None = None, cache: str | None = None) -> None:
     cache in ``cache`` (default ``$ROTORJAX_CACHE`` or ``~/.cache/rotorjax/jax``; ``"0"``
     turns it off), so a second run starts without recompiling; and add
     :func:`entry_xla_flags` to ``$XLA_FLAGS`` (faster compilation and, on a CPU with AVX-512,
-    wider vectors; the same results for the built-in ``coupled``, ``exact`` and ``uncoupled``
-    models, results that agree to rounding for ``high_speed`` and user fields).
+    wider vectors; bitwise the same results for the models :class:`rotorjax.Integrator`'s
+    **Bitwise** note names, the same to rounding for others).
 
     The device count can only be set before JAX's backend starts: if it already has, the
     current devices are kept (float64 and the cache are still set).

@@ -92,9 +92,8 @@ class Integrator(eqx.Module):
     - ``safety``, ``factormin``, ``factormax``: the controller's constants (diffrax defaults).
     - ``devices``: how many local devices share each chunk (``None``: all of them; ``1``: no
       sharding). The lanes are split evenly, one host thread per device (see
-      :func:`rotorjax._engine.map_chunks`); results are identical for the built-in
-      ``coupled``, ``exact`` and ``uncoupled`` models, and agree to rounding for
-      ``high_speed`` and user fields (see "bitwise" below).
+      :func:`rotorjax._engine.map_chunks`); results are identical where **Bitwise** below
+      says so.
     - ``compaction``: how many times the fused loop may halve its batch as rotors finish
       (the running lanes are gathered into a batch half the size, so finished rotors stop
       costing lane-steps; ``0``: every lane runs to the end of the costliest). Each halving
@@ -102,8 +101,7 @@ class Integrator(eqx.Module):
       ``None`` (default) halves once on the CPU and 3 times on a GPU for long runs (at
       least 2**21 lanes x cycles per device on a CPU, 2**17 on a GPU:
       :func:`rotorjax._engine.chunks.lane_plan`) and not at all for shorter ones.
-      Results do not depend on it for the built-in ``coupled``, ``exact`` and
-      ``uncoupled`` models.
+      Results do not depend on it where **Bitwise** below says so.
     - ``bounded``: how many leading state components the bound applies to (``None``: all).
       :func:`rotorjax.lyapunov` sets it to the model's state size, so the tangent vectors
       integrated beside the state (renormalised every cycle, and growing within a cycle by
