@@ -37,7 +37,10 @@ def register(sub) -> None:
     f = osub.add_parser(
         "find",
         help="find a period-N orbit by shooting from a guess",
-        description="Newton shooting on P^N(y) = y from a guess on the section tau = 0.",
+        description="Newton shooting on P^N(y) = y from a guess on the section tau = 0. "
+        "Exit status 0 when Newton converged (the orbit, its Floquet multipliers and "
+        "stability), 1 when it did not (the residual of its last iterate, which is no orbit: "
+        "no multipliers; with --json they are null).",
     )
     add_params(f)
     f.add_argument("--period", type=int, default=1, help="period N in forcing cycles")
@@ -93,31 +96,53 @@ def run_find(args) -> int:
         traj = simulate(args.model, params, guess, record_cycles=args.settle)
         guess = np.asarray(traj.final_state)
     res = shoot(args.model, params, guess, args.period, tol=args.tol, max_iter=args.max_iter)
-    mult = np.asarray(res.multipliers)
-    result = {
-        "state": np.asarray(res.state),
-        "period": args.period,
-        "multipliers": [[float(m.real), float(m.imag)] for m in mult],
-        "stable": bool(res.stable),
-        "converged": bool(res.converged),
-        "bifurcation_hint": str(res.bifurcation_hint),
-        "status": SHOOT_STATUS_LABELS[int(res.status)],
-        "iterations": int(res.iterations),
-        "residual": float(res.residual),
-        "minimal_period": int(res.minimal_period),
-    }
+    result = find_summary(res, args.period)
     if args.json:
         print(dump_json(result))
     else:
-        s = ", ".join(f"{x:.10g}" for x in result["state"])
-        print(
-            f"period {args.period}: {result['status']} after {result['iterations']} "
-            f"iterations, residual {result['residual']:.3g}"
-        )
-        print(f"state (u, u', v, v') = ({s}), minimal period {result['minimal_period']}")
-        print("multipliers: " + ", ".join(f"{m:.6g}" for m in mult))
-        print(f"stable: {result['stable']}, bifurcation hint: {result['bifurcation_hint']}")
+        for line in find_lines(result, args.period):
+            print(line)
     return 0 if result["converged"] else 1
+
+
+def find_summary(res, period: int) -> dict:
+    """The ``orbits find --json`` object: the orbit's multipliers, stability, bifurcation hint
+    and minimal period only when Newton converged (else ``null``: the last iterate is no
+    orbit, and its Jacobian's eigenvalues are no orbit's multipliers)."""
+    converged = bool(res.converged)
+    mult = np.asarray(res.multipliers)
+    return {
+        "state": np.asarray(res.state),
+        "period": period,
+        "converged": converged,
+        "status": SHOOT_STATUS_LABELS[int(res.status)],
+        "iterations": int(res.iterations),
+        "residual": float(res.residual),
+        "multipliers": [[float(m.real), float(m.imag)] for m in mult] if converged else None,
+        "stable": bool(res.stable) if converged else None,
+        "bifurcation_hint": str(res.bifurcation_hint) if converged else None,
+        "minimal_period": int(res.minimal_period) if converged else None,
+    }
+
+
+def find_lines(result: dict, period: int) -> list[str]:
+    """The lines ``orbits find`` prints for a :func:`find_summary`."""
+    s = ", ".join(f"{x:.10g}" for x in result["state"])
+    if not result["converged"]:
+        return [
+            f"period {period}: no orbit found: Newton did not converge ({result['status']}) "
+            f"after {result['iterations']} iterations, residual {result['residual']:.3g}",
+            f"last iterate (u, u', v, v') = ({s}) is not an orbit: no multipliers or "
+            "stability; try another --guess, --settle N or a larger --max-iter",
+        ]
+    mult = ", ".join(f"{complex(re, im):.6g}" for re, im in result["multipliers"])
+    return [
+        f"period {period}: {result['status']} after {result['iterations']} iterations, "
+        f"residual {result['residual']:.3g}",
+        f"state (u, u', v, v') = ({s}), minimal period {result['minimal_period']}",
+        f"multipliers: {mult}",
+        f"stable: {result['stable']}, bifurcation hint: {result['bifurcation_hint']}",
+    ]
 
 
 def run_continue(args) -> int:

@@ -118,12 +118,14 @@ class ShootingResult(eqx.Module):
     - ``orbit``: ``(*batch, n, m)`` its ``n`` section points ``P^k(state)``;
     - ``jacobian``: ``(*batch, m, m)`` the monodromy ``DP^n(state)``;
     - ``multipliers``: ``(*batch, m)`` complex, the Floquet multipliers (eigenvalues of the
-      monodromy), largest modulus first;
+      monodromy), largest modulus first; NaN where the candidate did not converge (a point
+      that is not an orbit has no Floquet multipliers: ``jacobian`` still holds ``DP^n`` at
+      its last iterate);
     - ``status``: ``(*batch,)`` a :class:`ShootStatus` code; ``converged`` its boolean view;
     - ``iterations``: Newton iterations; ``residual``: ``max |P^n(state) - state|``;
     - ``minimal_period``: ``(*batch,)`` the least ``d`` dividing ``n`` with
       ``P^d(state) = state`` (to ``period_tol``): a converged period-``n`` solve may land on
-      an orbit of a divisor period;
+      an orbit of a divisor period; 0 where the candidate did not converge;
     - ``period``: ``n``.
     """
 
@@ -144,7 +146,8 @@ class ShootingResult(eqx.Module):
 
     @property
     def stable(self) -> Bool[Array, "*batch"]:
-        """All multipliers strictly inside the unit circle (and converged)."""
+        """Converged, and all multipliers strictly inside the unit circle (False where the
+        candidate did not converge: it is no orbit, stable or not)."""
         return self.converged & np.all(np.abs(np.asarray(self.multipliers)) < 1.0, axis=-1)
 
     @property
@@ -184,7 +187,9 @@ def shoot(
     shooting, batched over candidates, with their Floquet multipliers.
 
     The Jacobian of ``P^n`` comes from ``jax.jacfwd`` through the engine's solve; the
-    multipliers are its eigenvalues at the converged orbit. Each candidate has its own status.
+    multipliers are its eigenvalues at the converged orbit (NaN, and the minimal period 0,
+    for a candidate that did not converge: its last iterate is not an orbit). Each candidate
+    has its own status.
 
     **Arguments:**
 
@@ -223,8 +228,9 @@ def shoot(
     count = flat_y.shape[0]
     fn = lambda p, y: _shoot_chunk(field, p, y, n, cfg, float(tol), int(max_iter), float(max_step))
     y, jac, orbit, flag, it, res = map_chunks(fn, (flat_p, flat_y), count, cfg.chunk_size)
-    mult = floquet_multipliers(jac)
-    minimal = _minimal_period(orbit, y, n, period_tol)
+    ok = np.asarray(flag) == ShootStatus.converged  # only an orbit has multipliers
+    mult = np.where(ok[:, None], floquet_multipliers(jac), np.nan)
+    minimal = np.where(ok, _minimal_period(orbit, y, n, period_tol), 0)
     shape = lambda x, *tail: to_device(np.asarray(x).reshape((*batch, *tail)))
     return ShootingResult(
         state=shape(y, m),

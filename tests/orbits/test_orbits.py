@@ -1,6 +1,7 @@
 """Shooting and period confirmation (rotorjax._orbits.shooting), Floquet multipliers
 (rotorjax._orbits.floquet), and the Newton solver they stand on (rotorjax._orbits.newton)."""
 
+import json
 import math
 
 import jax
@@ -83,6 +84,12 @@ def test_batched_shooting_reports_failures_per_candidate():
     assert status[2] == ShootStatus.integration
     np.testing.assert_allclose(res.state[0], res.state[1], atol=1e-9)
     assert res.state.shape == (3, 4) and res.multipliers.shape == (3, 4)
+    # a failed candidate is no orbit: no multipliers, no minimal period, not stable
+    mult = np.asarray(res.multipliers)
+    assert np.all(np.isfinite(mult[:2])) and np.all(np.isnan(mult[2]))
+    assert np.asarray(res.minimal_period).tolist() == [1, 1, 0]
+    assert np.asarray(res.stable).tolist() == [True, True, False]
+    assert res.bifurcation_hint.tolist()[2] == "none"
 
 
 def test_poincare_map_is_the_engine_section():
@@ -177,6 +184,38 @@ def test_cli_find_json(capsys):
     assert abs(backbone_residual(a, 1.2, 0.1, 0.05)) < 1e-10
     prod = np.prod([complex(re, im) for re, im in out["multipliers"]])
     assert abs(prod - np.exp(-0.2 * 2 * np.pi)) < 1e-9
+
+
+#: A guess from which 3 Newton iterations do not reach the whirl (r = 1.2, he = 0.1, B1 = 0.05).
+BAD_GUESS = ["--period", "1", "--guess", "0.9,0,0,0.9", "--max-iter", "3"]
+
+
+def test_shooting_that_did_not_converge_reports_no_orbit():
+    """The last iterate of an unconverged solve has a Jacobian but is no orbit: its
+    eigenvalues are not presented as Floquet multipliers."""
+    res = shoot("coupled", rj.Params(**WHIRL), np.array([0.9, 0.0, 0.0, 0.9]), 1, max_iter=3)
+    assert int(res.status) == ShootStatus.max_iterations and float(res.residual) > 1e-3
+    assert np.all(np.isfinite(np.asarray(res.jacobian)))  # DP^n at the last iterate, kept
+    assert np.all(np.isnan(np.asarray(res.multipliers)))
+    assert not bool(res.stable) and int(res.minimal_period) == 0
+    assert str(res.bifurcation_hint) == "none"
+
+
+def test_cli_find_from_a_bad_guess_says_it_did_not_converge(capsys):
+    """``orbits find`` prints that Newton did not converge, with its residual, and no
+    multipliers or stability; exit status 1; with --json they are null."""
+    argv = ["orbits", "find", "--r", "1.2", "--he", "0.1", "--hi", "0", "--B0", "0"]
+    argv += ["--B1", "0.05", *BAD_GUESS]
+    assert _orbits_cli(argv) == 1
+    text = capsys.readouterr().out
+    assert "did not converge (max_iterations) after 3 iterations, residual" in text
+    assert "multipliers:" not in text and "stable:" not in text, text
+    assert _orbits_cli([*argv, "--json"]) == 1
+    out = json.loads(capsys.readouterr().out)
+    assert out["converged"] is False and out["status"] == "max_iterations"
+    assert out["residual"] > 1e-3 and out["iterations"] == 3 and len(out["state"]) == 4
+    for key in ("multipliers", "stable", "bifurcation_hint", "minimal_period"):
+        assert out[key] is None, key
 
 
 def test_shooting_takes_a_user_model_of_another_state_size():
