@@ -9,16 +9,17 @@ At every build, before any page is read:
   subpackage that no group claims stops the build);
 - the command-line reference, ``cli.md``: the ``--help`` text of every ``rotorjax`` command,
   from the argument parser itself (``rotorjax._cli.build_parser``);
-- the spec reference, ``guides/spec-reference.md``: every table and key of the atlas, sweep,
-  basins and continuation specs, from the key tables their parsers check against
-  (:func:`spec_reference_page`);
+- not the spec reference, ``guides/spec-reference.md``: it is committed (written by
+  scripts/spec_reference.py from the key tables the parsers check against), and the build only
+  checks that it is up to date (a warning, so a strict build fails, when it is not);
 - the notebooks, ``notebooks/*.ipynb``: every notebook of the repository's ``notebooks/``
   folder executed at the reduced sizes of its metadata, with a note saying so, from the cache
   of docs/notebook_cache.py (executed there first if it is not cached: a plain ``mkdocs build``
   runs them; the test suite shares that cache with the notebook tests); mkdocs-jupyter renders
   the executed copies, figures and printed outputs included.
 
-Nothing generated is written into ``docs/``. The functions are importable (tests/docs/test_docs.py
+Nothing generated is written into ``docs/`` (the spec reference is written there by its script,
+not by the build). The functions are importable (tests/docs/test_docs.py
 compares :func:`public_names` with the names the built reference pages document).
 """
 
@@ -242,33 +243,43 @@ def cli_page() -> str:
     return "\n".join(lines)
 
 
-#: The page of the spec reference, and its introduction.
+#: The page of the spec reference (committed; scripts/spec_reference.py writes it).
 SPEC_REFERENCE_PAGE = "guides/spec-reference.md"
-SPEC_REFERENCE_INTRO = (
-    "Every table and key of the four kinds of TOML spec, with its type, default and meaning. "
-    "The page is generated at build time from the key tables the spec parsers check against "
-    "(`rotorjax/_specs/reference.py`), so it lists exactly the keys they accept; an unknown "
-    "key is refused before any work, naming it. The shipped examples (`rotorjax example`) "
-    "are specs of each kind to start from."
-)
+
+
+def spec_reference_script():
+    """The module scripts/spec_reference.py (loaded by its path: scripts/ is not a package)."""
+    import sys
+
+    name = "rotorjax_spec_reference"
+    if name not in sys.modules:
+        path = ROOT / "scripts" / "spec_reference.py"
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]
 
 
 def spec_references() -> list:
     """The :class:`~rotorjax._specs.SpecReference` of every kind of spec, in page order."""
-    specs = importlib.import_module("rotorjax._specs")
-    studies = importlib.import_module("rotorjax._studies")
-    return [
-        specs.ATLAS_REFERENCE,
-        studies.SWEEP_REFERENCE,
-        studies.BASINS_REFERENCE,
-        specs.CONTINUATION_REFERENCE,
-    ]
+    return spec_reference_script().spec_references()
 
 
 def spec_reference_page() -> str:
-    """The markdown of the spec reference."""
-    specs = importlib.import_module("rotorjax._specs")
-    return specs.reference_markdown(spec_references(), SPEC_REFERENCE_INTRO)
+    """The markdown of the spec reference, as it should be committed."""
+    return spec_reference_script().page_text()
+
+
+def check_spec_reference() -> None:
+    """Warn (which fails a strict build) when the committed spec reference is stale."""
+    script = spec_reference_script()
+    if script.PAGE.read_text(encoding="utf-8") != script.page_text():
+        LOG.warning(
+            "docs/%s is not the page the key tables give: run `%s`",
+            SPEC_REFERENCE_PAGE,
+            script.REGENERATE,
+        )
 
 
 def _generated(config, files, uri: str, content: str) -> None:
@@ -295,7 +306,7 @@ def on_files(files, config):
     for page, names in groups.items():
         _generated(config, files, f"api/{page}.md", api_page(page, names))
     _generated(config, files, "cli.md", cli_page())
-    _generated(config, files, SPEC_REFERENCE_PAGE, spec_reference_page())
+    check_spec_reference()
     cache = notebook_cache()
     LOG.info("Notebooks: executed at reduced size, cached in %s", cache.cache_root())
     for done in cache.execute_all():

@@ -29,15 +29,42 @@ import re
 
 import equinox as eqx
 
-from .spec import check_integer, check_table, reject_unknown, spec_error
+from .errors import checked, checking, report, reports_all, spec_error, stop_if_errors
+from .reference import NO_DEFAULT, REQUIRED, Key, Section, SpecReference, names
+from .spec import check_integer, check_table, reject_unknown
 
 #: The kinds of cluster a ``[cluster]`` table builds.
 CLUSTER_KINDS = ("local", "slurm", "pbs", "sge", "lsf")
-CLUSTER_KEYS = (
-    "kind", "cores", "processes", "memory", "walltime", "jobs", "adaptive", "queue",
-    "account", "job_directives", "prologue", "python", "interface", "local_directory",
-    "devices", "cache",
+#: The ``[cluster]`` table.
+CLUSTER_TABLE = (
+    Key("kind", "string", REQUIRED, f"one of {', '.join(CLUSTER_KINDS)}"),
+    Key("cores", "integer", 1, "cores per job: the threads of its workers, all together"),
+    Key("processes", "integer", 1, "Dask worker processes per job (at most `cores`)"),
+    Key("memory", "string", NO_DEFAULT,
+        "memory per job, e.g. `\"16GB\"` or `\"4GiB\"` (required for a batch queue)"),
+    Key("walltime", "string", "01:00:00", "per job, `HH:MM:SS` (batch queues only)"),
+    Key("jobs", "integer", 1, "a fixed number of jobs (0: none, e.g. for `job_script()`)"),
+    Key("adaptive", "table", NO_DEFAULT,
+        "instead of `jobs`: `{ minimum = 0, maximum = 20 }` jobs, started and stopped with "
+        "the work"),
+    Key("queue", "string", NO_DEFAULT, "the partition or queue"),
+    Key("account", "string", NO_DEFAULT, "the account charged"),
+    Key("job_directives", "list of strings", (), "extra scheduler lines, e.g. `--gres=gpu:1`"),
+    Key("prologue", "list of strings", (), "shell lines run before the worker (`module load ...`)"),
+    Key("python", "string", NO_DEFAULT, "the python of the nodes"),
+    Key("interface", "string", NO_DEFAULT, "the network interface of the workers, e.g. `ib0`"),
+    Key("local_directory", "string", NO_DEFAULT, "the workers' scratch directory"),
+    Key("devices", "integer", 1, "JAX CPU devices each worker process exposes"),
+    Key("cache", "string", NO_DEFAULT,
+        "the workers' JAX compilation cache (default `$ROTORJAX_CACHE` or "
+        "`~/.cache/rotorjax/jax`; `\"0\"`: off)"),
 )  # fmt: skip
+CLUSTER_KEYS = names(CLUSTER_TABLE)
+#: The ``[cluster.adaptive]`` table.
+ADAPTIVE_TABLE = (
+    Key("minimum", "integer", 0, "the fewest jobs at once (>= 0)"),
+    Key("maximum", "integer", REQUIRED, "the most jobs at once (>= minimum, >= 1)"),
+)
 _MEMORY = re.compile(r"^\s*\d+(\.\d+)?\s*([kKMGTP]i?B|B)\s*$")
 _WALLTIME = re.compile(r"^(\d+-)?\d{1,3}:\d{2}(:\d{2})?$")
 
@@ -81,16 +108,40 @@ def _strings(where: str, value) -> tuple:
     return tuple(value)
 
 
+@reports_all
 def _adaptive(where: str, value) -> tuple[int, int]:
     table = check_table(where, value)
-    reject_unknown(where, table, ("minimum", "maximum"))
+    reject_unknown(where, table, names(ADAPTIVE_TABLE))
     if "maximum" not in table:
-        spec_error(f"{where}.maximum", "missing (the most jobs at once)")
-    lo = check_integer(f"{where}.minimum", table.get("minimum", 0), 0)
+        report(f"{where}.maximum", "missing (the most jobs at once)")
+    lo = checked(check_integer, f"{where}.minimum", table.get("minimum", 0), 0)
+    stop_if_errors()
     hi = check_integer(f"{where}.maximum", table["maximum"], max(lo, 1))
     return lo, hi
 
 
+def _checked_string(where: str, value, pattern, form: str) -> str:
+    """A string of the form ``pattern`` (``form`` says it in errors)."""
+    text = _string(where, value)
+    if not pattern.match(text):
+        spec_error(where, f"must be {form}, got {text!r}")
+    return text
+
+
+def _counts(table: dict, where: str, kw: dict) -> None:
+    """The counts of a ``[cluster]`` table into ``kw`` (each problem reported)."""
+    for key, lo in (("cores", 1), ("processes", 1), ("jobs", 0), ("devices", 1)):
+        with checking():
+            kw[key] = check_integer(f"{where}.{key}", table.get(key, 1), lo)
+    if "processes" in kw and "cores" in kw and kw["processes"] > kw["cores"]:
+        report(f"{where}.processes", f"must be at most cores ({kw['cores']})")
+    if "jobs" in table and "adaptive" in table:
+        report(f"{where}.jobs", "give either jobs (a fixed count) or adaptive, not both")
+    if "adaptive" in table:
+        kw["adaptive"] = checked(_adaptive, f"{where}.adaptive", table["adaptive"])
+
+
+@reports_all
 def parse_cluster(table, where: str = "cluster") -> ClusterSpec:
     """Validate a ``[cluster]`` table (the keys are in :mod:`rotorjax._specs.cluster`).
 
@@ -105,44 +156,37 @@ def parse_cluster(table, where: str = "cluster") -> ClusterSpec:
 
     **Raises:**
 
-    ``ValueError`` naming the key: an unknown key or kind, a count out of range, a memory
-    that is not ``"<number><unit>"`` (``"16GB"``), a walltime that is not ``"HH:MM:SS"``,
-    ``jobs`` together with ``adaptive``, a batch queue without ``memory``.
+    A ``ValueError`` (:class:`SpecError`) listing every problem, each naming its key: an
+    unknown key or kind, a count out of range, a memory that is not ``"<number><unit>"``
+    (``"16GB"``), a walltime that is not ``"HH:MM:SS"``, ``jobs`` together with
+    ``adaptive``, a batch queue without ``memory``.
     """
     table = check_table(where, table)
     reject_unknown(where, table, CLUSTER_KEYS)
+    kind = table.get("kind")
     if "kind" not in table:
-        spec_error(f"{where}.kind", f"missing (one of {', '.join(CLUSTER_KINDS)})")
-    kind = table["kind"]
-    if kind not in CLUSTER_KINDS:
-        spec_error(f"{where}.kind", f"must be one of {', '.join(CLUSTER_KINDS)}, got {kind!r}")
+        report(f"{where}.kind", f"missing (one of {', '.join(CLUSTER_KINDS)})")
+    elif kind not in CLUSTER_KINDS:
+        report(f"{where}.kind", f"must be one of {', '.join(CLUSTER_KINDS)}, got {kind!r}")
     kw: dict = {"kind": kind}
-    kw["cores"] = check_integer(f"{where}.cores", table.get("cores", 1), 1)
-    kw["processes"] = check_integer(f"{where}.processes", table.get("processes", 1), 1)
-    if kw["processes"] > kw["cores"]:
-        spec_error(f"{where}.processes", f"must be at most cores ({kw['cores']})")
-    if "jobs" in table and "adaptive" in table:
-        spec_error(f"{where}.jobs", "give either jobs (a fixed count) or adaptive, not both")
-    kw["jobs"] = check_integer(f"{where}.jobs", table.get("jobs", 1), 0)
-    if "adaptive" in table:
-        kw["adaptive"] = _adaptive(f"{where}.adaptive", table["adaptive"])
+    _counts(table, where, kw)
     if "memory" in table:
-        kw["memory"] = _string(f"{where}.memory", table["memory"])
-        if not _MEMORY.match(kw["memory"]):
-            spec_error(f"{where}.memory", f"must be like '16GB' or '4GiB', got {kw['memory']!r}")
-    elif kind != "local":
-        spec_error(f"{where}.memory", f"missing (the memory of one {kind} job, e.g. '16GB')")
+        kw["memory"] = checked(
+            _checked_string, f"{where}.memory", table["memory"], _MEMORY, "like '16GB' or '4GiB'"
+        )
+    elif kind in CLUSTER_KINDS and kind != "local":
+        report(f"{where}.memory", f"missing (the memory of one {kind} job, e.g. '16GB')")
     if "walltime" in table:
-        kw["walltime"] = _string(f"{where}.walltime", table["walltime"])
-        if not _WALLTIME.match(kw["walltime"]):
-            spec_error(f"{where}.walltime", f"must be HH:MM:SS, got {kw['walltime']!r}")
+        kw["walltime"] = checked(
+            _checked_string, f"{where}.walltime", table["walltime"], _WALLTIME, "HH:MM:SS"
+        )
     for key in ("queue", "account", "python", "interface", "local_directory", "cache"):
         if key in table:
-            kw[key] = _string(f"{where}.{key}", table[key])
+            kw[key] = checked(_string, f"{where}.{key}", table[key])
     for key in ("job_directives", "prologue"):
         if key in table:
-            kw[key] = _strings(f"{where}.{key}", table[key])
-    kw["devices"] = check_integer(f"{where}.devices", table.get("devices", 1), 1)
+            kw[key] = checked(_strings, f"{where}.{key}", table[key])
+    stop_if_errors()
     return ClusterSpec(**kw)
 
 
@@ -170,3 +214,18 @@ def load_cluster(path: str) -> ClusterSpec:
         return parse_cluster(data["cluster"])
 
     return load_toml(path, parse)
+
+
+#: The reference of the ``[cluster]`` table (docs/guides/spec-reference.md).
+CLUSTER_REFERENCE = SpecReference(
+    "Cluster tables",
+    "rotorjax atlas run SPEC --out A.h5 --cluster FILE",
+    "Where an atlas's chunks run: a batch-queue cluster (dask-jobqueue: SLURM, PBS, SGE, "
+    "LSF) or a local one ([cluster guide](cluster.md)). The table is a `[cluster]` table "
+    "of an atlas spec, or of a file of its own given with `--cluster`; it is not part of "
+    "the atlas's identity (a run may be resumed on another cluster).",
+    (
+        Section("cluster", "The cluster.", CLUSTER_TABLE),
+        Section("cluster.adaptive", "Jobs started and stopped with the work.", ADAPTIVE_TABLE),
+    ),
+)

@@ -19,10 +19,12 @@ The format::
     [path]                      # instead of [params]: eq. (27), continued in r
     law = "fixed_rotor"
     reference = { r = 3.5, he = 0.05, hi = 0.0, B0 = 0.045, B1 = 0.179 }
-    [integrator]                # solver, rtol, atol, max_steps_per_cycle
+    [integration]               # solver, rtol, atol, max_steps_per_cycle (shooting's defaults)
 
-Every error is a ``ValueError`` naming the key (``continuation.period: ...``), raised before
-any work; :func:`load_continuation_spec` adds the file name.
+The ``[integration]`` table is named as in every other kind of spec; its old name here,
+``[integrator]``, is still read, with a ``FutureWarning`` to rename it. Every problem of a
+spec is reported at once, before any work: one ``ValueError`` lists them all, each naming its
+key (``continuation.period: ...``); :func:`load_continuation_spec` adds the file name.
 """
 
 from __future__ import annotations
@@ -33,16 +35,19 @@ from .._engine import Integrator
 from .._io import load_toml
 from .._model import PARAM_NAMES, ParameterPath
 from .._orbits import SHOOTING_INTEGRATOR, Branch, continue_orbit
+from .errors import checked, checking, report, reports_all, spec_error, stop_if_errors
 from .reference import NO_DEFAULT, REQUIRED, Key, Section, SpecReference, field_keys, names
 from .spec import (
     PARAMS_TABLE,
     check_integer,
+    check_integrator_field,
     check_number,
+    check_numbers,
     check_table,
     parse_model,
     reject_unknown,
+    rename_key,
     scalar_params,
-    spec_error,
 )
 
 #: The top level of a continuation spec.
@@ -51,7 +56,7 @@ CONTINUATION_TOP = (
     Key("params", "table", NO_DEFAULT, "the fixed parameters, scalars (or give `[path]`)"),
     Key("continuation", "table", REQUIRED, "the branch: the parameter, its range, the guess"),
     Key("path", "table", NO_DEFAULT, "instead of `[params]`: eq. (27)'s law, continued in r"),
-    Key("integrator", "table", NO_DEFAULT, "the engine settings of the shooting"),
+    Key("integration", "table", NO_DEFAULT, "the engine settings of the shooting"),
 )
 SPEC_KEYS = names(CONTINUATION_TOP)
 #: The optional positive numbers of ``[continuation]`` and their defaults.
@@ -74,7 +79,8 @@ CONTINUATION_TABLE = (
 )
 CONTINUATION_KEYS = names(CONTINUATION_TABLE)
 INTEGRATOR_KEYS = ("solver", "rtol", "atol", "max_steps_per_cycle")
-#: The ``[integrator]`` table: those :class:`Integrator` fields, shooting's defaults.
+#: The ``[integration]`` table of the shooting specs (continuation, curve): those
+#: :class:`Integrator` fields, shooting's defaults.
 INTEGRATOR_TABLE = tuple(
     k._replace(default=getattr(SHOOTING_INTEGRATOR, k.name))
     for k in field_keys(Integrator)
@@ -106,78 +112,129 @@ class ContinuationSpec(eqx.Module):
     integrator: Integrator = eqx.field(static=True)
 
 
-def _parse_path(data: dict, cont: dict) -> ParameterPath:
-    """The path: ``[params]`` with ``continuation.parameter``, or a ``[path]`` table."""
+@reports_all
+def parse_path(data: dict, parameter) -> ParameterPath:
+    """The path of a shooting spec: ``[params]`` with the varied ``parameter`` (``None``:
+    not given), or a ``[path]`` table (eq. (27), continued in r).
+
+    **Arguments:**
+
+    - `data`: the spec.
+    - `parameter`: the parameter varied, as the spec gives it.
+
+    **Returns:**
+
+    The :class:`rotorjax.ParameterPath`.
+
+    **Raises:**
+
+    A ``ValueError`` (:class:`SpecError`) listing every problem, each naming its key.
+    """
     if "path" not in data:
         if "params" not in data:
             spec_error("params", "missing table (or give a [path] table)")
-        base = scalar_params("params", data["params"])
-        parameter = cont.get("parameter")
+        base = checked(scalar_params, "params", data["params"])
         if parameter not in PARAM_NAMES:
-            spec_error("continuation.parameter", f"must be one of {PARAM_NAMES}, got {parameter!r}")
+            report("continuation.parameter", f"must be one of {PARAM_NAMES}, got {parameter!r}")
+        stop_if_errors()
         return ParameterPath.single(base, parameter)
     path_t = check_table("path", data["path"])
     if path_t.get("law") != "fixed_rotor":
-        spec_error("path.law", f"must be 'fixed_rotor', got {path_t.get('law')!r}")
+        report("path.law", f"must be 'fixed_rotor', got {path_t.get('law')!r}")
     reject_unknown("path", path_t, names(PATH_TABLE))
     if "params" in data:
-        spec_error("path", "give either [params] or [path], not both")
-    reference = scalar_params("path.reference", path_t.get("reference"))
-    if cont.get("parameter", "r") != "r":
-        spec_error("continuation.parameter", "must be 'r' along a fixed_rotor path")
+        report("path", "give either [params] or [path], not both")
+    reference = checked(scalar_params, "path.reference", path_t.get("reference"))
+    if (parameter or "r") != "r":
+        report("continuation.parameter", "must be 'r' along a fixed_rotor path")
+    stop_if_errors()
     return ParameterPath.fixed_rotor(reference)
-
-
-def _parse_guess(value) -> list[float]:
-    if not isinstance(value, list) or len(value) != 4:
-        spec_error("continuation.guess", f"must be a list of 4 numbers, got {value!r}")
-    return [check_number(f"continuation.guess[{i}]", g) for i, g in enumerate(value)]
 
 
 def _parse_bounds(value) -> tuple[float, float]:
     if not isinstance(value, list) or len(value) != 2:
         spec_error("continuation.bounds", f"must be [low, high], got {value!r}")
-    lo = check_number("continuation.bounds.low", value[0])
-    hi = check_number("continuation.bounds.high", value[1])
+    lo, hi = check_numbers("continuation.bounds", value, 2, "[low, high]")
     if not lo < hi:
         spec_error("continuation.bounds", f"must have low < high, got {value!r}")
     return lo, hi
 
 
+def _positive(where: str, value) -> float:
+    v = check_number(where, value)
+    if v <= 0:
+        spec_error(where, f"must be > 0, got {v!r}")
+    return v
+
+
+@reports_all
 def _parse_options(cont: dict) -> dict:
     """The keyword arguments of :func:`rotorjax.continue_orbit` from ``[continuation]``."""
     where = "continuation"
+    opts: dict = {}
     for key in ("start", "stop"):
         if key not in cont:
-            spec_error(where, f"missing {key!r}")
-    opts = {key: check_number(f"{where}.{key}", cont[key]) for key in ("start", "stop")}
-    opts["period"] = check_integer(f"{where}.period", cont.get("period", 1), 1)
-    opts["guess"] = _parse_guess(cont.get("guess", [0.0, 0.0, 0.0, 0.0]))
-    opts["settle_cycles"] = check_integer(f"{where}.settle_cycles", cont.get("settle_cycles", 0), 0)
+            report(where, f"missing {key!r}")
+        else:
+            with checking():
+                opts[key] = check_number(f"{where}.{key}", cont[key])
+    with checking():
+        opts["period"] = check_integer(f"{where}.period", cont.get("period", 1), 1)
+    with checking():
+        opts["guess"] = check_numbers(f"{where}.guess", cont.get("guess", [0.0] * 4), 4)
+    with checking():
+        settle = cont.get("settle_cycles", 0)
+        opts["settle_cycles"] = check_integer(f"{where}.settle_cycles", settle, 0)
     for key, default in STEP_DEFAULTS:
-        opts[key] = check_number(f"{where}.{key}", cont.get(key, default))
-        if opts[key] <= 0:
-            spec_error(f"{where}.{key}", f"must be > 0, got {opts[key]!r}")
+        with checking():
+            opts[key] = _positive(f"{where}.{key}", cont.get(key, default))
     default = CONTINUATION_TABLE[CONTINUATION_KEYS.index("max_points")].default
-    opts["max_points"] = check_integer(f"{where}.max_points", cont.get("max_points", default), 1)
+    with checking():
+        points = cont.get("max_points", default)
+        opts["max_points"] = check_integer(f"{where}.max_points", points, 1)
     if "bounds" in cont:
-        opts["bounds"] = _parse_bounds(cont["bounds"])
-    if opts["start"] == opts["stop"]:
-        spec_error(where, "start and stop must differ")
+        with checking():
+            opts["bounds"] = _parse_bounds(cont["bounds"])
+    if opts.get("start", 0) == opts.get("stop", 1):
+        report(where, "start and stop must differ")
     return opts
 
 
-def _parse_integrator(table) -> Integrator:
-    """The ``[integrator]`` table; defaults those of shooting (:data:`SHOOTING_INTEGRATOR`)."""
-    table = check_table("integrator", {} if table is None else table)
-    reject_unknown("integrator", table, INTEGRATOR_KEYS)
+@reports_all
+def parse_shooting_integration(table, where: str = "integration") -> Integrator:
+    """The ``[integration]`` table of a shooting spec (continuation, curve): the
+    :class:`rotorjax.Integrator` fields of :data:`INTEGRATOR_KEYS`, with the defaults of
+    shooting (:data:`SHOOTING_INTEGRATOR`, tighter than an atlas's).
+
+    **Arguments:**
+
+    - `table`: the table (``None``: every default).
+    - `where`: its name in errors (the old name ``"integrator"`` for a spec that uses it:
+      the parsers read it with :func:`rename_key`).
+
+    **Returns:**
+
+    The :class:`rotorjax.Integrator`.
+
+    **Raises:**
+
+    A ``ValueError`` (:class:`SpecError`) listing every problem, each naming its key.
+    """
+    table = check_table(where, {} if table is None else table)
+    reject_unknown(where, table, INTEGRATOR_KEYS)
+    given = {k: v for k, v in table.items() if k in INTEGRATOR_KEYS}
+    for key, value in given.items():
+        with checking():
+            check_integrator_field(f"{where}.{key}", key, value)
+    stop_if_errors()
     defaults = {key: getattr(SHOOTING_INTEGRATOR, key) for key in INTEGRATOR_KEYS}
     try:
-        return Integrator(**{**defaults, **table})
+        return Integrator(**{**defaults, **given})
     except ValueError as err:
-        spec_error("integrator", str(err))
+        spec_error(where, str(err))
 
 
+@reports_all
 def parse_continuation_spec(data: dict) -> ContinuationSpec:
     """Validate a continuation spec given as a plain dict (the parsed TOML; the format is in
     the module docstring).
@@ -192,19 +249,25 @@ def parse_continuation_spec(data: dict) -> ContinuationSpec:
 
     **Raises:**
 
-    `ValueError` naming the key, for an unknown or missing key or a value of the wrong type
-    or range.
+    A `ValueError` (:class:`SpecError`) listing every problem of the spec, each naming its
+    key: an unknown or missing key, a value of the wrong type or range.
     """
     data = check_table("spec", data)
+    data, integration = rename_key(data, "integrator", "integration")
     reject_unknown("", data, SPEC_KEYS)
-    model = parse_model(data)
+    model = checked(parse_model, data)
+    cont = None
     if "continuation" not in data:
-        spec_error("continuation", "missing table")
-    cont = check_table("continuation", data["continuation"])
-    reject_unknown("continuation", cont, CONTINUATION_KEYS)
-    path = _parse_path(data, cont)
-    options = _parse_options(cont)
-    integrator = _parse_integrator(data.get("integrator"))
+        report("continuation", "missing table")
+    else:
+        cont = checked(check_table, "continuation", data["continuation"])
+    if cont is not None:
+        reject_unknown("continuation", cont, CONTINUATION_KEYS)
+    # without a [continuation] table (reported) the path is checked as if in r
+    path = checked(parse_path, data, "r" if cont is None else cont.get("parameter"))
+    options = None if cont is None else checked(_parse_options, cont)
+    integrator = checked(parse_shooting_integration, data.get("integration"), integration)
+    stop_if_errors()
     return ContinuationSpec(model=model, path=path, options=options, integrator=integrator)
 
 
@@ -259,6 +322,26 @@ def continue_spec(spec: ContinuationSpec, progress=None) -> Branch:
     )
 
 
+#: The tables a continuation spec shares with the curve spec.
+PARAMS_SECTION = Section(
+    "params", "The fixed parameters of the rotor (eq. (17)), scalars.", PARAMS_TABLE
+)
+PATH_SECTION = Section(
+    "path", "Instead of `[params]`: a path of parameters, continued in r.", PATH_TABLE
+)
+PATH_REFERENCE_SECTION = Section(
+    "path.reference",
+    "The reference rotor of the path (case (26) for eq. (27)), scalars.",
+    PARAMS_TABLE,
+)
+SHOOTING_INTEGRATION_SECTION = Section(
+    "integration",
+    "The engine settings of the shooting (the `[integration]` of an atlas, less the "
+    "horizon and the engine's other fields); the defaults are shooting's, tighter than an "
+    "atlas's. The table's old name, `[integrator]`, is still read, with a warning to "
+    "rename it.",
+    INTEGRATOR_TABLE,
+)
 #: The reference of the continuation spec (docs/guides/spec-reference.md).
 CONTINUATION_REFERENCE = SpecReference(
     "Continuation specs",
@@ -267,19 +350,10 @@ CONTINUATION_REFERENCE = SpecReference(
     "Floquet multipliers and bifurcations ([orbits guide](orbits.md)).",
     (
         Section("", "The keys outside any table.", CONTINUATION_TOP),
-        Section("params", "The fixed parameters of the rotor (eq. (17)), scalars.", PARAMS_TABLE),
+        PARAMS_SECTION,
         Section("continuation", "The branch to follow.", CONTINUATION_TABLE),
-        Section("path", "Instead of `[params]`: a path of parameters, continued in r.", PATH_TABLE),
-        Section(
-            "path.reference",
-            "The reference rotor of the path (case (26) for eq. (27)), scalars.",
-            PARAMS_TABLE,
-        ),
-        Section(
-            "integrator",
-            "The engine settings of the shooting; the defaults are shooting's, tighter than "
-            "an atlas's.",
-            INTEGRATOR_TABLE,
-        ),
+        PATH_SECTION,
+        PATH_REFERENCE_SECTION,
+        SHOOTING_INTEGRATION_SECTION,
     ),
 )

@@ -1,9 +1,11 @@
 """The example specs shipped inside the package (``rotorjax/examples/*.toml``), so an installed
 wheel runs them without the repository: the paper's Fig. 4a-c atlases and their reduced
-version, the Fig. 6 sweep, a frequency response, a basin map and four continuations.
+version, the Fig. 6 sweep, a frequency response, a basin map, four continuations and a
+bifurcation curve.
 
-They are package data read through :mod:`importlib.resources`; each is one of the four kinds
-of spec (atlas, sweep, basins, continuation), told apart by its tables.
+They are package data read through :mod:`importlib.resources`; each is one of the kinds of
+spec of :data:`EXAMPLE_KINDS` (atlas, sweep, basins, continuation, curve), told apart by its
+tables.
 """
 
 from __future__ import annotations

@@ -23,7 +23,9 @@ paper) or *physical* (keys ``L, d, m, E, T0, e, zeta_e, zeta_i, omega, g`` of
 the listed and ranged keys in the order written, then ``ic``. A zipped axis is a table whose
 keys are parameters, each a list or range of the same length: its members move together.
 
-Every error is a ``ValueError`` naming the key (``grid.B0: ...``), raised before any work.
+Every problem of a spec is reported at once, before any work: one ``ValueError`` lists them
+all, each naming its key (``grid.B0: ...``); the validators here share the error collector of
+:mod:`rotorjax._specs.errors` with every other kind of spec.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import warnings
 from dataclasses import fields
 from typing import Any
 
@@ -49,6 +52,7 @@ from .._model import (
     PhysicalRotor,
     damping_coefficient,
 )
+from .errors import checked, checking, report, reports_all, spec_error, stop_if_errors
 from .reference import NO_DEFAULT, REQUIRED, Key, Section, SpecReference, field_keys, names
 
 _PHYSICAL_ONLY = ("L", "d", "m", "E", "T0", "e", "omega", "g")
@@ -136,10 +140,6 @@ PARAMS_TABLE = tuple(
 )
 
 
-def spec_error(where: str, message: str):
-    raise ValueError(f"{where}: {message}")
-
-
 def check_number(where: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         spec_error(where, f"must be a number, got {value!r}")
@@ -182,54 +182,127 @@ def check_table(where: str, value) -> dict:
 
 
 def reject_unknown(where: str, table: dict, allowed) -> None:
+    """Report every key of ``table`` (named ``where``) that is not in ``allowed``: each is
+    a problem of the spec (:func:`rotorjax._specs.errors.report`), and the checks go on."""
     for key in table:
         if key not in allowed:
-            spec_error(
+            report(
                 f"{where}.{key}" if where else str(key),
                 f"unknown key (allowed: {', '.join(allowed)})",
             )
 
 
+def rename_key(table: dict, old: str, new: str, where: str = "") -> tuple[dict, str]:
+    """Read a key of ``table`` under its old name ``old``: the table with ``old`` renamed to
+    ``new`` (a ``FutureWarning`` says to rename it; both given is a problem), and the name
+    the spec wrote (for its errors). ``where`` names the table (``""``: the top level)."""
+    if old not in table:
+        return table, new
+    full = lambda key: f"{where}.{key}" if where else key  # noqa: E731
+    if new in table:
+        report(full(old), f"the old name of {full(new)!r}: give only {full(new)!r}")
+        return {k: v for k, v in table.items() if k != old}, new
+    warnings.warn(
+        f"{full(old)!r} is now called {full(new)!r}: rename it in the spec (the old name "
+        "is still read, for now)",
+        FutureWarning,
+        stacklevel=3,
+    )
+    return {(new if k == old else k): v for k, v in table.items()}, old
+
+
+@reports_all
+def check_numbers(where: str, value, length: int | None = None, what: str = "") -> list[float]:
+    """A list of finite numbers, each element checked and every bad one reported
+    (``where[i]: must be a number, ...``).
+
+    **Arguments:**
+
+    - `where`: the key, in errors.
+    - `value`: the value the spec gives.
+    - `length`: the length it must have (``None``: any length but 0).
+    - `what`: what it must be, in the error for a value that is no such list (default
+      ``"a list of numbers"``, or ``"a list of <length> numbers"``).
+
+    **Returns:**
+
+    The numbers, as floats.
+
+    **Raises:**
+
+    :class:`SpecError` listing every problem.
+    """
+    if not what:
+        what = "a list of numbers" if length is None else f"a list of {length} numbers"
+    if not isinstance(value, list) or (length is not None and len(value) != length):
+        spec_error(where, f"must be {what}, got {value!r}")
+    if not value:
+        spec_error(where, "empty list")
+    out = []
+    for i, v in enumerate(value):
+        with checking():
+            out.append(check_number(f"{where}[{i}]", v))
+    return out
+
+
+def _check_num(key: str, num) -> int:
+    """The ``num`` of a range: the number of points."""
+    if isinstance(num, bool) or not isinstance(num, int) or num < 1:
+        spec_error(f"{key}.num", f"must be an integer >= 1 (an empty range), got {num!r}")
+    if num > 10_000_000:
+        spec_error(f"{key}.num", f"{num} points (more than 10^7 on one axis)")
+    return num
+
+
+def _parse_range(key: str, value: dict) -> np.ndarray:
+    """A range table ``{start, stop, step | num}`` (see :func:`parse_values`)."""
+    reject_unknown(key, value, names(RANGE_KEYS))
+    for k in ("start", "stop"):
+        if k not in value:
+            report(key, f"a range needs 'start' and 'stop' (missing {k!r})")
+    if ("step" in value) == ("num" in value):
+        report(key, "a range needs exactly one of 'step' or 'num'")
+    ends, num, step = {}, None, None
+    for k in ("start", "stop"):
+        if k in value:
+            with checking():
+                ends[k] = check_number(f"{key}.{k}", value[k])
+    with checking():
+        if "num" in value:
+            num = _check_num(key, value["num"])
+        elif "step" in value:
+            step = check_number(f"{key}.step", value["step"])
+            if step <= 0:
+                spec_error(f"{key}.step", f"must be > 0, got {step}")
+    stop_if_errors()
+    start, stop = ends["start"], ends["stop"]
+    if stop < start:
+        spec_error(key, f"descending range (start={start} > stop={stop})")
+    if num is not None:
+        if num == 1 and stop != start:
+            spec_error(f"{key}.num", "num = 1 needs start == stop")
+        return np.linspace(start, stop, num)
+    count = int(math.floor((stop - start) / step + 1e-9)) + 1
+    if count > 10_000_000:
+        spec_error(key, f"range has {count} points (more than 10^7)")
+    # Rounded to 12 significant decimals so 0.02 + 3 * 0.01 is stored as 0.05.
+    return np.array([float(f"{start + i * step:.12g}") for i in range(count)])
+
+
+@reports_all
 def parse_values(key: str, value) -> np.ndarray:
     """parse_values(key, value) -> numpy array
 
     One grid entry: a number (returned 0-d: a fixed value), a non-empty list of numbers (1-d)
     or a range table ``{start, stop, step}`` (inclusive of ``stop`` when it falls on the
     step, to 1e-9 of a step) or ``{start, stop, num}`` (``num`` points, both ends included).
-    Empty, descending and zero-step ranges are rejected. ``key`` names the entry in errors.
+    Empty, descending and zero-step ranges are rejected. ``key`` names the entry in errors;
+    every problem of the entry is reported (:class:`SpecError`).
     """
     if isinstance(value, dict):
-        reject_unknown(key, value, names(RANGE_KEYS))
-        for k in ("start", "stop"):
-            if k not in value:
-                spec_error(key, f"a range needs 'start' and 'stop' (missing {k!r})")
-        if ("step" in value) == ("num" in value):
-            spec_error(key, "a range needs exactly one of 'step' or 'num'")
-        start = check_number(f"{key}.start", value["start"])
-        stop = check_number(f"{key}.stop", value["stop"])
-        if stop < start:
-            spec_error(key, f"descending range (start={start} > stop={stop})")
-        if "num" in value:
-            num = value["num"]
-            if isinstance(num, bool) or not isinstance(num, int) or num < 1:
-                spec_error(f"{key}.num", f"must be an integer >= 1 (an empty range), got {num!r}")
-            if num > 10_000_000:
-                spec_error(f"{key}.num", f"{num} points (more than 10^7 on one axis)")
-            if num == 1 and stop != start:
-                spec_error(f"{key}.num", "num = 1 needs start == stop")
-            return np.linspace(start, stop, num)
-        step = check_number(f"{key}.step", value["step"])
-        if step <= 0:
-            spec_error(f"{key}.step", f"must be > 0, got {step}")
-        count = int(math.floor((stop - start) / step + 1e-9)) + 1
-        if count > 10_000_000:
-            spec_error(key, f"range has {count} points (more than 10^7)")
-        # Rounded to 12 significant decimals so 0.02 + 3 * 0.01 is stored as 0.05.
-        return np.array([float(f"{start + i * step:.12g}") for i in range(count)])
+        return _parse_range(key, value)
     if isinstance(value, list):
-        if not value:
-            spec_error(key, "empty list")
-        return np.array([check_number(f"{key}[{i}]", v) for i, v in enumerate(value)])
+        return np.array(check_numbers(key, value))
     return np.asarray(check_number(key, value))
 
 
@@ -343,6 +416,7 @@ def _check_integration_key(where: str, key: str, value):
     return value
 
 
+@reports_all
 def parse_integration(table: dict | None, where: str = "integration") -> IntegrationSettings:
     """Validate an ``[integration]`` table.
 
@@ -360,22 +434,35 @@ def parse_integration(table: dict | None, where: str = "integration") -> Integra
 
     **Raises:**
 
-    ``ValueError`` naming ``where.key``: an unknown key, a value of the wrong type or out of
-    range (the :class:`Integrator`'s own check, e.g. an unknown solver).
+    A ``ValueError`` (:class:`SpecError`) listing every problem, each naming ``where.key``:
+    an unknown key, a value of the wrong type or out of range (the :class:`Integrator`'s own
+    check, e.g. an unknown solver).
     """
     table = check_table(where, {} if table is None else table)
     reject_unknown(where, table, _INTEGRATION_KEYS)
-    checked = {k: _check_integration_key(where, k, v) for k, v in table.items()}
+    checked = {}
+    for key, value in table.items():
+        if key in _INTEGRATION_KEYS:
+            with checking():
+                checked[key] = _check_integration_key(where, key, value)
     engine = {k: v for k, v in checked.items() if k in INTEGRATOR_KEYS}
     for key, value in engine.items():  # one field at a time: the error is that field's
-        try:
-            Integrator(**{key: value})
-        except ValueError as err:
-            message = str(err)
-            message = message[len(key) :].lstrip() if message.startswith(key) else message
-            spec_error(f"{where}.{key}", message)
+        with checking():
+            check_integrator_field(f"{where}.{key}", key, value)
+    stop_if_errors()
     cycles = {k: v for k, v in checked.items() if k in CYCLE_KEYS}
     return IntegrationSettings(**cycles, engine=Integrator(**engine))
+
+
+def check_integrator_field(where: str, key: str, value) -> None:
+    """One :class:`rotorjax.Integrator` field checked by the class itself, its error
+    named ``where`` (the class's message without its own leading field name)."""
+    try:
+        Integrator(**{key: value})
+    except ValueError as err:
+        message = str(err)
+        message = message[len(key) :].lstrip() if message.startswith(key) else message
+        spec_error(where, message)
 
 
 class AnalysisSettings(eqx.Module):
@@ -448,43 +535,59 @@ def classifier_table() -> tuple[Key, ...]:
     return field_keys(ClassifierSettings)
 
 
+@reports_all
 def parse_analysis(table: dict | None, where: str = "analysis") -> AnalysisSettings:
     """parse_analysis(table, where="analysis") -> AnalysisSettings
 
     Validate an ``[analysis]`` table: ``lyapunov`` (``"none"``, ``"largest"``, ``"spectrum"``),
     ``max_period`` (>= 1), ``section_points_kept`` (>= 1), ``spectrum`` (bool),
     ``samples_per_cycle`` (>= 2), ``num_peaks`` (>= 1) and an optional ``classifier`` table.
-    Errors name the key.
+    Every problem is reported (:class:`SpecError`), each naming its key.
     """
     table = check_table(where, {} if table is None else table)
     reject_unknown(where, table, names(ANALYSIS_TABLE))
     out: dict[str, Any] = {}
-    if "lyapunov" in table:
-        out["lyapunov"] = check_choice(f"{where}.lyapunov", table["lyapunov"], LYAPUNOV_MODES)
-    for key in ("max_period", "section_points_kept", "num_peaks"):
+    with checking():
+        if "lyapunov" in table:
+            out["lyapunov"] = check_choice(f"{where}.lyapunov", table["lyapunov"], LYAPUNOV_MODES)
+    for key, lo in (("max_period", 1), ("section_points_kept", 1), ("num_peaks", 1),
+                    ("samples_per_cycle", 2)):  # fmt: skip
         if key in table:
-            out[key] = check_integer(f"{where}.{key}", table[key], 1)
-    if "samples_per_cycle" in table:
-        out["samples_per_cycle"] = check_integer(
-            f"{where}.samples_per_cycle", table["samples_per_cycle"], 2
-        )
-    if "spectrum" in table:
-        if not isinstance(table["spectrum"], bool):
-            spec_error(f"{where}.spectrum", f"must be true or false, got {table['spectrum']!r}")
-        out["spectrum"] = table["spectrum"]
+            with checking():
+                out[key] = check_integer(f"{where}.{key}", table[key], lo)
+    with checking():
+        if "spectrum" in table:
+            out["spectrum"] = check_bool(f"{where}.spectrum", table["spectrum"])
     if "classifier" in table:
-        sub = check_table(f"{where}.classifier", table["classifier"])
-        reject_unknown(f"{where}.classifier", sub, tuple(_CLASSIFIER_DEFAULTS))
-        for k, v in sub.items():
-            default = _CLASSIFIER_DEFAULTS[k]
-            if isinstance(default, bool) and not isinstance(v, bool):
-                spec_error(f"{where}.classifier.{k}", f"must be true or false, got {v!r}")
-            if isinstance(default, int | float) and not isinstance(default, bool):
-                check_number(f"{where}.classifier.{k}", v)
-        out["classifier"] = tuple(sorted(sub.items()))
+        with checking():
+            out["classifier"] = _parse_classifier(table["classifier"], f"{where}.classifier")
+    stop_if_errors()
     return AnalysisSettings(**out)
 
 
+def check_bool(where: str, value) -> bool:
+    """``value`` if it is ``true`` or ``false``, else a ``ValueError`` naming ``where``."""
+    if not isinstance(value, bool):
+        spec_error(where, f"must be true or false, got {value!r}")
+    return value
+
+
+@reports_all
+def _parse_classifier(table, where: str) -> tuple[tuple[str, Any], ...]:
+    """The ``[analysis.classifier]`` table: :class:`rotorjax.ClassifierSettings` fields."""
+    sub = check_table(where, table)
+    reject_unknown(where, sub, tuple(_CLASSIFIER_DEFAULTS))
+    for k, v in sub.items():
+        default = _CLASSIFIER_DEFAULTS.get(k)
+        with checking():
+            if isinstance(default, bool):
+                check_bool(f"{where}.{k}", v)
+            elif isinstance(default, int | float):
+                check_number(f"{where}.{k}", v)
+    return tuple(sorted(sub.items()))
+
+
+@reports_all
 def parse_initial_conditions(
     table: dict | None, where: str = "initial_conditions"
 ) -> tuple[tuple[str, tuple[float, ...]], ...]:
@@ -498,10 +601,9 @@ def parse_initial_conditions(
         return (("rest", (0.0, 0.0, 0.0, 0.0)),)
     out = []
     for name, state in table.items():
-        key = f"{where}.{name}"
-        if not isinstance(state, list) or len(state) != 4:
-            spec_error(key, f"must be a list of 4 numbers (u, u', v, v'), got {state!r}")
-        out.append((str(name), tuple(check_number(f"{key}[{i}]", v) for i, v in enumerate(state))))
+        with checking():
+            what = "a list of 4 numbers (u, u', v, v')"
+            out.append((str(name), tuple(check_numbers(f"{where}.{name}", state, 4, what))))
     return tuple(out)
 
 
@@ -587,16 +689,23 @@ class AtlasSpec(eqx.Module):
         return parse_spec(data)
 
 
+@reports_all
 def scalar_params(where: str, table, required=("r",)) -> Params:
     """Scalar :class:`rotorjax.Params` from a table of numbers (keys: its fields), the
-    `required` ones present; errors name `where`."""
+    `required` ones present; every problem is reported, named `where` (:class:`SpecError`)."""
     table = check_table(where, table)
     reject_unknown(where, table, PARAM_NAMES)
     for key in required:
         if key not in table:
-            spec_error(where, f"missing {key!r}")
+            report(where, f"missing {key!r}")
+    values = {}
+    for k, v in table.items():
+        if k in PARAM_NAMES:
+            with checking():
+                values[k] = check_number(f"{where}.{k}", v)
+    stop_if_errors()
     try:
-        return Params(**{k: check_number(f"{where}.{k}", v) for k, v in table.items()})
+        return Params(**values)
     except ValueError as err:
         spec_error(where, str(err))
 
@@ -636,74 +745,98 @@ def _check_distinct(key: str, members, columns) -> None:
         seen[point] = i
 
 
+def _is_zipped(value) -> bool:
+    """Whether a grid entry is a zipped axis (a table that is not a range)."""
+    return isinstance(value, dict) and not ({"start", "stop", "step", "num"} & set(value))
+
+
+def _grid_members(table: dict, where: str) -> dict[str, str]:
+    """Every parameter a grid gives, and the key it came from (one given twice reported)."""
+    members: dict[str, str] = {}
+    for key, value in table.items():
+        for m in value if _is_zipped(value) else (key,):
+            name = f"{where}.{key}.{m}" if _is_zipped(value) else f"{where}.{key}"
+            if m in members:
+                report(name, f"parameter {m!r} given twice")
+            members[m] = name
+    return members
+
+
+def _check_members(members: dict[str, str], kind: str, where: str) -> None:
+    """Report the parameters a ``kind`` grid does not know, and the missing or clashing ones."""
+    allowed = PHYSICAL_KEYS if kind == "physical" else DIMENSIONLESS_KEYS
+    other = DIMENSIONLESS_KEYS if kind == "physical" else PHYSICAL_KEYS
+    for m, where_m in members.items():
+        if m not in allowed:
+            hint = f" (not allowed in a {kind} grid)" if m in other else ""
+            report(where_m, f"unknown parameter{hint}; allowed: {', '.join(allowed)}")
+    for m in _REQUIRED[kind]:
+        if m not in members:
+            report(where, f"missing required parameter {m!r} for a {kind} grid")
+    if kind == "dimensionless":
+        for a, b in (("he", "zeta_e"), ("hi", "zeta_i")):
+            if a in members and b in members:
+                report(members[b], f"give either {a!r} or {b!r}, not both")
+
+
+@reports_all
+def _zipped_axis(key: str, value: dict, allowed, where: str) -> Axis:
+    """A zipped axis: its members' values, each a list or range, all of one length."""
+    if key in allowed:
+        spec_error(f"{where}.{key}", "a zipped axis may not be named after a parameter")
+    if not value:
+        spec_error(f"{where}.{key}", "empty zipped axis")
+    vals = []
+    for m, v in value.items():
+        name = f"{where}.{key}.{m}"
+        with checking():
+            arr = parse_values(name, v)
+            if arr.ndim == 0:
+                spec_error(name, "a zipped axis member must be a list or a range")
+            _check_value(name, m, arr)
+            vals.append(arr)
+    stop_if_errors()
+    if len({len(v) for v in vals}) != 1:
+        spec_error(
+            f"{where}.{key}", f"zipped members have different lengths {[len(v) for v in vals]}"
+        )
+    _check_distinct(f"{where}.{key}", tuple(value), vals)
+    return Axis(key, tuple(value), tuple(tuple(map(float, v)) for v in vals))
+
+
+@reports_all
 def parse_grid(table: dict, where: str = "grid"):
     """parse_grid(table, where="grid") -> (kind, axes, fixed)
 
     Validate a ``[grid]`` table: decide dimensionless or physical, parse every entry with
-    :func:`parse_values`, check each parameter's range and fill in the defaults.
+    :func:`parse_values`, check each parameter's range and fill in the defaults. Every
+    problem of the table is reported (:class:`SpecError`), each naming its key.
     """
     table = check_table(where, table)
     if not table:
         spec_error(where, "empty grid")
     if "ic" in table:
-        spec_error(f"{where}.ic", "'ic' is reserved for the initial conditions axis")
-    members: dict[str, str] = {}  # parameter -> the key it came from
-    for key, value in table.items():
-        if isinstance(value, dict) and not ({"start", "stop", "step", "num"} & set(value)):
-            for m in value:
-                if m in members:
-                    spec_error(f"{where}.{key}.{m}", f"parameter {m!r} given twice")
-                members[m] = f"{where}.{key}.{m}"
-        else:
-            members[key] = f"{where}.{key}"
+        report(f"{where}.ic", "'ic' is reserved for the initial conditions axis")
+    members = _grid_members(table, where)
     physical = any(m in _PHYSICAL_ONLY for m in members)
     kind = "physical" if physical else "dimensionless"
     allowed = PHYSICAL_KEYS if physical else DIMENSIONLESS_KEYS
-    for m, where_m in members.items():
-        if m not in allowed:
-            other = DIMENSIONLESS_KEYS if physical else PHYSICAL_KEYS
-            hint = f" (not allowed in a {kind} grid)" if m in other else ""
-            spec_error(where_m, f"unknown parameter{hint}; allowed: {', '.join(allowed)}")
-    for m in _REQUIRED[kind]:
-        if m not in members:
-            spec_error(where, f"missing required parameter {m!r} for a {kind} grid")
-    if not physical:
-        for a, b in (("he", "zeta_e"), ("hi", "zeta_i")):
-            if a in members and b in members:
-                spec_error(members[b], f"give either {a!r} or {b!r}, not both")
+    _check_members(members, kind, where)
     axes: list[Axis] = []
     fixed: dict[str, float] = {}
     for key, value in table.items():
-        if isinstance(value, dict) and not ({"start", "stop", "step", "num"} & set(value)):
-            if key in allowed:
-                spec_error(f"{where}.{key}", "a zipped axis may not be named after a parameter")
-            if not value:
-                spec_error(f"{where}.{key}", "empty zipped axis")
-            vals = []
-            for m, v in value.items():
-                arr = parse_values(f"{where}.{key}.{m}", v)
+        with checking():
+            if _is_zipped(value):
+                axes.append(_zipped_axis(key, value, allowed, where))
+            elif key in allowed:
+                arr = parse_values(f"{where}.{key}", value)
+                _check_value(f"{where}.{key}", key, arr)
                 if arr.ndim == 0:
-                    spec_error(
-                        f"{where}.{key}.{m}", "a zipped axis member must be a list or a range"
-                    )
-                _check_value(f"{where}.{key}.{m}", m, arr)
-                vals.append(arr)
-            lengths = {len(v) for v in vals}
-            if len(lengths) != 1:
-                spec_error(
-                    f"{where}.{key}",
-                    f"zipped members have different lengths {[len(v) for v in vals]}",
-                )
-            _check_distinct(f"{where}.{key}", tuple(value), vals)
-            axes.append(Axis(key, tuple(value), tuple(tuple(map(float, v)) for v in vals)))
-            continue
-        arr = parse_values(f"{where}.{key}", value)
-        _check_value(f"{where}.{key}", key, arr)
-        if arr.ndim == 0:
-            fixed[key] = float(arr)
-        else:
-            _check_distinct(f"{where}.{key}", (key,), [arr])
-            axes.append(Axis(key, (key,), (tuple(map(float, arr)),)))
+                    fixed[key] = float(arr)
+                else:
+                    _check_distinct(f"{where}.{key}", (key,), [arr])
+                    axes.append(Axis(key, (key,), (tuple(map(float, arr)),)))
+    stop_if_errors()
     for m, v in _DEFAULTS[kind].items():
         if m not in members:
             if not physical and m in ("he", "hi") and f"zeta_{m[1]}" in members:
@@ -712,6 +845,7 @@ def parse_grid(table: dict, where: str = "grid"):
     return kind, tuple(axes), tuple(fixed.items())
 
 
+@reports_all
 def parse_spec(data: dict) -> AtlasSpec:
     """Validate an atlas specification given as a plain dict (the parsed TOML).
 
@@ -728,30 +862,36 @@ def parse_spec(data: dict) -> AtlasSpec:
 
     **Raises:**
 
-    ``ValueError`` naming the key (``grid.B0: must be a number, got '0.05'``); a grid too
-    large for the memory is refused by name too (``ROTORJAX_ALLOW_LARGE=1`` lifts it).
+    A ``ValueError`` (:class:`SpecError`) listing every problem of the spec, each naming
+    its key (``grid.B0: must be a number, got '0.05'``); a grid too large for the memory is
+    refused by name too (``ROTORJAX_ALLOW_LARGE=1`` lifts it).
     """
     data = check_table("spec", data)
     reject_unknown("", data, TOP_KEYS)
-    model = parse_model(data)
-    title = parse_title(data)
+    model = checked(parse_model, data)
+    title = checked(parse_title, data)
     if "grid" not in data:
-        spec_error("grid", "missing table")
-    kind, axes, fixed = parse_grid(data["grid"])
+        report("grid", "missing table")
+    grid = checked(parse_grid, data["grid"]) if "grid" in data else None
+    initial = checked(parse_initial_conditions, data.get("initial_conditions"))
+    integration = checked(parse_integration, data.get("integration"))
+    analysis = checked(parse_analysis, data.get("analysis"))
+    if "cluster" in data:  # where it runs: checked here, not part of the atlas's identity
+        from .cluster import parse_cluster
+
+        checked(parse_cluster, data["cluster"])
+    stop_if_errors()
+    kind, axes, fixed = grid
     spec = AtlasSpec(
         model=model,
         kind=kind,
         axes=axes,
         fixed=fixed,
-        initial_conditions=parse_initial_conditions(data.get("initial_conditions")),
-        integration=parse_integration(data.get("integration")),
-        analysis=parse_analysis(data.get("analysis")),
+        initial_conditions=initial,
+        integration=integration,
+        analysis=analysis,
         title=title,
     )
-    if "cluster" in data:  # where it runs: checked here, not part of the atlas's identity
-        from .cluster import parse_cluster
-
-        parse_cluster(data["cluster"])
     # the parameter check below materialises the grid: refuse one that cannot fit first
     size = float(np.prod(spec.shape[:-1], dtype=float))
     check_memory("grid", f"a grid of {size:.3g} points", size * 8 * 2 * (len(spec.fixed) + 8))

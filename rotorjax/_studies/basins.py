@@ -38,7 +38,10 @@ from .._specs import (
     SpecReference,
     check_choice,
     check_number,
+    check_numbers,
     check_table,
+    checked,
+    checking,
     names,
     params_from_table,
     parse_analysis,
@@ -48,7 +51,10 @@ from .._specs import (
     parse_title,
     parse_values,
     reject_unknown,
+    report,
+    reports_all,
     spec_error,
+    stop_if_errors,
 )
 
 COMPONENTS = STATE_COMPONENTS
@@ -338,6 +344,7 @@ BASINS_AXIS_TABLE = (
 )
 
 
+@reports_all
 def parse_basins_spec(data: dict) -> dict:
     """parse_basins_spec(data) -> dict of :func:`basins` arguments (plus ``title``)
 
@@ -356,53 +363,71 @@ def parse_basins_spec(data: dict) -> dict:
         [integration]          # transient_cycles, record_cycles, solver, rtol, ...
         [analysis]             # max_period
 
-    Errors are ``ValueError`` naming the key.
+    Every problem of the spec is reported at once, in one ``ValueError`` listing them, each
+    naming its key.
     """
     data = check_table("spec", data)
     reject_unknown("", data, BASINS_TOP_KEYS)
-    model = parse_model(data)
-    title = parse_title(data)
-    if "grid" not in data:
-        spec_error("grid", "missing table")
-    kind, axes, fixed = parse_grid(data["grid"])
-    if axes:
-        spec_error(f"grid.{axes[0].name}", "a basin map is for one rotor: give scalar values")
-    params = params_from_table(kind, {k: np.asarray(v) for k, v in fixed})
-    b = check_table("basins", data.get("basins"))
-    reject_unknown("basins", b, names(BASINS_TABLE))
-    out = {}
-    comps = []
-    for axis in ("x", "y"):
-        t = check_table(f"basins.{axis}", b.get(axis))
-        reject_unknown(f"basins.{axis}", t, names(BASINS_AXIS_TABLE))
-        comps.append(check_choice(f"basins.{axis}.component", t.get("component"), list(COMPONENTS)))
-        if "values" not in t:
-            spec_error(f"basins.{axis}.values", "missing")
-        out[axis] = np.atleast_1d(parse_values(f"basins.{axis}.values", t["values"]))
-    if comps[0] == comps[1]:
-        spec_error("basins.y.component", "must differ from basins.x.component")
-    base = b.get("base_state", BASINS_TABLE[2].default)
-    if not isinstance(base, list) or len(base) != 4:
-        spec_error("basins.base_state", f"must be 4 numbers, got {base!r}")
-    base = [check_number(f"basins.base_state[{i}]", v) for i, v in enumerate(base)]
-    tol = check_number("basins.tol", b.get("tol", BASINS_TABLE[3].default))
-    if tol <= 0:
-        spec_error("basins.tol", f"must be > 0, got {tol}")
-    integ = parse_integration(data.get("integration"))
-    ana = parse_analysis(data.get("analysis"))
+    model = checked(parse_model, data)
+    title = checked(parse_title, data)
+    params = checked(_one_rotor, data)
+    grid = checked(_parse_basins_table, data.get("basins"))
+    integ = checked(parse_integration, data.get("integration"))
+    ana = checked(parse_analysis, data.get("analysis"))
+    stop_if_errors()
     return dict(
         model=model,
         params=params,
-        components=tuple(comps),
-        base_state=tuple(base),
-        tol=tol,
         transient_cycles=integ.transient_cycles,
         record_cycles=integ.record_cycles,
         max_period=ana.max_period,
         integrator=integ.integrator(),
         title=title,
-        **out,
+        **grid,
     )
+
+
+@reports_all
+def _one_rotor(data: dict) -> Params:
+    """The ``[grid]`` of a basins spec: one rotor, scalars (:func:`rotorjax._specs.parse_grid`)."""
+    if "grid" not in data:
+        spec_error("grid", "missing table")
+    kind, axes, fixed = parse_grid(data["grid"])
+    for axis in axes:
+        report(f"grid.{axis.name}", "a basin map is for one rotor: give scalar values")
+    stop_if_errors()
+    return params_from_table(kind, {k: np.asarray(v) for k, v in fixed})
+
+
+@reports_all
+def _parse_basins_table(table) -> dict:
+    """The ``[basins]`` table: the two axes (``x``, ``y``, ``components``), ``base_state``
+    and ``tol``."""
+    b = check_table("basins", table)
+    reject_unknown("basins", b, names(BASINS_TABLE))
+    out: dict = {}
+    comps = {}
+    for axis in ("x", "y"):
+        with checking():
+            t = check_table(f"basins.{axis}", b.get(axis))
+            reject_unknown(f"basins.{axis}", t, names(BASINS_AXIS_TABLE))
+            comps[axis] = checked(
+                check_choice, f"basins.{axis}.component", t.get("component"), list(COMPONENTS)
+            )
+            if "values" not in t:
+                spec_error(f"basins.{axis}.values", "missing")
+            out[axis] = np.atleast_1d(parse_values(f"basins.{axis}.values", t["values"]))
+    if comps.get("x") is not None and comps.get("x") == comps.get("y"):
+        report("basins.y.component", "must differ from basins.x.component")
+    base = b.get("base_state", BASINS_TABLE[2].default)
+    out["base_state"] = checked(check_numbers, "basins.base_state", base, 4, "4 numbers")
+    with checking():
+        out["tol"] = check_number("basins.tol", b.get("tol", BASINS_TABLE[3].default))
+        if out["tol"] <= 0:
+            spec_error("basins.tol", f"must be > 0, got {out['tol']}")
+    stop_if_errors()
+    out["base_state"] = tuple(out["base_state"])
+    return dict(components=(comps["x"], comps["y"]), **out)
 
 
 #: The reference of the basins spec (docs/guides/spec-reference.md).

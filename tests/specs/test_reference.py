@@ -1,7 +1,8 @@
 """The spec reference (rotorjax._specs.reference, docs/guides/spec-reference.md) lists exactly
 the keys the parsers accept: each parser is asked, with an unknown key in each of its tables,
 which keys it allows (its own error message), and the answer is compared with the reference;
-the defaults the reference states are those the parsers fill in."""
+the defaults the reference states are those the parsers fill in; every kind of spec is on the
+page, and the committed page is the one the key tables give (scripts/spec_reference.py)."""
 
 import copy
 import importlib.util
@@ -13,12 +14,16 @@ from helpers import ROOT
 import rotorjax as rj
 from rotorjax._specs import (
     ATLAS_REFERENCE,
+    CLUSTER_REFERENCE,
     CONTINUATION_REFERENCE,
+    CURVE_REFERENCE,
     NO_DEFAULT,
     REQUIRED,
     names,
     parse_analysis,
+    parse_cluster,
     parse_continuation_spec,
+    parse_curve_spec,
     parse_integration,
     reference_markdown,
 )
@@ -26,7 +31,14 @@ from rotorjax._studies import BASINS_REFERENCE, SWEEP_REFERENCE, parse_basins_sp
 from rotorjax._studies.sweeps import parse_sweep_spec
 from rotorjax.paper import RIG, RIG_OMEGA
 
-REFERENCES = (ATLAS_REFERENCE, SWEEP_REFERENCE, BASINS_REFERENCE, CONTINUATION_REFERENCE)
+REFERENCES = (
+    ATLAS_REFERENCE,
+    SWEEP_REFERENCE,
+    BASINS_REFERENCE,
+    CONTINUATION_REFERENCE,
+    CURVE_REFERENCE,
+    CLUSTER_REFERENCE,
+)
 PAGE = reference_markdown(REFERENCES)
 
 ATLAS = {"grid": {"r": 3.5}}
@@ -52,6 +64,25 @@ CONT_PATH = {
     "path": {"law": "fixed_rotor", "reference": {"r": 3.5}},
     "continuation": {"start": 3.0, "stop": 2.0},
 }
+CURVE = {
+    "params": {"r": 1.0, "he": 0.1, "B1": 0.05},
+    "curve": {
+        "kind": "fold",
+        "parameters": ["r", "B1"],
+        "start": {"r": 1.16, "B1": 0.05},
+        "guess": [0.0, 0.0, 0.0, 0.0],
+        "bounds": {"r": [0.9, 1.6], "B1": [0.0, 0.08]},
+    },
+}
+CURVE_PATH = {**CURVE, "path": {"law": "fixed_rotor", "reference": {"r": 3.5}}}
+del CURVE_PATH["params"]
+CLUSTER = {"cluster": {"kind": "local", "adaptive": {"maximum": 2}}}
+
+
+def cluster_file(data: dict):
+    """What ``load_cluster`` parses of a file: its ``[cluster]`` table."""
+    return parse_cluster(data["cluster"])
+
 
 #: (the parser, a valid spec, the table an unknown key goes into, the reference, its section)
 PROBES = [
@@ -79,7 +110,15 @@ PROBES = [
     (parse_continuation_spec, CONT_PATH, "path", CONTINUATION_REFERENCE, "`[path]`"),
     (parse_continuation_spec, CONT_PATH, "path.reference", CONTINUATION_REFERENCE,
      "`[path.reference]`"),
-    (parse_continuation_spec, CONT, "integrator", CONTINUATION_REFERENCE, "`[integrator]`"),
+    (parse_continuation_spec, CONT, "integration", CONTINUATION_REFERENCE, "`[integration]`"),
+    (parse_curve_spec, CURVE, "", CURVE_REFERENCE, "Top level"),
+    (parse_curve_spec, CURVE, "curve", CURVE_REFERENCE, "`[curve]`"),
+    (parse_curve_spec, CURVE, "params", CURVE_REFERENCE, "`[params]`"),
+    (parse_curve_spec, CURVE_PATH, "path", CURVE_REFERENCE, "`[path]`"),
+    (parse_curve_spec, CURVE_PATH, "path.reference", CURVE_REFERENCE, "`[path.reference]`"),
+    (parse_curve_spec, CURVE, "integration", CURVE_REFERENCE, "`[integration]`"),
+    (cluster_file, CLUSTER, "cluster", CLUSTER_REFERENCE, "`[cluster]`"),
+    (cluster_file, CLUSTER, "cluster.adaptive", CLUSTER_REFERENCE, "`[cluster.adaptive]`"),
 ]  # fmt: skip
 
 
@@ -115,7 +154,9 @@ def test_every_section_is_probed_and_every_key_explained():
     probed = {(p[3].title, p[4]) for p in PROBES}
     for reference in REFERENCES:
         for section in reference.sections:
-            if section.heading != "`[initial_conditions]`":  # free names: nothing unknown
+            # a table of free names (NAME, P1, P2: the states, the curve's parameters) has
+            # no unknown key to probe
+            if not all(key.name.isupper() for key in section.keys):
                 assert (reference.title, section.heading) in probed or any(
                     section is s
                     for r in REFERENCES
@@ -139,8 +180,16 @@ def test_the_stated_defaults_are_the_parsers():
     for key in _section(CONTINUATION_REFERENCE, "`[continuation]`").keys:
         if key.default not in (REQUIRED, NO_DEFAULT):
             assert spec.options[key.name] == key.default, key.name
-    for key in _section(CONTINUATION_REFERENCE, "`[integrator]`").keys:
+    for key in _section(CONTINUATION_REFERENCE, "`[integration]`").keys:
         assert getattr(spec.integrator, key.name) == key.default, key.name
+    curve = parse_curve_spec(copy.deepcopy(CURVE))
+    for key in _section(CURVE_REFERENCE, "`[curve]`").keys:
+        if key.name in curve.options and key.default not in (REQUIRED, NO_DEFAULT):
+            assert curve.options[key.name] == key.default, key.name
+    cluster = cluster_file(copy.deepcopy({"cluster": {"kind": "local"}}))
+    for key in _section(CLUSTER_REFERENCE, "`[cluster]`").keys:
+        if key.default is not NO_DEFAULT and key.default is not REQUIRED:
+            assert getattr(cluster, key.name) == key.default, key.name
     basins = parse_basins_spec(copy.deepcopy(BASINS))
     assert list(basins["base_state"]) == _section(BASINS_REFERENCE, "`[basins]`").keys[2].default
     assert basins["tol"] == _section(BASINS_REFERENCE, "`[basins]`").keys[3].default
@@ -151,12 +200,51 @@ def test_the_stated_defaults_are_the_parsers():
             assert grid[key.name] == key.default, key.name
 
 
-def test_the_docs_hook_writes_this_page():
-    spec = importlib.util.spec_from_file_location("gen_pages", ROOT / "docs" / "gen_pages.py")
-    gen_pages = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(gen_pages)
-    page = gen_pages.spec_reference_page()
-    assert page == reference_markdown(REFERENCES, gen_pages.SPEC_REFERENCE_INTRO)
-    assert page.count("\n## ") == 4  # atlas, sweep, basins, continuation
-    # a shared table is written once and linked: [integration] under the sweep specs
+def _load(name: str, path):
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_every_kind_of_spec_is_on_the_page():
+    script = _load("spec_reference", ROOT / "scripts" / "spec_reference.py")
+    kinds = script.spec_references()
+    assert tuple(kinds) == REFERENCES
+    page = script.page_text()
+    titles = [line[3:] for line in page.splitlines() if line.startswith("## ")]
+    assert titles == [
+        "Atlas specs", "Sweep specs", "Basin specs", "Continuation specs", "Curve specs",
+        "Cluster tables",
+    ]  # fmt: skip
+    assert "four kinds" not in page
+    # a shared table is written once and linked: [integration] under the sweep specs, the
+    # shooting's [integration] under the curve specs
     assert "As in [atlas specs, `[integration]`](#atlas-specs-integration)." in page
+    assert "As in [continuation specs, `[integration]`](#continuation-specs-integration)." in page
+    assert "`[integrator]`" not in page.replace("old name, `[integrator]`", "")
+
+
+def test_the_committed_page_is_the_one_the_key_tables_give():
+    """docs/guides/spec-reference.md is committed; it must be what the key tables give now."""
+    script = _load("spec_reference", ROOT / "scripts" / "spec_reference.py")
+    committed = script.PAGE.read_text(encoding="utf-8")
+    assert committed == script.page_text(), (
+        f"{script.PAGE.relative_to(ROOT)} is stale (a key table changed): run "
+        f"`{script.REGENERATE}` and commit the page"
+    )
+    assert script.main(["--check"]) == 0
+
+
+def test_the_docs_hook_checks_the_committed_page(tmp_path, monkeypatch, caplog):
+    gen_pages = _load("gen_pages", ROOT / "docs" / "gen_pages.py")
+    committed = (ROOT / "docs" / gen_pages.SPEC_REFERENCE_PAGE).read_text()
+    assert gen_pages.spec_reference_page() == committed
+    script = gen_pages.spec_reference_script()
+    stale = tmp_path / "spec-reference.md"
+    stale.write_text(script.page_text().replace("| `rtol` |", "| `rtol_old` |"))
+    monkeypatch.setattr(script, "PAGE", stale)
+    with caplog.at_level("WARNING"):
+        gen_pages.check_spec_reference()
+    assert "python scripts/spec_reference.py" in caplog.text
+    assert script.main(["--check"]) == 1

@@ -1,5 +1,6 @@
 """Sweep specifications: the TOML (or dict) form of a sweep, ``rotorjax bifurcation
-SPEC.toml``, validated before any work with the validators of :mod:`rotorjax._specs`."""
+SPEC.toml``, validated before any work with the validators of :mod:`rotorjax._specs` (every
+problem of a spec reported at once, by their shared error collector)."""
 
 from __future__ import annotations
 
@@ -26,6 +27,8 @@ from ..._specs import (
     check_integer,
     check_number,
     check_table,
+    checked,
+    checking,
     names,
     parse_analysis,
     parse_initial_conditions,
@@ -34,8 +37,11 @@ from ..._specs import (
     parse_title,
     parse_values,
     reject_unknown,
+    report,
+    reports_all,
     scalar_params,
     spec_error,
+    stop_if_errors,
 )
 from .bifurcation import MODES, Sweep, bifurcation
 from .path import PATH_LAWS, SweepPath
@@ -129,6 +135,7 @@ class _SweepTable(NamedTuple):
     values_per_step: int | None
 
 
+@reports_all
 def parse_sweep_spec(data: dict) -> SweepSpec:
     """Validate a sweep specification given as a plain dict (parsed TOML), before any work.
 
@@ -157,27 +164,34 @@ def parse_sweep_spec(data: dict) -> SweepSpec:
 
     **Raises:**
 
-    ``ValueError`` naming the key (``sweep.values: must be strictly increasing``).
+    A ``ValueError`` listing every problem of the spec, each naming its key
+    (``sweep.values: must be strictly increasing``).
     """
     data = check_table("spec", data)
     reject_unknown("", data, SWEEP_TOP_KEYS)
-    model = parse_model(data)
-    title = parse_title(data)
-    sweep = _parse_sweep_table(data)
+    model = checked(parse_model, data)
+    title = checked(parse_title, data)
+    sweep = checked(_parse_sweep_table, data)
+    path = None if sweep is None else checked(_parse_path, data, sweep.parameter, sweep.values)
+    initial = checked(parse_initial_conditions, data.get("initial_conditions"))
+    integration = checked(parse_integration, data.get("integration"))
+    analysis = checked(parse_analysis, data.get("analysis"))
+    stop_if_errors()
     return SweepSpec(
         model=model,
-        path=_parse_path(data, sweep.parameter, sweep.values),
+        path=path,
         values=sweep.values,
         mode=sweep.mode,
-        initial_conditions=parse_initial_conditions(data.get("initial_conditions")),
-        integration=parse_integration(data.get("integration")),
-        analysis=parse_analysis(data.get("analysis")),
+        initial_conditions=initial,
+        integration=integration,
+        analysis=analysis,
         title=title,
         values_per_step=sweep.values_per_step,
         data=data,
     )
 
 
+@reports_all
 def _parse_sweep_table(data: dict) -> _SweepTable:
     """The ``[sweep]`` table: the swept parameter, its strictly increasing values, the mode
     and the optional number of independent values per batched call."""
@@ -187,18 +201,22 @@ def _parse_sweep_table(data: dict) -> _SweepTable:
     reject_unknown("sweep", sweep, names(SWEEP_TABLE))
     for key in ("parameter", "values"):
         if key not in sweep:
-            spec_error("sweep", f"missing {key!r}")
-    values = parse_values("sweep.values", sweep["values"])
-    values = np.atleast_1d(values)
-    if len(values) > 1 and not np.all(np.diff(values) > 0):
-        spec_error("sweep.values", "must be strictly increasing")
-    mode = check_choice("sweep.mode", sweep.get("mode", "independent"), MODES)
+            report("sweep", f"missing {key!r}")
+    values = None
+    if "values" in sweep:
+        with checking():
+            values = np.atleast_1d(parse_values("sweep.values", sweep["values"]))
+            if len(values) > 1 and not np.all(np.diff(values) > 0):
+                spec_error("sweep.values", "must be strictly increasing")
+    mode = checked(check_choice, "sweep.mode", sweep.get("mode", "independent"), MODES)
     vps = sweep.get("values_per_step")
     if vps is not None:
-        vps = check_integer("sweep.values_per_step", vps, 1)
+        vps = checked(check_integer, "sweep.values_per_step", vps, 1)
+    stop_if_errors()
     return _SweepTable(sweep["parameter"], values, mode, vps)
 
 
+@reports_all
 def _parse_path(data: dict, parameter, values: np.ndarray) -> SweepPath:
     """The ``[path]`` table (with ``[grid]`` for the law ``"none"``): how the parameters
     follow the swept value, checked on every value."""
@@ -208,17 +226,19 @@ def _parse_path(data: dict, parameter, values: np.ndarray) -> SweepPath:
     base = rotor = None
     if law == "fixed_rotor":
         if "reference" not in path_t:
-            spec_error("path.reference", "the fixed_rotor law needs a reference point")
+            report("path.reference", "the fixed_rotor law needs a reference point")
         if "grid" in data:
-            spec_error("grid", "not used with the fixed_rotor law (give path.reference)")
-        base = scalar_params("path.reference", path_t["reference"])
+            report("grid", "not used with the fixed_rotor law (give path.reference)")
+        if "reference" in path_t:
+            base = checked(scalar_params, "path.reference", path_t["reference"])
     elif law == "physical":
-        rotor = _parse_rotor(path_t.get("rotor"))
+        rotor = checked(_parse_rotor, path_t.get("rotor"))
     else:
         grid = check_table("grid", data.get("grid", {}))
         fixed = {k: v for k, v in grid.items()}
         fixed.setdefault(parameter, float(values[0]))
-        base = scalar_params("grid", fixed, required=())
+        base = checked(scalar_params, "grid", fixed, required=())
+    stop_if_errors()
     try:
         path = SweepPath(parameter, law, base, rotor)
         path.params(values)
@@ -227,12 +247,19 @@ def _parse_path(data: dict, parameter, values: np.ndarray) -> SweepPath:
     return path
 
 
+@reports_all
 def _parse_rotor(table) -> PhysicalRotor:
     """The ``path.rotor`` table of a physical path: a :class:`rotorjax.PhysicalRotor`."""
     rt = check_table("path.rotor", table)
     reject_unknown("path.rotor", rt, names(ROTOR_TABLE))
+    given = {}
+    for k, v in rt.items():
+        if k in names(ROTOR_TABLE):
+            with checking():
+                given[k] = check_number(f"path.rotor.{k}", v)
+    stop_if_errors()
     try:
-        return PhysicalRotor(**{k: check_number(f"path.rotor.{k}", v) for k, v in rt.items()})
+        return PhysicalRotor(**given)
     except TypeError as err:
         spec_error("path.rotor", f"incomplete rotor ({err})")
     except ValueError as err:
