@@ -9,6 +9,8 @@ from ._atlas import plot_motion_map as plot_motion_map
 from ._curves import overlay_curves as overlay_curves
 from ._curves import plot_curves as plot_curves
 from ._orbits import plot_branches as plot_branches
+from ._span import keep_span as keep_span
+from ._span import motion_scale as motion_scale
 from ._sweeps import plot_basins as plot_basins
 from ._sweeps import plot_bifurcation as plot_bifurcation
 from ._sweeps import plot_frequency_response as plot_frequency_response

@@ -9,13 +9,22 @@ state is touched; ``fig.savefig(path)`` writes it).
 from __future__ import annotations
 
 import itertools
+import json
 import math
+import textwrap
 
 import numpy as np
 
-from .._analysis import INCONSISTENT, MOTION_LABELS, Motion
+from .._analysis import INCONSISTENT, MOTION_LABELS, ClassifierSettings, Motion
 from .._studies import open_atlas
 from ._curves import overlay_curves
+from ._span import plain_ticks
+
+#: The width of a panel and the room of the legend beside the panels (inches).
+PANEL_WIDTH, LEGEND_WIDTH = 5.0, 2.6
+#: The size of the panels' titles (points) and the mean width of a character of them (as a
+#: fraction of the size): a title is wrapped to the width of its panel.
+TITLE_SIZE, CHAR_WIDTH = 10, 0.55
 
 _SYMBOLS = {
     "synchronous": dict(marker="o", s=14, facecolors="k", edgecolors="k"),
@@ -129,12 +138,30 @@ def _panels(ds, x: str, y: str):
         yield sub.transpose(y, x, ...), ", ".join(parts)
 
 
-def _figure(n: int, width: float = 5.0, height: float = 4.2):
+def _wrapped(text: str, inches: float, size: float) -> str:
+    """``text`` broken into lines that fit ``inches`` at a font of ``size`` points (a long
+    title stays over its panel, clear of the legend beside it)."""
+    chars = max(12, int(0.85 * inches * 72 / (CHAR_WIDTH * size)))
+    return "\n".join(textwrap.wrap(text, chars)) if text else ""
+
+
+def _titles(fig, ax, label: str, title, cols: int, many: bool) -> None:
+    """A panel's title (its values of the other axes, or the figure's title for one panel)
+    and the figure's title over several panels, each wrapped to the width it has."""
+    ax.set_title(_wrapped(label or (title or ""), PANEL_WIDTH, TITLE_SIZE), fontsize=TITLE_SIZE)
+    if title and many:
+        width = PANEL_WIDTH * cols + LEGEND_WIDTH
+        fig.suptitle(_wrapped(title, width, 1.2 * TITLE_SIZE), fontsize=1.2 * TITLE_SIZE)
+    plain_ticks(ax)  # the grid's values in full: a zoom's narrow range, no offset
+
+
+def _figure(n: int, width: float = PANEL_WIDTH, height: float = 4.2):
     cols = min(n, 3)
     rows = math.ceil(n / cols)
     from matplotlib.figure import Figure  # lazily: importing matplotlib costs ~1 s
 
-    fig = Figure(figsize=(width * cols + (2.6 if n else 0), height * rows), layout="constrained")
+    size = (width * cols + (LEGEND_WIDTH if n else 0), height * rows)
+    fig = Figure(figsize=size, layout="constrained")
     axes = fig.subplots(rows, cols, squeeze=False).ravel()
     for ax in axes[n:]:
         ax.set_visible(False)
@@ -204,7 +231,7 @@ def plot_motion_map(
             seen.setdefault(INCONSISTENT_LABEL, ring)
         ax.set_xlabel(x)
         ax.set_ylabel(y)
-        ax.set_title(label or (title or ""), fontsize=10)
+        _titles(fig, ax, label, title, min(len(panels), 3), bool(panels[0][1]))
         ax.margins(0.06)
     order = list(_SYMBOLS) + sorted(
         k for k in seen if k not in _SYMBOLS and k != INCONSISTENT_LABEL
@@ -218,9 +245,18 @@ def plot_motion_map(
         fontsize=8,
         frameon=False,
     )
-    if title and panels[0][1]:
-        fig.suptitle(title)
     return fig if curves is None else overlay_curves(fig, curves, x, y)
+
+
+def _chaos_threshold(ds) -> float:
+    """The largest exponent above which the atlas's classifier calls a motion chaotic (its
+    spec's ``[analysis.classifier] chaos_threshold``, else the default)."""
+    default = ClassifierSettings().chaos_threshold
+    try:
+        analysis = json.loads(ds.attrs["spec"]).get("analysis", {})
+        return float((analysis.get("classifier") or {}).get("chaos_threshold", default))
+    except (KeyError, TypeError, ValueError):
+        return default
 
 
 def plot_lyapunov_map(
@@ -229,7 +265,8 @@ def plot_lyapunov_map(
     """A colour map of the largest Lyapunov exponent over two axes of an atlas.
 
     ``lambda_1`` (1/tau) in diverging colours centred on 0 (red chaotic, blue stable),
-    panels and inconsistent points as in :func:`plot_motion_map`.
+    spanning at least the classifier's chaos threshold (a map without chaos is pale, not
+    noise in full colour), panels and inconsistent points as in :func:`plot_motion_map`.
 
     **Arguments:** as :func:`plot_motion_map`.
 
@@ -245,22 +282,24 @@ def plot_lyapunov_map(
     fig, axes = _figure(len(panels))
     values = np.asarray(ds["lyapunov"].isel(exponent=0).values, float)
     finite = values[np.isfinite(values)]
-    span = max(float(np.max(np.abs(finite))) if finite.size else 1.0, 1e-12)
+    # the colours span at least the chaos threshold: exponents of stable and quasi-periodic
+    # rotors (|lambda_1| ~ 1e-4) stay pale, never the full red of chaos
+    span = max(float(np.max(np.abs(finite))) if finite.size else 0.0, _chaos_threshold(ds))
     from matplotlib.colors import TwoSlopeNorm  # lazily: importing matplotlib costs ~1 s
 
     norm = TwoSlopeNorm(vcenter=0.0, vmin=-span, vmax=span)
-    mesh = None
+    mesh = ring = None
     for ax, (sub, label) in zip(axes, panels, strict=False):
         z = np.asarray(sub["lyapunov"].isel(exponent=0).values, float)
         mesh = ax.pcolormesh(
             sub[x].values, sub[y].values, z, shading="nearest", cmap="RdBu_r", norm=norm
         )
-        if _mark_inconsistent(ax, sub, x, y) is not None:
-            ax.legend(loc="upper right", fontsize=7, frameon=False)
+        ring = _mark_inconsistent(ax, sub, x, y) or ring
         ax.set_xlabel(x)
         ax.set_ylabel(y)
-        ax.set_title(label or (title or ""), fontsize=10)
+        _titles(fig, ax, label, title, min(len(panels), 3), bool(panels[0][1]))
     fig.colorbar(mesh, ax=list(axes[: len(panels)]), label="$\\lambda_1$ (1/$\\tau$)")
-    if title and panels[0][1]:
-        fig.suptitle(title)
+    if ring is not None:  # under the maps, never over a cell
+        fig.legend([ring], [INCONSISTENT_LABEL], loc="outside lower center", fontsize=8,
+                   frameon=False)  # fmt: skip
     return fig if curves is None else overlay_curves(fig, curves, x, y)

@@ -10,6 +10,8 @@ import numpy as np
 
 from .._model import DISPLACEMENTS, STATE_COMPONENTS
 from .._orbits import Branch
+from ._legend import legend
+from ._span import keep_span, motion_scale
 
 #: The components :func:`plot_branches` draws, by label (besides ``"amplitude"``).
 COMPONENTS = STATE_COMPONENTS
@@ -123,6 +125,8 @@ def plot_branches(
                 )
     ax.set_xlabel(branches[0].parameter if branches else "parameter")
     ax.set_ylabel(component)
-    ax.legend(fontsize=8)
+    drawn = [line.get_ydata() for line in ax.get_lines()]
+    keep_span(ax, motion_scale(*drawn), axes="y")  # a flat branch: a line, not noise
+    legend(ax, fontsize=8)
     ax.set_title("periodic orbits: solid stable, dashed unstable")
     return fig

@@ -10,6 +10,8 @@ import numpy as np
 
 from .._model import STATE_COMPONENTS
 from .._studies import whirl_branches
+from ._legend import legend
+from ._span import keep_span, motion_scale
 
 #: One marker per initial-condition set, as the seed paper's Fig. 6 uses ', -, |'.
 IC_MARKERS = ("4", "_", "|", "x", "+", "1", ".")
@@ -36,7 +38,9 @@ def plot_bifurcation(sweep, *, components=("u", "v"), direction=None, path: str 
     """The bifurcation diagrams of the seed paper's Fig. 6: section points against the sweep.
 
     The section points projected on each of ``components`` against the swept parameter, one
-    marker per initial-condition set, one panel per component.
+    marker per initial-condition set, one panel per component. Each panel's axis keeps a span
+    of at least a twentieth of the sweep's largest ``|value|``, with no offset (synchronous
+    steps are points, not a cloud).
 
     **Arguments:**
 
@@ -57,6 +61,7 @@ def plot_bifurcation(sweep, *, components=("u", "v"), direction=None, path: str 
     fig, axes = plt.subplots(len(components), 1, figsize=(8, 3.2 * len(components)), sharex=True)
     axes = np.atleast_1d(axes)
     x = ds[p].values
+    scale = motion_scale(ds["section"].values)
     for ax, comp in zip(axes, components, strict=True):
         for di, d in enumerate(dirs):
             for i, ic in enumerate(ds["ic"].values):
@@ -74,7 +79,8 @@ def plot_bifurcation(sweep, *, components=("u", "v"), direction=None, path: str 
                 )
         ax.set_ylabel(f"{comp} (section)")
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="best", fontsize=8, markerscale=1.5)
+        keep_span(ax, scale, axes="y")  # synchronous steps: points, not a cloud
+    legend(axes[0], loc="best", fontsize=8, markerscale=1.5)
     axes[-1].set_xlabel(p)
     title = ds.attrs.get("title", "")
     if title:
@@ -121,14 +127,14 @@ def plot_frequency_response(sweep, *, backbone: bool = True, path: str | None = 
                 np.where(st, a, np.nan),
                 "k-",
                 lw=1.2,
-                label="whirl, stable" if b == 0 else None,
+                label="whirl, stable",
             )
             ax.plot(
                 fine,
                 np.where(~st, a, np.nan),
                 "k--",
                 lw=0.8,
-                label="whirl, unstable" if b == 1 else None,
+                label="whirl, unstable",  # listed only where a branch has such a part
             )
     markers = {"up": ">", "down": "<", "independent": "o"}
     for d in ds["direction"].values:
@@ -138,7 +144,8 @@ def plot_frequency_response(sweep, *, backbone: bool = True, path: str | None = 
     ax.set_xlabel(p)
     ax.set_ylabel("amplitude  max sqrt(u² + v²)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    keep_span(ax, motion_scale(ds["amplitude"].values), axes="y")
+    legend(ax, fontsize=8)
     fig.tight_layout()
     if path:
         fig.savefig(path, dpi=130)
@@ -184,7 +191,7 @@ def plot_basins(basins, *, path: str | None = None):
         )
     ax.set_xlabel(f"{basins.components[0]}(0)")
     ax.set_ylabel(f"{basins.components[1]}(0)")
-    ax.legend(fontsize=8, loc="upper right")
+    legend(ax, fontsize=8, loc="upper right")
     ax.set_title("basins of attraction")
     fig.tight_layout()
     if path:
@@ -220,19 +227,19 @@ def plot_runup(runup, *, window: int | None = None, path: str | None = None):
             1e3 * env_amp[k],
             "C3-",
             lw=1.4,
-            label="run-up" if k == 0 else None,
+            label="run-up",
         )
         ax.plot(
             np.where(~up, env_om[k], np.nan),
             1e3 * env_amp[k],
             "C0-",
             lw=1.4,
-            label="coast-down" if k == 0 else None,
+            label="coast-down",  # listed only when the speed falls somewhere
         )
     ax.set_xlabel("speed  omega [rad/s]")
     ax.set_ylabel("whirl radius [mm]")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    legend(ax, fontsize=8)
     fig.tight_layout()
     if path:
         fig.savefig(path, dpi=130)

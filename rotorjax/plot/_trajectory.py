@@ -19,12 +19,16 @@ from .._analysis import spectrum_peaks, trajectory_spectra
 from .._engine import STATUS_LABELS, TWO_PI, Status
 from .._io import check_count
 from .._model import DISPLACEMENTS, STATE_LABELS
+from ._span import MIN_SPAN_FRACTION, keep_span, motion_scale
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 #: Above this many section points they are not numbered.
 NUMBER_LIMIT = 30
+#: Section points closer than this fraction of the motion's scale are drawn on one spot (well
+#: under a pixel): they get one label, their numbers joined ("1, 3, 5, …").
+COINCIDENT = 1e-3
 
 
 def _one_rotor(traj, what: str = "trajectory"):
@@ -130,20 +134,24 @@ _COLUMNS = tuple(
 )
 
 
-def _time_panel(ax, tau, y, col: _Column, factors, scales):
-    """(a), (b): the displacement against ``tau``."""
+def _time_panel(ax, tau, y, col: _Column, factors, scales, scale: float):
+    """(a), (b): the displacement against ``tau`` (its axis at least the least span of the
+    motion's ``scale``: a rotor at rest is a flat line, not noise)."""
     ax.plot(tau, y[:, col.index], lw=0.8, color="C0")
     ax.set_xlabel("τ [rad]")
     ax.set_ylabel(col.label)
     ax.set_xlim(tau[0], tau[-1])
+    keep_span(ax, scale, axes="y")
     if factors is not None:
         _dimensional(ax, scales, (factors[2], "t [s]"), (factors[0], f"{col.physical} [m]"))
 
 
-def _phase_panel(ax, points, col: _Column, factors, scales, **style):
+def _phase_panel(ax, points, col: _Column, factors, scales, scale: float, **style):
     """(c)-(f): ``points`` (a curve or the section) in the plane of the displacement and its
-    velocity."""
+    velocity, each axis at least the least span of the motion's ``scale`` (a synchronous
+    section is one point, not a cloud on an offset axis)."""
     ax.plot(points[:, col.index], points[:, col.index + 1], **style)
+    keep_span(ax, scale)
     ax.set_xlabel(col.label)
     ax.set_ylabel(col.velocity)
     if factors is not None:
@@ -172,12 +180,15 @@ def _label_peaks(ax, peaks, max_order: float):
             )
 
 
-def _spectrum_panel(ax, orders, rms, peaks, col: _Column, max_order: float, factors, scales):
-    """(g), (h): the RMS spectrum ``rms (M,)`` of the displacement up to ``max_order``."""
+def _spectrum_panel(ax, orders, rms, peaks, col: _Column, max_order: float, factors, scales,
+                    scale: float):  # fmt: skip
+    """(g), (h): the RMS spectrum ``rms (M,)`` of the displacement up to ``max_order`` (its
+    axis from 0 to at least the least span of the motion's ``scale``)."""
     shown = orders <= max_order
     ax.plot(orders[shown], rms[shown], lw=0.8, color="C2")
     ax.set_xlim(0, min(max_order, orders[-1]))
-    ax.set_ylim(bottom=0)
+    ax.set_ylim(0, max(ax.get_ylim()[1], MIN_SPAN_FRACTION * scale))
+    keep_span(ax, scale, axes="y")
     ax.set_xlabel("order (multiples of the rotation speed)")
     ax.set_ylabel(f"RMS {col.label}")
     _label_peaks(ax, peaks, max_order)
@@ -219,7 +230,9 @@ def eight_panel(
     of ``u`` and ``v`` over all recorded cycles (:func:`rotorjax.rms_spectrum`), the
     strongest lines labelled with their order. With ``scales`` each panel also carries
     dimensional axes, top and right: ``x, y`` [m], ``xdot, ydot`` [m/s], ``t`` [s],
-    frequency [Hz] and RMS [m], as in Fig. 9 (section 7 of the paper).
+    frequency [Hz] and RMS [m], as in Fig. 9 (section 7 of the paper). Each axis of a state
+    keeps a span of at least a twentieth of the motion's largest ``|value|``, with no offset:
+    a synchronous section is one point, not a cloud on a 1e-11 axis.
 
     **Arguments:**
 
@@ -254,17 +267,37 @@ def eight_panel(
     fig = Figure(figsize=(11, 13.5), layout="constrained")
     axes = fig.subplots(4, 2)
     marker = _section_marker(k_total)
+    scale = motion_scale(samples, section)
     for j, col in enumerate(_COLUMNS):
-        _time_panel(axes[0, j], tau, y, col, factors, scales)
-        _phase_panel(axes[1, j], y, col, factors, scales, lw=0.6, color="C0")
-        _phase_panel(axes[2, j], section, col, factors, scales, color="C3", **marker)
-        _spectrum_panel(axes[3, j], orders, rms[j], peaks[j], col, max_order, factors, scales)
+        _time_panel(axes[0, j], tau, y, col, factors, scales, scale)
+        _phase_panel(axes[1, j], y, col, factors, scales, scale, lw=0.6, color="C0")
+        _phase_panel(axes[2, j], section, col, factors, scales, scale, color="C3", **marker)
+        _spectrum_panel(
+            axes[3, j], orders, rms[j], peaks[j], col, max_order, factors, scales, scale
+        )
     for ax, letter, caption in zip(axes.ravel(), "abcdefgh", _captions(c, k_total, s), strict=True):
         ax.set_title(f"({letter}) {caption}", fontsize="medium", loc="left")
     if title is None:
         title = f"after {traj.transient_cycles} transient cycles"
     fig.suptitle(title + _status_note(traj))
     return fig
+
+
+def _number_points(ax, points, first: int, tol: float) -> None:
+    """Number the section ``points (P, 2)`` of a panel ``first + 1, first + 2, ...``: points
+    within ``tol`` of each other (a periodic orbit's, on one spot) share one label."""
+    spots: list[tuple[np.ndarray, list[int]]] = []
+    for i, p in enumerate(np.asarray(points, float)):
+        for where, members in spots:
+            if np.max(np.abs(p - where)) <= tol:
+                members.append(first + i + 1)
+                break
+        else:
+            spots.append((p, [first + i + 1]))
+    for (u, v), members in spots:
+        text = ", ".join(map(str, members[:3])) + (", …" if len(members) > 3 else "")
+        ax.annotate(text, (u, v), xytext=(2, 2), textcoords="offset points",
+                    fontsize="x-small", color="C3")  # fmt: skip
 
 
 def orbit_plot(
@@ -281,7 +314,10 @@ def orbit_plot(
     The orbit over the first ``cycles`` recorded cycles, with the section points on it (the
     state at ``tau = 2 pi (T + k)``), followed by a panel of the whole Poincare section
     projected onto ``uv``. Section points are numbered ``1, 2, ...`` (point ``i`` is
-    ``section[i - 1]``) when a panel holds at most ``number_limit`` of them.
+    ``section[i - 1]``) when a panel holds at most ``number_limit`` of them; points on one
+    spot (a periodic orbit's) share one label, ``1, 3, 5, …``. Each axis keeps a span of at
+    least a twentieth of the motion's largest ``|value|``, with no offset: a synchronous
+    section is one point.
 
     **Arguments:**
 
@@ -320,18 +356,11 @@ def orbit_plot(
     for ax in grid[n_axes:]:
         ax.remove()
     iu, iv = DISPLACEMENTS
+    scale = motion_scale(samples, section)
 
     def numbers(ax, points, first):
         if len(points) <= number_limit:
-            for i, (u, v) in enumerate(points):
-                ax.annotate(
-                    str(first + i + 1),
-                    (u, v),
-                    xytext=(2, 2),
-                    textcoords="offset points",
-                    fontsize="x-small",
-                    color="C3",
-                )
+            _number_points(ax, points, first, COINCIDENT * scale)
 
     for n, first in enumerate(starts):
         last = min(first + per_panel, c)
@@ -349,6 +378,7 @@ def orbit_plot(
     for ax in grid[:n_axes]:
         ax.set_xlabel(STATE_LABELS[iu])
         ax.set_ylabel(STATE_LABELS[iv])
+        keep_span(ax, scale)  # a synchronous section: one point, not a cloud
         ax.set_aspect("equal", adjustable="datalim")
         if factors is not None:
             _dimensional(ax, scales, (factors[0], "x [m]"), (factors[0], "y [m]"))
@@ -362,7 +392,8 @@ def lyapunov_plot(result, *, title: str | None = None) -> Figure:
     """The convergence of the Lyapunov exponents of one rotor: the seed paper's Fig. 8.
 
     The running estimates against the number of recorded cycles. The legend gives the final
-    values (``1/tau``); the title the sum-rule residual ``sum(lambda) + 2 (he + hi)``. The
+    values (``1/tau``) with their standard errors (``LyapunovResult.stderr``), drawn as error
+    bars at the last cycle; the title the sum-rule residual ``sum(lambda) + 2 (he + hi)``. The
     vertical range is fitted to the estimates after the first 5% of the cycles (the earliest
     ones swing widely).
 
@@ -386,6 +417,8 @@ def lyapunov_plot(result, *, title: str | None = None) -> Figure:
             "e.g. jax.tree.map(lambda a: a[i], result)"
         )
     exps = np.asarray(result.exponents).reshape(-1)
+    stderr = getattr(result, "stderr", None)
+    stderr = np.full(exps.shape, np.nan) if stderr is None else np.asarray(stderr).reshape(-1)
     residual = float(np.asarray(result.sum_residual))
     k_total, k = running.shape
     cycles = np.arange(1, k_total + 1)
@@ -395,7 +428,13 @@ def lyapunov_plot(result, *, title: str | None = None) -> Figure:
     ax = fig.subplots()
     ax.axhline(0.0, color="0.6", lw=0.8)
     for i in range(k):
-        ax.plot(cycles, running[:, i], lw=1.0, label=f"λ{i + 1} = {exps[i]:+.4f}")
+        err = f" ± {stderr[i]:.1e}" if np.isfinite(stderr[i]) else ""
+        (line,) = ax.plot(cycles, running[:, i], lw=1.0, label=f"λ{i + 1} = {exps[i]:+.4f}{err}")
+        if np.isfinite(stderr[i]):  # the final value with its standard error
+            ax.errorbar(
+                [k_total], [exps[i]], yerr=[stderr[i]], fmt="o", ms=3, capsize=3,
+                color=line.get_color(),
+            )  # fmt: skip
     tail = running[k_total // 20 :]
     tail = tail[np.isfinite(tail)]
     if tail.size:

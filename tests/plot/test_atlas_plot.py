@@ -95,3 +95,52 @@ def test_lyapunov_map(atlas, tmp_path):
     out = tmp_path / "l.png"
     fig.savefig(out, dpi=50)
     assert out.stat().st_size > 1000
+
+
+def _extents(fig):
+    """The drawn boxes (pixels) of the panels' titles, the figure's title and its legends."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig).draw()
+    renderer = fig.canvas.get_renderer()
+    texts = [ax.title for ax in fig.axes if ax.get_visible()] + [fig._suptitle]
+    titles = [t.get_window_extent(renderer) for t in texts if t is not None and t.get_text()]
+    return titles, [legend.get_window_extent(renderer) for legend in fig.legends]
+
+
+#: The title of a zoom of the README's main job, as the atlas explorer gives it.
+ZOOM_TITLE = "zoom of Fig. 4 (reduced): r = 3.5, three damping sets: B1 0.1-0.2, B0 0.02-0.06"
+
+
+@pytest.mark.parametrize("select", [{"he": 0.05, "ic": "S1"}, {"ic": "S1"}, None])
+def test_a_long_title_stays_over_its_panels_clear_of_the_legend(atlas, select):
+    for plot in (plot_motion_map, plot_lyapunov_map):
+        fig = plot(atlas, "B1", "B0", select=select, title=ZOOM_TITLE)
+        titles, legends = _extents(fig)
+        assert titles and (plot is plot_lyapunov_map or legends)
+        width = fig.get_figwidth() * fig.dpi
+        for box in titles:
+            assert 0 <= box.x0 and box.x1 <= width, (plot.__name__, box)
+            assert not any(box.overlaps(legend) for legend in legends), (plot.__name__, box)
+        # every title word is drawn (wrapped, not cut)
+        drawn = " ".join(t.get_text() for t in [*(ax.title for ax in fig.axes), fig._suptitle]
+                         if t is not None)  # fmt: skip
+        assert drawn.split() and set(ZOOM_TITLE.split()) <= set(drawn.split())
+
+
+def test_the_lyapunov_colours_span_at_least_the_chaos_threshold(atlas):
+    from rotorjax._analysis import ClassifierSettings
+
+    ds = open_atlas(atlas)
+    quiet = ds.assign(lyapunov=ds["lyapunov"] * 1e-6)  # |lambda_1| ~ 1e-8: no chaos anywhere
+    fig = plot_lyapunov_map(quiet, "B1", "B0", select={"he": 0.05, "ic": "S1"})
+    norm = fig.axes[0].collections[0].norm
+    assert norm.vmax == pytest.approx(ClassifierSettings().chaos_threshold)  # pale, not red
+    fig = plot_lyapunov_map(ds, "B1", "B0", select={"he": 0.05, "ic": "S1"})
+    mesh = fig.axes[0].collections[0]
+    big = float(np.nanmax(np.abs(mesh.get_array())))
+    assert big > 0.01 and mesh.norm.vmax == pytest.approx(big)  # a chaotic atlas: as it is
+    # the ring's legend sits under the maps, over no cell
+    titles, legends = _extents(fig)
+    cells = fig.axes[0].get_window_extent()
+    assert legends and not any(legend.overlaps(cells) for legend in legends)

@@ -38,6 +38,14 @@ def traj28():
 
 
 @pytest.fixture(scope="module")
+def traj_sync():
+    """A synchronous rotor (case (26) damped harder: settled in 50 cycles): its section is
+    one point repeated to ~1e-13, the integrator's tolerance."""
+    p = rj.Params(**{**CASE_26, "he": 0.2, "B0": 0.02, "B1": 0.1})
+    return rj.simulate("coupled", p, transient_cycles=50, record_cycles=K, samples_per_cycle=S)
+
+
+@pytest.fixture(scope="module")
 def lyap26():
     return rj.lyapunov("coupled", rj.Params(**CASE_26), transient_cycles=20, record_cycles=40)
 
@@ -186,6 +194,47 @@ def test_lyapunov_plot(lyap26, tmp_path):
     assert "sum-rule residual" in ax.get_title()
     assert exps[0] > 0  # case (26) is chaotic even over this short horizon
     _saves_png(fig, tmp_path / "lyap.png")
+
+
+def _span_and_offsets(fig, ax):
+    """An axes' (x span, y span) and its offset texts, as drawn."""
+    FigureCanvasAgg(fig).draw()
+    spans = np.ptp(ax.get_xlim()), np.ptp(ax.get_ylim())
+    return spans, (ax.xaxis.get_offset_text().get_text(), ax.yaxis.get_offset_text().get_text())
+
+
+def test_a_synchronous_section_is_drawn_as_one_point_not_a_cloud(traj_sync):
+    section = np.asarray(traj_sync.section)
+    assert np.ptp(section, axis=0).max() < 1e-9  # the section: one point, to the tolerance
+    scale = np.abs(np.asarray(traj_sync.samples)).max()  # ~0.27
+    eight, orbit = eight_panel(traj_sync), orbit_plot(traj_sync)
+    # (e), (f) and the orbit plot's section: a span of a twentieth of the motion, no offset
+    # (matplotlib alone gives a span of ~1e-13 and an offset text '+1.1298e-1', a cloud)
+    for fig, ax in ((eight, eight.axes[4]), (eight, eight.axes[5]), (orbit, orbit.axes[-1])):
+        spans, offsets = _span_and_offsets(fig, ax)
+        assert min(spans) > 0.04 * scale, (ax.get_title(loc="left"), spans)
+        assert offsets == ("", ""), (ax.get_title(loc="left"), offsets)
+    for ax in eight.axes[:4]:  # the curves: their own ranges, plain tick values
+        spans, offsets = _span_and_offsets(eight, ax)
+        assert offsets == ("", "") and spans[1] > 0.2
+    # the 21 points of the orbit's panel and the 30 of the section on one spot: one label each
+    assert [t.get_text() for t in orbit.axes[0].texts] == ["1, 2, 3, …"]
+    assert [t.get_text() for t in orbit.axes[1].texts] == ["1, 2, 3, …"]
+
+
+def test_keep_span_leaves_a_wide_range_alone_and_refuses_bad_arguments():
+    from rotorjax.plot import keep_span, motion_scale
+
+    fig = Figure()
+    ax = fig.subplots()
+    ax.plot([0.0, 1.0], [0.2, 0.2 + 1e-12])
+    assert keep_span(ax, motion_scale([0.2])) == "y"  # y: widened; x: wide already
+    assert np.ptp(ax.get_xlim()) == pytest.approx(1.1) and np.ptp(ax.get_ylim()) > 0.01
+    assert motion_scale([np.nan, 0.0]) == 1e-6  # a rotor at rest: the floor
+    with pytest.raises(ValueError, match="scale must be a positive number"):
+        keep_span(ax, 0.0)
+    with pytest.raises(ValueError, match="axes must be"):
+        keep_span(ax, 1.0, axes="z")
 
 
 def _stacked(tree):
