@@ -206,7 +206,7 @@ def rename_key(table: dict, old: str, new: str, where: str = "") -> tuple[dict, 
         f"{full(old)!r} is now called {full(new)!r}: rename it in the spec (the old name "
         "is still read, for now)",
         FutureWarning,
-        stacklevel=3,
+        stacklevel=4,  # rename_key, the parser, its reports_all wrapper, the parser's caller
     )
     return {(new if k == old else k): v for k, v in table.items()}, old
 
