@@ -371,7 +371,9 @@ def parse_basins_spec(data: dict) -> dict:
     model = checked(parse_model, data)
     title = checked(parse_title, data)
     params = checked(_one_rotor, data)
-    grid = checked(_parse_basins_table, data.get("basins"))
+    if "basins" not in data:
+        report("basins", "missing table")
+    grid = checked(_parse_basins_table, data["basins"]) if "basins" in data else None
     integ = checked(parse_integration, data.get("integration"))
     ana = checked(parse_analysis, data.get("analysis"))
     stop_if_errors()
