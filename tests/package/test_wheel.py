@@ -4,15 +4,19 @@ editable), whose ``rotorjax`` command lists the example specs shipped inside the
 prints one, resolves ``--example NAME``, and runs the main job on the printed ``fig4_quick``
 (with tiny cycle counts).
 
-The environment is made with ``--system-site-packages`` so that the dependencies need no
-download, and the test checks that the ``rotorjax`` it imports is the wheel's, inside the
-environment, and not the checkout. The build itself runs in build's isolated environment
-(``build-system.requires`` comes from the package index, as for ``pip install``).
+The environment sees the dependencies of the interpreter running the tests, so that they
+need no download, whether that interpreter is a system python (as in ``.ci/run``) or a
+virtual environment (as for a user who followed the README): :func:`venvs.isolated_venv`
+lists its import directories, the checkout excluded, in a ``.pth`` file (``python -m venv
+--system-site-packages`` would see the base interpreter's packages, not a virtual
+environment's). The test checks that the ``rotorjax`` it imports is the wheel's, inside
+the environment, and not the checkout. The build itself runs in build's isolated
+environment (``build-system.requires`` comes from the package index, as for ``pip
+install``).
 """
 
 from __future__ import annotations
 
-import os
 import pathlib
 import re
 import shutil
@@ -22,6 +26,7 @@ import tarfile
 import zipfile
 
 import pytest
+from venvs import clean_env, isolated_venv
 
 pytest.importorskip("build", reason="the wheel test needs `build` (in the test extra)")
 
@@ -32,16 +37,9 @@ IGNORE = shutil.ignore_patterns(
 )  # fmt: skip
 
 
-def _env() -> dict:
-    """The environment without anything pointing at the checkout."""
-    env = {k: v for k, v in os.environ.items() if k not in {"PYTHONPATH", "PYTHONHOME"}}
-    env["MPLBACKEND"] = "Agg"
-    return env
-
-
 def _run(args, cwd, timeout=900):
     proc = subprocess.run(
-        [str(a) for a in args], cwd=cwd, env=_env(), capture_output=True, text=True,
+        [str(a) for a in args], cwd=cwd, env=clean_env(), capture_output=True, text=True,
         timeout=timeout,
     )  # fmt: skip
     assert proc.returncode == 0, f"{args}:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
@@ -51,12 +49,13 @@ def _run(args, cwd, timeout=900):
 def _fails(args, cwd) -> str:
     """stderr of a command that must fail with a usage error (exit status 2)."""
     proc = subprocess.run(
-        [str(a) for a in args], cwd=cwd, env=_env(), capture_output=True, text=True
+        [str(a) for a in args], cwd=cwd, env=clean_env(), capture_output=True, text=True
     )
     assert proc.returncode == 2, f"{args}: {proc.returncode}\n{proc.stderr[-3000:]}"
     return proc.stderr
 
 
+PURELIB = "import sysconfig; print(sysconfig.get_paths()['purelib'])"
 EXAMPLE_PATH = "import rotorjax as rj\nwith rj.example_file('fig4_quick') as p: print(p)"
 
 
@@ -93,8 +92,7 @@ def test_wheel_installs_and_runs_the_main_job(tmp_path):
         assert name in members, name
 
     venv = tmp_path / "venv"
-    _run([sys.executable, "-m", "venv", "--system-site-packages", venv], cwd=tmp_path)
-    python, rotorjax = venv / "bin" / "python", venv / "bin" / "rotorjax"
+    python, rotorjax = isolated_venv(venv), venv / "bin" / "rotorjax"
     _run([python, "-m", "pip", "install", "--no-deps", "--no-index", wheel], cwd=tmp_path)
 
     work = tmp_path / "work"  # outside the repository
@@ -106,6 +104,8 @@ def test_wheel_installs_and_runs_the_main_job(tmp_path):
     assert pathlib.Path(path).resolve().is_relative_to(venv.resolve()), path
     assert not pathlib.Path(path).resolve().is_relative_to(ROOT), path
     assert got == version
+    seen = _run([python, "-c", "import sys; print(*sys.path, sep=chr(10))"], work).split("\n")
+    assert not [p for p in seen if p and pathlib.Path(p).resolve().is_relative_to(ROOT)], seen
 
     # the example specs come with the wheel: listed, printed, resolved by --example
     listing = _run([rotorjax, "example"], work)
@@ -133,3 +133,26 @@ def test_wheel_installs_and_runs_the_main_job(tmp_path):
     complete, size, file = _run([python, "-c", check], work).split()
     assert complete == "True" and size == "72"
     assert pathlib.Path(file).resolve().is_relative_to(venv.resolve())
+
+
+@pytest.mark.slow
+def test_the_wheels_environment_sees_the_packages_of_a_virtual_environment(tmp_path):
+    """The README's test command run from a virtual environment (issue 30): the environment
+    the wheel goes into imports what the running environment has installed, not only what
+    the base interpreter has (``--system-site-packages``), and never the checkout."""
+    user = tmp_path / "user"  # a user's virtual environment, made from this interpreter
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", user], check=True)
+    user_python = user / "bin" / "python"
+    purelib = _run([user_python, "-c", PURELIB], tmp_path).strip()
+    package = pathlib.Path(purelib) / "installed_in_the_user_venv"  # as pip would put it
+    package.mkdir()
+    (package / "__init__.py").write_text("WHERE = 'the user venv'\n")
+
+    # the wheel test's environment, made from inside the user's environment
+    helper = pathlib.Path(__file__).with_name("venvs.py")
+    inner = pathlib.Path(_run([user_python, helper, tmp_path / "inner"], tmp_path).strip())
+    assert inner.is_relative_to(tmp_path / "inner")
+    got = _run([inner, "-c", "import installed_in_the_user_venv as m; print(m.WHERE)"], tmp_path)
+    assert got.strip() == "the user venv"
+    probe = "import importlib.util as u; print(u.find_spec('rotorjax'))"
+    assert _run([inner, "-c", probe], tmp_path).strip() == "None"  # not the checkout
