@@ -25,6 +25,13 @@ from ..plot import plot_lyapunov_map, plot_motion_map
 from .logic import History, require_widgets, summary_text, widget_canvas
 from .rotor import RotorState, show_rotor
 
+#: The resolution of the maps (pixels per inch of the page): with their width (7.6 in each)
+#: the two maps take 1,520 px, side by side in a 1,600 px window (MAP_ROW_PX).
+MAP_DPI = 100
+MAP_ROW_PX = 1600
+#: The title of the lambda_1 map (the motion map carries the atlas's own title).
+LYAPUNOV_TITLE = "λ1, the largest Lyapunov exponent"
+
 
 def _refined(values: np.ndarray, lo: float, hi: float, refine: int) -> np.ndarray:
     """The grid values of ``[lo, hi]`` at ``refine`` times the resolution: each cell of the
@@ -300,7 +307,9 @@ class AtlasExplorer:
         self.back_button.on_click(lambda _: self._show(self.nav.back()))
         self.reset_button.on_click(lambda _: self._show(self.nav.reset()))
         self.save_button.on_click(lambda _: self._save())
-        self.maps = widgets.HBox()
+        # the maps side by side where the window is wide enough (MAP_ROW_PX), else wrapped
+        # one under the other: never a row running off the page
+        self.maps = widgets.Box(layout=widgets.Layout(display="flex", flex_flow="row wrap"))
         self.rotor_box = widgets.VBox([self.compare])
         tools = widgets.HBox([self.refine, self.zoom_button, self.back_button, self.reset_button])
         saving = widgets.HBox([self.save_path, self.save_button, self.progress, self.status])
@@ -316,15 +325,16 @@ class AtlasExplorer:
         nav = self.nav
         select = {d: v for d, v in nav.select.items() if nav.ds.sizes[d] > 1}
         fig = plot_motion_map(nav.ds, nav.x, nav.y, select=select, title=nav.ds.attrs.get("title"))
+        fig.set_dpi(MAP_DPI)  # its size in the page, whatever the user's rcParams say
         self.map_canvas = widget_canvas(fig)
         self.map_axes = fig.axes[0]
         children = [self.map_canvas]
         self.lyapunov_canvas = None
         lyap = nav.ds["lyapunov"].values if "lyapunov" in nav.ds else np.array([np.nan])
         if np.isfinite(lyap).any():
-            self.lyapunov_canvas = widget_canvas(
-                plot_lyapunov_map(nav.ds, nav.x, nav.y, select=select)
-            )
+            lfig = plot_lyapunov_map(nav.ds, nav.x, nav.y, select=select, title=LYAPUNOV_TITLE)
+            lfig.set_dpi(MAP_DPI)
+            self.lyapunov_canvas = widget_canvas(lfig)
             children.append(self.lyapunov_canvas)
         self._press = None
         self._box = None

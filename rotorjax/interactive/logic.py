@@ -157,13 +157,18 @@ def summary(analysis, index=()) -> dict:
 
 
 def summary_text(values: dict, prefix: str = "") -> str:
-    """One line for a verdict (:func:`summary`, or a row of an atlas): label, period,
-    lambda_1, margin (no period for a motion without one: the stored period is 0)."""
-    period = f"period {values['period']}, " if values["period"] > 0 else ""
-    text = (
-        f"{prefix}{values['label']}, {period}"
-        f"λ1 = {values['lambda1']:+.4f} 1/τ, margin {values['margin']:+.3f}"
-    )
+    """One line for a verdict (:func:`summary`, or a row of an atlas or a sweep): label,
+    period, lambda_1, margin; a part the verdict lacks is left out (no period for a motion
+    without one: the stored period is 0; no lambda_1 or margin where they are NaN, as in an
+    atlas run without exponents or a sweep, which stores no margin)."""
+    parts = [f"{prefix}{values['label']}"]
+    if values["period"] > 0:
+        parts.append(f"period {values['period']}")
+    if np.isfinite(values.get("lambda1", np.nan)):
+        parts.append(f"λ1 = {values['lambda1']:+.4f} 1/τ")
+    if np.isfinite(values.get("margin", np.nan)):
+        parts.append(f"margin {values['margin']:+.3f}")
+    text = ", ".join(parts)
     if values.get("consistent") is False:
         text += " (inconsistent)"
     return text

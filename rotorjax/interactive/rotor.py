@@ -17,6 +17,7 @@ from .._analysis import trajectory_spectra
 from .._engine import TWO_PI
 from .._model import DISPLACEMENTS, PARAM_NAMES, STATE_LABELS, STATE_NAMES, Params, PhysicalRotor
 from ..paper import RIG, RIG_OMEGA
+from ..plot import keep_span, motion_scale
 from .logic import require_widgets, run_rotor, summary, summary_text, widget_canvas
 
 #: The dimensionless sliders: (min, max, step) for each parameter of eq. (17) and state.
@@ -162,6 +163,8 @@ class RotorState:
 class RotorFigure:
     """A figure of one rotor's run whose lines are updated in place: panels (a)-(h) of the
     seed paper's Fig. 5 in two columns (u, v) and the uv orbit with its section (Fig. 7).
+    Each state axis keeps a span of at least a twentieth of the motion's largest ``|value|``,
+    with no offset (a synchronous section is one point, not a cloud on a 1e-11 axis).
 
     **Arguments:** ``cycles``: how many recorded cycles the time series and phase planes
     show; ``figsize``: inches.
@@ -197,6 +200,9 @@ class RotorFigure:
         (self.lines["orbit"],) = ax.plot([], [], lw=0.6, color="C0")
         (self.lines["orbit_section"],) = ax.plot([], [], ls="none", marker="o", ms=3, color="C3")
         ax.set_title("uv orbit (Fig. 7)", fontsize="medium", loc="left")
+        ax.legend([self.lines["orbit"], self.lines["orbit_section"]],
+                  ["orbit", "its Poincaré section points"], loc="best",
+                  fontsize="x-small", framealpha=0.8)  # fmt: skip
         self.axes["orbit"] = ax
         ax = self.figure.add_subplot(grid[2:4, 2])
         (self.lines["uv_section"],) = ax.plot([], [], ls="none", marker=".", ms=3, color="C3")
@@ -205,6 +211,21 @@ class RotorFigure:
         for ax in (self.axes["orbit"], self.axes["uv_section"]):
             ax.set_xlabel(STATE_LABELS[0])
             ax.set_ylabel(STATE_LABELS[2])
+
+    def _titles(self, cycles: int, points: int) -> None:
+        """Say what each panel of Fig. 5 shows: how many cycles, how many section points."""
+        captions = {
+            "time": f"{cycles} cycles",
+            "phase": f"phase plane, {cycles} cycles",
+            "section": f"Poincaré section, {points} points",
+            "spectrum": f"RMS spectrum, {points} cycles",
+        }
+        for key, ax in self.axes.items():
+            kind = key.split("_")[0]
+            if kind in captions:
+                ax.set_title(captions[kind], fontsize="small", loc="left")
+        self.axes["uv_section"].set_title(f"Poincaré section, uv, {points} points",
+                                          fontsize="medium", loc="left")  # fmt: skip
 
     def update(self, analysis, title: str = "") -> None:
         """Draw one rotor's run (an :class:`rotorjax.Analysis` kept with its trajectory)."""
@@ -224,12 +245,16 @@ class RotorFigure:
             self.lines[f"spectrum_{name}"].set_data(orders[keep], np.maximum(rms[j][keep], 1e-12))
         self.axes["time_u"].set_xlabel("τ / 2π")
         self.axes["time_v"].set_xlabel("τ / 2π")
+        self._titles(c, section.shape[0])
         self.lines["orbit"].set_data(y[:, iu], y[:, iv])
         self.lines["orbit_section"].set_data(section[:c, iu], section[:c, iv])
         self.lines["uv_section"].set_data(section[:, iu], section[:, iv])
-        for ax in self.axes.values():
+        scale = motion_scale(samples, section)
+        for key, ax in self.axes.items():
             ax.relim()
             ax.autoscale_view()
+            if not key.startswith("spectrum"):  # a synchronous section: one point
+                keep_span(ax, scale, axes="y" if key.startswith("time") else "xy")
         self.figure.suptitle(title, fontsize="medium")
         self.figure.canvas.draw_idle()
 

@@ -10,12 +10,28 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._analysis import find_period
 from .._engine import simulate
 from .._model import STATE_LABELS, Params
 from .logic import require_widgets, widget_canvas
 
 #: The planes a click may be on, and the state components it sets.
 PLANES = {"u": (0, 1), "v": (2, 3)}
+#: The planes' extent before any section leaves it (a section outside widens it).
+EXTENT = 1.5
+#: The longest period the legend names (a section without one is "no period <= 32").
+MAX_PERIOD = 32
+#: The most rotors the legend lists (the latest ones).
+LEGEND_ROTORS = 16
+
+
+def period_text(period: int) -> str:
+    """How the legend names a section's period (in forcing cycles; 0: none found)."""
+    if period == 1:
+        return "period 1 (synchronous)"
+    if period > 1:
+        return f"period {period}"
+    return f"no period ≤ {MAX_PERIOD} (quasi-periodic, chaotic or unsettled)"
 
 
 class SectionRuns:
@@ -31,7 +47,9 @@ class SectionRuns:
       serves every batch up to it).
 
     ``pending`` holds the states clicked and not yet run; ``runs`` the ``(y0, section)`` of
-    each run, in order (run ``i`` is drawn in colour ``C{i}``).
+    each run, in order (run ``i`` is drawn in colour ``C{i}``), and ``periods`` the period of
+    each run's section (:func:`rotorjax.find_period`, in forcing cycles; 0: none found up to
+    :data:`MAX_PERIOD`).
     """
 
     def __init__(self, model="coupled", params=None, y0=None, *, transient_cycles=100,
@@ -55,6 +73,7 @@ class SectionRuns:
         )
         self.pending: list[np.ndarray] = []
         self.runs: list[tuple[np.ndarray, np.ndarray]] = []
+        self.periods: list[int] = []
         self.batches = 0
 
     def click(self, plane: str, x: float, xdot: float) -> np.ndarray:
@@ -86,32 +105,35 @@ class SectionRuns:
         sections = np.asarray(traj.section)[:n]
         new = [(states[k], sections[k]) for k in range(n)]
         self.runs.extend(new)
+        periods, _ = find_period(sections, max_period=MAX_PERIOD)
+        self.periods.extend(int(p) for p in np.asarray(periods))
         self.pending = []
         self.batches += 1
         return new
 
     def clear(self) -> None:
         """Forget every run and pending click."""
-        self.runs, self.pending = [], []
+        self.runs, self.pending, self.periods = [], [], []
 
 
 class SectionExplorer:
     """The widgets of :func:`explore_section` around :class:`SectionRuns` (``runs``,
-    ``canvas``, ``auto``, ``run_button``, ``clear_button``, ``label``, ``widget``)."""
+    ``figure``, ``axes``, ``canvas``, ``auto``, ``run_button``, ``clear_button``, ``label``,
+    ``widget``); the figure's legend names what each marker and colour is."""
 
     def __init__(self, runs: SectionRuns, auto: bool = True):
         widgets, _ = require_widgets()
         self.runs = runs
         from matplotlib.figure import Figure  # matplotlib only where a figure is drawn
 
-        self.figure = Figure(figsize=(10.0, 4.6), layout="constrained", dpi=72)
+        self.figure = Figure(figsize=(12.5, 4.6), layout="constrained", dpi=72)
         self.axes = dict(zip(PLANES, self.figure.subplots(1, 2), strict=True))
         for plane, ax in self.axes.items():
             i, j = PLANES[plane]
             ax.set_xlabel(STATE_LABELS[i])
             ax.set_ylabel(STATE_LABELS[j])
-            ax.set_xlim(-1.5, 1.5)
-            ax.set_ylim(-1.5, 1.5)
+            ax.set_xlim(-EXTENT, EXTENT)
+            ax.set_ylim(-EXTENT, EXTENT)
             ax.set_title(f"click on ({STATE_LABELS[i]}, {STATE_LABELS[j]}) to start a rotor",
                          fontsize="medium", loc="left")  # fmt: skip
         self.canvas = widget_canvas(self.figure)
@@ -125,6 +147,7 @@ class SectionExplorer:
         tools = widgets.HBox([self.auto, self.run_button, self.clear_button])
         self.widget = widgets.VBox([tools, self.canvas, self.label])
         self.widget.add_class("rotorjax-explore-section")  # a handle for pages and tests
+        self._legend()
         self._say()
 
     def _say(self):
@@ -156,8 +179,7 @@ class SectionExplorer:
             for plane, ax in self.axes.items():
                 i, j = PLANES[plane]
                 ax.plot(section[:, i], section[:, j], ".", ms=4, color=f"C{k % 10}")
-        self._say()
-        self.canvas.draw_idle()
+        self._redraw()
 
     def clear(self) -> None:
         """Remove every section."""
@@ -165,8 +187,49 @@ class SectionExplorer:
         for ax in self.axes.values():
             for line in list(ax.lines):
                 line.remove()
+        self._redraw()
+
+    def _redraw(self) -> None:
+        self._fit()
+        self._legend()
         self._say()
         self.canvas.draw_idle()
+
+    def _fit(self) -> None:
+        """Each plane: +-EXTENT, widened (by a margin) to hold every section and click."""
+        for ax in self.axes.values():
+            lo, hi = np.full(2, -EXTENT), np.full(2, EXTENT)
+            for line in ax.lines:
+                xy = np.column_stack([line.get_xdata(), line.get_ydata()]).astype(float)
+                xy = xy[np.all(np.isfinite(xy), axis=1)]
+                if len(xy):
+                    lo, hi = np.minimum(lo, xy.min(axis=0)), np.maximum(hi, xy.max(axis=0))
+            pad = 0.05 * (hi - lo)
+            lo = np.where(lo < -EXTENT, lo - pad, lo)
+            hi = np.where(hi > EXTENT, hi + pad, hi)
+            ax.set_xlim(lo[0], hi[0])
+            ax.set_ylim(lo[1], hi[1])
+
+    def _legend(self) -> None:
+        """The legend beside the planes: the clicked starts' marker, then each rotor's colour,
+        its initial state and its section's period (the last :data:`LEGEND_ROTORS`)."""
+        from matplotlib.lines import Line2D
+
+        for legend in list(self.figure.legends):
+            legend.remove()
+        handles = [Line2D([], [], ls="none", marker="x", color="0.4", ms=6)]
+        labels = ["a clicked start (u, u′, v, v′)"]
+        runs = list(enumerate(zip(self.runs.runs, self.runs.periods, strict=True)))
+        if len(runs) > LEGEND_ROTORS:
+            handles.append(Line2D([], [], ls="none"))
+            labels.append(f"({len(runs) - LEGEND_ROTORS} earlier rotors not listed)")
+        for k, ((y0, _), period) in runs[-LEGEND_ROTORS:]:
+            handles.append(Line2D([], [], ls="none", marker="o", ms=5, color=f"C{k % 10}"))
+            start = ", ".join(f"{round(v, 3) + 0.0:.3g}" for v in y0)  # a click: ~1/1000
+            labels.append(f"rotor {k + 1} from ({start}): {period_text(period)}")
+        self.figure.legend(handles, labels, loc="outside right upper", fontsize="small",
+                           title="Poincaré sections, one colour per rotor", frameon=False,
+                           title_fontsize="small", alignment="left")  # fmt: skip
 
     def _ipython_display_(self):
         from IPython.display import display
@@ -179,7 +242,10 @@ def explore_section(model="coupled", params=None, y0=None, *, transient_cycles=1
     """Start rotors by clicking on their Poincaré section in Jupyter: each click on the
     ``(u, u')`` or ``(v, v')`` plane starts a rotor there, and its section (the
     stroboscopic map of the seed paper's section 4, Figs. 5(e, f)) is added in its own
-    colour, so coexisting attractors appear as the user clicks.
+    colour, so coexisting attractors appear as the user clicks. A legend beside the planes
+    names the clicked starts' marker and, for each rotor, its colour, its initial state and
+    its section's period (:func:`rotorjax.find_period`); a section that leaves the planes'
+    +-1.5 widens them.
 
     With ``auto`` off, clicks accumulate and *run pending clicks* runs them as one batch.
 

@@ -20,6 +20,9 @@ from ..plot import plot_bifurcation
 from .logic import require_widgets, summary_text, widget_canvas
 from .rotor import RotorState, show_rotor
 
+#: The resolution of the diagram in the page (pixels per inch): 8 in wide, 800 px.
+DIAGRAM_DPI = 100
+
 
 class SweepNavigator:
     """The state of a sweep explorer: the sweep, the direction and IC set a click loads.
@@ -112,6 +115,7 @@ class SweepExplorer:
         self.nav, self.rotor = nav, None
         fig = plot_bifurcation(nav.ds)
         plt.close(fig)  # drawn through pyplot: handed over to the widget canvas
+        fig.set_dpi(DIAGRAM_DPI)  # its size in the page, whatever the user's rcParams say
         self.canvas = widget_canvas(fig)
         self.canvas.mpl_connect("button_press_event", self._on_click)
         self.axes = list(fig.axes)
@@ -141,11 +145,10 @@ class SweepExplorer:
         point = self.nav.point(step)
         state = self.nav.rotor(step)
         self.recomputed = show_rotor(self, state)
-        stored = point["stored"]
         self.compare.value = (
             f"<b>{self.nav.parameter} = {point['value']:.4g} "
-            f"({self.nav.ic}, {self.nav.direction}): stored {stored['label']}, "
-            f"period {stored['period']}, λ1 = {stored['lambda1']:+.4f}</b><br>"
+            f"({self.nav.ic}, {self.nav.direction}): "
+            f"{summary_text(point['stored'], 'stored ')}</b><br>"
             f"<b>{summary_text(self.recomputed, 'recomputed ')}</b>"
         )
         return point

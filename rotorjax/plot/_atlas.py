@@ -142,7 +142,7 @@ def _wrapped(text: str, inches: float, size: float) -> str:
     """``text`` broken into lines that fit ``inches`` at a font of ``size`` points (a long
     title stays over its panel, clear of the legend beside it)."""
     chars = max(12, int(0.85 * inches * 72 / (CHAR_WIDTH * size)))
-    return "\n".join(textwrap.wrap(text, chars)) if text else ""
+    return "\n".join(textwrap.wrap(text, chars, break_on_hyphens=False)) if text else ""
 
 
 def _titles(fig, ax, label: str, title, cols: int, many: bool) -> None:

@@ -6,11 +6,15 @@ import json
 import sys
 
 import h5py
+import matplotlib
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 import rotorjax as rj
 from rotorjax.interactive import AtlasNavigator, RotorState, SectionRuns, compilations
+from rotorjax.interactive.rotor import RotorFigure
+from rotorjax.interactive.section import period_text
 
 pytest.importorskip("ipywidgets")
 pytest.importorskip("ipympl")
@@ -21,7 +25,7 @@ from matplotlib.backend_bases import MouseEvent  # noqa: E402
 CYCLES = dict(transient_cycles=200, record_cycles=100)
 SPEC = {
     "model": "coupled",
-    "title": "explorer test atlas",
+    "title": "explorer test atlas: r = 3.5, two damping sets, two initial states",
     "grid": {
         "r": 3.5,
         "damping": {"he": [0.05, 0.02], "hi": [0.0, 0.01]},
@@ -77,6 +81,29 @@ def _label(**params):
     return str(rj.analyse("coupled", p, None, lyapunov="largest", **kw).labels)
 
 
+#: The window the explorers must fit (CSS pixels), and a user's high figure.dpi setting (at
+#: which the maps' row used to run to 2,614 px).
+WINDOW_PX = 1600
+USER_DPI = 172
+
+
+def _drawn(fig):
+    """Draw a figure with Agg; its renderer."""
+    FigureCanvasAgg(fig).draw()
+    return fig.canvas.get_renderer()
+
+
+def _spans_and_offsets(fig, ax):
+    _drawn(fig)
+    spans = np.ptp(ax.get_xlim()), np.ptp(ax.get_ylim())
+    return spans, (ax.xaxis.get_offset_text().get_text(), ax.yaxis.get_offset_text().get_text())
+
+
+def _width_px(fig) -> float:
+    """A figure's width in the page (ipympl: inches x the figure's dpi, in CSS pixels)."""
+    return fig.get_figwidth() * fig.dpi
+
+
 def test_without_ipywidgets_the_error_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "ipywidgets", None)
     with pytest.raises(ImportError, match=r"rotorjax\[jupyter\]"):
@@ -109,6 +136,33 @@ def test_a_slider_recomputes_without_compiling():
     assert f"r = {float(p.r):.4g}" in app.label.value
 
 
+def test_a_synchronous_rotor_is_drawn_as_one_point_then_a_chaotic_one_in_full():
+    sync = RotorState(params={**rj.paper.CASE_26, "he": 0.2, "B0": 0.02, "B1": 0.1}, **CYCLES)
+    sync.compute()
+    assert sync.summary()["label"] == "synchronous"
+    chaotic = RotorState(**CYCLES)
+    chaotic.compute()
+    section = np.asarray(sync.analysis.trajectory.section)
+    assert np.ptp(section, axis=0).max() < 1e-8  # one point (settled to ~1e-9)
+    scale = np.abs(np.asarray(sync.analysis.trajectory.samples)).max()
+    view = RotorFigure()
+    for run in (sync, chaotic, sync):  # the limits follow each run (none kept from the last)
+        view.update(run.analysis)
+        for key in ("section_u", "section_v", "uv_section", "orbit", "phase_u", "time_v"):
+            spans, offsets = _spans_and_offsets(view.figure, view.axes[key])
+            assert offsets == ("", ""), (key, offsets)  # matplotlib's: '+1.1298e-1'
+            assert spans[1] > 0.04 * scale, (key, spans)  # matplotlib's: ~1e-13
+        if run is chaotic:
+            points = np.asarray(run.analysis.trajectory.section)[:, 0]
+            lo, hi = view.axes["section_u"].get_xlim()
+            assert lo <= points.min() and points.max() <= hi  # the whole cloud, autoscaled
+            assert hi - lo < 1.2 * np.ptp(points)
+    # every panel says what it shows; the orbit's legend names the line and the dots
+    assert view.axes["section_u"].get_title(loc="left") == "Poincaré section, 100 points"
+    legend = view.axes["orbit"].get_legend()
+    assert [t.get_text() for t in legend.get_texts()] == ["orbit", "its Poincaré section points"]
+
+
 def test_a_click_on_the_map_loads_that_grid_point_with_a_zipped_axis_and_ic_sets(atlas):
     app = rj.explore_atlas(atlas)
     assert set(app.selectors) == {"damping", "ic"}
@@ -132,7 +186,8 @@ def test_a_click_on_the_map_loads_that_grid_point_with_a_zipped_axis_and_ic_sets
     assert "B1 = 0.1, B0 = 0.02: stored" in app.hover.value
 
 
-def test_a_zoom_of_two_by_two_cells_recomputes_the_finer_grid(atlas, tmp_path):
+def test_a_zoom_of_two_by_two_cells_recomputes_the_finer_grid(atlas, tmp_path, monkeypatch):
+    monkeypatch.setitem(matplotlib.rcParams, "figure.dpi", USER_DPI)
     app = rj.explore_atlas(atlas, select={"damping": "he=0.05,hi=0", "ic": "rest"})
     ax, canvas = app.map_axes, app.map_canvas
     _event(canvas, "button_press_event", ax, 0.099, 0.019)  # drag over 2 x 2 cells
@@ -147,6 +202,17 @@ def test_a_zoom_of_two_by_two_cells_recomputes_the_finer_grid(atlas, tmp_path):
     np.testing.assert_allclose(zoom["B0"].values, [0.02, 0.03, 0.04, 0.05, 0.06])
     assert zoom.attrs["complete"] and zoom.attrs["num_chunks"] == 1
     assert app.progress.value == app.progress.max == 25
+    # the maps fit a 1,600 px window whatever the user's dpi (wrapped in a narrower one), and
+    # the zoom's long title stays over its map, clear of the legend
+    assert app.maps.layout.flex_flow == "row wrap"
+    figures = [canvas.figure for canvas in app.maps.children]
+    assert len(figures) == 2 and sum(_width_px(f) for f in figures) <= WINDOW_PX
+    renderer = _drawn(figures[0])
+    title = figures[0].axes[0].title
+    assert title.get_text().replace("\n", " ") == zoom.attrs["title"]
+    box = title.get_window_extent(renderer)
+    assert not box.overlaps(figures[0].legends[0].get_window_extent(renderer))
+    assert 0 <= box.x0 and box.x1 <= _width_px(figures[0])
     first = rj.open_atlas(atlas).sel(damping="he=0.05,hi=0", ic="rest")["motion_label"]
     again = zoom.isel(damping=0, ic=0).sel(B0=[0.02, 0.04, 0.06], B1=[0.1, 0.15, 0.2])
     np.testing.assert_array_equal(again["motion_label"].values, first.values)
@@ -195,6 +261,17 @@ def test_clicks_on_the_section_add_trajectories_one_batch_each():
         np.testing.assert_allclose(app.runs.runs[k][1], np.asarray(direct.section)[lane], atol=1e-9)
     colours = {line.get_color() for line in ax_u.lines if line.get_marker() == "."}
     assert colours == {"C0", "C1", "C2"}
+    # the legend names the clicked starts' marker and each rotor's colour, start and period
+    (legend,) = app.figure.legends
+    texts = [t.get_text() for t in legend.get_texts()]
+    assert texts[0] == "a clicked start (u, u′, v, v′)" and len(texts) == 4
+    assert texts[1] == f"rotor 1 from (0.4, 0, 0, 0): {period_text(app.runs.periods[0])}"
+    assert [h.get_color() for h in legend.legend_handles[1:]] == ["C0", "C1", "C2"]
+    assert legend.get_title().get_text() == "Poincaré sections, one colour per rotor"
+    renderer = _drawn(app.figure)
+    box = legend.get_window_extent(renderer)
+    assert not any(box.overlaps(a.get_window_extent(renderer)) for a in app.axes.values())
+    assert _width_px(app.figure) <= WINDOW_PX
     n = compilations()
     app.auto.value = True
     _click(app.canvas, ax_v, -0.2, 0.3)  # run at once: a batch of one, padded, not compiled
@@ -203,8 +280,10 @@ def test_clicks_on_the_section_add_trajectories_one_batch_each():
         SectionRuns().click("w", 0, 0)
 
 
-def test_a_click_on_the_sweep_diagram_loads_that_r(sweep):
+def test_a_click_on_the_sweep_diagram_loads_that_r(sweep, monkeypatch):
+    monkeypatch.setitem(matplotlib.rcParams, "figure.dpi", USER_DPI)
     app = rj.explore_sweep(sweep)
+    assert _width_px(app.canvas.figure) <= WINDOW_PX
     app.ic.value = "S3"
     _click(app.canvas, app.axes[0], 3.05, 0.0)
     state = app.rotor.state
@@ -217,3 +296,14 @@ def test_a_click_on_the_sweep_diagram_loads_that_r(sweep):
     ref = rj.fixed_rotor_path(3.0, rj.Params(**rj.paper.CASE_26))
     assert state.values["B1"] == pytest.approx(float(ref.B1))
     assert "r = 3" in app.compare.value and "recomputed" in app.compare.value
+    assert "nan" not in app.compare.value and "period 0" not in app.compare.value
+
+
+def test_a_sweep_of_synchronous_steps_is_drawn_as_points(sweep):
+    ds = rj.open_sweep(sweep)
+    noise = 1e-12 * np.sin(np.arange(ds["section"].size)).reshape(ds["section"].shape)
+    flat = ds.assign(section=0 * ds["section"] + 0.2 + noise)  # every step one point
+    app = rj.explore_sweep(flat)
+    for ax in app.axes:
+        spans, offsets = _spans_and_offsets(app.canvas.figure, ax)
+        assert spans[1] > 0.005 and offsets == ("", ""), (ax.get_ylabel(), spans, offsets)
