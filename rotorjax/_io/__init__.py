@@ -13,6 +13,8 @@ arrays, the atlas/sweep/basin/branch modules lay them out, this package puts the
 - :func:`check_output` and :func:`check_input_file` refuse bad paths before any work;
 - :func:`open_checked` opens a rotorjax file (or an unfinished job's pieces) and checks its
   format and version by one policy (:func:`check_format`), one wording per refusal;
+- :func:`write_netcdf_view` adds the netCDF-4 view of a file (root variables over the
+  stored datasets, with dimension scales) that ``xarray.open_dataset`` reads;
 - :class:`Profile` and :func:`span` tell where a job's wall time goes, stage by stage
   (start-up, trace, compile, loop, analysis, write).
 """
@@ -27,6 +29,8 @@ from .budget import check_memory as check_memory
 from .environment import environment_attrs as environment_attrs
 from .lock import WriterBusy as WriterBusy
 from .lock import WriterLock as WriterLock
+from .netcdf import Variable as NetcdfVariable
+from .netcdf import write_netcdf_view as write_netcdf_view
 from .opening import check_format as check_format
 from .opening import open_checked as open_checked
 from .opening import open_result as open_result

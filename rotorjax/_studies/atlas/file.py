@@ -18,10 +18,18 @@ import numpy as np
 
 from ..._analysis import MOTION_LABELS, motion_label
 from ..._engine import STATUS_LABELS
-from ..._io import PieceStore, check_format, copy_layout, environment_attrs, open_result
+from ..._io import (
+    PieceStore,
+    check_format,
+    copy_layout,
+    environment_attrs,
+    open_result,
+    write_netcdf_view,
+)
 from ..._model import PARAM_NAMES
-from ..._specs import AtlasSpec
+from ..._specs import AtlasSpec, parse_spec
 from ..sweeps import SWEEP_FORMAT, assemble_sweep
+from .cf import netcdf_variables
 from .lanes import FIELD_SCHEMA, chunk_bounds
 
 FORMAT = "rotorjax-atlas"
@@ -130,9 +138,9 @@ def layout_writer(spec: AtlasSpec, chunk_size: int, first: dict, source: str):
 
 def assemble(f: h5py.File, store: PieceStore) -> None:
     """Write the atlas file from its layout and the chunks committed so far: every result
-    field ``(num_lanes, ...)`` (chunks not done hold the fill value), ``done`` and
-    ``complete``. The same function writes the final file and the in-memory view of an
-    unfinished run."""
+    field ``(num_lanes, ...)`` (chunks not done hold the fill value), ``done``,
+    ``complete``, and the netCDF-4 view at the root (:mod:`.cf`). The same function writes
+    the final file and the in-memory view of an unfinished run."""
     with store.layout() as layout:
         copy_layout(layout, f)
     n, cs, nc = (int(f.attrs[k]) for k in ("num_lanes", "chunk_size", "num_chunks"))
@@ -150,6 +158,7 @@ def assemble(f: h5py.File, store: PieceStore) -> None:
             r[name][start:stop] = arr
     f.create_dataset("done", data=done.astype(np.uint8))
     f.attrs["complete"] = bool(done.all())
+    write_netcdf_view(f, *netcdf_variables(f, parse_spec(json.loads(f.attrs["spec"]))))
 
 
 def check_chunk(path: str, schema: dict, out: dict) -> None:

@@ -19,6 +19,7 @@ from ..._engine import STATUS_LABELS
 from ..._io import PieceStore, open_h5
 from ..._specs import parse_spec
 from ..sweeps import SWEEP_FORMAT, open_sweep
+from .cf import variable_attrs
 from .file import NOT_COMPUTED, check_atlas_file, motion_name, open_file
 from .lanes import FIELD_SCHEMA
 
@@ -199,6 +200,7 @@ def open_atlas(path: str, lazy: bool | None = None):
         lazy = _decide_lazy(path, f, lazy)
         data = _variables(path, f, spec, lane_done, lazy)
         labels = json.loads(f.attrs.get("motion_labels", "{}"))
+        status_labels = json.loads(f.attrs.get("status_labels", json.dumps(STATUS_LABELS)))
         attrs = {
             k: (v.item() if hasattr(v, "item") else v)
             for k, v in f.attrs.items()
@@ -211,9 +213,8 @@ def open_atlas(path: str, lazy: bool | None = None):
     attrs["source_file"] = path
     attrs["lazy"] = lazy
     ds = xr.Dataset(data, coords=_coords(spec), attrs=attrs)
-    if "status" in ds:
-        ds["status"].attrs["labels"] = json.dumps(STATUS_LABELS)
-    ds["motion"].attrs["labels"] = json.dumps(labels)
+    for name in ds.variables:  # the CF attributes, as the file's netCDF-4 view has them
+        ds.variables[name].attrs.update(variable_attrs(str(name), labels, status_labels))
     return ds
 
 
