@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from .._engine import SOLVERS, Integrator
+from .._io import Progress
 from .._model import DEFAULT_MU, MODELS, Params
 from .._specs import example_file
 
@@ -92,7 +93,7 @@ def add_outputs(
     out: str,
     *,
     resume: str = "finish an unfinished file",
-    progress: str = "no progress bar",
+    progress: str = "no progress output",
 ) -> None:
     """The output flags of a command that writes a resumable file: ``--out`` (the file,
     described by ``out``), ``--resume`` or ``--force`` (one of them), ``--quiet`` and
@@ -103,6 +104,22 @@ def add_outputs(
     mode.add_argument("--force", action="store_true", help="overwrite an existing file")
     parser.add_argument("--quiet", action="store_true", help=progress)
     parser.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+
+
+def add_quiet(parser: argparse.ArgumentParser) -> None:
+    """``--quiet``: no progress output (:func:`progress`), for a command without
+    :func:`add_outputs`."""
+    parser.add_argument(
+        "--quiet", action="store_true", help="no progress output (on stderr otherwise)"
+    )
+
+
+def progress(args, desc: str, total: int | None, unit: str, **options) -> Progress:
+    """The progress of a command's long job on stderr (:class:`rotorjax._io.Progress`: a
+    bar on a terminal, plain lines in a pipe), silent with ``--quiet``; ``desc`` names
+    the job (``"simulate"``), ``total`` and ``unit`` its work, ``options`` those of
+    :class:`~rotorjax._io.Progress`."""
+    return Progress(desc, total, unit, quiet=bool(getattr(args, "quiet", False)), **options)
 
 
 @contextlib.contextmanager

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 
 from .._io import WriterLock, check_output, load_toml
 from .._studies import (
@@ -18,7 +17,15 @@ from .._studies import (
     write_basins,
 )
 from ..plot import plot_basins, plot_bifurcation, plot_frequency_response
-from ._common import CLIError, add_outputs, add_spec, dump_json, resumable, spec_path
+from ._common import (
+    CLIError,
+    add_outputs,
+    add_spec,
+    dump_json,
+    progress,
+    resumable,
+    spec_path,
+)
 
 
 def register(sub) -> None:
@@ -46,26 +53,12 @@ def register(sub) -> None:
     b.set_defaults(func=cmd_basins)
 
 
-def _bar(total: int, quiet: bool, desc: str):
-    if quiet:
-        return None, lambda n: None
-    from tqdm import tqdm
-
-    bar = tqdm(total=total, desc=desc, unit="rotor", file=sys.stderr, leave=False)
-    return bar, bar.update
-
-
 def cmd_bifurcation(args) -> int:
     with spec_path(args, "sweep") as path:
         spec = load_sweep_spec(path)
     total = len(directions_of(spec.mode)) * len(spec.values) * len(spec.initial_conditions)
-    bar, update = _bar(total, args.quiet, "bifurcation")
-    try:
-        with resumable(args.out):
-            run_sweep(spec, args.out, resume=args.resume, force=args.force, progress=update)
-    finally:
-        if bar is not None:
-            bar.close()
+    with progress(args, "bifurcation", total, "rotor") as bar, resumable(args.out):
+        run_sweep(spec, args.out, resume=args.resume, force=args.force, progress=bar)
     ds = open_sweep(args.out)
     if args.plot:
         plot_bifurcation(ds, path=args.plot)
@@ -106,12 +99,8 @@ def cmd_basins(args) -> int:
     else:
         n = len(kw["x"]) * len(kw["y"])
         with WriterLock(args.out):  # one basin map per output at a time
-            bar, update = _bar(n, args.quiet, "basins")
-            try:
-                b = basins(progress=update, **kw)
-            finally:
-                if bar is not None:
-                    bar.close()
+            with progress(args, "basins", n, "rotor") as bar:
+                b = basins(progress=bar, **kw)
             write_basins(args.out, b, title=title, spec_json=json.dumps(data, default=str))
     if args.plot:
         plot_basins(b, path=args.plot)

@@ -34,6 +34,8 @@ list), so that each can be read alone:
 - ``lanes``: the runs of lanes other analyses drive themselves (:func:`run_lanes`,
   :func:`run_cycles`), picking the backend;
 - ``batch``: from user inputs to flat lanes (state size, broadcasting);
+- ``segments``: a run of one rotor cut into segments of cycles (to report its progress),
+  the same bits as in one call;
 - ``simulate``: :func:`simulate`; ``runfile``: its HDF5 file.
 
 The split follows the data: settings and results are plain values; the step is pure
@@ -60,6 +62,8 @@ from .lanes import run_lanes as run_lanes
 from .recording import LaneOutputs as LaneOutputs
 from .recording import Recording as Recording
 from .runfile import read_run as read_run
+from .segments import run_segments as run_segments
+from .segments import segmentable as segmentable
 from .runfile import write_run as write_run
 from .settings import SOLVERS as SOLVERS
 from .settings import STATUS_LABELS as STATUS_LABELS

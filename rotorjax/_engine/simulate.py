@@ -18,6 +18,7 @@ from .chunks import check_output_memory, map_chunks
 from .devices import lane_mesh, mesh_devices, shard_lanes, to_device
 from .lanes import init_lanes, lane_steps, run_lanes
 from .recording import Recording
+from .segments import run_segments, segmentable
 from .settings import Integrator, Status, check_cycles, require_x64
 from .trajectory import Trajectory
 
@@ -34,22 +35,51 @@ class _ChunkOutputs(NamedTuple):
     executed: Array  # (B,) lane-steps, NaN for the diffeqsolve backend
 
 
-def _simulate_lanes(field, params, y0, transient, record, samples_per_cycle, cfg):
-    lane = init_lanes(field, params, y0, cfg)
-    rec = Recording(samples_per_cycle=samples_per_cycle, record_from=transient, count_steps=True)
-    out = run_lanes(field, params, lane, 0, transient + record, cfg, recording=rec)
-    lane = out.lane
+def _chunk_outputs(out, lane, lanes: int) -> _ChunkOutputs:
+    """The :class:`_ChunkOutputs` of a run's :class:`LaneOutputs` and final ``lane``."""
     final = jnp.where(lane.status == Status.ok, lane.y, jnp.nan).T
-    executed = lane_steps(out.executed, y0.shape[0])
+    executed = lane_steps(out.executed, lanes)
     return _ChunkOutputs(
         out.samples, final, lane.status, lane.n_acc, lane.n_rej, out.steps, executed
     )
+
+
+def _recording(samples_per_cycle: int, record_from: int) -> Recording:
+    return Recording(samples_per_cycle=samples_per_cycle, record_from=record_from, count_steps=True)
+
+
+def _simulate_lanes(field, params, y0, transient, record, samples_per_cycle, cfg):
+    lane = init_lanes(field, params, y0, cfg)
+    rec = _recording(samples_per_cycle, transient)
+    out = run_lanes(field, params, lane, 0, transient + record, cfg, recording=rec)
+    return _chunk_outputs(out, out.lane, y0.shape[0])
 
 
 @eqx.filter_jit
 def _simulate_chunk(field, params, y0, transient, record, samples_per_cycle, cfg, mesh=None):
     lanes_fn = lambda p, y: _simulate_lanes(field, p, y, transient, record, samples_per_cycle, cfg)
     return shard_lanes(lanes_fn, mesh)(params, y0)
+
+
+_init_chunk = eqx.filter_jit(init_lanes)
+
+
+@eqx.filter_jit
+def _simulate_segment(field, params, lane, k0, n_cycles, record_from, samples_per_cycle, cfg):
+    rec = _recording(samples_per_cycle, record_from)
+    return run_lanes(field, params, lane, k0, n_cycles, cfg, recording=rec)
+
+
+def _simulate_segments(field, params, y0, transient, record, samples_per_cycle, cfg, report):
+    """A chunk of one rotor run as :func:`rotorjax._engine.segments.run_segments`:
+    :func:`_simulate_chunk`'s outputs, the same bits, ``report(cycles)`` after each
+    segment."""
+    lane = _init_chunk(field, params, jnp.asarray(y0), cfg)
+    seg = lambda ln, _, k0, n, rf: _simulate_segment(
+        field, params, ln, k0, n, rf, samples_per_cycle, cfg
+    )
+    out = run_segments(seg, lane, None, transient, record, samples_per_cycle == 0, report)
+    return _chunk_outputs(out, out.lane, y0.shape[0])
 
 
 def simulate(
@@ -62,6 +92,7 @@ def simulate(
     samples_per_cycle: int = 0,
     integrator: Integrator | None = None,
     progress=None,
+    cycle_progress=None,
 ) -> Trajectory:
     """Integrate a batch of rotors and return their stroboscopic sections: the numerical
     experiment of section 4 of the seed paper.
@@ -76,7 +107,11 @@ def simulate(
     - ``record_cycles``: cycles recorded;
     - ``samples_per_cycle``: also record that many equally spaced states per recorded cycle;
     - ``integrator``: the :class:`Integrator` (default: ``Integrator()``);
-    - ``progress``: optional ``callable(lanes_done)`` called after each chunk.
+    - ``progress``: optional ``callable(lanes_done)`` called after each chunk;
+    - ``cycle_progress``: optional ``callable(cycles)``: a batch of one rotor then runs in
+      segments of cycles, and it is called after each with the cycles the segment ran
+      (:mod:`rotorjax._engine.segments`: the same bits as without it). Larger batches report
+      by chunk only (``progress``).
 
     **Returns:** a :class:`Trajectory` whose leading axes are the broadcast batch shape.
 
@@ -94,14 +129,23 @@ def simulate(
     batch, flat_p, flat_y = flatten_batch(params, y0, n_state)
     n = flat_y.shape[0]
     mesh = lane_mesh(cfg.devices, n)
-    fn = lambda p, y: _simulate_chunk(
-        field, p, y, int(transient_cycles), int(record_cycles), int(samples_per_cycle), cfg
-    )
+    T, K, S = int(transient_cycles), int(record_cycles), int(samples_per_cycle)
+    fn = lambda p, y: _simulate_chunk(field, p, y, T, K, S, cfg)
+    if cycle_progress is not None and _cut(cfg, mesh, n, T + K):
+        fn = lambda p, y: _simulate_segments(field, p, y, T, K, S, cfg, cycle_progress)
     out = map_chunks(
         fn, (flat_p, flat_y), n, cfg.chunk_size, progress, devices=mesh_devices(mesh),
         fill=(None, np.nan), bucket=True,
     )  # fmt: skip
-    return _trajectory(out, batch, n_state, int(transient_cycles), int(samples_per_cycle))
+    return _trajectory(out, batch, n_state, T, S)
+
+
+def _cut(cfg: Integrator, mesh, rotors: int, n_cycles: int) -> bool:
+    """Whether a run of ``rotors`` rotors runs in segments of cycles (on one device, and
+    :func:`rotorjax._engine.segments.segmentable`)."""
+    if len(mesh_devices(mesh) or ()) > 1:
+        return False
+    return segmentable(cfg, rotors, n_cycles)
 
 
 def _trajectory(out: _ChunkOutputs, batch, n_state, transient_cycles, samples_per_cycle):

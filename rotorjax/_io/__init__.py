@@ -16,7 +16,9 @@ arrays, the atlas/sweep/basin/branch modules lay them out, this package puts the
 - :func:`write_netcdf_view` adds the netCDF-4 view of a file (root variables over the
   stored datasets, with dimension scales) that ``xarray.open_dataset`` reads;
 - :class:`Profile` and :func:`span` tell where a job's wall time goes, stage by stage
-  (start-up, trace, compile, loop, analysis, write).
+  (start-up, trace, compile, loop, analysis, write);
+- :class:`Progress` shows how far a long job is: a tqdm bar on a terminal, plain lines in a
+  pipe, nothing when quiet.
 """
 
 from .atomic import atomic_h5 as atomic_h5
@@ -38,6 +40,7 @@ from .paths import check_input_file as check_input_file
 from .paths import check_output as check_output
 from .paths import open_h5 as open_h5
 from .pieces import PieceStore as PieceStore
+from .progress import Progress as Progress
 from .pieces import copy_layout as copy_layout
 from .records import Record as Record
 from .records import pulse_times as pulse_times

@@ -209,7 +209,8 @@ def test_progress_lines_and_quiet(tmp_path):
     run_atlas(SPEC, str(tmp_path / "a.h5"), chunk_size=64, stream=stream, analyse_fn=fake_analyse)
     lines = stream.getvalue().strip().splitlines()
     assert len(lines) == 3
-    assert lines[-1].startswith("atlas: chunk 3/3 committed, 192/192 rotors")
+    # chunks run two at a time and finish in any order: each line counts them and says so
+    assert "(3 of 3 done; chunks 2 run at a time, in any order), 192/192 rotors" in lines[-1]
     assert "rotors/s" in lines[0] and "ETA" in lines[0]
     stream = io.StringIO()
     run_atlas(

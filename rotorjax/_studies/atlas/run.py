@@ -36,7 +36,7 @@ from ..._specs import (
 )
 from .file import assemble, check_atlas_file, check_chunk, layout_writer, open_file
 from .lanes import auto_chunk_size, check_budget, chunk_bounds
-from .runners import Progress, check_dask, dask_runner, local_runner
+from .runners import IN_FLIGHT, ChunkProgress, check_dask, dask_runner, local_runner
 
 
 class AtlasReport(eqx.Module):
@@ -338,11 +338,15 @@ def _compute_chunks(spec, out, store, chunk_size, bounds, done, opts: _Options) 
     first); ``done`` is updated in place. Returns the number of lanes computed."""
     todo = [(i, b) for i, b in enumerate(bounds) if not done[i]]
     initial = sum(b[1] - b[0] for i, b in enumerate(bounds) if done[i])
+    at_once = None  # on a cluster: as many as it has workers for
     if opts.scheduler is None and opts.cluster is None:
         runner = local_runner(spec, chunk_size, opts.analyse_fn, opts.devices)
+        at_once = min(max(len(opts.devices), IN_FLIGHT), len(todo))
     else:
         runner = dask_runner(spec, chunk_size, opts.analyse_fn, opts.scheduler, opts.cluster)
-    progress = Progress(spec.num_lanes, initial, len(bounds), opts.quiet, opts.stream)
+    progress = ChunkProgress(
+        spec.num_lanes, initial, len(bounds), opts.quiet, opts.stream, at_once
+    )
     computed = 0
     schema = None
     if store.started:
@@ -359,7 +363,7 @@ def _compute_chunks(spec, out, store, chunk_size, bounds, done, opts: _Options) 
                 store.commit(index, result)
             done[index] = True
             computed += stop - start
-            progress.update(stop - start, index)
+            progress.update(stop - start, index, int(sum(done)))
     finally:
         progress.close()
     return computed

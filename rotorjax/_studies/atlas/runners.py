@@ -11,8 +11,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import sys
-import time
 from concurrent.futures import FIRST_COMPLETED, CancelledError, ThreadPoolExecutor, wait
 from contextlib import nullcontext
 from typing import NamedTuple
@@ -20,6 +18,7 @@ from typing import NamedTuple
 import jax
 
 from ..._engine import require_x64, share_targets
+from ..._io import Progress
 from ..._setup import setup_jax
 from ..._specs import ClusterSpec, parse_spec
 from ..._version import __version__
@@ -27,44 +26,30 @@ from .cluster import make_cluster
 from .lanes import chunk_bounds, compute_chunk
 
 
-class Progress:
-    """A tqdm bar on a terminal, one line per chunk otherwise, nothing when quiet."""
+class ChunkProgress:
+    """The progress of an atlas run (:class:`rotorjax._io.Progress`, in rotors): a tqdm bar
+    on a terminal, one line per committed chunk otherwise, nothing when quiet. Chunks run
+    ``at_once`` at a time and are committed as they finish, in any order, so each line says
+    which chunk it was, how many are done and how many run at once."""
 
-    def __init__(self, total: int, initial: int, num_chunks: int, quiet: bool, stream=None):
-        self.stream = sys.stderr if stream is None else stream
-        self.total, self.done, self.num_chunks = total, initial, num_chunks
-        self.initial, self.t0, self.quiet = initial, time.perf_counter(), quiet
-        self.chunks = 0
-        self.bar = None
-        if not quiet and getattr(self.stream, "isatty", lambda: False)():
-            from tqdm import tqdm  # optional: only on a terminal
+    def __init__(self, total: int, initial: int, num_chunks: int, quiet: bool, stream, at_once):
+        self.num_chunks, self.at_once = num_chunks, at_once
+        self.progress = Progress(
+            "atlas", total, "rotor", quiet=quiet, stream=stream, initial=initial, every=True
+        )
 
-            self.bar = tqdm(
-                total=total, initial=initial, unit="rotor", file=self.stream, desc="atlas"
-            )
-
-    def update(self, lanes: int, index: int) -> None:
-        self.done += lanes
-        self.chunks += 1
-        if self.quiet:
-            return
-        if self.bar is not None:
-            self.bar.update(lanes)
-            return
-        elapsed = time.perf_counter() - self.t0
-        rate = (self.done - self.initial) / elapsed if elapsed > 0 else float("nan")
-        left = self.total - self.done
-        eta = time.strftime("%H:%M:%S", time.gmtime(left / rate)) if rate > 0 else "?"
-        print(
-            f"atlas: chunk {index + 1}/{self.num_chunks} committed, "
-            f"{self.done}/{self.total} rotors, {rate:.3g} rotors/s, ETA {eta}",
-            file=self.stream,
-            flush=True,
+    def update(self, lanes: int, index: int, done_chunks: int) -> None:
+        """Chunk ``index`` (of ``lanes`` rotors) was committed; ``done_chunks`` are done now,
+        those of earlier runs included."""
+        at_once = f"{self.at_once} run at a time" if self.at_once else "run on the cluster"
+        self.progress.update(
+            lanes,
+            f"chunk {index + 1}/{self.num_chunks} committed ({done_chunks} of "
+            f"{self.num_chunks} done; chunks {at_once}, in any order)",
         )
 
     def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
+        self.progress.close()
 
 
 def splits_chunks(num_chunks: int, num_devices: int) -> bool:
