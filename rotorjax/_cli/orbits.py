@@ -15,10 +15,12 @@ from ..plot import plot_branches, plot_curves
 from ._common import (
     CLIError,
     add_params,
+    add_quiet,
     add_spec,
     dump_json,
     number,
     params_from_args,
+    progress,
     spec_path,
     vector,
 )
@@ -67,6 +69,7 @@ def register(sub) -> None:
     c.add_argument("--plot", default=None, help="also save a figure of the branch (PNG)")
     c.add_argument("--component", default="amplitude", help="plotted quantity")
     c.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
+    add_quiet(c)
     c.set_defaults(func=run_continue)
 
     k = osub.add_parser(
@@ -80,6 +83,7 @@ def register(sub) -> None:
     k.add_argument("--out", required=True, help="HDF5 file for the curve")
     k.add_argument("--plot", default=None, help="also save a figure of the curve (PNG)")
     k.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
+    add_quiet(k)
     k.set_defaults(func=run_curve)
 
 
@@ -150,7 +154,9 @@ def run_continue(args) -> int:
         check_output(args.out, inputs=[path])
         spec = load_spec(path)
     with WriterLock(args.out):  # one continuation per output at a time
-        branch = continue_spec(spec)
+        with progress(args, "orbits continue", None, "point", every=True) as bar:
+            name = spec.path.parameter
+            branch = continue_spec(spec, lambda i, lam: bar.update(1, f"{name} = {lam:.6g}"))
         write_branch(args.out, branch, extra={"spec": args.spec or f"example {args.example}"})
     if args.plot:
         fig = plot_branches(branch, component=args.component)
@@ -207,7 +213,10 @@ def run_curve(args) -> int:
         check_output(args.out, inputs=[path])
         spec = load_curve_spec(path)
     with WriterLock(args.out):  # one curve per output at a time
-        curve = curve_spec(spec)
+        with progress(args, "orbits curve", None, "point", every=True) as bar:
+            p1, p2 = spec.parameters
+            say = lambda i, p: bar.update(1, f"{p1} = {p[0]:.6g}, {p2} = {p[1]:.6g}")
+            curve = curve_spec(spec, say)
         write_curve(args.out, curve, extra={"spec": args.spec or f"example {args.example}"})
     if args.plot:
         plot_curves(curve).savefig(args.plot, dpi=120)

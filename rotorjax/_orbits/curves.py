@@ -226,9 +226,10 @@ def _turn(solver: CurveSolver, a: CurvePoint, b: CurvePoint, loc_tol: float):
     return ((comp, "cusp") if solver.kind == FOLD else None), None
 
 
-def _walk(solver: CurveSolver, first: CurvePoint, control: _Control):
-    """Step along the curve from ``first`` (its tangent set) until an end; returns the points
-    (``first`` excluded), the codimension-two points and the end's reason."""
+def _walk(solver: CurveSolver, first: CurvePoint, control: _Control, progress=None):
+    """Step along the curve from ``first`` (its tangent set) until an end, calling
+    ``progress(index, p)`` at each new point; returns the points (``first`` excluded), the
+    codimension-two points and the end's reason."""
     points, codim2 = [first], []
     h = control.ds
     while len(points) <= control.max_points:
@@ -257,6 +258,8 @@ def _walk(solver: CurveSolver, first: CurvePoint, control: _Control):
             return points[1:] + [collapse], codim2, "collapsed"
         points.append(new)
         solver.refresh(new)
+        if progress is not None:
+            progress(len(points) - 1, new.p)
         if not _inside(new.p, control.box):
             return points[1:], codim2, "bounds"
         if len(points) > 4 and closes(new.z, first.z, first.orbit, first.n, 0.5 * h):
@@ -359,6 +362,7 @@ def continue_curve(
     max_iter: int = 10,
     loc_tol: float = 1e-8,
     integrator: Integrator | None = None,
+    progress=None,
 ) -> BifurcationCurve:
     """Continue a fold, period-doubling or Neimark-Sacker bifurcation of a period-`period`
     orbit in two parameters, both ways from its start, and label the codimension-two points
@@ -386,6 +390,8 @@ def continue_curve(
     - `tol`: Newton tolerance on ``max |[G; g]|``; `max_iter`: Newton iterations per solve.
     - `loc_tol`: location accuracy (in arclength) of the codimension-two points.
     - `integrator`: the engine settings (default :data:`SHOOTING_INTEGRATOR`).
+    - `progress`: optional ``callable(point_index, p)``, called at each new point with its
+      ``(p1, p2)`` (the index counts each side's points from 1).
 
     **Returns:**
 
@@ -406,13 +412,13 @@ def continue_curve(
     first = _first_point(solver, guess, start)
     control = _Control(ds, ds_min, ds_max, max_points, box, loc_tol)
     borders = (solver.b, solver.c)
-    fwd = _walk(solver, first, control)
+    fwd = _walk(solver, first, control, progress)
     if fwd[2] == "closed":  # the forward walk went round the whole loop: nothing is behind
         return _assemble(model, solver, first, ([], [], "closed"), fwd)
     solver.b, solver.c = borders
     back_first = CurvePoint(kind, first.z, first.DF, first.J, first.orbit, n)
     back_first.tangent = -first.tangent
-    b_points, b_codim, b_end = _walk(solver, back_first, control)
+    b_points, b_codim, b_end = _walk(solver, back_first, control, progress)
     return _assemble(model, solver, first, (b_points, b_codim, b_end), fwd)
 
 
