@@ -1,7 +1,7 @@
-"""An atlas opens with ``xarray.open_dataset(path, engine="h5netcdf")`` (the file's netCDF-4
-view, rotorjax._io.netcdf) with the variables, coordinates, values and attributes that
-``open_atlas`` gives; its own layout (``/results`` per lane, ``/coords``, ``/params``) is
-untouched."""
+"""An atlas (and a bifurcation sweep) opens with ``xarray.open_dataset(path,
+engine="h5netcdf")`` (the file's netCDF-4 view, rotorjax._io.netcdf) with the variables,
+coordinates, values and attributes that ``open_atlas`` gives; its own layout (``/results``
+per lane, ``/coords``, ``/params``) is untouched."""
 
 import h5netcdf
 import h5py
@@ -12,6 +12,7 @@ from helpers import SPEC, fake_analyse
 
 from rotorjax._studies.atlas import open_atlas, run_atlas
 from rotorjax._studies.atlas.file import open_file
+from rotorjax._studies.sweeps import run_sweep
 
 #: What only one of the two readers gives: open_atlas derives the labels, the file also
 #: holds the per-chunk progress flags.
@@ -33,13 +34,14 @@ def _values(var) -> np.ndarray:
     return v.astype(str) if v.dtype.kind in "OUS" else v
 
 
-def assert_same_dataset(ours: xr.Dataset, theirs: xr.Dataset) -> None:
+def assert_same_dataset(ours, theirs, only_ours=ONLY_OPEN_ATLAS, only_theirs=ONLY_XARRAY):
     """``theirs`` (xarray's reading of the file) has the variables and coordinates of
     ``ours`` (open_atlas), by name, dimensions, values and attributes."""
-    assert set(ours.variables) - ONLY_OPEN_ATLAS == set(theirs.variables) - ONLY_XARRAY
+    assert set(ours.variables) - only_ours == set(theirs.variables) - only_theirs
     assert set(ours.coords) == set(theirs.coords)
-    assert dict(ours.sizes) == {k: n for k, n in theirs.sizes.items() if k != "chunk"}
-    for name in set(ours.variables) - ONLY_OPEN_ATLAS:
+    extra = {d for name in only_theirs for d in theirs[name].dims} - set(ours.dims)
+    assert dict(ours.sizes) == {k: n for k, n in theirs.sizes.items() if k not in extra}
+    for name in set(ours.variables) - only_ours:
         a, b = ours[name], theirs[name]
         assert a.dims == b.dims, name
         assert a.dtype.kind in "OU" or a.dtype == b.dtype, (name, a.dtype, b.dtype)
@@ -113,3 +115,25 @@ def test_an_unfinished_run_has_the_same_view_in_memory(tmp_path):
     assert_same_dataset(ours, theirs)
     assert int(theirs["done"].sum()) == ours.attrs["chunks_done"]
     assert (theirs["motion"].values == 0).sum() == (ours["motion_label"] == "not computed").sum()
+
+
+def test_xarray_reads_a_sweep_as_open_atlas_does(tmp_path):
+    """A bifurcation-sweep file: the same variables as open_sweep's, and the root datasets
+    it has always had (``values``, ``directions``, ``y0``: the coordinates' and the initial
+    states' stored forms; ``done``) on their dimensions."""
+    spec = {
+        "model": "coupled",
+        "sweep": {"parameter": "B1", "values": [0.05, 0.06], "mode": "continuation-both"},
+        "grid": {"r": 1.3, "he": 0.1},
+        "integration": {"transient_cycles": 10, "record_cycles": 4},
+        "analysis": {"lyapunov": "none"},
+    }
+    out = tmp_path / "s.h5"
+    run_sweep(spec, str(out))
+    ours = open_atlas(str(out))
+    with xr.open_dataset(out, engine="h5netcdf") as theirs:
+        stored = {"values", "directions", "y0", "done"}
+        assert_same_dataset(ours, theirs, only_theirs=stored)
+        assert list(theirs.indexes["direction"]) == ["up", "down"]
+        assert theirs["section"].dims == ("direction", "B1", "ic", "k", "component")
+        assert list(theirs["component"].values) == ["u", "u'", "v", "v'"]

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..._analysis import motion_label
 from ..._io import (
+    NetcdfVariable,
     PieceStore,
     WriterLock,
     check_input_file,
@@ -24,6 +25,7 @@ from ..._io import (
     copy_layout,
     environment_attrs,
     open_checked,
+    write_netcdf_view,
 )
 from ..._model import PARAM_NAMES
 from ..._specs import spec_difference
@@ -32,6 +34,10 @@ from .spec import SweepSpec, load_sweep_spec, parse_sweep_spec
 
 SWEEP_FORMAT = "rotorjax-sweep"
 SWEEP_FORMAT_VERSION = 1
+#: The state's components (the ``component`` coordinate; stored from the netCDF-4 view on).
+COMPONENTS = ("u", "u'", "v", "v'")
+#: The trailing dimensions of the result fields that have them.
+SWEEP_TAILS = {"section": ("k", "component"), "final_state": ("component",)}
 
 
 class _SweepFile:
@@ -136,6 +142,34 @@ def assemble_sweep(f, store) -> None:
             r[k][d, idx] = arr  # a step's values are increasing (sweep_steps)
     f.create_dataset("done", data=done.astype(np.uint8))
     f.attrs["complete"] = bool(done.all())
+    f.create_dataset("component", data=np.array(COMPONENTS, dtype="S"))
+    write_netcdf_view(f, *_netcdf_variables(f))
+
+
+def _netcdf_variables(f) -> tuple[list[NetcdfVariable], dict[str, int]]:
+    """The netCDF-4 view of an assembled sweep file (:func:`rotorjax._io.write_netcdf_view`):
+    :func:`open_sweep`'s variables and coordinates by name, dimensions and values, and the
+    stored root datasets (``values``, ``directions``, ``y0``, ``done``) on their dimensions."""
+    p = str(f.attrs["parameter"])
+    dims3 = ("direction", p, "ic")
+    sizes = {"direction": len(f["directions"]), p: len(f["values"]), "ic": len(f["ic"])}
+    sizes |= {"k": f["results/section"].shape[3], "component": len(COMPONENTS)}
+    sizes["step"] = len(f["done"])
+    V = NetcdfVariable
+    out = [
+        V("direction", "/directions", ("direction",)),
+        V(p, "/values", (p,)),
+        V("ic", "/ic", ("ic",)),
+        V("component", "/component", ("component",)),
+        V("initial_state", "/y0", ("ic", "component")),
+        V("directions", "/directions", ("direction",)),
+        V("values", "/values", (p,)),
+        V("y0", "/y0", ("ic", "component")),
+        V("done", "/done", ("step",)),
+    ]
+    out += [V(k, ds.name, dims3 + SWEEP_TAILS.get(k, ())) for k, ds in f["results"].items()]
+    out += [V(k, ds.name, (p,)) for k, ds in f["params"].items() if k != p]
+    return out, sizes
 
 
 def _jsonable(obj):
@@ -281,9 +315,9 @@ def open_sweep(path: str):
         ics = [d.decode() for d in f["ic"][:]]
         values = np.asarray(f["values"][:])
         dims3 = ("direction", p, "ic")
-        tails = {"section": ("k", "component"), "final_state": ("component",)}
         data = {
-            k: (dims3 + tails.get(k, ()), np.asarray(f["results"][k][...])) for k in f["results"]
+            k: (dims3 + SWEEP_TAILS.get(k, ()), np.asarray(f["results"][k][...]))
+            for k in f["results"]
         }
         for k in f["params"]:
             if k != p:
@@ -304,6 +338,6 @@ def open_sweep(path: str):
     attrs["source_file"] = path
     return xr.Dataset(
         data,
-        coords={"direction": dirs, p: values, "ic": ics, "component": ["u", "u'", "v", "v'"]},
+        coords={"direction": dirs, p: values, "ic": ics, "component": list(COMPONENTS)},
         attrs=attrs,
     )
