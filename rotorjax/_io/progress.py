@@ -10,7 +10,8 @@ line says the same as the bar::
     simulate: 1200/4000 cycles, 812 cycles/s, ETA 0:00:03
 
 A :class:`Progress` is also the ``progress(n)`` callback the library's long functions take
-(``simulate(..., progress=...)``): calling it adds ``n`` done.
+(``simulate(..., progress=...)``): calling it adds ``n`` done. The rate leaves out the start-up
+paid by the first unit of work (a compilation) once more units are done.
 """
 
 from __future__ import annotations
@@ -73,6 +74,7 @@ class Progress:
         self.done = self.initial = initial
         self.quiet, self.every, self.interval = quiet, every, interval
         self.t0 = self.last = time.perf_counter()
+        self.first = None  # (time, units done) at the first update: the start-up behind
         self.lines = 0  # plain lines written
         self.pending = False  # an update not yet said in a plain line
         self.bar = None
@@ -94,9 +96,14 @@ class Progress:
         self.close()
 
     def rate(self) -> float:
-        """Units per second since this run started (NaN before the first unit)."""
-        elapsed = time.perf_counter() - self.t0
-        done = self.done - self.initial
+        """Units per second: since the first update once there are more (the first unit of
+        work also paid the start-up, e.g. the compilation), else since the run started; NaN
+        before the first unit."""
+        now = time.perf_counter()
+        t0, done = self.t0, self.done - self.initial
+        if self.first is not None and self.done > self.first[1]:
+            t0, done = self.first[0], self.done - self.first[1]
+        elapsed = now - t0
         return done / elapsed if elapsed > 0 and done > 0 else math.nan
 
     def line(self, text: str = "") -> str:
@@ -122,6 +129,8 @@ class Progress:
         """Add ``n`` units done; ``text`` says what was just done (in the plain line, and
         beside the bar)."""
         self.done += n
+        if self.first is None:
+            self.first = (time.perf_counter(), self.done)
         if self.quiet:
             return
         if self.bar is not None:
