@@ -56,6 +56,7 @@ def register(sub) -> None:
     f.add_argument("--tol", type=number("--tol"), default=1e-10)
     f.add_argument("--max-iter", type=int, default=30)
     f.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    add_quiet(f)
     f.set_defaults(func=run_find)
 
     c = osub.add_parser(
@@ -97,7 +98,11 @@ def run_find(args) -> int:
         raise CLIError(f"--settle must be >= 0, got {args.settle}")
     guess = np.asarray(args.guess, float)
     if args.settle:
-        traj = simulate(args.model, params, guess, record_cycles=args.settle)
+        with progress(args, "orbits find: settle", args.settle, "cycle") as bar:
+            report = None if args.quiet else bar  # quiet: the run in one call
+            traj = simulate(
+                args.model, params, guess, record_cycles=args.settle, cycle_progress=report
+            )
         guess = np.asarray(traj.final_state)
     res = shoot(args.model, params, guess, args.period, tol=args.tol, max_iter=args.max_iter)
     result = find_summary(res, args.period)
