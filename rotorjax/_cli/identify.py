@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 
 from .._identify import FitSettings, identify
@@ -49,6 +50,12 @@ def _assignments(flag: str):
     return parse
 
 
+def _flags(message: str) -> str:
+    """A library message with ``init['he']`` / ``fixed['r']`` said as the flags that set
+    them (``--init he=VALUE``)."""
+    return re.sub(r"\b(init|fixed)\['(\w+)'\]", r"--\1 \2=VALUE", message)
+
+
 def register(sub) -> None:
     p = sub.add_parser(
         "identify",
@@ -58,8 +65,11 @@ def register(sub) -> None:
         "dimensionless record (tau = omega t), 't,x,y' (s, m) for a physical one, whose rotor "
         "L, d, m, E, T0, e, zeta_e, zeta_i, g, phase is given by --fixed/--init (defaults: the "
         "rig of section 7 of the paper) and whose speed by --omega (0: free oscillation). The "
-        "initial state is u0,up0,v0,vp0 in the record's units (default: first samples, "
-        "finite-difference velocities). Exit status 1 when the fit did not converge.",
+        "initial state u0,up0,v0,vp0 (the record's units) is fitted with the parameters unless "
+        "--fixed (it starts at the first samples and finite-difference velocities); a free "
+        "damping starts at 0.01 (he, hi) or 1e-3 (zeta_e, zeta_i) unless --init. The standard "
+        "errors allow for correlated noise (an autoregressive model of the residual). Exit "
+        "status 1 when the fit did not converge.",
     )
     p.add_argument("data", metavar="DATA", help="record file (.csv or .h5)")
     add_model(p, "coupled (eq. 18, default) or exact (11)")
@@ -126,21 +136,24 @@ def run(args) -> int:
     kwargs = {"group": args.group} if args.data.lower().endswith((".h5", ".hdf5")) else {}
     record = read_record(args.data, units=args.units, **kwargs)
     settings = FitSettings(max_iterations=args.max_iterations, rtol=args.rtol, atol=args.atol)
-    fit = identify(
-        args.model,
-        record,
-        args.free,
-        fixed=args.fixed,
-        init=args.init,
-        omega=args.omega if record.units == "physical" else None,
-        segments=args.segments,
-        continuity_weight=args.continuity_weight,
-        starts=args.starts,
-        seed=args.seed,
-        settings=settings,
-        check_model=args.check_model,
-        bootstrap=args.bootstrap,
-    )
+    try:
+        fit = identify(
+            args.model,
+            record,
+            args.free,
+            fixed=args.fixed,
+            init=args.init,
+            omega=args.omega if record.units == "physical" else None,
+            segments=args.segments,
+            continuity_weight=args.continuity_weight,
+            starts=args.starts,
+            seed=args.seed,
+            settings=settings,
+            check_model=args.check_model,
+            bootstrap=args.bootstrap,
+        )
+    except ValueError as err:  # the library names the parameter; say it as the flag
+        raise ValueError(_flags(str(err))) from None
     result = {
         "data": args.data,
         "model": args.model,

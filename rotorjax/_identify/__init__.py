@@ -9,8 +9,11 @@ One module per concept, each depending only on those above it in this list:
   ranges, the checked resolution of ``free`` / ``fixed`` / ``init`` / ``bounds``;
 - ``scaling``: the map between a record and the model (the time variable, eq. (15), the
   free decay at ``omega = 0``), traceable;
+- ``noise``: the autoregressive model of the residual that makes the errors hold under
+  coloured noise (the sandwich covariance of ``fit``, the bootstrap's draws);
 - ``fit``: :class:`FitSettings`, the one Levenberg-Marquardt solve and the one Gauss-Newton
-  covariance (rank-honest, ``n - rank`` degrees of freedom) that both fits share;
+  covariance (rank-honest, ``n - rank`` degrees of freedom, its sandwich form under
+  correlated noise) that both fits share, and practical identifiability;
 - ``problem``: the trajectory fit's least-squares problem (multiple shooting, the diffrax
   solve at the record's times) and its starting points;
 - ``result``: :class:`FitResult` and its warnings;

@@ -1,6 +1,7 @@
 """Is the fit to be trusted? Residual diagnostics (is the residual the record's noise?), the
 comparison with a fit of the exact model (does the approximate model move the estimates by
-more than their errors?) and parametric-bootstrap intervals (errors that do not lean on the
+more than their errors?) and parametric-bootstrap intervals (the noise drawn from the fit's
+noise model, :mod:`.noise`) (errors that do not lean on the
 Gauss-Newton linearisation). Plain numpy on a finished fit; the refits are the caller's.
 """
 
@@ -87,25 +88,24 @@ def compare_models(fit: FitResult, reference: FitResult, name: str = "exact") ->
 
 
 def bootstrap_intervals(
-    prediction, sigma: float, n: int, seed: int, refit: Callable, names: Sequence[str]
+    prediction, draw: Callable, n: int, seed: int, refit: Callable, names: Sequence[str]
 ) -> dict:
     """95% intervals of a parametric bootstrap: ``n`` refits of the fitted motion plus fresh
-    Gaussian noise.
+    noise of the fit's noise model.
 
     **Arguments:** ``prediction`` ``(N, 2)`` the fitted motion at the record's samples (record
-    units); ``sigma`` the residual's standard deviation; ``n`` the number of refits; ``seed``:
-    refit ``b`` draws its noise from ``default_rng(seed + 1 + b)``; ``refit(x, y)`` fits the
-    record with channels ``x, y`` and returns its estimates ``{name: value}``; ``names`` the
-    free parameters.
+    units); ``draw(rng, shape)`` a draw of the noise (white, or each channel's
+    autoregressive model, :mod:`.noise`); ``n`` the number of refits; ``seed``: refit ``b``
+    draws its noise from ``default_rng(seed + 1 + b)``; ``refit(x, y)`` fits the record with
+    channels ``x, y`` and returns its estimates ``{name: value}``; ``names`` the free
+    parameters.
 
     **Returns:** ``{name: (lo, hi)}``: the 2.5 and 97.5 percentiles of each parameter's
     estimates.
     """
     runs = {name: [] for name in names}
     for b in range(n):
-        noisy = prediction + sigma * np.random.default_rng(seed + 1 + b).standard_normal(
-            prediction.shape
-        )
+        noisy = prediction + draw(np.random.default_rng(seed + 1 + b), prediction.shape)
         estimates = refit(noisy[:, 0], noisy[:, 1])
         for name in names:
             runs[name].append(estimates[name])

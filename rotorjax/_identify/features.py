@@ -22,7 +22,7 @@ from .._engine import require_x64
 from .._io import Record
 from .._model import VectorField, get_model
 from .fit import FitSettings, gauss_newton, identifiability, levenberg_marquardt
-from .parameters import resolve, with_free
+from .parameters import STATE_NAMES, resolve, with_free
 from .problem import solve_segments
 from .result import FitResult
 from .scaling import check_omega, initial_state, setup, time_origin
@@ -183,7 +183,7 @@ def _fit_features(problem: FeatureProblem, z0):
     return type(sol)(*(np.asarray(a) for a in sol)), np.asarray(r)
 
 
-def _feature_result(problem: FeatureProblem, sol, r) -> FitResult:
+def _feature_result(problem: FeatureProblem, sol, r, name: str) -> FitResult:
     theta, free = sol.theta, problem.free
     gn = gauss_newton(sol.jac, sol.dmap, theta, r, r.shape[0])
     v = problem.values(theta)
@@ -192,7 +192,7 @@ def _feature_result(problem: FeatureProblem, sol, r) -> FitResult:
         names=free,
         estimates={n: float(theta[i]) for i, n in enumerate(free)},
         values={n: float(x) for n, x in v.items()},
-        **identifiability(gn, theta, free),
+        **identifiability(gn, theta, free, (*STATE_NAMES, "phase")),
         residual=float(np.sqrt(np.mean(r * r)) * problem.scale),
         cost=cost,
         iterations=int(sol.steps),
@@ -200,6 +200,7 @@ def _feature_result(problem: FeatureProblem, sol, r) -> FitResult:
         start_costs=np.asarray([cost]),
         segment_states=np.asarray(initial_state(v, setup(v, problem.units, problem.omega)))[None],
         max_defect=0.0,
+        model=name,
     )
 
 
@@ -252,4 +253,5 @@ def identify_features(
         model, record, free, features, fixed, init, bounds, omega, cycles, settings
     )
     sol, r = _fit_features(problem, z0)
-    return _feature_result(problem, sol, r)
+    name = model if isinstance(model, str) else getattr(model, "__name__", "user model")
+    return _feature_result(problem, sol, r, name)

@@ -34,6 +34,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._engine import SOLVERS
+from .noise import toeplitz_product
 
 
 class FitSettings(eqx.Module):
@@ -137,18 +138,38 @@ class GaussNewton(eqx.Module):
     pinv_covariance: np.ndarray  # finite: valid for combinations the null space does not touch
 
 
+def _meat(Js, s2: float, groups) -> np.ndarray:
+    """``J^T Sigma J`` of the sandwich: each group ``(rows, noise)`` of rows (one channel, in
+    time order) with the Toeplitz covariance of its :class:`~.noise.NoiseModel` (its
+    ``variance`` relative to the residual's mean square, times ``s2``), the other rows white
+    with variance ``s2``."""
+    white = np.ones(Js.shape[0], bool)
+    out = np.zeros((Js.shape[1], Js.shape[1]))
+    for rows, model in groups:
+        rows = np.asarray(rows, int)
+        white[rows] = False
+        J = Js[rows]
+        out += J.T @ toeplitz_product(s2 * model.autocovariance(len(rows)), J)
+    return out + s2 * Js[white].T @ Js[white]
+
+
 def gauss_newton(
-    jac, dmap, theta, residual, n_observations: int, tol: float = NULL_TOL
+    jac, dmap, theta, residual, n_observations: int, tol: float = NULL_TOL, noise=None
 ) -> GaussNewton:
-    """The Gauss-Newton covariance of a least-squares fit, honest about rank.
+    """The Gauss-Newton covariance of a least-squares fit, honest about rank, and under
+    correlated noise its sandwich form.
 
     **Arguments:** ``jac`` ``(N, P)`` the residual's Jacobian in the optimiser's coordinates
     ``z``; ``dmap`` ``(P, P)`` the Jacobian of the map ``z -> theta`` (diagonal: each
-    parameter its own transform); ``theta`` ``(P,)`` the estimate; ``residual`` the data
-    residual; ``n_observations`` the observations behind it (see the module docstring: the
-    residual's degrees of freedom are ``n_observations - rank``, ``s^2 = |r|^2 / dof``,
-    ``NaN`` when ``dof <= 0``); ``tol`` the relative singular value below which a direction is
-    not determined.
+    parameter its own transform); ``theta`` ``(P,)`` the estimate; ``residual`` the
+    residual (``N``, or its first rows); ``n_observations`` the observations behind it (see
+    the module docstring: the residual's degrees of freedom are ``n_observations - rank``,
+    ``s^2 = |r|^2 / dof``, ``NaN`` when ``dof <= 0``); ``tol`` the relative singular value
+    below which a direction is not determined; ``noise``: ``None`` (white noise: ``s^2
+    (J^T J)^-1``) or ``[(rows, NoiseModel), ...]``, the rows of ``jac`` of each channel in
+    time order with its noise model, whose ``variance`` is taken relative (1: the residual's
+    ``s^2``): the covariance is then the sandwich ``A^+ J^T Sigma J A^+`` (``A = J^T J``,
+    ``Sigma`` the noise models' Toeplitz covariance; :mod:`.noise`).
 
     The Jacobian is taken to relative units, ``J_s = J_z diag(|theta| / dtheta/dz)``, and
     decomposed, ``J_s = U S V^T``. Directions with ``S_i < tol S_max`` are the null space:
@@ -175,14 +196,16 @@ def gauss_newton(
         return GaussNewton(
             nan, np.full(P, np.nan), np.zeros(P, bool), math.nan, np.zeros((0, P)), nan
         )
-    _, S, Vt = np.linalg.svd(Js, full_matrices=True)
+    # only V is used: the thin SVD (an (N, N) U for thousands of samples costs seconds)
+    _, S, Vt = np.linalg.svd(Js, full_matrices=Js.shape[0] < P)
     S = np.concatenate([S, np.zeros(max(0, P - S.shape[0]))])
     keep = S > tol * S[0] if S[0] > 0 else np.zeros(P, bool)
     dof = int(n_observations) - int(np.sum(keep))
     s2 = float(r @ r) / max(dof, 1) if dof > 0 else math.nan
     cond = float(S[0] / S[keep][-1]) if keep.all() else math.inf
     V = Vt.T
-    cov_s = (V[:, keep] / S[keep] ** 2) @ V[:, keep].T * s2
+    a_inv = (V[:, keep] / S[keep] ** 2) @ V[:, keep].T
+    cov_s = a_inv * s2 if noise is None else a_inv @ _meat(Js, s2, noise) @ a_inv
     null = V[:, ~keep].T  # rows: null directions in scaled units
     in_null = np.any(np.abs(null) > 1e-6, axis=0) if null.size else np.zeros(P, bool)
     pinv = cov_s * scale[:, None] * scale[None, :]
@@ -197,16 +220,38 @@ def gauss_newton(
     return GaussNewton(cov, err, ~in_null, cond, null_nat, pinv)
 
 
+def _expression(w, names) -> str:
+    """``w`` (weights over ``names``, zero where absent) as ``a + 0.31 b - c``."""
+    terms = []
+    for k in np.flatnonzero(w):
+        c = w[k]
+        coef = "" if abs(abs(c) - 1) < 1e-6 else f"{abs(c):.3g} "
+        terms.append(("- " if c < 0 else "+ ") + coef + names[k])
+    return " ".join(terms).removeprefix("+ ")
+
+
+def _combination(w, theta, cov, kind: str, parameter: str | None) -> dict:
+    var = float(w @ cov @ w)
+    return {
+        "kind": kind,
+        "parameter": parameter,
+        "value": float(w @ theta[: w.shape[0]]),
+        "stderr": math.sqrt(var) if var >= 0 else math.nan,
+    }
+
+
 def determined_combinations(gn: GaussNewton, theta, names) -> tuple:
     """What the data determine among the parameters of one null direction of two: for a null
     direction ``(a, b)`` of parameters ``i, j`` (natural units) the combination
     ``b theta_i - a theta_j`` up to scale, printed ``zeta_e + zeta_i`` when ``a = -b``, with
     its value and standard error (from the pseudo-inverse covariance).
 
-    **Returns:** a tuple of ``{"expression", "value", "stderr"}``, one per such direction.
+    **Returns:** a tuple of ``{"kind": "exact", "parameter": None, "expression", "value",
+    "stderr"}``, one per such direction.
     """
     out = []
     theta = np.asarray(theta, float)
+    cov = np.asarray(gn.pinv_covariance)
     for v in np.asarray(gn.null_space):
         idx = np.flatnonzero(np.abs(v) > 1e-6)
         if len(idx) != 2 or max(idx) >= len(names):
@@ -217,33 +262,88 @@ def determined_combinations(gn: GaussNewton, theta, names) -> tuple:
         w = w / np.max(np.abs(w))
         if w[i] < 0:
             w = -w
-        terms = []
-        for k in (i, j):
-            c = w[k]
-            coef = "" if abs(abs(c) - 1) < 1e-6 else f"{abs(c):.4g} "
-            terms.append(("- " if c < 0 else "+ ") + coef + names[k])
-        expr = " ".join(terms).removeprefix("+ ")
-        value = float(w @ theta)
-        var = float(w @ gn.pinv_covariance @ w)
-        err = math.sqrt(var) if var >= 0 else math.nan
-        out.append({"expression": expr, "value": value, "stderr": err})
+        combo = _combination(w, theta, cov, "exact", None)
+        out.append({"expression": _expression(w[: len(names)], names), **combo})
     return tuple(out)
 
 
-def identifiability(gn: GaussNewton, theta, names) -> dict:
+#: A free parameter whose standard error exceeds this fraction of its estimate is practically
+#: unidentifiable: its 2-sigma interval contains zero, so the record does not tell the
+#: parameter from its absence (Raue et al. 2009 call a parameter practically unidentifiable
+#: when its confidence interval is unbounded or spans its range). The condition number is
+#: not the flag: it depends on the units and on every other parameter, and a parameter can be
+#: well determined in an ill-conditioned fit; it is reported beside the flag.
+REL_STDERR_LIMIT = 0.5
+#: A partner enters a determined combination when its term moves the combination by at least
+#: this fraction of the flagged parameter's own error.
+PARTNER_SHARE = 0.1
+
+
+def practical_combinations(gn: GaussNewton, theta, names, flagged) -> tuple:
+    """What the data do determine about each practically unidentifiable parameter ``i``: the
+    combination ``theta_i + sum_j c_j theta_j`` of least variance, ``c = F_i / F_ii`` (the row
+    of the Fisher matrix ``F``, the inverse of the finite covariance): the best-determined
+    direction with unit weight on ``theta_i``, its error ``1 / sqrt(F_ii)``, the conditional
+    error of ``theta_i``. Partners whose term moves it by less than :data:`PARTNER_SHARE` of
+    ``theta_i``'s error, and the parameters the caller did not name, are dropped (the stated
+    error is that of the combination as printed). A combination of ``theta_i`` alone says that
+    the record hardly depends on it (not that it trades off with another parameter).
+
+    **Returns:** a tuple of ``{"kind": "practical", "parameter", "expression", "value",
+    "stderr"}``, one per flagged parameter.
+    """
+    theta = np.asarray(theta, float)
+    cov = np.asarray(gn.pinv_covariance)
+    ok = np.asarray(gn.identifiable, bool)
+    err = np.sqrt(np.clip(np.diag(cov), 0, None))
+    scale = np.where(err > 0, err, 1.0)
+    idx = np.flatnonzero(ok)
+    fisher = np.linalg.pinv(cov[np.ix_(idx, idx)] / np.outer(scale[idx], scale[idx]))
+    out = []
+    for name in flagged:
+        i = list(names).index(name)
+        k = int(np.flatnonzero(idx == i)[0])
+        c = np.zeros(theta.shape[0])
+        c[idx] = fisher[k] / fisher[k, k] * scale[i] / scale[idx]
+        share = np.abs(c) * err / err[i]
+        c[(share < PARTNER_SHARE) | (np.arange(c.shape[0]) >= len(names))] = 0.0
+        c[i] = 1.0
+        combo = _combination(c, theta, cov, "practical", name)
+        out.append({"expression": _expression(c[: len(names)], names), **combo})
+    return tuple(out)
+
+
+def identifiability(gn: GaussNewton, theta, names, exempt=()) -> dict:
     """The :class:`rotorjax.FitResult` fields of a Gauss-Newton analysis (``stderr``,
     ``covariance``, ``identifiable``, ``condition_number``, ``null_space``, ``combinations``)
-    for the free parameters ``names`` (the first ``len(names)`` of ``theta``)."""
+    for the free parameters ``names`` (the first ``len(names)`` of ``theta``).
+
+    ``identifiable`` is false for a parameter the data do not determine (an infinite error)
+    and for one whose relative error exceeds :data:`REL_STDERR_LIMIT` (practically
+    unidentifiable: :func:`practical_combinations` says what is determined instead), except
+    the names in ``exempt`` (the initial state and the phase, whose value 0 is no absence).
+    """
     p = len(names)
+    theta = np.asarray(theta, float)
     null = [
         {n: float(v[i]) for i, n in enumerate(names) if abs(v[i]) > 1e-6}
         for v in np.asarray(gn.null_space)
     ]
+    finite = np.asarray(gn.identifiable, bool)
+    with np.errstate(all="ignore"):
+        rel = np.asarray(gn.stderr[:p]) / np.abs(theta[:p])
+    flagged = [
+        n for i, n in enumerate(names)
+        if finite[i] and n not in exempt and not rel[i] <= REL_STDERR_LIMIT
+    ]  # fmt: skip
+    combos = determined_combinations(gn, theta, list(names))
+    if flagged and np.all(np.isfinite(gn.pinv_covariance)):
+        combos += practical_combinations(gn, theta, names, flagged)
     return dict(
         stderr={n: float(gn.stderr[i]) for i, n in enumerate(names)},
         covariance=np.asarray(gn.covariance)[:p, :p],
-        identifiable={n: bool(gn.identifiable[i]) for i, n in enumerate(names)},
+        identifiable={n: bool(finite[i]) and n not in flagged for i, n in enumerate(names)},
         condition_number=float(gn.condition_number),
         null_space=tuple(v for v in null if v),
-        combinations=determined_combinations(gn, theta, list(names)),
+        combinations=combos,
     )

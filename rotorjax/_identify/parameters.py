@@ -6,9 +6,15 @@ A scaled record (``tau, u, v``) is fitted in the model's own parameters ``r, he,
 mu``; a physical one (``t, x, y``) in those of the rotor, ``L, d, m, E, T0, e, zeta_e,
 zeta_i, g, phase`` (defaults: the rig of section 7 of the seed paper, :data:`PAPER_RIG`).
 Both add the initial state ``u0, up0, v0, vp0`` in the record's own units (``u, u', v, v'``
-of a scaled record; ``x, xdot, y, ydot`` in m, m/s of a physical one). Unset, the positions
-are the first samples and the velocities a finite-difference estimate from the first samples
-(:func:`initial_velocity`).
+of a scaled record; ``x, xdot, y, ydot`` in m, m/s of a physical one). The trajectory fit
+fits the initial state with the parameters unless it is fixed (:data:`STATE_NAMES` not in
+``fixed``); it *starts* from the first samples and a finite-difference estimate of the
+velocities (:func:`initial_velocity`), which are only a start: fixed there, the noise of the
+first samples biases every estimate.
+
+A free parameter that is ``>= 0`` and whose default is 0 (the damping, ``he, hi, zeta_e,
+zeta_i``) is fitted through its logarithm and cannot start at 0: unless ``init`` gives it a
+value it starts at :data:`FREE_STARTS` (a bounded one at the middle of its bounds).
 """
 
 from __future__ import annotations
@@ -34,6 +40,11 @@ VELOCITY_SAMPLES = 5
 #: Parameters that must be > 0 (and those that must be >= 0).
 POSITIVE = frozenset({"r", "mu", "L", "d", "m", "E", "T0", "g"})
 NONNEGATIVE = frozenset({"he", "hi", "e", "zeta_e", "zeta_i"})
+#: Where a free damping parameter whose default is 0 starts, unless ``init`` gives a value:
+#: a light damping of the rig's order (section 7 of the seed paper: zeta ~ 2e-3; the paper's
+#: cases he, hi ~ 0.002-0.05). Levenberg-Marquardt moves it through its logarithm, so a start
+#: within a factor of ten or so converges.
+FREE_STARTS = {"he": 0.01, "hi": 0.01, "zeta_e": 1e-3, "zeta_i": 1e-3}
 
 
 def parameter_names(units: str) -> tuple[str, ...]:
@@ -75,7 +86,9 @@ def complete_values(units: str, given: Mapping[str, float]) -> dict[str, float]:
         elif n in defaults:
             v = defaults[n]
         else:
-            raise ValueError(f"parameter {n!r} needs a value: give it in fixed or init")
+            raise ValueError(
+                f"parameter {n!r} needs a value: give it as fixed[{n!r}] or init[{n!r}]"
+            )
         try:
             v = float(v)
         except (TypeError, ValueError):
@@ -115,8 +128,10 @@ def _check_names(units, free, fixed, init, bounds) -> None:
     if both:
         raise ValueError(f"parameter(s) {', '.join(both)} given as both free and fixed")
     for n in init:
-        if n not in free:
-            raise ValueError(f"init[{n!r}]: only free parameters take a starting value")
+        if n not in free and n not in STATE_NAMES:
+            raise ValueError(
+                f"init[{n!r}]: only free parameters (and the initial state) take a starting value"
+            )
     for n in bounds:
         if n not in free:
             raise ValueError(f"bounds[{n!r}]: only free parameters take bounds")
@@ -149,6 +164,12 @@ def resolve(units, record: Record | None, free, fixed, init, bounds, state0=None
         defaults.update(
             u0=float(x[0]), up0=initial_velocity(t, x), v0=float(y[0]), vp0=initial_velocity(t, y)
         )
-    values = complete_values(units, {**defaults, **init, **fixed})
     transforms = {n: transform_for(n, bounds) for n in free}
+    for n in free:  # a free damping whose default is 0 cannot start there (its logarithm)
+        if n not in init and n in FREE_STARTS:
+            tr, start = transforms[n], FREE_STARTS[n]
+            if tr.kind == "logistic" and not float(tr.lo) < start < float(tr.hi):
+                start = 0.5 * (float(tr.lo) + float(tr.hi))
+            defaults[n] = start
+    values = complete_values(units, {**defaults, **init, **fixed})
     return free, values, transforms

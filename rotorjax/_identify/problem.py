@@ -3,7 +3,9 @@ model simulated at the record's own sampling times, the residual, and the starti
 
 The fit simulates the chosen model at the record's sampling times with
 ``diffrax.diffeqsolve(..., saveat=SaveAt(ts=...))`` (forward-mode differentiable) and
-compares the simulated disk-centre motion with the measured one. Multiple shooting
+compares the simulated disk-centre motion with the measured one. The initial state
+is fitted with the parameters (unless it is fixed): the record's first samples are noisy,
+and a state fixed there would bias every estimate by what it misses. Multiple shooting
 (``segments > 1``) gives each segment its own initial state and penalises the mismatch at the
 joins, for long or sensitive records where one long shot cannot converge. Several starting
 points run as one vmapped batch (the caller keeps the best).
@@ -23,9 +25,10 @@ from .._engine import SOLVERS
 from .._io import Record
 from .._model import get_model
 from .fit import FitSettings
-from .parameters import initial_velocity, resolve, with_free
-from .scaling import Setup, check_omega, initial_state, setup, time_origin
-from .transforms import scale_state
+from .parameters import STATE_NAMES, initial_velocity, resolve, with_free
+from .scaling import Setup, check_omega, setup, time_origin
+from .scaling import initial_state as model_state
+from .transforms import scale_state, transform_for
 
 Array = jax.Array
 
@@ -87,15 +90,18 @@ def solve_segments(field, params, ts, y0, cfg: FitSettings):
 class Problem(eqx.Module):
     """The least-squares problem of one trajectory fit (everything the residual needs).
 
-    The optimiser's coordinates ``z`` are the free parameters' (through their transforms)
-    followed by the states ``(S - 1, 4)`` of the segments after the first (scaled by
-    ``state_scale``); ``theta`` is the same vector in natural units.
+    The optimiser's coordinates ``z`` are the free parameters' (through their transforms:
+    the ``reported`` ones the caller named, then the components of the initial state it left
+    neither free nor fixed, fitted as nuisance parameters) followed by the states ``(S - 1,
+    4)`` of the segments after the first (scaled by ``state_scale``); ``theta`` is the same
+    vector in natural units.
     """
 
     field: Callable = eqx.field(static=True)
     units: str = eqx.field(static=True)
     omega: float | None = eqx.field(static=True)
     free: tuple = eqx.field(static=True)
+    reported: int = eqx.field(static=True)  # the first ``reported`` of ``free`` are the caller's
     transforms: tuple
     base: dict  # every parameter's value (the free ones overwritten)
     time: Array  # (S, M) record times
@@ -120,7 +126,7 @@ class Problem(eqx.Module):
         p = len(self.free)
         v = self.values(theta)
         st = setup(v, self.units, self.omega)
-        y0 = jnp.concatenate([initial_state(v, st)[None], theta[p:].reshape(-1, 4)], axis=0)
+        y0 = jnp.concatenate([model_state(v, st)[None], theta[p:].reshape(-1, 4)], axis=0)
         return y0, st
 
     def simulate(self, theta):
@@ -155,8 +161,9 @@ class Problem(eqx.Module):
 
 def starting_points(z0, transforms, starts, free, rng_seed: int):
     """Starting points ``(n, P)`` in the free coordinates: ``z0`` alone (``starts`` None or
-    1), ``z0`` and ``starts - 1`` random perturbations of it (an int; ``rng_seed`` fixes them),
-    or one start per value of ``{name: values}`` (the other parameters at ``z0``).
+    1), ``z0`` and ``starts - 1`` random perturbations of it in the parameters ``free`` (the
+    first of ``z0``; an int; ``rng_seed`` fixes them), or one start per value of ``{name:
+    values}`` (the other parameters at ``z0``).
 
     **Raises:** ``ValueError`` for ``starts < 1``, a dict whose lists differ in length or name
     a parameter that is not free, or any other type.
@@ -168,7 +175,7 @@ def starting_points(z0, transforms, starts, free, rng_seed: int):
             raise ValueError(f"starts must be >= 1, got {starts}")
         rng = np.random.default_rng(rng_seed)
         out = np.repeat(z0[None], starts, axis=0)
-        for i, t in enumerate(transforms):
+        for i, t in enumerate(transforms[: len(free)]):  # the nuisance state keeps its start
             spread = 0.5 if t.kind != "id" else 0.5 * max(abs(z0[i]), 1e-3)
             out[1:, i] += spread * rng.standard_normal(starts - 1)
         return out
@@ -188,21 +195,27 @@ def starting_points(z0, transforms, starts, free, rng_seed: int):
 
 
 def make_problem(
-    model, record, free, fixed, init, bounds, omega, segments, continuity_weight, settings
-):
+    model, record, free, fixed, init, bounds, omega, segments, continuity_weight, settings,
+    initial_state="fit",
+):  # fmt: skip
     """The least-squares problem of a trajectory fit and its start.
 
     **Arguments:** as :func:`rotorjax.identify` takes them (``settings`` a
-    :class:`FitSettings`).
+    :class:`FitSettings`; ``initial_state``: ``"fit"``, the components of the initial state
+    neither free nor fixed are fitted as nuisance parameters, or ``"record"``, they are held
+    at the record's first samples and finite-difference velocities).
 
     **Returns:** ``(problem, zp, tail)``: the :class:`Problem`, the free parameters' start
     ``(P,)`` and the segment states' start ``(4 (S - 1),)``, in the problem's normalised
     coordinates.
 
     **Raises:** ``ValueError`` for a record that is not a :class:`rotorjax.Record` or is
-    constant, a ``continuity_weight`` that is not positive, too many segments, and whatever
+    constant, a ``continuity_weight`` that is not positive, too many segments, an
+    ``initial_state`` other than ``"fit"`` or ``"record"``, and whatever
     :func:`~rotorjax._identify.parameters.resolve` refuses.
     """
+    if initial_state not in ("fit", "record"):
+        raise ValueError(f"initial_state must be 'fit' or 'record', got {initial_state!r}")
     if not isinstance(record, Record):
         raise ValueError(f"record must be a Record (see read_record), got {type(record).__name__}")
     if not (math.isfinite(continuity_weight) and continuity_weight > 0):
@@ -210,7 +223,12 @@ def make_problem(
     field = get_model(model)
     units = record.units
     omega = check_omega(units, omega)
-    free, values, transforms = resolve(units, record, free, fixed, init, bounds)
+    reported, values, transforms = resolve(units, record, free, fixed, init, bounds)
+    nuisance = ()
+    if initial_state == "fit":
+        nuisance = tuple(n for n in STATE_NAMES if n not in reported and n not in (fixed or {}))
+        transforms.update({n: transform_for(n, {}) for n in nuisance})
+    free = reported + nuisance
     index, mask, end = split_segments(len(record), segments)
     data = record.data
     scale = float(np.max(np.std(data, axis=0)))
@@ -226,6 +244,7 @@ def make_problem(
         units=units,
         omega=omega,
         free=free,
+        reported=len(reported),
         transforms=tuple(transforms[n] for n in free),
         base={n: jnp.asarray(v) for n, v in values.items()},
         time=jnp.asarray(record.time[index]),

@@ -54,14 +54,14 @@ class Transform(eqx.Module):
             if not value > 0:
                 raise ValueError(
                     f"parameter {name!r}: a free positive parameter needs a starting value > 0, "
-                    f"got {value!r}"
+                    f"got {value!r}: give one as init[{name!r}]"
                 )
             return math.log(value)
         if self.kind == "logistic":
             if not float(self.lo) < value < float(self.hi):
                 raise ValueError(
                     f"parameter {name!r}: starting value {value!r} outside its bounds "
-                    f"({float(self.lo)!r}, {float(self.hi)!r})"
+                    f"({float(self.lo)!r}, {float(self.hi)!r}): give one inside as init[{name!r}]"
                 )
             q = (value - float(self.lo)) / float(self.hi - self.lo)
             return math.log(q / (1 - q))
