@@ -25,6 +25,10 @@ File schema (``format = "rotorjax-atlas"``, ``format_version = 2``)::
                       section (K, 4), final_state (4), status, num_steps, spectrum_peaks
                       (P, 3) if computed
     /done             (num_chunks,) uint8: 1 once the chunk's results are on disk
+    /<variable>       the netCDF-4 view (:mod:`.cf`, rotorjax._io.netcdf): one virtual
+                      dataset per variable of open_atlas over the datasets above, in the
+                      grid's shape, with HDF5 dimension scales and CF attributes, so that
+                      ``xarray.open_dataset(path, engine="h5netcdf")`` reads the atlas
 
 Datasets of more than 4096 elements are chunked along their first axis (128 KiB chunks) and
 gzip-compressed with the byte shuffle, so a slice reads only its chunks; ``open_atlas``
@@ -46,6 +50,7 @@ The modules, one concept each:
 - :mod:`.runners`: where chunks run (threads over the local devices, or Dask) and progress;
 - :mod:`.cluster`: Dask clusters built from a ``[cluster]`` table (dask-jobqueue or local);
 - :mod:`.file`: the file's layout, its assembly from the pieces, its checks;
+- :mod:`.cf`: the file as netCDF-4: the variables of its view and their CF attributes;
 - :mod:`.run`: :func:`run_atlas`, deciding what is left to do and doing it;
 - :mod:`.read`: :func:`open_atlas` and :func:`atlas_info`.
 """

@@ -35,6 +35,7 @@ FIELD_NAMES = {
     "settling_rate": "rate at which the section still converges onto its candidate period",
     "period_tolerance": "tolerance of the period test",
     "lyapunov": "Lyapunov exponents, largest first",
+    "lyapunov_stderr": "standard error of each Lyapunov exponent",
     "lyapunov_transient_max": "largest finite-time growth rate of the tangent space",
     "sum_residual": "sum of the Lyapunov exponents minus the contraction rate",
     "spread": "spread of the Poincare section",
