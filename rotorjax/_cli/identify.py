@@ -8,7 +8,7 @@ import sys
 
 from .._identify import FitSettings, identify
 from .._io import read_record
-from ._common import add_model, dump_json
+from ._common import add_model, add_quiet, dump_json, progress
 
 
 def _names(flag: str):
@@ -129,6 +129,7 @@ def register(sub) -> None:
         action="store_true",
         help="print one JSON object (estimates, stderr, residual, iterations, converged, ...)",
     )
+    add_quiet(p)
     p.set_defaults(func=run)
 
 
@@ -136,6 +137,7 @@ def run(args) -> int:
     kwargs = {"group": args.group} if args.data.lower().endswith((".h5", ".hdf5")) else {}
     record = read_record(args.data, units=args.units, **kwargs)
     settings = FitSettings(max_iterations=args.max_iterations, rtol=args.rtol, atol=args.atol)
+    bar = progress(args, "identify", None, "fit", every=True)
     try:
         fit = identify(
             args.model,
@@ -151,9 +153,12 @@ def run(args) -> int:
             settings=settings,
             check_model=args.check_model,
             bootstrap=args.bootstrap,
+            progress=lambda n, total: (bar.set_total(total), bar.update(n)),
         )
     except ValueError as err:  # the library names the parameter; say it as the flag
         raise ValueError(_flags(str(err))) from None
+    finally:
+        bar.close()
     result = {
         "data": args.data,
         "model": args.model,

@@ -152,6 +152,17 @@ def _bootstrap(problem: Problem, b: _Best, record: Record, n, seed: int, refit: 
     )
 
 
+def _reporting(fit: Callable, report: Callable) -> Callable:
+    """``fit`` that calls ``report()`` after each of its fits."""
+
+    def reported(*args, **kwargs):
+        out = fit(*args, **kwargs)
+        report()
+        return out
+
+    return reported
+
+
 def identify(
     model: str | VectorField,
     record: Record,
@@ -169,6 +180,7 @@ def identify(
     check_model: bool | None = None,
     bootstrap: int = 0,
     initial_state: str = "fit",
+    progress: Callable | None = None,
 ) -> FitResult:
     """Identify a rotor's parameters from a measured record: fit ``model`` to ``record`` by
     least squares, point by point, with gradients through the diffrax solve (section 7 of the
@@ -216,6 +228,9 @@ def identify(
       fitted motion plus fresh noise of the fit's noise model (``FitResult.noise``: white,
       or the residual's autoregressive model, at its variance; seeds ``seed + 1 ...``), the
       2.5 and 97.5 percentiles of each parameter's estimates.
+    - ``progress``: optional ``callable(n, total)``, called after each fit with ``n = 1`` and
+      the fits in all (the starts' fit, the exact model's of ``check_model``, the
+      ``bootstrap`` refits).
 
     **Returns:** a :class:`rotorjax.FitResult`.
 
@@ -252,11 +267,14 @@ def identify(
         check_model = approximate and record.units == "physical"
     if check_model and model == "exact":
         check_model = False  # the fit already uses the exact model
+    fits = 1 + bool(check_model) + int(bootstrap)
+    report = (lambda: None) if progress is None else (lambda: progress(1, fits))
+    report()  # the starts' fit
     if check_model:
-        check = compare_models(fit, refit("exact", record))
+        check = compare_models(fit, _reporting(refit, report)("exact", record))
         fit = eqx.tree_at(lambda f: f.model_check, fit, check)
     if bootstrap:
-        again = functools.partial(refit, model)
+        again = _reporting(functools.partial(refit, model), report)
         intervals = _bootstrap(problem, best, record, bootstrap, seed, again)
         fit = eqx.tree_at(lambda f: f.intervals, fit, intervals)
     return fit
