@@ -14,7 +14,9 @@ conventions as netCDF-C and h5netcdf write them:
   ``"This is a netCDF dimension but not a netCDF variable."``;
 - every scale carries ``_Netcdf4Dimid`` (its dimension's number, in order) and every
   variable ``_Netcdf4Coordinates`` (the numbers of its dimensions) and a ``DIMENSION_LIST``;
-- byte-string variables carry ``_Encoding = "utf-8"`` (read as text);
+- byte-string variables carry ``_Encoding = "utf-8"`` (read as text), and are copies, not
+  virtual datasets (netCDF-C 4.10 crashes closing a file with a virtual text dataset);
+  they are labels, a few bytes each;
 - CF attributes (``long_name``, ``units``, ``flag_values``/``flag_meanings``, ...) are the
   caller's.
 
@@ -87,7 +89,8 @@ def write_netcdf_view(f: h5py.File, variables, sizes: dict[str, int]) -> None:
 
 def _variable(f: h5py.File, v: Variable, sizes: dict) -> h5py.Dataset:
     """The dataset of one variable: the source itself when it is at its place, else a
-    virtual dataset reading the source (C order) in the variable's shape."""
+    virtual dataset reading the source (C order) in the variable's shape (a copy of a text
+    source)."""
     missing = [d for d in v.dims if d not in sizes]
     if missing:
         raise ValueError(f"netCDF view: variable {v.name!r} has unknown dimensions {missing}")
@@ -102,6 +105,8 @@ def _variable(f: h5py.File, v: Variable, sizes: dict) -> h5py.Dataset:
         ds = source
     elif v.name in f:
         raise ValueError(f"netCDF view: the name {v.name!r} is taken at the root")
+    elif source.dtype.kind in "SO":  # netCDF-C crashes closing a file with a text VDS
+        ds = f.create_dataset(v.name, data=np.asarray(source[()]).reshape(shape))
     else:
         layout = h5py.VirtualLayout(shape=shape, dtype=source.dtype)
         layout[...] = h5py.VirtualSource(".", source.name, shape=source.shape, dtype=source.dtype)

@@ -3,6 +3,9 @@ engine="h5netcdf")`` (the file's netCDF-4 view, rotorjax._io.netcdf) with the va
 coordinates, values and attributes that ``open_atlas`` gives; its own layout (``/results``
 per lane, ``/coords``, ``/params``) is untouched."""
 
+import subprocess
+import sys
+
 import h5netcdf
 import h5py
 import numpy as np
@@ -80,6 +83,24 @@ def test_xarray_reads_an_atlas_as_open_atlas_does(atlas):
         assert f["results/motion"].shape == (192,) and not f["results/motion"].is_virtual
         assert f["motion"].is_virtual and f["coords/B0"].shape == (4,)
         np.testing.assert_array_equal(f["motion"][()].reshape(-1), f["results/motion"][()])
+        # text is copied, not virtual: netCDF-C crashes closing a file with a text VDS
+        assert not f["damping"].is_virtual and not f["ic"].is_virtual
+
+
+def test_netcdf_c_reads_and_closes_an_atlas(atlas):
+    """netCDF-C itself (through netCDF4-python, when installed; not a dependency), in a
+    process of its own: the dimensions, a variable, and a clean exit."""
+    pytest.importorskip("netCDF4")
+    code = (
+        "import sys, netCDF4\n"
+        "with netCDF4.Dataset(sys.argv[1]) as nc:\n"
+        "    print(nc['motion'].dimensions, nc['motion'][:].sum(), list(nc['ic'][:]))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code, str(atlas)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    with h5py.File(atlas) as f:
+        total = int(f["results/motion"][()].sum())
+    assert proc.stdout.split("\n")[0] == f"('damping', 'B0', 'B1', 'ic') {total} ['S1', 'S2']"
 
 
 def test_a_physical_grid_keeps_its_units_and_its_dimensionless_parameters(tmp_path):
