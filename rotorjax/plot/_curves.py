@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .._orbits import BifurcationCurve, read_curve
+from ._legend import drawn
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -51,6 +52,13 @@ def _columns(curve: BifurcationCurve, x: str, y: str) -> tuple[int, int]:
     return names.index(x), names.index(y)
 
 
+def _note(seen: dict, label: str, artist) -> None:
+    """Add a legend entry for ``artist`` unless its label has one, or it shows nothing (the
+    plain line of a curve that is all neutral saddles)."""
+    if label not in seen and drawn(artist):
+        seen[label] = artist
+
+
 def draw_curves(ax, curves, x: str, y: str, *, seen: dict | None = None) -> dict:
     """Draw bifurcation curves on one set of axes whose x and y are two parameters.
 
@@ -76,16 +84,16 @@ def draw_curves(ax, curves, x: str, y: str, *, seen: dict | None = None) -> dict
         neutral = np.asarray(curve.neutral, bool)
         real = np.where(neutral, np.nan, 1.0)
         (line,) = ax.plot(pts[:, i] * real, pts[:, j] * real, **style)
-        seen.setdefault(label, line)
+        _note(seen, label, line)
         if neutral.any():
             dotted = {**style, "linestyle": ":"}
             mask = np.where(neutral, 1.0, np.nan)
             (nl,) = ax.plot(pts[:, i] * mask, pts[:, j] * mask, **dotted)
-            seen.setdefault("neutral saddle", nl)
+            _note(seen, "neutral saddle", nl)
         for c in curve.codim2:
             p = (c.p1, c.p2)
             h = ax.scatter([p[i]], [p[j]], **CODIM2_MARKERS[c.type])
-            seen.setdefault(c.type, h)
+            _note(seen, c.type, h)
     return seen
 
 
