@@ -1,11 +1,14 @@
 """The fused core: one adaptive ``while`` loop over steps for a batch of lanes, run in
 compaction stages.
 
-Every lane carries its own cycle ``k`` and sub-interval ``j`` (its :class:`Clock`): a lane
-that lands on its point ``tau = 2 pi (k + (j + 1) / S)`` records it (a masked in-place
-scatter into the output :class:`Buffers`), applies the observer when it completes a cycle,
-and goes straight on, so lanes wait for each other only at the very end of the run (no
-per-cycle lockstep).
+Every lane carries its own cycle ``k`` (its :class:`Clock`) and steps towards the end of
+it, ``tau = 2 pi (k + 1)``: a lane that lands there records its Poincaré point (a masked
+in-place scatter into the output :class:`Buffers`), applies the observer and goes straight
+on, so lanes wait for each other only at the very end of the run (no per-cycle lockstep).
+The ``S - 1`` samples inside a recorded cycle, ``tau = 2 pi (k + j / S)``, are read from
+the solver's dense output of the steps that pass them (:func:`_sample_inside`), as
+diffrax's ``SaveAt(ts=)`` does: the lanes never land on them, so what is recorded does not
+change the steps, the sections or the exponents.
 
 Compaction: the loop runs in stages of shrinking batch (:func:`stage_sizes`,
 ``Integrator.compaction`` halvings). A stage ends when its running lanes fit in the next
@@ -20,8 +23,7 @@ step and the bookkeeping of who arrived where (:class:`Arrival`); :func:`_land` 
 and records the lanes that arrived; :func:`_run_stage` is the ``while`` loop of one stage,
 its carry packed into one float and one integer array (:func:`_pack`: fewer loop buffers,
 fewer kernels per iteration); :func:`run_fused` runs the stages and gathers the lanes
-between them. The order of the traced operations is that of the original single function,
-so the compiled program and its results are unchanged bit for bit.
+between them.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ from jaxtyping import Array
 from .chunks import CPU_MIN_STAGE, LANE_ALIGN, device_lane_plan
 from .recording import LaneOutputs, Observer, Recording
 from .settings import TWO_PI, Integrator, Status
-from .step import Lane, Tableau, batched_field, lanes_first, step_lanes, tableau
+from .step import Lane, Tableau, batched_field, dense_point, lanes_first, step_lanes, tableau
 
 #: The narrowest compaction stage: below this a loop iteration's fixed cost dominates, and
 #: every stage is one more copy of the loop to compile. (XLA compiles an 8-lane batch to code
@@ -97,7 +99,7 @@ class Clock(NamedTuple):
     """Where each lane is in the run, beside its :class:`Lane` (all ``(B,)`` integers)."""
 
     k: Array  # the cycle it is in
-    j: Array  # the sub-interval of that cycle it steps towards
+    j: Array  # the next sample inside that cycle to record (1 .. S - 1), when it is recorded
     budget: Array  # the steps left to it in this cycle
     start: Array  # its steps (accepted + rejected) when this cycle began
 
@@ -210,58 +212,69 @@ def _unpack(floats, ints, n: int):
 class Arrival(NamedTuple):
     """Who arrived where in one iteration (all ``(B,)``)."""
 
-    arrive: Array  # landed on its next point, still ok
-    done: Array  # ... and that point ends its cycle
+    done: Array  # landed on the end of its cycle, still ok
     steps: Array  # its steps so far (accepted + rejected)
     k: Array  # the cycle it was in
     k_next: Array  # the cycle it is in now
-    j_next: Array  # the sub-interval it steps towards now
 
 
 def _attempt(loop: Loop, args, lane: Lane, clock: Clock):
-    """One attempted step of the running lanes towards their next landing point.
+    """One attempted step of the running lanes towards the end of their cycle.
 
-    Returns the stepped lanes, the budget left and the :class:`Arrival`.
+    Returns the stepped lanes, the budget left, the :class:`Arrival` and the
+    :class:`rotorjax._engine.step.Step` (for the samples inside the cycle).
     """
-    k, j = clock.k, clock.j
+    k = clock.k
     active = _running(loop, lane, k)
-    sub = jnp.where(k >= loop.k_rec, loop.S, 1)
-    t_end = TWO_PI * ((k * sub + j + 1) / sub)
-    new, budget, landed = step_lanes(loop.fb, args, loop.tab, loop.cfg, lane, t_end, clock.budget)
+    t_end = TWO_PI * (k + 1).astype(lane.t.dtype)
+    new, budget, landed, step = step_lanes(
+        loop.fb, args, loop.tab, loop.cfg, lane, t_end, clock.budget
+    )
     lane = jax.tree_util.tree_map(lambda a, b: jnp.where(active, a, b), new, lane)
-    arrive = active & landed & (lane.status == Status.ok)
-    last = j + 1 >= sub
-    done = arrive & last
+    done = active & landed & (lane.status == Status.ok)
     steps = lane.n_acc + lane.n_rej
-    j_next = jnp.where(arrive, jnp.where(last, 0, j + 1), j)
     k_next = jnp.where(done, k + 1, k)
-    return lane, budget, Arrival(arrive, done, steps, k, k_next, j_next)
+    return lane, budget, Arrival(done, steps, k, k_next), step
 
 
-def _observe(loop: Loop, args, t, at: Arrival, zeros_out, y, f, obs):
+def _sample_inside(loop: Loop, rows, lane: Lane, k, j, moved, step, bufs: Buffers):
+    """Record the samples inside cycle ``k`` that the step just taken passed, read from the
+    solver's dense output (:func:`rotorjax._engine.step.dense_point`): samples change
+    nothing in the step sequence. ``j`` ``(B,)`` is each lane's next sample (``1 ..
+    S - 1``); ``moved`` the lanes whose step was accepted. Returns the next samples and the
+    buffers."""
+    S = loop.S
+    t1 = step.t0 + step.h
+    live = moved & (k >= loop.k_rec) & (k < loop.k_end) & (lane.status == Status.ok)
+
+    def due(j):
+        tj = TWO_PI * ((k * S + j) / S)
+        return live & (j < S) & (tj <= t1), tj
+
+    def body(c):
+        j, bufs = c
+        now, tj = due(j)
+        y = dense_point(loop.tab, step, (tj - step.t0) / step.h)
+        bufs = _record_sample(loop, bufs, rows, y, lane.status, k, j, now)
+        return j + now, bufs
+
+    return jax.lax.while_loop(lambda c: jnp.any(due(c[0])[0]), body, (j, bufs))
+
+
+def _observe(loop: Loop, args, t, at: Arrival, y, f, obs):
     """Apply the observer to the lanes that completed a cycle (the state it changes, the
     field there, its state) and give its outputs."""
-
-    def apply(y, f, obs):
-        y_o, obs_o, out = loop.vobs(at.k, y, obs)
-        y_o = jnp.where(at.done, y_o, y)
-        f_o = jnp.where(at.done, loop.fb(t, y_o, args), f)
-        return y_o, f_o, _where_lanes(at.done, obs_o, obs), out
-
-    if loop.S > 1:  # some arrivals are inside a cycle: observe only at its end
-
-        def skip(y, f, obs):
-            return y, f, obs, zeros_out
-
-        return jax.lax.cond(jnp.any(at.done), apply, skip, y, f, obs)
-    return apply(y, f, obs)
+    y_o, obs_o, out = loop.vobs(at.k, y, obs)
+    y_o = jnp.where(at.done, y_o, y)
+    f_o = jnp.where(at.done, loop.fb(t, y_o, args), f)
+    return y_o, f_o, _where_lanes(at.done, obs_o, obs), out
 
 
-def _land(loop: Loop, args, rows, lane: Lane, start, at: Arrival, zeros_out, y, f, obs, bufs):
-    """The lanes that arrived on a landing point: observe, record."""
+def _land(loop: Loop, args, rows, lane: Lane, start, at: Arrival, y, f, obs, bufs):
+    """The lanes that arrived at the end of a cycle: observe, record."""
     out = None
     if loop.vobs is not None:
-        y, f, obs, out = _observe(loop, args, lane.t, at, zeros_out, y, f, obs)
+        y, f, obs, out = _observe(loop, args, lane.t, at, y, f, obs)
     if loop.rec.save:
         s = _slot(loop, at.k, at.done)
         if loop.vobs is not None:
@@ -272,7 +285,7 @@ def _land(loop: Loop, args, rows, lane: Lane, start, at: Arrival, zeros_out, y, 
         if loop.rec.count_steps:
             steps = bufs.steps.at[rows, s].set(at.steps - start, mode="drop")
             bufs = bufs._replace(steps=steps)
-        bufs = _record_sample(loop, bufs, rows, y, lane.status, at.k_next, at.j_next, at.arrive)
+        bufs = _record_sample(loop, bufs, rows, y, lane.status, at.k_next, 0, at.done)
     return y, f, obs, bufs
 
 
@@ -292,31 +305,30 @@ def _run_stage(loop: Loop, args, rows, fits: int, part: Batch, bufs: Buffers):
     stage ran (the same for every lane)."""
     lane, obs, clock = part
     size = lane.t.shape[0]
-    zeros_out = None
-    if loop.vobs is not None:
-        zeros_out = jax.tree_util.tree_map(
-            lambda s: jnp.zeros((size, *s.shape[1:]), s.dtype), loop.out_shape
-        )
     n = lane.y.shape[0]
 
     def more(lane, k):
         return jnp.sum(_running(loop, lane, k)) > fits
 
     def body(c: _Carry) -> _Carry:
-        lane, clock, it = _unpack(c.floats, c.ints, n)
-        lane, budget, at = _attempt(loop, args, lane, clock)
+        before, clock, it = _unpack(c.floats, c.ints, n)
+        lane, budget, at, step = _attempt(loop, args, before, clock)
+        bufs, j = c.bufs, clock.j
+        if loop.S > 1 and loop.rec.save:  # the samples inside a recorded cycle
+            moved = lane.n_acc > before.n_acc
+            j, bufs = _sample_inside(loop, rows, lane, clock.k, j, moved, step, bufs)
 
         def land(y, f, obs, bufs):
-            return _land(loop, args, rows, lane, clock.start, at, zeros_out, y, f, obs, bufs)
+            return _land(loop, args, rows, lane, clock.start, at, y, f, obs, bufs)
 
-        # Most iterations land no lane: skip the observer and the scatters then.
+        # Most iterations end no cycle: skip the observer and the scatters then.
         y, f, obs, bufs = jax.lax.cond(
-            jnp.any(at.arrive), land, lambda *c: c, lane.y, lane.f, c.obs, c.bufs
+            jnp.any(at.done), land, lambda *c: c, lane.y, lane.f, c.obs, bufs
         )
         lane = eqx.tree_at(lambda s: (s.y, s.f), lane, (y, f))
         budget = jnp.where(at.done, loop.cfg.max_steps_per_cycle, budget)
         start = jnp.where(at.done, at.steps, clock.start)
-        clock = Clock(at.k_next, at.j_next, budget, start)
+        clock = Clock(at.k_next, jnp.where(at.done, 1, j), budget, start)
         return _Carry(*_pack(lane, clock, it + 1), obs, bufs, more(lane, at.k_next))
 
     it = jnp.zeros(size, loop.itype)
@@ -338,14 +350,12 @@ def run_fused(
     bufs = _buffers(loop, lane)
     clock = Clock(
         k=jnp.full(B, k0, loop.itype),
-        j=jnp.zeros(B, loop.itype),
+        j=jnp.ones(B, loop.itype),
         budget=jnp.full(B, cfg.max_steps_per_cycle, loop.itype),
         start=lane.n_acc + lane.n_rej,
     )
     every = jnp.arange(B)
-    bufs = _record_sample(
-        loop, bufs, every, lane.y, lane.status, clock.k, clock.j, jnp.ones(B, bool)
-    )
+    bufs = _record_sample(loop, bufs, every, lane.y, lane.status, clock.k, 0, jnp.ones(B, bool))
     # Between stages the whole batch is kept lanes first; a stage runs on lanes ``idx``.
     full = Batch(lanes_first(lane), obs, clock)
     executed = jnp.zeros(B, float)

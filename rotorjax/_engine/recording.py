@@ -34,10 +34,12 @@ class Recording(eqx.Module):
 
     **Arguments:**
 
-    - ``samples_per_cycle``: ``S``, the equally spaced points of each recorded cycle to land
-      on and record (``0``: the start of each cycle only). The lanes land exactly on these
-      points, so ``S`` changes the steps, not only the output; it applies to the recorded
-      cycles only.
+    - ``samples_per_cycle``: ``S``, the equally spaced points of each recorded cycle to
+      record (``0``: the start of each cycle only). The lanes land only on the ends of the
+      cycles (the Poincaré section); the points inside a cycle are read from the solver's
+      dense output, so ``S`` changes what is recorded, never the steps, the sections or
+      what an observer sees (``tests/engine/test_engine.py`` holds a chaotic orbit's
+      sections over 300 cycles equal at ``S`` = 0, 1 and 32).
     - ``record_from``: the first recorded cycle, counted from the run's first; the cycles
       before it are integrated (and observed) but not recorded: ``K = n_cycles -
       record_from`` are.

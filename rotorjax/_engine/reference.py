@@ -1,9 +1,11 @@
 """The reference backend: every lane integrated by ``diffrax.diffeqsolve``, one call per
-landing interval.
+cycle.
 
-``Integrator(backend="diffeqsolve")`` runs this path: a ``lax.scan`` over cycles, and inside
-each cycle over its sub-intervals, of one lane, vectorised over the batch by ``jax.vmap``.
-It is slow (every interval starts afresh with Hairer's step) but it is diffrax itself, the
+``Integrator(backend="diffeqsolve")`` runs this path: a ``lax.scan`` over cycles of one
+lane, vectorised over the batch by ``jax.vmap``; the samples inside a recorded cycle come
+from ``SaveAt(ts=)`` (diffrax's dense output), as the fused loop's do, so neither backend's
+steps depend on what is recorded. It is slow (every cycle starts afresh with Hairer's step)
+but it is diffrax itself, the
 check of the fused loop (:mod:`rotorjax._engine.loop`), which agrees with it to the
 tolerance. It shares the lane (:class:`rotorjax._engine.step.Lane`), the status codes and
 the :class:`~rotorjax._engine.recording.Recording` of the fused loop.
@@ -20,8 +22,11 @@ from .settings import SOLVERS, TWO_PI, Integrator, Status
 from .step import Lane, lanes_first
 
 
-def _advance_diffeqsolve(field, args, lane: Lane, t_end, budget, cfg: Integrator):
-    """Reference path: ``diffrax.diffeqsolve`` from ``lane.t`` to ``t_end`` (one lane)."""
+def _advance_diffeqsolve(field, args, lane: Lane, t_end, budget, cfg: Integrator, ts=None):
+    """Reference path: ``diffrax.diffeqsolve`` from ``lane.t`` to ``t_end`` (one lane).
+
+    Returns the lane at ``t_end``, the budget left and the states at the times ``ts`` inside
+    the interval (diffrax's dense output; ``None`` without ``ts``)."""
     import diffrax  # only this backend needs it (the fused loop starts without it)
 
     solver = SOLVERS[cfg.solver]()
@@ -31,10 +36,15 @@ def _advance_diffeqsolve(field, args, lane: Lane, t_end, budget, cfg: Integrator
         safety=cfg.safety,
         factormin=cfg.factormin,
         factormax=cfg.factormax,
+        norm=diffrax.rms_norm
+        if cfg.bounded is None
+        else lambda y: diffrax.rms_norm(y[: cfg.bounded]),
     )
     ok = lane.status == Status.ok
     # A frozen lane integrates over a zero-length interval (diffrax handles t0 == t1).
     t1 = jnp.where(ok, t_end, lane.t)
+    if ts is not None:  # a frozen lane's times are its own (diffrax checks their order)
+        ts = jnp.where(ok, ts, lane.t)
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(lambda t, y, a: field(t, y, a)),
         solver,
@@ -44,7 +54,7 @@ def _advance_diffeqsolve(field, args, lane: Lane, t_end, budget, cfg: Integrator
         y0=lane.y,
         args=args,
         stepsize_controller=controller,
-        saveat=diffrax.SaveAt(t1=True),
+        saveat=diffrax.SaveAt(t1=True, ts=ts),
         max_steps=cfg.max_steps_per_cycle,
         throw=False,
     )
@@ -75,7 +85,8 @@ def _advance_diffeqsolve(field, args, lane: Lane, t_end, budget, cfg: Integrator
         n_rej=lane.n_rej + jnp.where(ok, n_rej, 0),
         status=status,
     )
-    return new, budget - n_acc - n_rej
+    inside = None if ts is None else sol.ys[:-1]
+    return new, budget - n_acc - n_rej, inside
 
 
 def _scan_cycles(field, args, lane, k0, n_cycles, samples_per_cycle, cfg, observe, obs, project):
@@ -88,21 +99,24 @@ def _scan_cycles(field, args, lane, k0, n_cycles, samples_per_cycle, cfg, observ
         lane, obs = carry
         k = k0 + i
         before = lane.n_acc + lane.n_rej
-
-        def one_interval(inner, j):
-            lane, budget = inner
-            start = jnp.where(lane.status == Status.ok, project(lane.y), nan)
-            t_end = TWO_PI * ((k * sub + j + 1) / sub)
-            lane, budget = _advance_diffeqsolve(field, args, lane, t_end, budget, cfg)
-            return (lane, budget), start
-
-        budget0 = jnp.asarray(cfg.max_steps_per_cycle)
-        (lane, _), starts = jax.lax.scan(one_interval, (lane, budget0), jnp.arange(sub))
+        start = jnp.where(lane.status == Status.ok, project(lane.y), nan)
+        t_end = TWO_PI * (k + 1.0)
+        ts = None
+        if sub > 1:  # the samples inside the cycle, from diffrax's dense output
+            ts = TWO_PI * ((k * sub + jnp.arange(1, sub)) / sub)
+        budget = jnp.asarray(cfg.max_steps_per_cycle)
+        ok = lane.status == Status.ok
+        lane, _, inside = _advance_diffeqsolve(field, args, lane, t_end, budget, cfg, ts)
+        samples = start[None]
+        if ts is not None:
+            good = ok & (lane.status == Status.ok)
+            inside = jnp.where(good, jax.vmap(project)(inside), nan)
+            samples = jnp.concatenate([samples, inside])
         out = None
         if observe is not None:
             y, obs, out = observe(k, lane.y, obs)
             lane = eqx.tree_at(lambda s: (s.y, s.f), lane, (y, field(lane.t, y, args)))
-        return (lane, obs), (starts, out, lane.n_acc + lane.n_rej - before)
+        return (lane, obs), (samples, out, lane.n_acc + lane.n_rej - before)
 
     (lane, obs), outputs = jax.lax.scan(one_cycle, (lane, obs), jnp.arange(n_cycles))
     return lane, obs, outputs

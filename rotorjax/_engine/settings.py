@@ -102,10 +102,15 @@ class Integrator(eqx.Module):
       least 2**21 lanes x cycles per device on a CPU, 2**17 on a GPU:
       :func:`rotorjax._engine.chunks.lane_plan`) and not at all for shorter ones.
       Results do not depend on it where **Bitwise** below says so.
-    - ``bounded``: how many leading state components the bound applies to (``None``: all).
-      :func:`rotorjax.lyapunov` sets it to the model's state size, so the tangent vectors
-      integrated beside the state (renormalised every cycle, and growing within a cycle by
-      ``exp(2 pi lambda_1)``) never flag a bounded orbit.
+    - ``bounded``: how many leading components are the rotor's own state (``None``: all):
+      the bound and the step-size control apply to them only. :func:`rotorjax.lyapunov`
+      sets it to the model's state size, so the tangent vectors integrated beside the state
+      (renormalised every cycle, and growing within a cycle by ``exp(2 pi lambda_1)``) never
+      flag a bounded orbit, and follow the state's steps: a run with exponents takes the
+      steps of the run without, and the largest exponent alone those of the whole spectrum
+      (the tangents' accuracy is the state's: the variational equation has the same time
+      scales; ``tests/analysis/test_lyapunov.py`` checks the exponents against closed forms
+      and against a tighter tolerance).
 
     **Bitwise:** the same inputs and settings give the same bits, run after run. Across
     chunk sizes, device counts and compaction stages the bits are the same for the built-in

@@ -22,6 +22,7 @@ last bits between widths on an AVX-512 CPU, and agree to rounding.
 from __future__ import annotations
 
 import functools
+from typing import NamedTuple
 
 import equinox as eqx
 import jax
@@ -62,30 +63,75 @@ def _combo(y, h, coeffs, ks):
 
 
 def _rk_step(field, args, tab: Tableau, t, y, f0, h):
-    """One explicit Runge-Kutta step: the solution, its error estimate and f at the end."""
+    """One explicit Runge-Kutta step: the solution, its error estimate, f at the end and
+    the stages (the field at each node)."""
     ks = [f0]
     for ci, ai in zip(tab.c, tab.a, strict=True):
         ks.append(field(t + ci * h, _combo(y, h, ai, ks), args))
     y1 = _combo(y, h, tab.b, ks)
     err = _combo(jnp.zeros_like(y), h, tab.e, ks)
     f1 = ks[-1] if tab.fsal else field(t + h, y1, args)
-    return y1, err, f1
+    return y1, err, f1, tuple(ks)
 
 
-def _rms(x):
-    """RMS over the state axis (axis 0: one lane ``(n,)`` or lanes last ``(n, B)``)."""
+class Step(NamedTuple):
+    """What one attempted step leaves for the dense output (lanes last): where it started,
+    its length and its stages."""
+
+    t0: Array
+    h: Array
+    y0: Array
+    ks: tuple
+
+
+def dense_point(tab: Tableau, step: Step, theta):
+    """The solver's dense output (diffrax's interpolant, :attr:`Tableau.dense`) at
+    ``t0 + theta * h`` inside ``step``, ``0 <= theta <= 1`` (lanes last: ``theta`` ``(B,)``).
+
+    The interpolant uses the stages the step computed and no new evaluation of the field, so
+    a point read from it changes nothing in the step sequence (as diffrax's ``SaveAt(ts=)``).
+    Tsit5's and Dopri5's are of order 4, Dopri8's of order 7.
+
+    **Raises:** ``ValueError`` when the solver has no dense output.
+    """
+    if not tab.dense:
+        raise ValueError("this solver has no dense output")
+    acc = None
+    for coeffs, k in zip(tab.dense, step.ks, strict=True):
+        if not any(coeffs):
+            continue
+        w = coeffs[-1]
+        for c in reversed(coeffs[:-1]):
+            w = c + theta * w
+        w = theta * w
+        acc = w * k if acc is None else acc + w * k
+    return step.y0 + step.h * acc
+
+
+def _rms(x, m: int | None = None):
+    """RMS over the state axis (axis 0: one lane ``(n,)`` or lanes last ``(n, B)``), of its
+    first ``m`` components (``None``: all).
+
+    The step-size control measures the rotor's own state only (``m =
+    Integrator.bounded``): tangent vectors integrated beside it (:func:`rotorjax.lyapunov`)
+    follow its steps, so a run with exponents takes the steps of the run without, and the
+    largest exponent alone the steps of the whole spectrum.
+    """
+    if m is not None:
+        x = x[:m]
     return jnp.sqrt(jnp.mean(x * x, axis=0))
 
 
 def _initial_step(field, args, t0, y0, f0, order, cfg: Integrator):
     """Hairer's starting step, as diffrax's ``PIDController`` chooses it."""
     scale = cfg.atol + jnp.abs(y0) * cfg.rtol
-    d0 = _rms(y0 / scale)
-    d1 = _rms(f0 / scale)
+    m = cfg.bounded
+    d0 = _rms(y0 / scale, m)
+    d1 = _rms(f0 / scale, m)
     small = (d0 < 1e-5) | (d1 < 1e-5)
     h0 = jnp.where(small, 1e-6, 0.01 * d0 / jnp.where(small, 1.0, d1))
     f1 = field(t0 + h0, y0 + h0 * f0, args)
-    d2 = _rms((f1 - f0) / scale) / h0
+    d2 = _rms((f1 - f0) / scale, m) / h0
     max_d = jnp.maximum(d1, d2)
     h1 = jnp.where(
         max_d <= 1e-15,
@@ -152,14 +198,15 @@ def step_lanes(field, args, tab: Tableau, cfg: Integrator, lane: Lane, t_end, bu
     """One attempted step of every lane towards its ``t_end`` (lanes last: ``y`` is ``(n, B)``).
 
     Returns the stepped lane (for every lane, active or not: the caller masks), the new
-    budget and whether the step was accepted and landed on ``t_end``.
+    budget, whether the step was accepted and landed on ``t_end``, and the :class:`Step`
+    for the dense output (unused values cost nothing: XLA drops them).
     """
     expo = -1.0 / tab.order
     clipped = lane.t + lane.h >= t_end
     h = jnp.where(clipped, t_end - lane.t, lane.h)
-    y1, err, f1 = _rk_step(field, args, tab, lane.t, lane.y, lane.f, h)
+    y1, err, f1, ks = _rk_step(field, args, tab, lane.t, lane.y, lane.f, h)
     scale = cfg.atol + cfg.rtol * jnp.maximum(jnp.abs(lane.y), jnp.abs(y1))
-    e = _rms(err / scale)
+    e = _rms(err / scale, cfg.bounded)
     finite = jnp.all(jnp.isfinite(y1), axis=0) & jnp.isfinite(e)
     accept = finite & (e < 1.0)
     # exp(expo log e), not e ** expo: XLA vectorises exp and log on the CPU, not pow
@@ -190,7 +237,7 @@ def step_lanes(field, args, tab: Tableau, cfg: Integrator, lane: Lane, t_end, bu
         n_rej=lane.n_rej + (~accept),
         status=status.astype(lane.status.dtype),
     )
-    return new, budget, landed
+    return new, budget, landed, Step(lane.t, h, lane.y, ks)
 
 
 def lanes_first(lane: Lane) -> Lane:

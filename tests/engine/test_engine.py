@@ -202,9 +202,50 @@ def test_samples_continue_through_the_cycles():
     s = np.asarray(traj.samples)
     np.testing.assert_array_equal(s[:, 0, :], np.asarray(traj.section))
     assert np.all(np.isfinite(s))
-    # sampling inside the recorded cycles only moves the landing points, within tolerance
+    # the samples inside the cycles come from the dense output: the steps are the same
     plain = rj.simulate("coupled", p, transient_cycles=2, record_cycles=3)
-    np.testing.assert_allclose(traj.section, plain.section, atol=1e-6)
+    np.testing.assert_array_equal(traj.section, plain.section)
+    np.testing.assert_array_equal(traj.num_steps, plain.num_steps)
+
+
+@pytest.mark.parametrize("backend", ["fused", "diffeqsolve"])
+def test_what_is_recorded_does_not_change_what_is_computed(backend):
+    """Case (26) is chaotic (lambda1 ~ 0.03/tau): a difference in the last bit of one step
+    grows to O(1) within 300 cycles, so sections equal over 300 cycles (at 1, 32 and no
+    samples per cycle) mean the same steps, whatever is recorded. (The reference backend
+    over 30 cycles: it is slow.)"""
+    p = rj.Params(**rj.paper.CASE_26)
+    cfg = rj.Integrator(backend=backend)
+    n = 300 if backend == "fused" else 30
+    runs = {
+        s: rj.simulate("coupled", p, record_cycles=n, samples_per_cycle=s, integrator=cfg)
+        for s in (0, 1, 32)
+    }
+    for s in (0, 32):
+        np.testing.assert_allclose(runs[s].section, runs[1].section, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(runs[s].num_steps, runs[1].num_steps)
+    assert np.abs(runs[1].section[-1] - runs[1].section[0]).max() > 0.01  # it moved
+
+
+def test_samples_inside_a_cycle_are_the_solution_there():
+    """The dense-output samples agree with scipy's DOP853 (rtol 1e-12) started from the
+    section point, to the integration tolerance, at every sample of a cycle."""
+    from scipy.integrate import solve_ivp
+
+    p = rj.Params(3.5, 0.05, 0.0, 0.045, 0.179)
+    cfg = rj.Integrator(rtol=1e-9, atol=1e-11)
+    traj = rj.simulate(
+        "coupled", p, transient_cycles=3, record_cycles=2, samples_per_cycle=16, integrator=cfg
+    )
+    field = jax.jit(lambda t, y: rj.coupled(t, y, p))
+    tau = np.asarray(traj.sample_tau).reshape(2, 16)
+    for k in range(2):
+        ref = solve_ivp(
+            lambda t, y: np.asarray(field(t, y)), (tau[k, 0], tau[k, -1]),
+            np.asarray(traj.samples[k, 0]), method="DOP853", rtol=1e-12, atol=1e-14,
+            t_eval=tau[k],
+        )  # fmt: skip
+        np.testing.assert_allclose(traj.samples[k], ref.y.T, atol=2e-7)
 
 
 def test_efficiency_counts_the_lanes_waiting_at_the_end():
