@@ -16,10 +16,12 @@ from ._common import (
     CLIError,
     add_integration,
     add_params,
+    add_quiet,
     dump_json,
     in_flags,
     integrator_from_args,
     params_from_args,
+    progress,
     vector,
 )
 
@@ -79,6 +81,7 @@ def register(sub) -> None:
     p.add_argument("--out", default=None, help="write the run to this HDF5 file")
     p.add_argument("--force", action="store_true", help="overwrite an existing --out file")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    add_quiet(p)
     p.set_defaults(func=run)
 
 
@@ -97,26 +100,11 @@ def run(args) -> int:
     if plotting and spc < 2:
         raise CLIError("--plot and --plot-orbit need --samples-per-cycle >= 2")
     want_lyap = args.lyapunov or bool(args.plot_lyapunov)
-    analysis = None
     y0 = np.asarray(args.y0)
     common = dict(transient_cycles=args.transient, record_cycles=args.cycles, integrator=integrator)
-    if want_lyap or args.classify or plotting or args.shoot:
-        analysis = analyse(
-            args.model,
-            params,
-            y0,
-            lyapunov="spectrum" if want_lyap else "largest",
-            max_period=args.max_period,
-            section_points_kept=args.cycles,
-            spectrum=spc >= 2,
-            samples_per_cycle=max(spc, 2),
-            keep_trajectory=True,
-            shoot=args.shoot,
-            **common,
-        )
-        traj = analysis.trajectory
-    else:
-        traj = simulate(args.model, params, y0, samples_per_cycle=spc, **common)
+    with progress(args, "simulate", args.transient + args.cycles, "cycle") as bar:
+        common["cycle_progress"] = None if args.quiet else bar  # quiet: run in one call
+        analysis, traj = _integrate(args, params, y0, common, want_lyap, plotting, spc)
     result = {
         "model": args.model,
         "params": {k: float(v) for k, v in params.as_dict().items()},
@@ -145,6 +133,29 @@ def run(args) -> int:
     else:
         _summary(result, section, sys.stdout)
     return 0
+
+
+def _integrate(args, params, y0, common: dict, want_lyap: bool, plotting: bool, spc: int):
+    """The run of ``simulate``: :func:`rotorjax.analyse` when an analysis or a figure is
+    asked for, else :func:`rotorjax.simulate`. Returns the analysis (or ``None``) and the
+    trajectory."""
+    if not (want_lyap or args.classify or plotting or args.shoot):
+        return None, simulate(args.model, params, y0, samples_per_cycle=spc, **common)
+    common = {k: v for k, v in common.items() if k != "cycle_progress"}  # by chunk only, yet
+    analysis = analyse(
+        args.model,
+        params,
+        y0,
+        lyapunov="spectrum" if want_lyap else "largest",
+        max_period=args.max_period,
+        section_points_kept=args.cycles,
+        spectrum=spc >= 2,
+        samples_per_cycle=max(spc, 2),
+        keep_trajectory=True,
+        shoot=args.shoot,
+        **common,
+    )
+    return analysis, analysis.trajectory
 
 
 def _analysis_json(a, with_spectrum: bool) -> dict:
