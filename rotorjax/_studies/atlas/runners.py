@@ -41,11 +41,16 @@ class ChunkProgress:
     def update(self, lanes: int, index: int, done_chunks: int) -> None:
         """Chunk ``index`` (of ``lanes`` rotors) was committed; ``done_chunks`` are done now,
         those of earlier runs included."""
-        at_once = f"{self.at_once} run at a time" if self.at_once else "run on the cluster"
+        if self.at_once is None:
+            when = "; chunks run on the cluster, in any order"
+        elif self.at_once > 1:
+            when = f"; chunks run {self.at_once} at a time, in any order"
+        else:
+            when = ""  # one at a time: in order
         self.progress.update(
             lanes,
             f"chunk {index + 1}/{self.num_chunks} committed ({done_chunks} of "
-            f"{self.num_chunks} done; chunks {at_once}, in any order)",
+            f"{self.num_chunks} done{when})",
         )
 
     def close(self) -> None:
