@@ -1,5 +1,11 @@
 """Fig. 6: the bifurcation sweep of the shipped example ``fig6`` along eq. (27), and the checks
-of what section 5 says of each range of r and each initial-condition set S1-S3."""
+of what section 5 says of each range of r and each initial-condition set S1-S3.
+
+The paper's S2 and S3 are lost from the text (the example's are a search's guesses), so where
+S2 or S3 misses the stated motion, the stage also runs a seeded set of random initial states
+at that r: if some of them reach the stated motion, the paper's claim is about an attractor
+that exists there, and what decides it is the lost initial state (verdict
+:data:`~.verdicts.UNDETERMINED`); only where none does is it a disagreement."""
 
 from __future__ import annotations
 
@@ -14,7 +20,14 @@ from rotorjax import paper
 from rotorjax.paper import EQ27_REFERENCE, FIG6_CYCLES, FIG6_R
 
 from .common import save
-from .verdicts import NOT_CHECKED, verdict_of
+from .verdicts import NOT_CHECKED, UNDETERMINED, verdict_of
+
+#: The initial-condition sets the text does not give (the example's are a search's guesses).
+LOST_ICS = ("S2", "S3")
+#: How many random initial states test a lost set's miss, their seed, and their box: each
+#: component uniform in [-RANDOM_BOX, RANDOM_BOX], which spans the given S1 (rest) and the
+#: guessed S2, S3 (components up to 1).
+RANDOM_STARTS, RANDOM_SEED, RANDOM_BOX = 24, 27, 1.0
 
 
 def stage_fig6(out: Path, size: dict) -> dict:
@@ -38,7 +51,7 @@ def stage_fig6(out: Path, size: dict) -> dict:
         float(np.max(np.abs(np.asarray(getattr(law, k)) - v) / np.abs(v)))
         for k, v in expected.items()
     )
-    return dict(
+    result = dict(
         values=[float(v) for v in values],
         ic=list(sweep.ic_names),
         motion=np.asarray(sweep.motion[0]).tolist(),
@@ -50,6 +63,44 @@ def stage_fig6(out: Path, size: dict) -> dict:
         law_rel_error=law_err,
         read_back=list(ds.sizes.items()),
         files=[path.name, name],
+    )
+    result["starts"] = _random_starts(spec, _lost_misses(result), out)
+    if result["starts"]["values"]:
+        result["files"].append("fig6_starts.h5")
+    return result
+
+
+def _lost_misses(f: dict) -> list[float]:
+    """The values of r where a lost set (S2, S3) misses the motion a Fig. 6 claim states for
+    it: every claim's check says where (its ``lost_misses``)."""
+    from .claims import CLAIMS  # the claims import this module
+
+    misses = set()
+    for claim in CLAIMS:
+        if "fig6" in claim.stages and hasattr(claim.check, "lost_misses"):
+            misses |= claim.check.lost_misses(f)
+    return sorted(misses)
+
+
+def _random_starts(spec: dict, values: list[float], out: Path) -> dict:
+    """:data:`RANDOM_STARTS` seeded random initial states at each of ``values`` (the sweep's
+    spec and cycles otherwise): their labels and sections, by value of r."""
+    if not values:
+        return dict(values=[], labels=[], section=np.zeros((0, RANDOM_STARTS, 0, 4)))
+    rng = np.random.default_rng(RANDOM_SEED)
+    states = rng.uniform(-RANDOM_BOX, RANDOM_BOX, size=(RANDOM_STARTS, 4))
+    spec = json.loads(json.dumps(spec))
+    spec["sweep"]["values"] = [float(v) for v in values]
+    spec["initial_conditions"] = {f"R{j:02d}": [float(x) for x in s] for j, s in enumerate(states)}
+    spec["title"] = f"Fig. 6: {RANDOM_STARTS} random initial states where S2 or S3 misses"
+    sweep = rj.run_sweep(spec, str(out / "fig6_starts.h5"), force=True)
+    motion, period = np.asarray(sweep.motion[0]), np.asarray(sweep.period[0])
+    labels = [
+        [rj.motion_label(m, p) for m, p in zip(mv, pv, strict=True)]
+        for mv, pv in zip(motion, period, strict=True)
+    ]
+    return dict(
+        values=[float(v) for v in values], labels=labels, section=np.asarray(sweep.section[0])
     )
 
 
@@ -65,49 +116,152 @@ def _label6(f, v, i):
 
 
 def _same(f, v, a, b, tol=0.05) -> bool:
-    """Whether two IC sets reached the same attractor: every recent section point of ``a``
-    lies within ``tol`` (relative to the size of ``b``'s section) of ``b``'s points."""
-    sa, sb = f["section"][v, a], f["section"][v, b]
+    """Whether two IC sets reached the same attractor at the ``v``-th r (:func:`_same_set`)."""
+    return _same_set(f["section"][v, a], f["section"][v, b], tol)
+
+
+def _same_set(sa, sb, tol=0.05) -> bool:
+    """Whether two section records are of the same attractor: every recent point of ``sa``
+    lies within ``tol`` (relative to the size of ``sb``'s section) of ``sb``'s points."""
+    sa, sb = np.asarray(sa), np.asarray(sb)
     scale = max(float(np.ptp(sb, axis=0).max()), 1e-3 * max(1.0, float(np.abs(sb).max())))
     d = np.min(np.max(np.abs(sa[-16:, None, :] - sb[None, :, :]), axis=-1), axis=1)
     return bool(np.max(d) <= tol * scale + 1e-6)
 
 
-def range_check(lo, hi, ics, expect, *, lo_open=False, same_as=None, differ_from=None, except_r=()):
-    """A Fig. 6 claim over ``lo <= r <= hi``: each IC set's label satisfies ``expect``."""
+class RangeCheck:
+    """A Fig. 6 claim over ``lo <= r <= hi`` (``lo < r`` with ``lo_open``, the values
+    ``except_r`` left out): each IC set of ``ics`` has a label that satisfies ``expect``, the
+    same attractor as the set ``same_as`` and another than ``differ_from``.
 
-    def check(R, ctx):
-        f, values, idx = _f6(R)
-        sel = [
+    Called as ``check(results, ctx) -> (produced, verdict, why)``. Where a lost set (S2, S3)
+    misses, the random starts at that r (the stage's ``starts``, run where
+    :meth:`lost_misses` says) decide between :data:`~.verdicts.UNDETERMINED` (some reach the
+    stated motion) and a disagreement (none does)."""
+
+    def __init__(
+        self, lo, hi, ics, expect, *, lo_open=False, same_as=None, differ_from=None, except_r=()
+    ):
+        self.lo, self.hi, self.ics, self.expect, self.lo_open = lo, hi, ics, expect, lo_open
+        self.same_as, self.differ_from, self.except_r = same_as, differ_from, except_r
+
+    def selected(self, values) -> list[int]:
+        """The indices of the values of r the claim is about."""
+        lo, hi = self.lo, self.hi
+        return [
             k
             for k, r in enumerate(values)
-            if (lo < r if lo_open else lo <= r) and r <= hi + 1e-9 and round(r, 4) not in except_r
+            if (lo < r if self.lo_open else lo <= r)
+            and r <= hi + 1e-9
+            and round(r, 4) not in self.except_r
         ]
-        if not sel:
-            return (f"no r in [{lo}, {hi}] in this run", NOT_CHECKED, "reduced r values")
-        good, parts = 0, []
-        total = 0
-        for k in sel:
-            for ic in ics:
-                total += 1
-                lab = _label6(f, k, idx[ic])
-                ok = expect(lab)
-                if same_as is not None:
-                    ok &= _same(f, k, idx[ic], idx[same_as])
-                if differ_from is not None:
-                    ok &= not _same(f, k, idx[ic], idx[differ_from])
-                good += ok
-                parts.append(f"r={values[k]:g} {ic}: {lab}{'' if ok else ' (x)'}")
-        lost = any(ic in ("S2", "S3") for ic in ics) or same_as in ("S2", "S3")
-        text = f"{good}/{total} as stated: " + "; ".join(parts)
-        return (text, *verdict_of(good == total, ctx, partial=good >= 0.5 * total, lost_ics=lost))
 
-    return check
+    def lane_ok(self, f, k, idx, lab, section, given_only=False) -> bool:
+        """Whether a lane with label ``lab`` and ``section`` at the ``k``-th r is as stated;
+        ``given_only``: compare with the sets the text gives only (a random start cannot be a
+        lost set, but may be the attractor one reached)."""
+        ok = self.expect(lab)
+        for other, want in ((self.same_as, True), (self.differ_from, False)):
+            if other is not None and not (given_only and other in LOST_ICS):
+                ok = ok and _same_set(section, f["section"][k, idx[other]]) == want
+        return bool(ok)
+
+    def misses(self, f) -> list[tuple[int, str]]:
+        """``(k, ic)`` of every lane not as stated."""
+        idx = {n: i for i, n in enumerate(f["ic"])}
+        return [
+            (k, ic)
+            for k in self.selected(np.asarray(f["values"]))
+            for ic in self.ics
+            if not self.lane_ok(f, k, idx, _label6(f, k, idx[ic]), f["section"][k, idx[ic]])
+        ]
+
+    def lost_misses(self, f) -> set[float]:
+        """The values of r where a lost set (S2, S3) is not as stated."""
+        values = np.asarray(f["values"])
+        return {float(values[k]) for k, ic in self.misses(f) if ic in LOST_ICS}
+
+    def stated(self) -> str:
+        """The stated motion, in words."""
+        text = getattr(self.expect, "label", "the stated motion")
+        if self.same_as is not None and self.same_as not in LOST_ICS:
+            text += f" coinciding with {self.same_as}"
+        if self.differ_from is not None and self.differ_from not in LOST_ICS:
+            text += f" distinct from {self.differ_from}"
+        return text
+
+    def reached(self, f, k, idx) -> tuple[int, int] | None:
+        """``(reaching, tried)``: the random starts at the ``k``-th r that reach the stated
+        motion (None: none were run at that r)."""
+        starts, r = f.get("starts") or {}, float(np.asarray(f["values"])[k])
+        js = [j for j, v in enumerate(starts.get("values", ())) if abs(v - r) < 1e-9]
+        if not js:
+            return None
+        labels, sections = starts["labels"][js[0]], starts["section"][js[0]]
+        n = sum(
+            self.lane_ok(f, k, idx, lab, sections[i], given_only=True)
+            for i, lab in enumerate(labels)
+        )
+        return n, len(labels)
+
+    def __call__(self, R, ctx):
+        f, values, idx = _f6(R)
+        sel = self.selected(values)
+        if not sel:
+            return (f"no r in [{self.lo}, {self.hi}] in this run", NOT_CHECKED, "reduced r values")
+        missed = self.misses(f)
+        total = len(sel) * len(self.ics)
+        parts = [
+            f"r={values[k]:g} {ic}: {_label6(f, k, idx[ic])}{' (x)' if (k, ic) in missed else ''}"
+            for k in sel
+            for ic in self.ics
+        ]
+        text = f"{total - len(missed)}/{total} as stated: " + "; ".join(parts)
+        if not missed:
+            return text, *verdict_of(True, ctx)
+        return self._judge_misses(f, values, idx, missed, total, text, ctx)
+
+    def _judge_misses(self, f, values, idx, missed, total, text, ctx):
+        """The verdict where some lanes miss: undetermined if every miss is of a lost set and
+        random starts reach the stated motion at its r, else partly or disagrees."""
+        ks = sorted({k for k, ic in missed if ic in LOST_ICS})
+        reach = {k: self.reached(f, k, idx) for k in ks}
+        if ks:
+            text += "; random starts: " + "; ".join(
+                f"r={values[k]:g}: "
+                + ("none run" if reach[k] is None else f"{reach[k][0]} of {reach[k][1]}")
+                + f" reach {self.stated()}"
+                for k in ks
+            )
+        if all(ic in LOST_ICS and (reach[k] or (0,))[0] > 0 for k, ic in missed):
+            sets = "/".join(sorted({ic for _, ic in missed}))
+            where = ", ".join(f"{values[k]:g}" for k in ks)
+            why = (
+                f"the stated motion exists at r = {where} (random initial states reach it); "
+                f"whether the paper's {sets} reach it is lost with them"
+            )
+            return text, UNDETERMINED, why
+        lost = any(ic in LOST_ICS for ic in self.ics) or self.same_as in LOST_ICS
+        verdict, why = verdict_of(False, ctx, partial=len(missed) <= 0.5 * total, lost_ics=lost)
+        none_reach = [f"{values[k]:g}" for k in ks if reach[k] is not None and reach[k][0] == 0]
+        if none_reach:
+            why = f"no random initial state reaches it at r = {', '.join(none_reach)}; " + why
+        return text, verdict, why
+
+
+def range_check(lo, hi, ics, expect, **kw) -> RangeCheck:
+    """A Fig. 6 claim over a range of r (:class:`RangeCheck`)."""
+    return RangeCheck(lo, hi, ics, expect, **kw)
 
 
 def is_label(label):
-    """The test that a motion label is ``label``."""
-    return lambda lab: lab == label
+    """The test that a motion label is ``label`` (its ``label``: the stated motion)."""
+
+    def test(lab) -> bool:
+        return lab == label
+
+    test.label = label
+    return test
 
 
 def _at_r(r: float):

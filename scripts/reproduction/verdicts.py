@@ -5,6 +5,12 @@ from __future__ import annotations
 AGREES, PARTLY, DISAGREES, ERROR = "agrees", "partly", "disagrees", "stage failed"
 #: The verdict of a claim this run's sizes cannot decide.
 NOT_CHECKED = "not checked"
+#: The verdict of a Fig. 6 claim whose stated motion exists at its r (random initial states
+#: reach it) but not from this run's S2/S3: the paper's S2, S3 are lost from the text, so
+#: which attractor they reached is not determined by what the paper gives.
+UNDETERMINED = "not determined by the paper's lost initial states"
+#: Every verdict, in the order the summary lists them.
+VERDICTS = (AGREES, PARTLY, UNDETERMINED, DISAGREES, NOT_CHECKED, ERROR)
 
 
 def reasons(ctx, *, lost_ics: bool = False, close: bool = False, no_ics: int = 0) -> str:
