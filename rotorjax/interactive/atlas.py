@@ -310,6 +310,8 @@ class AtlasExplorer:
         # the maps side by side where the window is wide enough (MAP_ROW_PX), else wrapped
         # one under the other: never a row running off the page
         self.maps = widgets.Box(layout=widgets.Layout(display="flex", flex_flow="row wrap"))
+        self.maps.add_class("rotorjax-maps")
+        self._frame = widgets.Box
         self.rotor_box = widgets.VBox([self.compare])
         tools = widgets.HBox([self.refine, self.zoom_button, self.back_button, self.reset_button])
         saving = widgets.HBox([self.save_path, self.save_button, self.progress, self.status])
@@ -344,7 +346,10 @@ class AtlasExplorer:
             ("motion_notify_event", self._on_motion),
         ):
             self.map_canvas.mpl_connect(event, handler)
-        self.maps.children = children
+        # each canvas in a box of its own: a new view replaces the boxes. ipympl's canvas view
+        # (0.10) leaves its element in the page when removed from its parent, so replacing the
+        # canvases themselves kept the old maps on the page, the new ones beside them
+        self.maps.children = [self._frame([canvas]) for canvas in children]
 
     def _on_select(self, axis, value):
         if self._holding:

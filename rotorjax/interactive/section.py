@@ -2,7 +2,8 @@
 
 :class:`SectionRuns` (the logic, headless) turns clicks on the ``(u, u')`` or ``(v, v')``
 plane into initial states and runs every pending click as one batch of
-:func:`rotorjax.simulate` (padded to a fixed number of lanes, so a new batch compiles
+:func:`rotorjax.analyse` without exponents (the integration of :func:`rotorjax.simulate`, and a
+verdict on each section; padded to a fixed number of lanes, so a new batch compiles
 nothing); :class:`SectionExplorer` (:func:`explore_section`) is its widgets.
 """
 
@@ -10,8 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._analysis import find_period
-from .._engine import simulate
+from .._analysis import analyse
 from .._model import STATE_LABELS, Params
 from .logic import require_widgets, widget_canvas
 
@@ -19,19 +19,13 @@ from .logic import require_widgets, widget_canvas
 PLANES = {"u": (0, 1), "v": (2, 3)}
 #: The planes' extent before any section leaves it (a section outside widens it).
 EXTENT = 1.5
-#: The longest period the legend names (a section without one is "no period <= 32").
+#: The longest period a section's verdict looks for.
 MAX_PERIOD = 32
-#: The most rotors the legend lists (the latest ones).
+#: The most rotors the legend lists (the latest ones), and what its lines say.
 LEGEND_ROTORS = 16
-
-
-def period_text(period: int) -> str:
-    """How the legend names a section's period (in forcing cycles; 0: none found)."""
-    if period == 1:
-        return "period 1 (synchronous)"
-    if period > 1:
-        return f"period {period}"
-    return f"no period ≤ {MAX_PERIOD} (quasi-periodic, chaotic or unsettled)"
+LEGEND_TITLE = (
+    "Poincaré sections, one colour per rotor:\nrotor (its start u, u′, v, v′): its motion"
+)
 
 
 class SectionRuns:
@@ -47,9 +41,10 @@ class SectionRuns:
       serves every batch up to it).
 
     ``pending`` holds the states clicked and not yet run; ``runs`` the ``(y0, section)`` of
-    each run, in order (run ``i`` is drawn in colour ``C{i}``), and ``periods`` the period of
-    each run's section (:func:`rotorjax.find_period`, in forcing cycles; 0: none found up to
-    :data:`MAX_PERIOD`).
+    each run, in order (run ``i`` is drawn in colour ``C{i}``), with ``labels`` and
+    ``periods`` its verdict: :func:`rotorjax.analyse` of the same integration without
+    exponents (period, settling, the section's dimension; ``"unsettled"`` for a section still
+    converging), the period in forcing cycles (0: none).
     """
 
     def __init__(self, model="coupled", params=None, y0=None, *, transient_cycles=100,
@@ -73,6 +68,7 @@ class SectionRuns:
         )
         self.pending: list[np.ndarray] = []
         self.runs: list[tuple[np.ndarray, np.ndarray]] = []
+        self.labels: list[str] = []
         self.periods: list[int] = []
         self.batches = 0
 
@@ -88,7 +84,7 @@ class SectionRuns:
         return state
 
     def run(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Run every pending click as one batch of :func:`rotorjax.simulate`.
+        """Run every pending click as one batch (:func:`rotorjax.analyse`, no exponents).
 
         **Returns:** the new runs ``(y0, section (K, 4))`` (also appended to ``runs``).
         """
@@ -98,22 +94,25 @@ class SectionRuns:
         n = len(states)
         size = -(-n // self.lanes) * self.lanes
         batch = np.concatenate([states, np.repeat(states[:1], size - n, axis=0)])
-        traj = simulate(
+        # the one integration of rotorjax.simulate, and the verdict on each section (no
+        # exponents: the period, the settling and the section's dimension)
+        result = analyse(
             self.model, self.params, batch, transient_cycles=self.transient_cycles,
-            record_cycles=self.record_cycles, integrator=self.integrator,
+            record_cycles=self.record_cycles, integrator=self.integrator, lyapunov="none",
+            max_period=MAX_PERIOD, keep_trajectory=True,
         )  # fmt: skip
-        sections = np.asarray(traj.section)[:n]
+        sections = np.asarray(result.trajectory.section)[:n]
         new = [(states[k], sections[k]) for k in range(n)]
         self.runs.extend(new)
-        periods, _ = find_period(sections, max_period=MAX_PERIOD)
-        self.periods.extend(int(p) for p in np.asarray(periods))
+        self.labels.extend(str(v) for v in np.asarray(result.labels)[:n])
+        self.periods.extend(int(v) for v in np.asarray(result.period)[:n])
         self.pending = []
         self.batches += 1
         return new
 
     def clear(self) -> None:
         """Forget every run and pending click."""
-        self.runs, self.pending, self.periods = [], [], []
+        self.runs, self.pending, self.labels, self.periods = [], [], [], []
 
 
 class SectionExplorer:
@@ -218,18 +217,18 @@ class SectionExplorer:
         for legend in list(self.figure.legends):
             legend.remove()
         handles = [Line2D([], [], ls="none", marker="x", color="0.4", ms=6)]
-        labels = ["a clicked start (u, u′, v, v′)"]
-        runs = list(enumerate(zip(self.runs.runs, self.runs.periods, strict=True)))
+        labels = ["a clicked start"]
+        runs = list(enumerate(zip(self.runs.runs, self.runs.labels, strict=True)))
         if len(runs) > LEGEND_ROTORS:
             handles.append(Line2D([], [], ls="none"))
             labels.append(f"({len(runs) - LEGEND_ROTORS} earlier rotors not listed)")
-        for k, ((y0, _), period) in runs[-LEGEND_ROTORS:]:
+        for k, ((y0, _), label) in runs[-LEGEND_ROTORS:]:
             handles.append(Line2D([], [], ls="none", marker="o", ms=5, color=f"C{k % 10}"))
             start = ", ".join(f"{round(v, 3) + 0.0:.3g}" for v in y0)  # a click: ~1/1000
-            labels.append(f"rotor {k + 1} from ({start}): {period_text(period)}")
+            labels.append(f"rotor {k + 1} ({start}): {label}")
         self.figure.legend(handles, labels, loc="outside right upper", fontsize="small",
-                           title="Poincaré sections, one colour per rotor", frameon=False,
-                           title_fontsize="small", alignment="left")  # fmt: skip
+                           title=LEGEND_TITLE, frameon=False, title_fontsize="small",
+                           alignment="left")  # fmt: skip
 
     def _ipython_display_(self):
         from IPython.display import display
@@ -244,8 +243,9 @@ def explore_section(model="coupled", params=None, y0=None, *, transient_cycles=1
     stroboscopic map of the seed paper's section 4, Figs. 5(e, f)) is added in its own
     colour, so coexisting attractors appear as the user clicks. A legend beside the planes
     names the clicked starts' marker and, for each rotor, its colour, its initial state and
-    its section's period (:func:`rotorjax.find_period`); a section that leaves the planes'
-    +-1.5 widens them.
+    its motion (:func:`rotorjax.analyse` of its section, without exponents: ``synchronous``,
+    ``period-2``, ``unsettled``, ``chaotic``, ...); a section that leaves the planes' +-1.5
+    widens them.
 
     With ``auto`` off, clicks accumulate and *run pending clicks* runs them as one batch.
 

@@ -1,8 +1,9 @@
 """The explorers in a real browser: notebooks/04_interactive.ipynb (its reduced sizes, from
 ``metadata["rotorjax"]["reduced"]``) served by Voilà on 127.0.0.1 and driven in Debian's
 chromium with Playwright: a slider moved, the atlas map hovered and clicked, a section and
-the sweep diagram clicked; each time the page must change (the canvas's pixels, the label's
-text). Screenshots go to a temporary folder, or to docs/figures/explore_*.png with
+the sweep diagram clicked, a zoom of the atlas computed; each time the page must change (the
+canvas's pixels, the label's text), and every explorer must fit a 1,600 px window.
+Screenshots go to a temporary folder, or to docs/figures/explore_*.png with
 ``ROTORJAX_SAVE_SCREENSHOTS=1``.
 
 Voilà rather than JupyterLab: it executes the notebook and shows only its widgets, so the
@@ -31,6 +32,8 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 #: How long the page may take to run the notebook (compilations included) and each action.
 PAGE_TIMEOUT_MS = 240_000
 ACTION_TIMEOUT_MS = 90_000
+#: The browser window's width (CSS pixels).
+WINDOW_PX = 1600
 
 
 def _free_port() -> int:
@@ -130,8 +133,19 @@ def _map_point(folder: pathlib.Path, b1: float, b0: float):
     return tuple(fig.transFigure.inverted().transform(px))
 
 
+def _fits(page, locator, name: str):
+    """The explorer lies inside the window, and the page scrolls only down."""
+    box = locator.bounding_box()
+    assert box["x"] >= 0 and box["x"] + box["width"] <= WINDOW_PX, (name, box)
+    for canvas in locator.locator("canvas").all():
+        c = canvas.bounding_box()
+        assert c["x"] + c["width"] <= WINDOW_PX + 1, (name, c)
+    assert page.evaluate("document.documentElement.scrollWidth") <= WINDOW_PX, name
+
+
 def _save(page_locator, name: str, tmp: pathlib.Path):
     time.sleep(3.0 if _screenshots() else 1.0)  # the canvases' images, sent after the layout
+    _fits(page_locator.page, page_locator, name)
     target = _screenshots() or tmp
     page_locator.screenshot(path=str(target / f"explore_{name}.png"))
 
@@ -142,7 +156,8 @@ def test_the_explorers_respond_in_a_real_browser(voila):
     with sync_api.sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
         try:
-            page = browser.new_page(viewport={"width": 1700, "height": 1800})
+            # a 1,600 px window: every explorer must fit it (no row running off the page)
+            page = browser.new_page(viewport={"width": WINDOW_PX, "height": 1800})
             page.set_default_timeout(ACTION_TIMEOUT_MS)
             page.goto(url, timeout=PAGE_TIMEOUT_MS)
             sweep = page.locator(".rotorjax-explore-sweep")
@@ -180,11 +195,12 @@ def _atlas(page, folder):
     atlas.scroll_into_view_if_needed()
     canvas = atlas.locator(".jupyter-matplotlib-figure canvas").first
     box = canvas.bounding_box()
-    x, y = _at(box, *_map_point(folder, 0.15, 0.04))
+    # the synchronous rotor of the map's corner: its section one point in the rotor view
+    x, y = _at(box, *_map_point(folder, 0.1, 0.02))
     hover = atlas.locator(".widget-html").first
     old = hover.inner_text()
     page.mouse.move(x, y)
-    assert "B1 = 0.15, B0 = 0.04: stored" in _wait_text_change(hover, old)
+    assert "B1 = 0.1, B0 = 0.02: stored synchronous" in _wait_text_change(hover, old)
     page.mouse.down()
     page.mouse.up()
     embedded = atlas.locator(".rotorjax-explore")
@@ -194,7 +210,7 @@ def _atlas(page, folder):
     while "recomputed" not in compare.inner_text() and time.time() < deadline:
         time.sleep(0.2)
     text = compare.inner_text()
-    assert "B1 = 0.15, B0 = 0.04: stored" in text and "recomputed" in text
+    assert "B1 = 0.1, B0 = 0.02: stored synchronous" in text and "recomputed" in text
     # a drag over 2 x 2 cells: the region to zoom is taken, the button enabled
     x0, y0 = _at(box, *_map_point(folder, 0.1, 0.02))
     x1, y1 = _at(box, *_map_point(folder, 0.2, 0.06))
@@ -206,7 +222,14 @@ def _atlas(page, folder):
     status = atlas.get_by_text(re.compile(r"^zoom B1 "))
     status.wait_for()
     assert re.match(r"zoom B1 0\.09\d+-0\.20\d+, B0 0\.019\d+-0\.060\d+", status.inner_text())
-    assert atlas.locator("button", has_text="zoom: recompute").is_enabled()
+    zoom = atlas.locator("button", has_text="zoom: recompute")
+    assert zoom.is_enabled()
+    # the zoom computed: its maps (a long title, wrapped over the map) replace the first ones
+    zoom.click()
+    atlas.get_by_text(re.compile(r"^view 2: zoom of ")).wait_for(timeout=PAGE_TIMEOUT_MS)
+    time.sleep(1.0)
+    maps = atlas.locator(".rotorjax-maps .jupyter-matplotlib-figure")
+    assert maps.count() == 2, "the first view's maps are still on the page"
     _save(atlas, "atlas", folder)
 
 

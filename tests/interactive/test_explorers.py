@@ -14,7 +14,6 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 import rotorjax as rj
 from rotorjax.interactive import AtlasNavigator, RotorState, SectionRuns, compilations
 from rotorjax.interactive.rotor import RotorFigure
-from rotorjax.interactive.section import period_text
 
 pytest.importorskip("ipywidgets")
 pytest.importorskip("ipympl")
@@ -205,7 +204,13 @@ def test_a_zoom_of_two_by_two_cells_recomputes_the_finer_grid(atlas, tmp_path, m
     # the maps fit a 1,600 px window whatever the user's dpi (wrapped in a narrower one), and
     # the zoom's long title stays over its map, clear of the legend
     assert app.maps.layout.flex_flow == "row wrap"
-    figures = [canvas.figure for canvas in app.maps.children]
+    # each map in a box of its own, replaced whole by a new view (ipympl's canvas view leaves
+    # its element in the page when a parent drops it: the zoom's maps were shown beside the
+    # first ones, a row of four maps)
+    frames = app.maps.children
+    assert all(len(f.children) == 1 for f in frames)
+    assert [f.children[0] for f in frames] == [app.map_canvas, app.lyapunov_canvas]
+    figures = [f.children[0].figure for f in frames]
     assert len(figures) == 2 and sum(_width_px(f) for f in figures) <= WINDOW_PX
     renderer = _drawn(figures[0])
     title = figures[0].axes[0].title
@@ -264,10 +269,13 @@ def test_clicks_on_the_section_add_trajectories_one_batch_each():
     # the legend names the clicked starts' marker and each rotor's colour, start and period
     (legend,) = app.figure.legends
     texts = [t.get_text() for t in legend.get_texts()]
-    assert texts[0] == "a clicked start (u, u′, v, v′)" and len(texts) == 4
-    assert texts[1] == f"rotor 1 from (0.4, 0, 0, 0): {period_text(app.runs.periods[0])}"
+    assert texts[0] == "a clicked start" and len(texts) == 4
+    assert texts[1] == f"rotor 1 (0.4, 0, 0, 0): {app.runs.labels[0]}"
+    assert texts[3] == f"rotor 3 (0, 0, 0.5, -0.5): {app.runs.labels[2]}"
     assert [h.get_color() for h in legend.legend_handles[1:]] == ["C0", "C1", "C2"]
-    assert legend.get_title().get_text() == "Poincaré sections, one colour per rotor"
+    assert legend.get_title().get_text().startswith("Poincaré sections, one colour per rotor")
+    words = set(rj.MOTION_LABELS.values())  # the classifier's verdicts
+    assert all(w in words or w.startswith("period-") for w in app.runs.labels)
     renderer = _drawn(app.figure)
     box = legend.get_window_extent(renderer)
     assert not any(box.overlaps(a.get_window_extent(renderer)) for a in app.axes.values())
@@ -276,6 +284,12 @@ def test_clicks_on_the_section_add_trajectories_one_batch_each():
     app.auto.value = True
     _click(app.canvas, ax_v, -0.2, 0.3)  # run at once: a batch of one, padded, not compiled
     assert compilations() == n and app.runs.batches == 2 and len(app.runs.runs) == 4
+    # a start on the large synchronous whirl of case (26): the legend says so
+    app.click("u", 0.676, 0.271)
+    assert (app.runs.labels[-1], app.runs.periods[-1]) == ("synchronous", 1)
+    assert app.figure.legends[0].get_texts()[-1].get_text() == (
+        "rotor 5 (0.676, 0.271, 0, 0): synchronous"
+    )
     with pytest.raises(ValueError, match="plane must be one of"):
         SectionRuns().click("w", 0, 0)
 
