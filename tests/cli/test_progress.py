@@ -105,7 +105,7 @@ def test_atlas_lines_say_that_chunks_run_at_once_and_count_them(capsys, tmp_path
     lines = plain_lines(err, "atlas", 3)
     assert len(lines) == 3
     for i, line in enumerate(lines, 1):  # in the order they finish, counted
-        assert f"({i} of 3 done; chunks 2 run at a time, in any order)" in line
+        assert f"({i} of 3 done; chunks run 2 at a time, in any order)" in line
     assert lines[-1].endswith("ETA 0:00:00") and "3/3 rotors" in lines[-1]
     code, _, err = run(capsys, "atlas", "run", str(spec), "--out", out, "--force", "--quiet")
     assert code == 0 and err == ""
