@@ -238,8 +238,10 @@ class RangeCheck:
             where = ", ".join(f"{values[k]:g}" for k in ks)
             why = (
                 f"the stated motion exists at r = {where} (random initial states reach it); "
-                f"whether the paper's {sets} reach it is lost with them"
+                f"which attractor the paper's {sets} reached is not in the text"
             )
+            if ctx["mode"] != "full":
+                why += f"; reduced size (--{ctx['mode']}): shorter horizons"
             return text, UNDETERMINED, why
         lost = any(ic in LOST_ICS for ic in self.ics) or self.same_as in LOST_ICS
         verdict, why = verdict_of(False, ctx, partial=len(missed) <= 0.5 * total, lost_ics=lost)
