@@ -225,7 +225,7 @@ def _expression(w, names) -> str:
     terms = []
     for k in np.flatnonzero(w):
         c = w[k]
-        coef = "" if abs(abs(c) - 1) < 1e-6 else f"{abs(c):.3g} "
+        coef = f"{abs(c):.3g} " if f"{abs(c):.3g}" != "1" else ""
         terms.append(("- " if c < 0 else "+ ") + coef + names[k])
     return " ".join(terms).removeprefix("+ ")
 
@@ -286,8 +286,10 @@ def practical_combinations(gn: GaussNewton, theta, names, flagged) -> tuple:
     direction with unit weight on ``theta_i``, its error ``1 / sqrt(F_ii)``, the conditional
     error of ``theta_i``. Partners whose term moves it by less than :data:`PARTNER_SHARE` of
     ``theta_i``'s error, and the parameters the caller did not name, are dropped (the stated
-    error is that of the combination as printed). A combination of ``theta_i`` alone says that
-    the record hardly depends on it (not that it trades off with another parameter).
+    error is that of the combination as printed; where what is left is no better determined
+    than ``theta_i`` itself, ``theta_i`` alone is given). A combination of ``theta_i`` alone
+    says that the record hardly depends on it among the named parameters (not that it trades
+    off with one of them).
 
     **Returns:** a tuple of ``{"kind": "practical", "parameter", "expression", "value",
     "stderr"}``, one per flagged parameter.
@@ -308,6 +310,8 @@ def practical_combinations(gn: GaussNewton, theta, names, flagged) -> tuple:
         share = np.abs(c) * err / err[i]
         c[(share < PARTNER_SHARE) | (np.arange(c.shape[0]) >= len(names))] = 0.0
         c[i] = 1.0
+        if not float(c @ cov @ c) < err[i] ** 2:  # the dropped terms carried it: none better
+            c = np.eye(theta.shape[0])[i]
         combo = _combination(c, theta, cov, "practical", name)
         out.append({"expression": _expression(c[: len(names)], names), **combo})
     return tuple(out)

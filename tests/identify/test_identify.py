@@ -234,6 +234,16 @@ def test_cli_identify_errors(tmp_path, capsys, cli_main):
     assert main(["identify", str(path), "--free", "zeta_e", "--fixed", "T0"]) == 2
     err = capsys.readouterr().err.strip()
     assert "--fixed: expected name=value pairs" in err and len(err.splitlines()) == 1
+    # a starting value the fit cannot use, a parameter with none: the flag that gives one
+    argv = ["identify", str(path), "--free", "zeta_e", "--omega", "0", "--init", "zeta_e=0"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "parameter 'zeta_e'" in err and "--init zeta_e=VALUE" in err and "init[" not in err
+    scaled = tmp_path / "s.csv"
+    write_csv(scaled, Record(np.arange(10.0), np.sin(np.arange(10.0)), np.cos(np.arange(10.0)),
+                             units="scaled"))  # fmt: skip
+    assert main(["identify", str(scaled), "--free", "he"]) == 2
+    assert "give it as --fixed r=VALUE or --init r=VALUE" in capsys.readouterr().err
 
 
 def test_bad_fit_inputs():
@@ -246,11 +256,13 @@ def test_bad_fit_inputs():
         identify("coupled", rec, ["T0"], fixed={"T0": 100.0}, omega=0.0)
     with pytest.raises(ValueError, match="needs the spin speed omega"):
         identify("coupled", rec, ["T0"])
-    with pytest.raises(ValueError, match="starting value > 0"):
-        identify("coupled", rec, ["zeta_e"], omega=0.0)  # default zeta_e = 0
+    with pytest.raises(
+        ValueError, match=r"starting value > 0, got 0.0: give one as init\['zeta_e'\]"
+    ):
+        identify("coupled", rec, ["zeta_e"], omega=0.0, init={"zeta_e": 0.0})
     with pytest.raises(ValueError, match="outside its bounds"):
         identify("coupled", rec, ["T0"], bounds={"T0": (1.0, 2.0)}, omega=0.0)
-    with pytest.raises(ValueError, match="parameter 'r' needs a value"):
+    with pytest.raises(ValueError, match=r"parameter 'r' needs a value: give it as fixed\['r'\]"):
         identify("coupled", scaled, ["he"], init={"he": 0.1})
     with pytest.raises(ValueError, match="omit omega"):
         identify("coupled", scaled, ["he"], fixed={"r": 1.0}, init={"he": 0.1}, omega=1.0)
@@ -344,6 +356,34 @@ def test_gauss_newton_on_a_linear_problem_and_an_exact_degeneracy(rng):
     ref = np.sqrt(np.diag(r @ r / 198 * np.linalg.inv(merged.T @ merged)))
     assert combo["stderr"] == pytest.approx(ref[0], rel=1e-8)
     assert gn.stderr[2] == pytest.approx(ref[1], rel=1e-8)
+
+
+def test_nearly_collinear_parameters_are_flagged_with_the_combination_determined(rng):
+    """Oracle: y = a x1 + b x2 + c x3 with x2 = x1 + 1e-3 noise: a and b are each known to
+    about 1 (relative errors far above REL_STDERR_LIMIT, yet finite: no exact null
+    direction), c to 1e-3. Both are flagged, each with the combination of least variance and
+    unit weight on it, a + b (the Fisher row), whose error is the linear model's for the sum;
+    c stays identifiable and carries no combination."""
+    from rotorjax._identify.fit import gauss_newton, identifiability
+
+    x1, x3 = rng.normal(size=(2, 400))
+    x2 = x1 + 1e-3 * rng.normal(size=400)
+    A = np.column_stack([x1, x2, x3])
+    theta = np.array([0.5, 0.7, 2.0])
+    r = 0.01 * rng.normal(size=400)
+    gn = gauss_newton(A, np.eye(3), theta, r, n_observations=400)
+    out = identifiability(gn, theta, ("a", "b", "c"))
+    assert out["identifiable"] == {"a": False, "b": False, "c": True}
+    assert np.isfinite(out["condition_number"]) and out["condition_number"] > 100
+    combos = {c["parameter"]: c for c in out["combinations"]}
+    assert set(combos) == {"a", "b"}
+    assert combos["a"]["expression"] == combos["b"]["expression"] == "a + b"
+    w = np.array([1.0, 1.0, 0.0])
+    sum_err = np.sqrt(w @ gn.covariance @ w)
+    for c in combos.values():
+        assert c["kind"] == "practical" and c["value"] == pytest.approx(1.2, rel=0.01)
+        assert c["stderr"] == pytest.approx(sum_err, rel=0.05)
+        assert c["stderr"] < 0.01 * out["stderr"][c["parameter"]]
 
 
 @pytest.mark.slow
@@ -471,3 +511,129 @@ def test_bootstrap_intervals_cover_the_truth():
         # 12 refits: the percentile width is a rough 2 x 1.96 sigma
         assert 0.4 < (hi - lo) / (2 * 1.96 * fit.stderr[name]) < 2.0, name
         assert lo - 2 * fit.stderr[name] < truth[name] < hi + 2 * fit.stderr[name]
+
+
+def _result(**kw):
+    """A :class:`FitResult` with the fields the warnings read (the rest neutral)."""
+    from rotorjax import FitResult
+
+    base = dict(
+        names=("he", "hi"), estimates={"he": 0.05, "hi": 0.1}, stderr={"he": 1e-3, "hi": 2e-3},
+        values={}, covariance=np.eye(2), residual=1e-3, cost=1.0, iterations=5, converged=True,
+        start_costs=np.ones(1), segment_states=np.zeros((1, 4)), max_defect=0.0,
+        identifiable={"he": True, "hi": True}, condition_number=10.0, model="coupled",
+    )  # fmt: skip
+    return FitResult(**{**base, **kw})
+
+
+def test_warnings_suggest_what_would_help():
+    """Issues 30 and 34: a structured residual suggests the exact model only where the fit
+    does not already use it (or the exact model was not already fitted beside it); where it
+    is, the coloured noise the errors allow for and a parameter held fixed; a practically
+    unidentifiable parameter says what the record determines and what would separate it; an
+    initial state held at the first samples says to fit it."""
+    bad = {"u": dict(rms=3e-3, noise=1e-3, ratio=3.0, autocorrelation=0.8, adequate=False)}
+    noise = {"u": dict(order=1, coefficients=[0.8], lag1=0.8, inflation=9.0)}
+    coupled = _result(adequacy=bad, noise=noise)
+    (w,) = coupled.warnings
+    assert "fit the exact model (eq. 11)" in w and "AR(1) noise model" in w
+    exact = _result(adequacy=bad, noise=noise, model="exact")
+    (w,) = exact.warnings
+    assert "exact model" not in w and "coloured" in w and "held fixed" in w
+    checked = _result(adequacy=bad, model="coupled", model_check={
+        "reference": "exact", "shifts": {"he": 0.3}, "max_shift": 0.3,
+        "reference_estimates": {"he": 0.05}, "adequate": True})  # fmt: skip
+    assert "fit the exact model" not in checked.warnings[0]
+    combo = dict(kind="practical", parameter="hi", expression="hi + 0.31 he", value=0.12,
+                 stderr=1e-3)  # fmt: skip
+    sloppy = _result(stderr={"he": 1e-3, "hi": 0.15}, combinations=(combo,),
+                     identifiable={"he": True, "hi": False})  # fmt: skip
+    (w,) = sloppy.warnings
+    assert w.startswith("hi is not determined by this record: 0.1 +- 0.15 (relative error 1.5")
+    assert "only hi + 0.31 he is determined: 0.12 +- 0.001" in w and "another excitation" in w
+    alone = _result(combinations=({**combo, "expression": "hi"},))
+    assert "hardly depends on it; a longer record" in alone.warnings[0]
+    held = _result(state_from_record=("up0", "vp0"))
+    assert "fit it (initial_state='fit'" in held.warnings[0]
+    assert _result().warnings == []
+
+
+@pytest.mark.slow
+def test_a_practically_unidentifiable_parameter_is_flagged_with_what_is_determined():
+    """Issue 34: hi in a steady whirl (scaled, r = 1.5, the orbit nearly circular: B0 =
+    0.001): the internal damping does almost no work on a synchronous whirl, so hi comes out
+    with a relative error far above REL_STDERR_LIMIT (before: reported identifiable, no
+    warning). It is flagged, with the combination the record does determine; he and B1 stay
+    determined, within 3.5 of their errors of the truth."""
+    from rotorjax._identify.fit import REL_STDERR_LIMIT
+
+    spc = 16
+    tau = 2 * np.pi * np.arange(60 * spc) / spc
+    truth = dict(r=1.5, he=0.05, hi=0.015, B0=0.001, B1=0.05)
+    steady = synthesize("coupled", tau, truth, units="scaled").slice(52 * spc)
+    noise = 1e-3 * np.random.default_rng(0).standard_normal((len(steady), 2))
+    rec = Record(steady.time, steady.x + noise[:, 0], steady.y + noise[:, 1], units="scaled")
+    fit = identify(
+        "coupled", rec, ["he", "hi", "B1"], fixed=dict(r=1.5, B0=0.001),
+        init=dict(he=0.05, hi=0.05, B1=0.05),
+    )  # fmt: skip
+    print("steady whirl:", fit.estimates, fit.stderr, fit.condition_number, fit.combinations)
+    assert fit.stderr["hi"] > REL_STDERR_LIMIT * abs(fit.estimates["hi"])
+    assert fit.identifiable == {"he": True, "hi": False, "B1": True}
+    (combo,) = [c for c in fit.combinations if c["kind"] == "practical"]
+    assert combo["parameter"] == "hi" and combo["expression"].startswith("hi")
+    assert np.isfinite(combo["stderr"]) and combo["stderr"] <= fit.stderr["hi"] * (1 + 1e-9)
+    assert any(w.startswith("hi is not determined by this record") for w in fit.warnings)
+    for n in ("he", "B1"):
+        assert abs(fit.estimates[n] - truth[n]) < 3.5 * fit.stderr[n], n
+
+
+def _documented(path, pattern):
+    import re
+    from pathlib import Path
+
+    return re.findall(pattern, (Path(__file__).parents[2] / path).read_text())
+
+
+@pytest.mark.slow
+def test_the_documented_identification_examples_run_as_documented(
+    tmp_path, monkeypatch, capsys, cli_main
+):
+    """Issue 30: every identification example of docs/guides/identification.md and every
+    ``rotorjax identify`` command of the README runs as written, the records made by the
+    guide's own synthesizer blocks. The guide's fit recovers T0 within 3 of its standard errors
+    (before: 169.417 +- 0.028 for a truth of 170, 21 sigma, its initial state held at the
+    noisy first samples, and a warning that proposed the exact model); the CLI fits exit 0,
+    converged, their estimates within 3.5 standard errors of the truth."""
+    import shlex
+
+    monkeypatch.chdir(tmp_path)
+    namespace = {}
+    for block in _documented("docs/guides/identification.md", r"(?s)```python\n(.*?)```"):
+        exec(block, namespace)  # noqa: S102 - the guide's own code
+    fit, truth = namespace["fit"], namespace["truth"]
+    capsys.readouterr()  # the guide's prints
+    with capsys.disabled():
+        print("guide fit:", fit.estimates, fit.stderr, fit.warnings)
+    assert fit.converged
+    for name in ("zeta_e", "T0"):
+        assert abs(fit.estimates[name] - truth[name]) < 3 * fit.stderr[name], name
+    assert not any("exact model" in w for w in fit.warnings) or not fit.model_check["adequate"]
+    for n in ("u0", "v0"):  # the fitted initial state
+        assert fit.values[n] == pytest.approx(truth[n], abs=5e-5), n
+    commands = _documented("docs/guides/identification.md", r"rotorjax identify [^`\n]*")
+    commands += _documented("README.md", r"rotorjax identify [^`\n]*")
+    truths = {"decay.csv": truth, "record.csv": namespace["scaled"]}
+    assert {shlex.split(c)[2] for c in commands} == set(truths)
+    for command in dict.fromkeys(commands):  # each distinct command once
+        argv = shlex.split(command)[1:]
+        code = cli_main(argv)
+        out = capsys.readouterr()
+        assert code == 0, (command, out.err)
+        obj = json.loads(out.out)
+        with capsys.disabled():
+            print(command, obj["estimates"], obj["stderr"], obj["warnings"])
+        assert obj["converged"] is True
+        for name, est in obj["estimates"].items():
+            err = obj["stderr"][name]
+            assert abs(est - truths[argv[1]].get(name, 0.0)) < 3.5 * err, (command, name)
