@@ -36,6 +36,7 @@ from .classify import (
 from .lyapunov import LyapunovResult
 from .lyapunov import lyapunov as _lyapunov
 from .sections import (
+    converging_divisors,
     integration_resolution,
     read_periods,
     section_dimension,
@@ -68,8 +69,13 @@ class Analysis(eqx.Module):
       or, where the integration cannot resolve it, the integration's resolution;
     - ``lyapunov``: ``(*batch, k)`` exponents in ``1/tau``, largest first (``k = 1`` for
       ``"largest"``, 4 for ``"spectrum"``, 0 for ``"none"``);
-    - ``lyapunov_transient_max``: ``(*batch,)`` the largest finite-time exponent over the
-      windows of the transient (NaN without exponents or without a full window);
+    - ``lyapunov_stderr``: ``(*batch, k)`` the standard error of each exponent, from the
+      record itself (batch means, :attr:`rotorjax.LyapunovResult.stderr`); the classifier
+      calls an exponent non-zero only ``significance`` standard errors from zero;
+    - ``lyapunov_transient_max``: ``(*batch,)`` the largest finite-time growth of the whole
+      tangent space over the windows of the transient (``log sigma_max`` of the window's
+      propagator per unit time: independent of coordinates and tangent seed; NaN without
+      exponents or without a full window);
     - ``sum_residual``: ``(*batch,)`` sum of the exponents minus the contraction rate (NaN
       unless ``"spectrum"``);
     - ``spread``, ``dimension``: ``(*batch,)`` of the section
@@ -96,6 +102,7 @@ class Analysis(eqx.Module):
     settling_rate: Float[Array, "*batch"]
     period_tolerance: Float[Array, "*batch"]
     lyapunov: Float[Array, "*batch k"]
+    lyapunov_stderr: Float[Array, "*batch k"]
     lyapunov_transient_max: Float[Array, "*batch"]
     sum_residual: Float[Array, "*batch"]
     spread: Float[Array, "*batch"]
@@ -212,9 +219,11 @@ class _Run(NamedTuple):
     trajectory: Trajectory
     result: LyapunovResult | None  # None without exponents
     exponents: np.ndarray  # (*batch, k), k = 0 without exponents
+    stderr: np.ndarray  # (*batch, k) their standard errors
     transient_max: np.ndarray  # (*batch,)
     sum_residual: np.ndarray  # (*batch,)
     largest: np.ndarray  # (*batch,) the largest exponent (NaN without exponents)
+    largest_stderr: np.ndarray  # (*batch,) its standard error (NaN without exponents)
 
 
 def _integrate(model, params, y0, lyapunov: str, keep_trajectory: bool, **common) -> _Run:
@@ -223,8 +232,8 @@ def _integrate(model, params, y0, lyapunov: str, keep_trajectory: bool, **common
     if lyapunov == "none":
         traj = simulate(model, params, y0, **common)
         batch = tuple(traj.status.shape)
-        tmax = np.full(batch, np.nan)
-        return _Run(traj, None, np.zeros((*batch, 0)), tmax, np.full(batch, np.nan), tmax)
+        none, nan = np.zeros((*batch, 0)), np.full(batch, np.nan)
+        return _Run(traj, None, none, none, nan, nan, nan, nan)
     res = _lyapunov(
         model,
         params,
@@ -233,14 +242,16 @@ def _integrate(model, params, y0, lyapunov: str, keep_trajectory: bool, **common
         keep_running=bool(keep_trajectory),
         **common,
     )
-    exps = np.asarray(res.exponents)
+    exps, stderr = np.asarray(res.exponents), np.asarray(res.stderr)
     return _Run(
         res.trajectory,
         res,
         exps,
+        stderr,
         np.asarray(res.transient_max),
         np.asarray(res.sum_residual),
         exps[..., 0],
+        stderr[..., 0],
     )
 
 
@@ -259,20 +270,28 @@ class _SectionReading(NamedTuple):
 
 def _read_section(section, integrator, s: ClassifierSettings, max_period: int):
     """Step 2: the period of the section at the tolerance the integration resolves, the
-    candidate period and settling rate of a section without one, its spread and dimension."""
+    candidate period and settling rate of a section without one, its spread and dimension.
+    A recurrence period ``n`` whose section still converges onto a divisor ``d`` (the
+    error at ``d`` shrinking, :func:`rotorjax._analysis.sections.converging_divisors`) is no
+    period yet: candidate ``d``, the residual and settling rate at ``d``."""
     cfg = Integrator() if integrator is None else integrator
     resolution = s.resolution_factor * integration_resolution(section, cfg.rtol, cfg.atol)
     tolerance = np.where(np.isfinite(resolution), np.maximum(s.period_rtol, resolution), np.nan)
     period, residual, candidate = read_periods(
         section, max_period, np.nan_to_num(tolerance, nan=1.0)
     )
+    rate = settling_rate(section, candidate)
+    # a recurrence period whose divisor the section still converges to is not settled yet:
+    # no period, the divisor the candidate (shooting then decides, with shoot=True)
+    divisor, div_residual, div_rate = converging_divisors(section, period, s.settling_threshold)
+    slow = divisor > 0
     return _SectionReading(
         section=section,
         tolerance=tolerance,
-        period=period,
-        residual=residual,
-        candidate=candidate,
-        rate=settling_rate(section, candidate),
+        period=np.where(slow, 0, period),
+        residual=np.where(slow, div_residual, residual),
+        candidate=np.where(slow, divisor, candidate),
+        rate=np.where(slow, div_rate, rate),
         spread=section_spread(section),
         dimension=section_dimension(section),
     )
@@ -284,7 +303,7 @@ def _verdicts(reading: _SectionReading, run: _Run, status, s: ClassifierSettings
         reading.period, reading.residual, run.largest, run.transient_max, status,
         reading.dimension, s,
         settling_rate=reading.rate, sum_residual=run.sum_residual,
-        period_tolerance=reading.tolerance,
+        period_tolerance=reading.tolerance, lyapunov_stderr=run.largest_stderr,
     )  # fmt: skip
 
 
@@ -314,9 +333,11 @@ def _own_multipliers(model, params, conf, again, multipliers, max_period: int):
 
 def _shoot(model, params, reading: _SectionReading, verdict: Verdict, max_period: int):
     """Step 4 (``shoot=True``): Newton shooting from the last section point of each lane
-    labelled synchronous or period-n (at that period) or unsettled (at its candidate period);
-    an unsettled lane that converges to a stable orbit is relabelled with its minimal period
-    (``Flag.shooting``, margin ``1 - max |multiplier|``)."""
+    labelled synchronous or period-n (at that period) or unsettled (at its candidate period).
+    The label follows the orbit shooting converged to: a lane whose orbit is stable takes
+    its minimal period (an unsettled lane, or a recurrence period that was a multiple of the
+    orbit's: ``Flag.shooting``, margin ``1 - max |multiplier|``); a periodic label whose orbit
+    is unstable keeps its label with that (negative) margin, ``Flag.disagree``."""
     motion, margin, flags = verdict
     periodic = np.isin(motion, (Motion.synchronous, Motion.periodic))
     unsettled = motion == Motion.unsettled
@@ -325,23 +346,26 @@ def _shoot(model, params, reading: _SectionReading, verdict: Verdict, max_period
     )
     last = reading.section[..., -1, :]
     conf = confirm_periods(model, params, last, target, max_period=max_period)
-    minimal = np.asarray(conf.minimal_period)
-    settled = unsettled & np.asarray(conf.stable) & (minimal >= 1)
-    again = settled & (minimal != target)  # converged at a multiple of its period
+    minimal, stable = np.asarray(conf.minimal_period), np.asarray(conf.stable)
+    converged = np.asarray(conf.converged) & (minimal >= 1)
+    settled = (unsettled | periodic) & stable & converged & (unsettled | (minimal != target))
+    again = converged & (minimal != target)  # converged at a multiple of its period
     multipliers = _own_multipliers(
         model, params, conf, again, np.asarray(conf.multipliers), max_period
     )
     motion = np.where(settled, np.where(minimal == 1, Motion.synchronous, Motion.periodic), motion)
     lead = np.max(np.abs(np.nan_to_num(multipliers, nan=np.inf)), axis=-1)
+    unstable = periodic & converged & ~stable
+    margin = np.where(
+        settled, 1.0 - lead, np.where(unstable, np.minimum(margin, 1.0 - lead), margin)
+    )
+    flags = np.where(settled, (flags & ~int(Flag.disagree)) | int(Flag.shooting), flags)
+    flags = np.where(unstable, flags | int(Flag.disagree), flags)
     return _Shooting(
-        verdict=Verdict(
-            motion,
-            np.where(settled, 1.0 - lead, margin),
-            np.where(settled, (flags & ~int(Flag.disagree)) | int(Flag.shooting), flags),
-        ),
+        verdict=Verdict(motion, margin, flags),
         period=np.where(settled, minimal, reading.period),
         multipliers=multipliers,
-        confirmed=to_device(np.asarray(conf.confirmed) | settled),
+        confirmed=to_device(np.asarray(conf.confirmed) & ~unstable | settled),
     )
 
 
@@ -361,6 +385,7 @@ def analyse(
     integrator: Integrator | None = None,
     settings: ClassifierSettings | None = None,
     progress=None,
+    cycle_progress=None,
     keep_trajectory: bool = False,
     shoot: bool = False,
 ) -> Analysis:
@@ -380,8 +405,8 @@ def analyse(
     - ``params``: the :class:`~rotorjax.Params`; its batch shape and that of ``y0`` broadcast,
       and every output keeps it;
     - ``y0``: the initial states ``(*batch, n)`` (``None``: at rest);
-    - ``transient_cycles``, ``record_cycles``, ``integrator``, ``progress``: as in
-      :func:`rotorjax.simulate`;
+    - ``transient_cycles``, ``record_cycles``, ``integrator``, ``progress``,
+      ``cycle_progress``: as in :func:`rotorjax.simulate`;
     - ``lyapunov``: ``"largest"`` (the cheaper single tangent vector), ``"spectrum"`` (all
       exponents, with the sum-rule residual) or ``"none"`` (no tangents: the classifier then
       falls back on periodicity and the section's dimension, and cannot see a chaotic
@@ -421,6 +446,7 @@ def analyse(
         samples_per_cycle=int(samples_per_cycle) if (spectrum or keep_trajectory) else 0,
         integrator=integrator,
         progress=progress,
+        cycle_progress=cycle_progress,
     )
     traj = run.trajectory
     reading = _read_section(np.asarray(traj.section), integrator, s, int(max_period))
@@ -438,6 +464,7 @@ def analyse(
         settling_rate=to_device(reading.rate),
         period_tolerance=to_device(reading.tolerance),
         lyapunov=to_device(run.exponents),
+        lyapunov_stderr=to_device(run.stderr),
         lyapunov_transient_max=to_device(run.transient_max),
         sum_residual=to_device(run.sum_residual),
         spread=to_device(reading.spread),

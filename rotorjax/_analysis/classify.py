@@ -157,19 +157,39 @@ class ClassifierSettings(eqx.Module):
       integrator's error scale relative to the recurrence scale
       (:func:`rotorjax._analysis.sections.integration_resolution`), and flags ``Flag.resolution``
       where the second term decides;
-    - ``chaos_threshold``: a largest exponent above this is chaos. It must sit above the
-      finite-time error of the estimate of a zero exponent (about ``1e-4``-``1e-3`` after
-      1000-2000 recorded cycles) and below chaotic exponents (case (26) of the seed paper:
-      about ``0.035``);
-    - ``quasi_periodic_band``: a motion with no period is quasi-periodic when its largest
-      exponent is within ``+-`` this of zero (a torus has a zero exponent); below ``-band``
-      it is converging to a periodic orbit (``unsettled``);
-    - ``transient_chaos_threshold``: a synchronous motion whose largest finite-time exponent
-      over a window of the transient (``LyapunovResult.transient_max``) exceeds this came
-      after a chaotic transient. It must sit above the transient growth seen on the way to a
-      stable orbit (up to about ``0.014`` near case (26) of the seed paper, e.g. ``B0 = 0.045,
-      B1 = 0.22``; ``0.003`` in case (26) with ``he = 0, hi = 0.05``; window 50 cycles) and
-      below the values of a chaotic transient (``0.03``-``0.09``);
+    - ``significance``: ``z``, how many standard errors an exponent must be from zero to
+      count as non-zero. With the standard error ``s`` of the largest exponent ``l1``
+      (:attr:`rotorjax.LyapunovResult.stderr`, batch means of the record itself), the chaos
+      threshold is ``max(chaos_threshold, z s)`` and the quasi-periodic band
+      ``max(quasi_periodic_band, z s)``: chaos needs ``l1`` significantly positive, a torus
+      ``|l1|`` within ``z s`` of zero (or within the band). ``3``: a one-sided false alarm
+      of about 0.1% for a normal estimate; the chaotic set of issue 34 (``r = 3.5, he =
+      0.05, hi = 0, B0 = 0.08, B1 = 0.14``, ``l1 = 0.0031``, 2000-cycle scatter ``5e-4``)
+      is 6 standard errors above zero. Without a standard error (NaN) the fixed thresholds
+      alone decide;
+    - ``chaos_threshold``: the floor of the chaos threshold: a largest exponent must exceed
+      it, and ``z`` standard errors, to be chaos. It guards against a standard error that
+      is too small (a record too short to show the scatter) and must sit below chaotic
+      exponents (case (26) of the seed paper: about ``0.035``; the issue-34 set above:
+      ``0.0031``) and above the bias of a finite-time estimate of a zero exponent (about
+      ``1e-4`` after 2000 recorded cycles);
+    - ``quasi_periodic_band``: the floor of the quasi-periodic band: a motion with no period
+      is quasi-periodic when its largest exponent is within ``+-max(band, z s)`` of zero (a
+      torus has a zero exponent); below it is converging to a periodic orbit
+      (``unsettled``);
+    - ``transient_chaos_threshold``: a synchronous motion whose largest finite-time growth
+      over a window of the transient (``LyapunovResult.transient_max``: ``log sigma_max``
+      of the window's propagator per unit time, from the full tangent basis, so independent
+      of the coordinates and of the tangent seed) exceeds this came after a chaotic
+      transient. Measured on the three Fig. 4 grids (252 rotors from rest, 1000 transient +
+      200 recorded cycles, window 50, rtol 1e-8): the 172 period-1 lanes read -0.022 to
+      0.089, and the widest gap between 0.005 and 0.08 lies between 0.0319 and 0.0398
+      (22% wide; the next is 15%); the threshold sits in it, so that the 22 lanes above
+      (4 of Fig. 4a, 1 of 4b, 17 of 4c) are 14% or more above it and the rest 9% or more
+      below. The old measure, the growth of one tangent vector, had no gap there (issue 34:
+      plain synchronous points to 0.0189, the first "after transient" at 0.0204, one point
+      0.0105-0.0231 over 12 seeds). A synchronous approach reads more than that vector did
+      (the growth of the best direction, not of the one the seed gave);
     - ``quasi_periodic_dimension_max``: without exponents, a section with no period and a
       correlation dimension up to this is a closed curve (quasi-periodic), above it chaos;
     - ``quasi_periodic_dimension_min``: a closed curve has dimension ~1; a section with no
@@ -194,9 +214,10 @@ class ClassifierSettings(eqx.Module):
     """
 
     period_rtol: float = eqx.field(default=1e-5, static=True)
-    chaos_threshold: float = eqx.field(default=0.005, static=True)
+    significance: float = eqx.field(default=3.0, static=True)
+    chaos_threshold: float = eqx.field(default=0.002, static=True)
     quasi_periodic_band: float = eqx.field(default=0.002, static=True)
-    transient_chaos_threshold: float = eqx.field(default=0.02, static=True)
+    transient_chaos_threshold: float = eqx.field(default=0.035, static=True)
     quasi_periodic_dimension_max: float = eqx.field(default=1.5, static=True)
     quasi_periodic_dimension_min: float = eqx.field(default=0.5, static=True)
     settling_threshold: float = eqx.field(default=5e-5, static=True)
@@ -243,6 +264,7 @@ def classify(
     settling_rate=np.nan,
     sum_residual=np.nan,
     period_tolerance=None,
+    lyapunov_stderr=np.nan,
 ) -> Verdict:
     """Tell the kind of motion of every lane from what its run measured (Fig. 4's symbols).
 
@@ -262,7 +284,9 @@ def classify(
     - ``sum_residual``: of a full spectrum (NaN: none);
     - ``period_tolerance``: the tolerance ``find_period`` was run with, per lane (``None``:
       ``settings.period_rtol``; larger where the integration cannot resolve ``period_rtol``,
-      which sets ``Flag.resolution``).
+      which sets ``Flag.resolution``);
+    - ``lyapunov_stderr``: the standard error of ``lyapunov_largest``
+      (:attr:`rotorjax.LyapunovResult.stderr`; NaN: unknown, the fixed thresholds decide).
 
     **Returns:** a :class:`Verdict` ``(motion, margin, flags)``: int codes of
     :class:`Motion`, floats, and int :class:`Flag` bits, each of the batch shape.
@@ -273,13 +297,15 @@ def classify(
 
     1. status ``unbounded`` -> ``unbounded``; any other engine failure, or a section with no
        usable points (NaN residual) -> ``failed``;
-    2. with a finite largest exponent ``l1``:
+    2. with a finite largest exponent ``l1`` of standard error ``s``, the chaos threshold
+       ``c = max(chaos_threshold, z s)`` and the band ``b = max(quasi_periodic_band, z s)``
+       (``z = significance``; ``s`` NaN counts as 0):
 
-       - ``l1 > chaos_threshold`` -> ``chaotic``;
+       - ``l1 > c`` -> ``chaotic`` (significantly positive, and above the floor);
        - else a period ``n`` found: ``n = 1`` and ``transient_max > transient_chaos_threshold``
          -> ``synchronous_after_chaotic_transient``; ``n = 1`` -> ``synchronous``;
          ``n >= 2`` -> ``periodic`` (period ``n``);
-       - else, ``l1 < -quasi_periodic_band`` or ``settling_rate < -settling_threshold`` ->
+       - else, ``l1 < -b`` or ``settling_rate < -settling_threshold`` ->
          ``unsettled``: no torus has a clearly negative exponent, and a recurrence error that
          still shrinks is an orbit still converging (onto a periodic orbit of a period the
          record does not resolve yet, as a rule). Two independent damped oscillators, e.g.
@@ -297,11 +323,12 @@ def classify(
     smallest of them:
 
     - periodicity: ``log10(period_tolerance / residual)`` in decades (``+`` periodic);
-    - chaos: ``(l1 - chaos_threshold) / chaos_threshold`` (``+`` chaotic);
-    - quasi-periodic band: ``(quasi_periodic_band - |l1|) / quasi_periodic_band``;
+    - chaos: ``(l1 - c) / c`` (``+`` chaotic); where the statistic decides (``c = z s``)
+      this is ``l1 / (z s) - 1``: ``0`` at ``z`` standard errors, ``1`` at ``2 z``;
+    - quasi-periodic band: ``(b - |l1|) / b``, in the same units;
     - settling: ``(-rate - settling_threshold) / settling_threshold`` (``+`` converging);
       for ``unsettled`` with exponents, the better of this and the clearly-negative-exponent
-      test ``(-l1 - band) / band`` (either shows convergence);
+      test ``(-l1 - b) / b`` (either shows convergence);
     - chaotic transient: ``(transient_max - t) / t``, ``t = transient_chaos_threshold``;
     - dimension: ``(d - d_max) / d_max`` (``+`` chaotic), and for a curve
       ``(d - d_min) / d_min`` (``+`` at least a curve).
@@ -323,7 +350,7 @@ def classify(
     x = _lanes(
         period, residual, lyapunov_largest, transient_max, status, dimension,
         settling_rate, sum_residual,
-        s.period_rtol if period_tolerance is None else period_tolerance,
+        s.period_rtol if period_tolerance is None else period_tolerance, lyapunov_stderr,
     )  # fmt: skip
     m = _margins(x, s)
     rules = _Rules(x.period.shape)
@@ -337,7 +364,7 @@ class _Lanes(NamedTuple):
     """The inputs of :func:`classify`, broadcast to the batch shape (``l1``: the largest
     exponent, ``tmax``: the transient's largest, ``dim``: the section's dimension, ``rate``:
     its settling rate, ``sres``: the sum-rule residual, ``ptol``: the period test's
-    tolerance)."""
+    tolerance, ``se``: the standard error of ``l1``)."""
 
     period: np.ndarray
     residual: np.ndarray
@@ -348,9 +375,10 @@ class _Lanes(NamedTuple):
     rate: np.ndarray
     sres: np.ndarray
     ptol: np.ndarray
+    se: np.ndarray
 
 
-def _lanes(period, residual, l1, tmax, status, dim, rate, sres, ptol) -> _Lanes:
+def _lanes(period, residual, l1, tmax, status, dim, rate, sres, ptol, se) -> _Lanes:
     arrays = np.broadcast_arrays(
         np.asarray(period),
         np.asarray(residual, float),
@@ -361,6 +389,7 @@ def _lanes(period, residual, l1, tmax, status, dim, rate, sres, ptol) -> _Lanes:
         np.asarray(rate, float),
         np.asarray(sres, float),
         np.asarray(ptol, float),
+        np.asarray(se, float),
     )
     x = _Lanes(*(np.array(a) for a in arrays))
     return x._replace(period=x.period.astype(int))
@@ -386,13 +415,27 @@ def _periodicity_margin(x: _Lanes) -> np.ndarray:
         return np.log10(x.ptol / x.residual)
 
 
+def exponent_thresholds(l1_stderr, s: ClassifierSettings):
+    """The chaos threshold and the quasi-periodic band of lanes whose largest exponent has
+    the standard error ``l1_stderr``: ``max(floor, significance * stderr)`` each (the floor
+    alone where the standard error is NaN).
+
+    **Arguments:** ``l1_stderr``: an array of standard errors; ``s``: the settings.
+
+    **Returns:** ``(chaos, band)``, arrays of the shape of ``l1_stderr``."""
+    zs = s.significance * np.nan_to_num(np.asarray(l1_stderr, float), nan=0.0)
+    return np.maximum(s.chaos_threshold, zs), np.maximum(s.quasi_periodic_band, zs)
+
+
 def _exponent_margins(x: _Lanes, s: ClassifierSettings):
-    """The largest exponent against the chaos threshold and the quasi-periodic band:
+    """The largest exponent against the chaos threshold and the quasi-periodic band, both
+    in units of themselves (``z`` standard errors where the statistic decides):
     ``(chaotic, in_band, negative)``."""
+    c, b = exponent_thresholds(x.se, s)
     with np.errstate(divide="ignore", invalid="ignore"):
-        chaotic = (x.l1 - s.chaos_threshold) / s.chaos_threshold
-        in_band = (s.quasi_periodic_band - np.abs(x.l1)) / s.quasi_periodic_band
-        negative = (-x.l1 - s.quasi_periodic_band) / s.quasi_periodic_band
+        chaotic = (x.l1 - c) / c
+        in_band = (b - np.abs(x.l1)) / b
+        negative = (-x.l1 - b) / b
     return chaotic, in_band, negative
 
 
@@ -472,7 +515,8 @@ def _exponent_rules(rules: _Rules, x: _Lanes, m: _Margins, s: ClassifierSettings
     found = x.period >= 1
     transient = np.isfinite(x.tmax) & (x.tmax > s.transient_chaos_threshold)
     settling = np.isfinite(x.rate) & (x.rate < -s.settling_threshold)
-    chaos = has_l & (x.l1 > s.chaos_threshold)
+    c, b = exponent_thresholds(x.se, s)
+    chaos = has_l & (x.l1 > c)
     rules.rule(has_l & chaos, Motion.chaotic, _lowest(m.chaotic, -m.periodic))
     not_chaos = _lowest(m.periodic, -m.chaotic)
     rules.rule(
@@ -488,7 +532,7 @@ def _exponent_rules(rules: _Rules, x: _Lanes, m: _Margins, s: ClassifierSettings
     rules.rule(has_l & found, Motion.periodic, not_chaos)
     converging = np.maximum(_support(m.negative), _support(m.converging))
     rules.rule(
-        has_l & ((x.l1 < -s.quasi_periodic_band) | settling),
+        has_l & ((x.l1 < -b) | settling),
         Motion.unsettled,
         np.minimum(_lowest(-m.periodic, -m.chaotic), converging),
     )

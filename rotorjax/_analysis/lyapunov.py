@@ -14,13 +14,38 @@ the blocks, so each exponent would be the largest of the block its start vector 
 generic basis has a component along every Oseledets direction, so the ``j``-th column sees
 the ``j``-th exponent of the whole system. The finite-time estimates are then sorted largest
 first (nearly degenerate exponents can swap places over a finite record).
+
+**Standard errors.** Each exponent is the mean of the per-cycle growth ``log |R_jj|`` over the
+``K`` recorded cycles, and its standard error comes from the same record by batch means
+(:func:`batch_means_stderr`): the record is cut into ``K // b`` blocks of
+``b = ceil(sqrt(K))`` cycles, and the error of the mean is the scatter of the block means
+over the square root of their number. The rule ``b ~ sqrt(K)`` makes the estimator consistent
+for a correlated series whose correlations decay (Flegal and Jones 2010, Ann. Stat. 38: the
+block grows with the record, the number of blocks too); the per-cycle growth of a chaotic
+orbit decorrelates within a few cycles, far inside ``b = 45`` at ``K = 2000``. For a torus the
+growth is a quasi-periodic function of the phase, its mean converges as ``1/K`` and block means
+overstate its error (on the safe side: a zero exponent is not called positive). Measured at
+``r = 3.5, he = 0.05, hi = 0, B0 = 0.08, B1 = 0.14`` (the chaotic set with a small exponent of
+issue 34): see :data:`STDERR_CHECK`.
+
+**The transient measure.** ``transient_max`` is the largest finite-time growth over windows of
+the transient of the *whole* tangent space: the log of the largest singular value of the
+window's propagator, per unit time. The run carries the full basis (``n`` tangent vectors)
+through the transient, whatever ``num_exponents``, and multiplies the triangular factors of
+the window's QR steps, ``R_w = R_c ... R_1``: the propagator is ``M = Q_end R_w Q_start^T`` with
+orthogonal ``Q``, so ``sigma_max(M) = sigma_max(R_w)``. It does not depend on the tangent seed
+(any orthonormal start gives the same singular values) nor on an orthogonal change of
+coordinates (``M -> U M U^T``), unlike the growth of one tangent vector, which depended on the
+direction it happened to have at the window's start (issue 34: over 12 seeds a Fig. 4b point
+read 0.0105-0.0231). The record then continues with the ``num_exponents`` leading columns.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Any, NamedTuple
+import math
+from typing import NamedTuple
 
 import equinox as eqx
 import jax
@@ -38,6 +63,7 @@ from .._engine import (
     check_cycles,
     check_output_memory,
     flatten_batch,
+    init_lane,
     init_lanes,
     lane_mesh,
     lane_steps,
@@ -45,6 +71,8 @@ from .._engine import (
     mesh_devices,
     require_x64,
     run_lanes,
+    run_segments,
+    segmentable,
     shard_lanes,
     state_size,
     to_device,
@@ -57,13 +85,18 @@ class LyapunovResult(eqx.Module):
 
     - ``exponents``: ``(*batch, k)`` the ``k`` largest exponents in units of ``1/tau``,
       averaged over the recorded cycles, largest first;
+    - ``stderr``: ``(*batch, k)`` the standard error of each exponent, from the record's own
+      per-cycle growth by batch means (:func:`batch_means_stderr`; NaN when the record has
+      fewer than 4 cycles or the lane failed);
     - ``running``: ``(*batch, K, k)`` the running estimate after each recorded cycle, sorted
       largest first at every cycle (the convergence curve of the seed paper's Fig. 8), or
       ``None``;
     - ``transient``: ``(*batch, k)`` the finite-time exponents over the transient, largest
       first (NaN when there was none);
-    - ``transient_max``: ``(*batch,)`` the largest finite-time exponent over any window of
-      ``window`` transient cycles: a chaotic transient shows as a positive value;
+    - ``transient_max``: ``(*batch,)`` the largest finite-time growth of the whole tangent
+      space over any window of ``window`` transient cycles, ``log sigma_max`` of the window's
+      propagator per unit time (independent of the coordinates and of the tangent seed; see
+      the module docstring): a chaotic transient shows as a positive value;
     - ``contraction``: ``(*batch,)`` the orbit-averaged phase-space contraction rate (the
       divergence of the vector field, ``-2 (he + hi)`` for the built-in models);
     - ``sum_residual``: ``(*batch,)`` ``sum(exponents) - contraction`` (NaN unless ``k``
@@ -73,6 +106,7 @@ class LyapunovResult(eqx.Module):
     """
 
     exponents: Float[Array, "*batch k"]
+    stderr: Float[Array, "*batch k"]
     running: Float[Array, "*batch K k"] | None
     transient: Float[Array, "*batch k"]
     transient_max: Float[Array, "*batch"]
@@ -84,6 +118,11 @@ class LyapunovResult(eqx.Module):
     def largest(self) -> Array:
         """The largest exponent, ``(*batch,)``."""
         return self.exponents[..., 0]
+
+    @property
+    def largest_stderr(self) -> Array:
+        """The standard error of the largest exponent, ``(*batch,)``."""
+        return self.stderr[..., 0]
 
 
 @functools.cache  # one closure per (field, n, k, divergence): the chunk compiles once
@@ -140,6 +179,37 @@ def initial_basis(n: int, k: int) -> np.ndarray:
     return q
 
 
+def block_length(K: int) -> int:
+    """The block length of :func:`batch_means_stderr` for a record of ``K`` cycles:
+    ``ceil(sqrt(K))`` (``b ~ sqrt(K)``: Flegal and Jones 2010)."""
+    return max(1, math.ceil(math.sqrt(K)))
+
+
+def batch_means_stderr(x, axis: int = -2) -> np.ndarray:
+    """The standard error of the mean of the series ``x`` along ``axis``, by batch means.
+
+    The ``K`` values are cut into ``m = K // b`` consecutive blocks of ``b =``
+    :func:`block_length` ``(K)`` (the last ``K - m b`` values are left out of the scatter, not
+    of the mean); the error is ``std(block means, ddof=1) / sqrt(m)``. Consistent for a
+    series whose correlations decay (the block and the number of blocks both grow with
+    ``K``); for a quasi-periodic series (a torus) it overstates the error.
+
+    **Arguments:** ``x``: the series, e.g. the per-cycle ``log |R_jj|`` ``(B, K, k)``;
+    ``axis``: its time axis.
+
+    **Returns:** the standard errors, ``x``'s shape without ``axis`` (NaN where ``K < 4``:
+    fewer than two blocks).
+    """
+    x = np.moveaxis(np.asarray(x, float), axis, -1)
+    K = x.shape[-1]
+    b = block_length(K)
+    m = K // b
+    if m < 2:
+        return np.full(x.shape[:-1], np.nan)
+    means = x[..., : m * b].reshape(*x.shape[:-1], m, b).mean(axis=-1)
+    return np.std(means, axis=-1, ddof=1) / math.sqrt(m)
+
+
 def sort_exponents(x, axis: int = -1) -> np.ndarray:
     """Exponents sorted largest first along ``axis``, NaN last."""
     x = np.asarray(x, float)
@@ -165,22 +235,49 @@ def _gram_schmidt(Q):
     return jnp.stack(cols, axis=1), jnp.stack(diag)
 
 
+def _log_sigma_max(P, squarings: int = 8):
+    """``log`` of the largest singular value of the square matrix ``P``: half the log of the
+    largest eigenvalue of ``A = P^T P``, from ``tr(A^p)^(1/p)`` with ``p = 2^squarings``
+    (repeated squaring, each power scaled to unit trace). An upper bound within a factor
+    ``n^(1/p)`` of that eigenvalue (``log(n) / 512`` in ``log sigma`` at ``p = 256``); plain
+    matrix products, so the engine vectorises it over the lanes."""
+    A = P.T @ P
+    t = jnp.trace(A)
+    B, ell = A / t, jnp.log(t)
+    for i in range(squarings):
+        C = B @ B
+        tc = jnp.trace(C)
+        B, ell = C / tc, ell + jnp.log(tc) / 2.0 ** (i + 1)
+    return 0.5 * ell
+
+
 def _qr_observer(n: int, k: int, transient: int, window: int):
-    """Per-cycle QR re-orthonormalisation, accumulating ``log |R_ii|``."""
+    """Per-cycle QR re-orthonormalisation, accumulating ``log |R_ii|``; over the transient
+    the sum of the logs and, when the basis is full (``k == n``), the product of each
+    window's triangular factors (scaled, its log scale apart) and the largest growth of a
+    window, ``log sigma_max(R_w) / (2 pi window)`` (see the module docstring)."""
+    full = k == n
 
     def observe(cycle, Y, acc):
         Q = Y[n : n + n * k].reshape(n, k)
         q, d = _gram_schmidt(Q)
         logs = jnp.log(d)
-        tr_sum, win_sum, win_max = acc
+        tr_sum, (P, log_scale), win_max = acc
         in_transient = cycle < transient
         tr_sum = tr_sum + jnp.where(in_transient, logs, 0.0)
-        win_sum = jnp.where(in_transient, win_sum + logs[0], win_sum)
-        closes = in_transient & ((cycle + 1) % window == 0)
-        win_max = jnp.where(closes, jnp.maximum(win_max, win_sum / (TWO_PI * window)), win_max)
-        win_sum = jnp.where(closes, 0.0, win_sum)
+        if full:
+            R = jnp.triu(q.T @ Q)  # the QR's triangular factor: Q = q R
+            RP = R @ P
+            size = jnp.max(jnp.abs(RP))
+            P = jnp.where(in_transient, RP / size, P)
+            log_scale = jnp.where(in_transient, log_scale + jnp.log(size), log_scale)
+            closes = in_transient & ((cycle + 1) % window == 0)
+            growth = (log_scale + _log_sigma_max(P)) / (TWO_PI * window)
+            win_max = jnp.where(closes, jnp.maximum(win_max, growth), win_max)
+            P = jnp.where(closes, jnp.eye(n, dtype=P.dtype), P)
+            log_scale = jnp.where(closes, 0.0, log_scale)
         Y = Y.at[n : n + n * k].set(q.reshape(-1))
-        return Y, (tr_sum, win_sum, win_max), logs
+        return Y, (tr_sum, (P, log_scale), win_max), logs
 
     return observe
 
@@ -189,7 +286,8 @@ class _ChunkOutputs(NamedTuple):
     """What one chunk of :func:`lyapunov` gives, lanes first."""
 
     logs: Array  # (B, K, k) log |R_ii| of each recorded cycle
-    acc: Any  # the QR observer's (transient sum, window sum, window max)
+    transient_sum: Array  # (B, k or n) the sum of log |R_ii| over the transient
+    transient_max: Array  # (B,) the largest growth of a transient window (-inf: none)
     div: Array  # (B,) the mean divergence over the record (NaN unless integrated)
     section: Array  # (B, K, n)
     samples: Array  # (B, K, max(S, 1), n)
@@ -204,7 +302,7 @@ def _tangent_observer(n, k, divergence, transient, window, B):
     """The per-cycle observer of the tangent run and its initial state (lanes first): the
     QR step, and the per-cycle sum and reset of the divergence integral when it is run."""
     qr = _qr_observer(n, k, transient, window)
-    acc0 = (jnp.zeros(k), jnp.zeros(()), jnp.full((), -jnp.inf))
+    acc0 = (jnp.zeros(k), (jnp.eye(n), jnp.zeros(())), jnp.full((), -jnp.inf))
     if divergence:
         # The divergence integral is summed per cycle and reset: it stays of order one, so
         # the step controller's relative tolerance keeps its absolute error small.
@@ -221,46 +319,145 @@ def _tangent_observer(n, k, divergence, transient, window, B):
     return observe, acc0
 
 
-def _lyapunov_lanes(
-    g, args, y0, n, k, divergence, transient, record, window, samples_per_cycle, cfg: Integrator
-) -> _ChunkOutputs:
+def _start(y0, n, k, divergence):
+    """The flat tangent states ``[y, Q0 (n x k), (0)]`` of the lanes ``y0 (B, n)``."""
     B = y0.shape[0]
     Q0 = jnp.broadcast_to(jnp.asarray(initial_basis(n, k)).reshape(-1), (B, n * k))
     parts = [jnp.asarray(y0, float), Q0]
     if divergence:
         parts.append(jnp.zeros((B, 1)))
-    Y0 = jnp.concatenate(parts, axis=1)
-    lane = init_lanes(g, args, Y0, cfg)
-    observe, acc0 = _tangent_observer(n, k, divergence, transient, window, B)
-    project = lambda Y: Y[:n]
-    rec = Recording(samples_per_cycle=samples_per_cycle, record_from=transient, project=project)
+    return jnp.concatenate(parts, axis=1)
+
+
+def _full_transient(g_full, args, y0, n, k, transient, window, cfg: Integrator):
+    """The transient with the full basis (``n`` tangent vectors, when ``num_exponents < n``):
+    the states to restart the record from at cycle ``transient``, with the ``k`` leading
+    columns (a lane that failed restarts from NaN: flagged at once, it takes no step), the
+    lanes as the transient left them, the observer's final state and the lane-steps taken."""
+    B = y0.shape[0]
+    lane = init_lanes(g_full, args, _start(y0, n, n, False), cfg)
+    observe, acc0 = _tangent_observer(n, n, False, transient, window, B)
+    quiet = Recording(record_from=transient, save=False)
     out = run_lanes(
-        g, args, lane, 0, transient + record, cfg, recording=rec, observe=observe, obs_state=acc0
+        g_full, args, lane, 0, transient, cfg, recording=quiet, observe=observe, obs_state=acc0
     )
+    return _reduced(out, n, k, B)
+
+
+def _reduced(out, n, k, B):
+    """What :func:`_full_transient` gives of the transient's :class:`LaneOutputs` ``out``."""
+    Y = out.lane.y  # (n + n n, B), lanes last; Q row-major: Q[i, j] = Y[n + i n + j]
+    Qk = Y[n:].reshape(n, n, B)[:, :k, :].reshape(n * k, B)
+    ok = (out.lane.status == Status.ok)[None, :]
+    Y2 = jnp.where(ok, jnp.concatenate([Y[:n], Qk]), jnp.nan)
+    return Y2, out.lane, out.obs_state, lane_steps(out.executed, B)
+
+
+def _restart(g, args, t0, Y, cfg: Integrator):
+    """Lanes (lanes last) started at the times ``t0 (B,)`` from the states ``Y (m, B)``."""
+    one = jax.vmap(lambda a, t, y: init_lane(g, a, t, y, cfg))(args, t0, Y.T)
+    return eqx.tree_at(lambda s: (s.y, s.f), one, (one.y.T, one.f.T))
+
+
+def _lyapunov_lanes(
+    g, g_full, args, y0, n, k, divergence, transient, record, window, samples_per_cycle,
+    cfg: Integrator,
+) -> _ChunkOutputs:  # fmt: skip
+    """The tangent run of a chunk: one run when the basis is full or there is no transient
+    (``g_full`` None); else the transient with the full basis (``g_full``), then the record
+    with ``k`` vectors (``g``) from where it ended."""
+    B = y0.shape[0]
+    first = first_acc = first_steps = None
+    if g_full is None:
+        lane, k0 = init_lanes(g, args, _start(y0, n, k, divergence), cfg), 0
+    else:
+        Y, first, first_acc, first_steps = _full_transient(
+            g_full, args, y0, n, k, transient, window, cfg
+        )
+        lane, k0 = _restart(g, args, first.t, Y, cfg), transient
+    cycles = transient + record if first is None else record
+    observe, acc0 = _tangent_observer(n, k, divergence, transient, window, B)
+    rec = Recording(samples_per_cycle=samples_per_cycle, record_from=cycles - record,
+                    project=lambda Y: Y[:n])  # fmt: skip
+    out = run_lanes(g, args, lane, k0, cycles, cfg, recording=rec, observe=observe, obs_state=acc0)
+    return _outputs(out, n, B, divergence, record, first, first_acc, first_steps)
+
+
+def _outputs(out, n, B, divergence, record, first, first_acc, first_steps) -> _ChunkOutputs:
+    """The :class:`_ChunkOutputs` of the tangent run's :class:`LaneOutputs` ``out`` (and of
+    the full-basis transient before it: ``first``, its lanes, ``None`` without one)."""
     lane, acc, samples = out.lane, out.obs_state, out.samples
+    div = jnp.full(B, jnp.nan)
     if divergence:
         acc, div_sum = acc
         div = div_sum / (TWO_PI * record)
-    else:
-        div = jnp.full(B, jnp.nan)
-    ok = lane.status == Status.ok
-    final = jnp.where(ok, lane.y[:n], jnp.nan).T
-    section = samples[:, :, 0, :]
+    status, n_acc, n_rej = lane.status, lane.n_acc, lane.n_rej
     executed = lane_steps(out.executed, B)
+    if first is not None:  # the transient's accumulators and steps
+        acc = first_acc
+        status = jnp.where(first.status != Status.ok, first.status, status)
+        n_acc, n_rej = n_acc + first.n_acc, n_rej + first.n_rej
+        executed = executed + first_steps
+    tr_sum, _, tr_max = acc
+    final = jnp.where(status == Status.ok, lane.y[:n], jnp.nan).T
     return _ChunkOutputs(
-        out.observed, acc, div, section, samples, final, lane.status, lane.n_acc, lane.n_rej,
-        executed,
+        out.observed, tr_sum, tr_max, div, samples[:, :, 0, :], samples, final, status,
+        n_acc, n_rej, executed,
     )  # fmt: skip
 
 
 @eqx.filter_jit
 def _lyapunov_chunk(
-    g, params, y0, n, k, divergence, transient, record, window, samples_per_cycle, cfg, mesh=None
-):
+    g, g_full, params, y0, n, k, divergence, transient, record, window, samples_per_cycle, cfg,
+    mesh=None,
+):  # fmt: skip
     fn = lambda p, y: _lyapunov_lanes(
-        g, p, y, n, k, divergence, transient, record, window, samples_per_cycle, cfg
+        g, g_full, p, y, n, k, divergence, transient, record, window, samples_per_cycle, cfg
     )
     return shard_lanes(fn, mesh)(params, y0)
+
+
+_init_lanes = eqx.filter_jit(init_lanes)  # compiled alone: the start of a run in segments
+_restart_lanes = eqx.filter_jit(lambda g, args, t0, Y, cfg: _restart(g, args, t0, Y, cfg))
+
+
+@eqx.filter_jit
+def _tangent_segment(g, args, lane, acc, k0, cycles, record_from, shape, cfg):
+    """Cycles ``k0 .. k0 + cycles - 1`` of a tangent run (``k0`` traced), recording from
+    its cycle ``record_from``; ``shape`` is ``(n, k, divergence, transient, window,
+    samples_per_cycle, save)``."""
+    n, k, divergence, transient, window, samples, save = shape
+    observe, _ = _tangent_observer(n, k, divergence, transient, window, lane.t.shape[0])
+    rec = Recording(samples_per_cycle=samples, record_from=record_from,
+                    project=lambda Y: Y[:n], save=save)  # fmt: skip
+    return run_lanes(g, args, lane, k0, cycles, cfg, recording=rec, observe=observe, obs_state=acc)
+
+
+def _lyapunov_segments(
+    g, g_full, args, y0, n, k, divergence, transient, record, window, samples_per_cycle,
+    cfg: Integrator, report,
+) -> _ChunkOutputs:  # fmt: skip
+    """:func:`_lyapunov_lanes` of one rotor run in segments of cycles
+    (:func:`rotorjax._engine.run_segments`: the same bits), ``report(cycles)`` after each."""
+    B, y0 = y0.shape[0], jnp.asarray(y0)
+    _, acc0 = _tangent_observer(n, k, divergence, transient, window, B)
+    shape = (n, k, divergence, transient, window, samples_per_cycle, True)
+    seg = lambda G, sh: (
+        lambda ln, acc, k0, c, rf: _tangent_segment(G, args, ln, acc, k0, c, rf, sh, cfg)
+    )
+    first = first_acc = first_steps = None
+    if g_full is None:
+        lane, k0, cycles = _init_lanes(g, args, _start(y0, n, k, divergence), cfg), 0, transient
+    else:  # the transient with the full basis, as _full_transient runs it
+        lane = _init_lanes(g_full, args, _start(y0, n, n, False), cfg)
+        _, acc_full = _tangent_observer(n, n, False, transient, window, B)
+        quiet = (n, n, False, transient, window, 0, False)
+        out = run_segments(seg(g_full, quiet), lane, acc_full, transient, 0, False, report)
+        Y2, first, first_acc, first_steps = _reduced(out, n, k, B)
+        lane, k0, cycles = _restart_lanes(g, args, first.t, Y2, cfg), transient, 0
+    together = samples_per_cycle == 0
+    out = run_segments(seg(g, shape), lane, acc0, cycles, record, together, report, start=k0)
+    return _outputs(out, n, B, divergence, record, first, first_acc, first_steps)
 
 
 def _builtin(field) -> bool:
@@ -291,13 +488,24 @@ def _problem(field, params, y0, num_exponents, cfg: Integrator) -> _Problem:
     return _Problem(field, g, n, k, divergence, cfg)
 
 
-def _run(prob: _Problem, flat_p, flat_y, transient, record, window, samples, progress):
-    """The tangent run of the flat lanes, chunk by chunk: their :class:`_ChunkOutputs`."""
+def _run(prob: _Problem, flat_p, flat_y, transient, record, window, samples, progress, report):
+    """The tangent run of the flat lanes, chunk by chunk: their :class:`_ChunkOutputs`. With
+    fewer exponents than the state size, the transient runs with the full basis (the
+    coordinate- and seed-free transient measure of the module docstring)."""
     cfg = prob.cfg
     mesh = lane_mesh(cfg.devices, flat_y.shape[0])
+    split = transient > 0 and prob.k < prob.n
+    g_full = tangent_field(prob.field, prob.n, prob.n, False) if split else None
     fn = lambda p, y: _lyapunov_chunk(
-        prob.g, p, y, prob.n, prob.k, prob.divergence, transient, record, window, samples, cfg
-    )
+        prob.g, g_full, p, y, prob.n, prob.k, prob.divergence, transient, record, window,
+        samples, cfg,
+    )  # fmt: skip
+    n_lanes = flat_y.shape[0]
+    if report is not None and mesh is None and segmentable(cfg, n_lanes, transient + record):
+        fn = lambda p, y: _lyapunov_segments(
+            prob.g, g_full, p, y, prob.n, prob.k, prob.divergence, transient, record, window,
+            samples, cfg, report,
+        )  # fmt: skip
     return map_chunks(
         fn, (flat_p, flat_y), flat_y.shape[0], cfg.chunk_size, progress,
         devices=mesh_devices(mesh), fill=(None, np.nan), bucket=True,
@@ -308,6 +516,7 @@ class _Exponents(NamedTuple):
     """The flat estimates of a run, lanes first (before reshaping to the batch)."""
 
     exponents: np.ndarray  # (B, k), NaN for a failed lane
+    stderr: np.ndarray  # (B, k) their standard errors (batch means), NaN for a failed lane
     running: np.ndarray | None  # (B, K, k)
     transient: np.ndarray  # (B, k)
     transient_max: np.ndarray  # (B,)
@@ -316,19 +525,24 @@ class _Exponents(NamedTuple):
 
 
 def _exponents(prob: _Problem, out: _ChunkOutputs, flat_p, transient_cycles, K, keep_running):
-    """The exponents and the checks on them from the accumulated ``log |R_ii|``."""
-    tr_sum, _, tr_max = out.acc
-    cum = np.cumsum(out.logs, axis=1)
-    exps = sort_exponents(cum[:, -1, :] / (TWO_PI * K))
+    """The exponents, their standard errors and the checks on them from the accumulated
+    ``log |R_ii|``."""
+    tr_sum, tr_max = np.asarray(out.transient_sum), np.asarray(out.transient_max)
+    logs = np.asarray(out.logs)
+    cum = np.cumsum(logs, axis=1)
+    raw = cum[:, -1, :] / (TWO_PI * K)
+    order = np.argsort(-raw, axis=-1)  # largest first, NaN last (as sort_exponents)
+    exps = np.take_along_axis(raw, order, axis=-1)
+    stderr = np.take_along_axis(batch_means_stderr(logs, axis=1) / TWO_PI, order, axis=-1)
     running = (
         sort_exponents(cum / (TWO_PI * np.arange(1, K + 1))[None, :, None])
         if keep_running
         else None
     )
     transient = (
-        sort_exponents(tr_sum / (TWO_PI * transient_cycles))
+        sort_exponents(tr_sum / (TWO_PI * transient_cycles))[:, : prob.k]
         if transient_cycles
-        else np.full_like(tr_sum, np.nan)
+        else np.full_like(raw, np.nan)
     )
     tr_max = np.where(np.isfinite(tr_max), tr_max, np.nan)
     if prob.divergence:
@@ -341,8 +555,9 @@ def _exponents(prob: _Problem, out: _ChunkOutputs, flat_p, transient_cycles, K, 
     residual = exps.sum(axis=1) - contraction if full else np.full(exps.shape[0], np.nan)
     bad = out.status != Status.ok
     exps = np.where(bad[:, None], np.nan, exps)
+    stderr = np.where(bad[:, None], np.nan, stderr)
     residual = np.where(bad, np.nan, residual)
-    return _Exponents(exps, running, transient, tr_max, contraction, residual)
+    return _Exponents(exps, stderr, running, transient, tr_max, contraction, residual)
 
 
 def _result(prob, out: _ChunkOutputs, est: _Exponents, batch, K, transient_cycles, samples):
@@ -362,6 +577,7 @@ def _result(prob, out: _ChunkOutputs, est: _Exponents, batch, K, transient_cycle
     )
     return LyapunovResult(
         exponents=shape(est.exponents, k),
+        stderr=shape(est.stderr, k),
         running=shape(est.running, K, k) if est.running is not None else None,
         transient=shape(est.transient, k),
         transient_max=shape(est.transient_max),
@@ -384,6 +600,7 @@ def lyapunov(
     keep_running: bool = True,
     integrator: Integrator | None = None,
     progress=None,
+    cycle_progress=None,
 ) -> LyapunovResult:
     """Lyapunov exponents of a batch of rotors by the Benettin / Shimada-Nagashima method.
 
@@ -394,7 +611,8 @@ def lyapunov(
     **Arguments:**
 
     - ``model``, ``params``, ``y0``, ``transient_cycles``, ``record_cycles``,
-      ``samples_per_cycle``, ``integrator``, ``progress``: as for :func:`rotorjax.simulate`;
+      ``samples_per_cycle``, ``integrator``, ``progress``, ``cycle_progress``: as for
+      :func:`rotorjax.simulate`;
     - ``num_exponents``: how many (default: all, i.e. the state size; ``1`` is the cheaper
       largest-exponent option);
     - ``window``: length in cycles of the finite-time windows over the transient;
@@ -422,6 +640,6 @@ def lyapunov(
     )
     batch, flat_p, flat_y = flatten_batch(params, y0, prob.n)
     T, K, S = int(transient_cycles), int(record_cycles), int(samples_per_cycle)
-    out = _run(prob, flat_p, flat_y, T, K, window, S, progress)
+    out = _run(prob, flat_p, flat_y, T, K, window, S, progress, cycle_progress)
     est = _exponents(prob, out, flat_p, transient_cycles, K, keep_running)
     return _result(prob, out, est, batch, K, T, S)

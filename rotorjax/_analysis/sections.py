@@ -261,6 +261,54 @@ def settling_rate(section, periods) -> np.ndarray:
     return np.where(np.isfinite(out), out, np.nan)
 
 
+#: A divisor ``d`` of a recurrence period ``n`` is the period a section converges to when its
+#: recurrence error at ``d`` shrinks at least this fraction as fast as the error at ``n``
+#: (:func:`converging_divisors`): both measure the same deviation from the period-``d``
+#: orbit; for a true period-``n`` orbit the error at ``d`` tends to the distance between
+#: its distinct points and does not shrink.
+DIVISOR_RATE_FRACTION = 0.5
+
+
+def converging_divisors(section, periods, threshold: float):
+    """The proper divisors that a section of recurrence period ``n`` is still converging to.
+
+    A slowly converging orbit of period ``d`` whose deviation rotates by nearly a whole turn
+    in ``n / d`` periods (Floquet multipliers of ``P^d`` near ``exp(2 pi i d / n)``) recurs
+    after ``n`` cycles much better than after ``d``: the recurrence test alone reads period
+    ``n``. Its recurrence error at ``d`` still shrinks (:func:`settling_rate` below
+    ``-threshold``), at the rate of the error at ``n``; a true period-``n`` orbit's does not.
+
+    **Arguments:** ``section``: ``(..., K, n)``; ``periods``: ``(...,)`` the recurrence
+    periods found (``< 2``: nothing to test); ``threshold``: the settling threshold, ``1/tau``.
+
+    **Returns:** ``(divisor, residual, rate)``, each ``(...,)``: the least proper divisor
+    ``d`` of the period whose recurrence error shrinks faster than ``-threshold`` and at
+    least :data:`DIVISOR_RATE_FRACTION` as fast as at the period (0: none), its recurrence
+    error (:func:`recurrence_errors`) and its settling rate (NaN where ``divisor`` is 0).
+    """
+    x = _as_sections(section)
+    n = np.broadcast_to(np.asarray(periods, dtype=int), x.shape[:-2])
+    divisor = np.zeros(n.shape, int)
+    residual, rate = np.full(n.shape, np.nan), np.full(n.shape, np.nan)
+    for p in np.unique(n[n >= 2]):
+        lanes = n == p
+        xp = x[lanes]
+        r_p = settling_rate(xp, p)
+        found = np.zeros(xp.shape[:-2], int)
+        found_res, found_rate = np.full(found.shape, np.nan), np.full(found.shape, np.nan)
+        for d in (d for d in range(1, p) if p % d == 0):
+            r_d = settling_rate(xp, d)
+            with np.errstate(invalid="ignore"):
+                fast = (r_d < -threshold) & (np.isnan(r_p) | (r_d <= DIVISOR_RATE_FRACTION * r_p))
+            new = fast & (found == 0)
+            if np.any(new):
+                found = np.where(new, d, found)
+                found_res = np.where(new, recurrence_errors(xp, d)[..., d - 1], found_res)
+                found_rate = np.where(new, r_d, found_rate)
+        divisor[lanes], residual[lanes], rate[lanes] = found, found_res, found_rate
+    return divisor, residual, rate
+
+
 # ---------------------------------------------------------------------------------------------
 # Correlation dimension (Grassberger and Procaccia 1983).
 # ---------------------------------------------------------------------------------------------

@@ -222,6 +222,59 @@ def test_shooting_settles_an_unsettled_orbit(slow_period_3):
     np.testing.assert_allclose(float(a.margin), 1 - 0.99636, atol=2e-5)
 
 
+# A point of the chaotic set with a small exponent (issue 34: r = 3.5, he = 0.05, hi = 0,
+# B0 = 0.08, B1 = 0.14; lambda1 = +0.0031 +- 0.0001 over 40,000 cycles, the 2000-cycle
+# estimates 0.0024-0.0036): the state after 42,000 cycles from rest, so that a short
+# transient aligns the tangent vector and the record starts on the set.
+SMALL_CHAOS = dict(r=3.5, he=0.05, hi=0.0, B0=0.08, B1=0.14)
+Y_SMALL_CHAOS = np.array([-0.43911575222858895, 0.04610775683290308, -0.13986273956981707,
+                          -0.2603132810950737])  # fmt: skip
+
+
+def test_a_small_but_significant_exponent_is_chaos():
+    a = analyse(
+        "coupled", rj.Params(**SMALL_CHAOS), Y_SMALL_CHAOS, transient_cycles=50,
+        record_cycles=2000,
+    )  # fmt: skip
+    lam, se = float(a.lyapunov[0]), float(a.lyapunov_stderr[0])
+    s = ClassifierSettings()
+    # below the old fixed threshold (0.005), above the floor and significantly positive
+    assert s.chaos_threshold < lam < 0.005 and lam > s.significance * se > 0
+    assert str(a.labels) == "chaotic" and bool(a.consistent)
+    np.testing.assert_allclose(float(a.margin), lam / max(s.chaos_threshold, 3 * se) - 1)
+
+
+# A slowly converging stable period-2 orbit (issue 34: he = hi = 0.005, B0 = B1 = 0.04,
+# r = 3.5, rtol 1e-10; multipliers of P^2 0.695 +- 0.698i: modulus 0.985, an eighth of a
+# turn). Its section after 1650 cycles from rest (one tangent vector; how far the approach
+# has come by then depends on the steps taken): the deviation turns once in 16 cycles, so
+# the section recurs after 16 cycles to 3.6e-6 (within period_rtol) and after 2 only to
+# 3e-4 (shrinking): the recurrence test alone reads period 16.
+SLOW_PERIOD_2 = dict(r=3.5, he=0.005, hi=0.005, B0=0.04, B1=0.04)
+Y_SLOW_PERIOD_2 = np.array([0.24074507710137366, 0.14017653480442746, -0.38179347578310574,
+                            0.08951313661924046])  # fmt: skip
+
+
+@pytest.mark.parametrize("shoot", [False, True])
+def test_a_period_that_shooting_contradicts_is_not_reported(shoot):
+    kw = dict(transient_cycles=0, record_cycles=64, max_period=16, shoot=shoot,
+              integrator=rj.Integrator(rtol=1e-10))  # fmt: skip
+    p = rj.Params(**SLOW_PERIOD_2)
+    a = analyse("coupled", p, Y_SLOW_PERIOD_2, **kw)
+    if not shoot:  # the section still converges onto period 2: not settled, not period 16
+        assert str(a.labels) == "unsettled" and bool(a.consistent)
+        return
+    assert str(a.labels) == "period-2" and int(a.period) == 2 and bool(a.period_confirmed)
+    np.testing.assert_allclose(np.abs(np.asarray(a.multipliers))[:2], 0.985, atol=2e-3)
+    # without the divisor test (a settling threshold no rate passes) the recurrence reads
+    # period 16; shooting finds the stable period-2 orbit and the label follows it
+    s = ClassifierSettings(settling_threshold=1.0)
+    b = analyse("coupled", p, Y_SLOW_PERIOD_2, settings=s, **kw)
+    assert str(b.labels) == "period-2" and bool(b.period_confirmed) and bool(b.consistent)
+    assert int(b.flags) & rj.Flag.shooting
+    np.testing.assert_allclose(np.asarray(b.multipliers), np.asarray(a.multipliers), atol=1e-8)
+
+
 def test_a_loose_tolerance_is_resolved_and_said():
     """Case (26) with internal damping only is synchronous; at rtol = 1e-5 its section recurs
     to 1.5e-4 of its scale only, so the period test must run at the integration's

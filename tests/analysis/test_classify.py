@@ -91,8 +91,11 @@ def test_margin_values_are_the_nearest_threshold():
 
 def test_settings_move_the_decision():
     inputs = (0, 0.8, 0.004, 0.0, OK, 2.0)
-    assert classify(*inputs)[0] == Motion.quasi_periodic
-    assert classify(*inputs, ClassifierSettings(chaos_threshold=0.003))[0] == Motion.chaotic
+    assert classify(*inputs, lyapunov_stderr=2e-3)[0] == Motion.quasi_periodic  # 2 sigma
+    loose = ClassifierSettings(significance=1.5)
+    assert classify(*inputs, loose, lyapunov_stderr=2e-3)[0] == Motion.chaotic
+    assert classify(*inputs)[0] == Motion.chaotic  # no standard error: the floor alone
+    assert classify(*inputs, ClassifierSettings(chaos_threshold=0.005))[0] != Motion.chaotic
     sync = (1, 1e-9, -0.02, 0.03, OK, 0.0)
     assert classify(*sync)[0] == Motion.synchronous_after_chaotic_transient
     loose = ClassifierSettings(transient_chaos_threshold=0.05)
@@ -196,3 +199,35 @@ def test_flags_mark_disagreement_sum_rule_and_resolution():
 def test_dimension_bounds_must_be_ordered():
     with pytest.raises(ValueError, match="quasi_periodic_dimension_min"):
         ClassifierSettings(quasi_periodic_dimension_min=2.0)
+
+
+def test_chaos_and_tori_are_decided_by_the_standard_error():
+    s = ClassifierSettings()
+    # issue 34: l1 = +0.0031 with a 2000-cycle scatter of 5e-4: 6 standard errors above zero,
+    # above the floor, but below the old fixed threshold of 0.005: chaos
+    m, g, f = classify(0, 0.8, 0.0031, 0.0, OK, 1.8, s, lyapunov_stderr=5e-4)
+    assert m == Motion.chaotic and f == 0
+    # the margin: in units of the threshold, here the floor (z s = 0.0015 is below it) ...
+    np.testing.assert_allclose(g, 0.0031 / s.chaos_threshold - 1)
+    # ... and in z standard errors where the statistic decides
+    _, g, _ = classify(0, 0.8, 0.0031, 0.0, OK, 1.8, s, lyapunov_stderr=8e-4)
+    np.testing.assert_allclose(g, 0.0031 / (s.significance * 8e-4) - 1)
+    # the same estimate with a scatter of 2e-3 is not significantly positive: a torus whose
+    # margin says how close it is
+    m, g, _ = classify(0, 0.07, 0.0031, 0.0, OK, 1.0, s, lyapunov_stderr=2e-3)
+    assert m == Motion.quasi_periodic
+    np.testing.assert_allclose(g, (3 * 2e-3 - 0.0031) / (3 * 2e-3))
+    # above z standard errors but below the floor: not chaos
+    assert classify(0, 0.07, 0.0015, 0.0, OK, 1.0, s, lyapunov_stderr=1e-4)[0] != Motion.chaotic
+    # a clearly negative exponent is converging only beyond z standard errors
+    assert classify(0, 0.07, -0.004, 0.0, OK, 1.0, s, lyapunov_stderr=1e-4)[0] == Motion.unsettled
+    m, _, _ = classify(0, 0.07, -0.004, 0.0, OK, 1.0, s, lyapunov_stderr=2e-3)
+    assert m == Motion.quasi_periodic
+
+
+def test_significance_is_a_setting():
+    assert ClassifierSettings().significance == 3.0
+    loose = ClassifierSettings(significance=1.0)
+    assert classify(0, 0.8, 0.0031, 0.0, OK, 1.8, loose, lyapunov_stderr=2e-3)[0] == Motion.chaotic
+    with pytest.raises(ValueError, match="significance"):
+        ClassifierSettings(significance=0.0)

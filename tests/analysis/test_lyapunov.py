@@ -291,3 +291,65 @@ def test_a_rotor_alone_gives_the_bits_it_gets_in_a_batch():
         np.testing.assert_array_equal(alone.exponents, batch.exponents[i])
         np.testing.assert_array_equal(alone.trajectory.final_state, batch.trajectory.final_state[i])
         np.testing.assert_array_equal(alone.trajectory.num_steps, batch.trajectory.num_steps[i])
+
+
+def test_batch_means_stderr_of_a_white_series_is_the_error_of_its_mean():
+    from rotorjax._analysis.lyapunov import batch_means_stderr, block_length
+
+    assert block_length(2000) == 45 and block_length(1) == 1
+    x = np.random.default_rng(3).standard_normal((400, 2000))  # 400 white series of 2000
+    se = batch_means_stderr(x, axis=-1)
+    # the error of the mean of 2000 unit normals is 1/sqrt(2000); 44 batches estimate it to
+    # about 1/sqrt(2 * 43) = 11% each, the median of 400 to about 1%
+    np.testing.assert_allclose(np.median(se), 1 / np.sqrt(2000), rtol=0.05)
+    assert np.all(np.isnan(batch_means_stderr(x[:, :3], axis=-1)))  # fewer than two blocks
+
+
+def test_every_exponent_has_its_standard_error(grid_run):
+    res = grid_run
+    se = np.asarray(res.stderr)
+    assert se.shape == np.asarray(res.exponents).shape
+    assert np.all(np.isfinite(se[0])) and np.all(se[0] >= 0) and np.all(np.isnan(se[1]))
+    # the standard error is the scatter of block means of the record's own per-cycle growth
+    from rotorjax._analysis.lyapunov import batch_means_stderr
+
+    r = np.asarray(res.running[0, 0])  # one lane, sorted running estimates (K, k)
+    K = r.shape[0]
+    if r.shape[1] == 1:
+        logs = np.diff(np.concatenate([[0.0], r[:, 0] * 2 * np.pi * np.arange(1, K + 1)]))
+        np.testing.assert_allclose(se[0, 0, 0], batch_means_stderr(logs, 0) / (2 * np.pi))
+
+
+def _other_basis(n, k):
+    """An orthonormal tangent start other than :func:`initial_basis`'s (another seed)."""
+    q, r = np.linalg.qr(np.random.default_rng(99).standard_normal((n, k)))
+    return q * np.sign(np.diag(r))[None, :]
+
+
+# A synchronous approach with a strong non-normal transient growth (case (26) with internal
+# damping only, from rest): the growth of ONE tangent vector over a window depends on where
+# the vector points at the window's start (issue 34: in rotated coordinates 0.0077 instead of
+# 0.0033); the largest singular value of the window's propagator does not. The runs differ
+# only in their steps (the error norm sees the rotated state and the other tangents): the
+# orbit is not chaotic, so the two agree to the integration's tolerance (measured: ~1e-9
+# relative; 1e-6 allowed).
+@pytest.mark.parametrize("num", [1, None])
+def test_the_transient_measure_does_not_depend_on_coordinates_or_tangent_seed(
+    num, rng, monkeypatch
+):
+    import importlib
+
+    from rotorjax import get_model
+
+    module = importlib.import_module("rotorjax._analysis.lyapunov")
+    p = rj.Params(3.5, 0.0, 0.05, 0.045, 0.179)
+    kw = dict(transient_cycles=100, record_cycles=4, num_exponents=num)
+    base = float(lyapunov("coupled", p, np.zeros(4), **kw).transient_max)
+    R, _ = np.linalg.qr(rng.normal(size=(4, 4)))
+    M = R[[2, 0, 3, 1]]  # an orthogonal matrix times a permutation
+    rotated = float(lyapunov(_rotated(get_model("coupled"), M), p, np.zeros(4), **kw).transient_max)
+    monkeypatch.setattr(module, "initial_basis", _other_basis)
+    coupled = get_model("coupled")
+    seeded = float(lyapunov(lambda t, y, a: coupled(t, y, a), p, np.zeros(4), **kw).transient_max)
+    assert base > 0.0
+    np.testing.assert_allclose([rotated, seeded], base, rtol=1e-6)
