@@ -141,7 +141,6 @@ def _integrate(args, params, y0, common: dict, want_lyap: bool, plotting: bool, 
     trajectory."""
     if not (want_lyap or args.classify or plotting or args.shoot):
         return None, simulate(args.model, params, y0, samples_per_cycle=spc, **common)
-    common = {k: v for k, v in common.items() if k != "cycle_progress"}  # by chunk only, yet
     analysis = analyse(
         args.model,
         params,
