@@ -96,7 +96,7 @@ def test_settings_move_the_decision():
     assert classify(*inputs, loose, lyapunov_stderr=2e-3)[0] == Motion.chaotic
     assert classify(*inputs)[0] == Motion.chaotic  # no standard error: the floor alone
     assert classify(*inputs, ClassifierSettings(chaos_threshold=0.005))[0] != Motion.chaotic
-    sync = (1, 1e-9, -0.02, 0.03, OK, 0.0)
+    sync = (1, 1e-9, -0.02, 0.04, OK, 0.0)
     assert classify(*sync)[0] == Motion.synchronous_after_chaotic_transient
     loose = ClassifierSettings(transient_chaos_threshold=0.05)
     assert classify(*sync, loose)[0] == Motion.synchronous
