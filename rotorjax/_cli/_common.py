@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from .._engine import SOLVERS, Integrator
-from .._io import Progress
+from .._io import Progress, check_figure, same_path
 from .._model import DEFAULT_MU, MODELS, Params
 from .._specs import example_file
 
@@ -33,6 +33,7 @@ FLAG_TERMS = {
     "resume=True": "--resume",
     "force=True": "--force",
     "shoot=True": "--shoot",
+    'cluster="spec"': "--cluster spec",
     "set ROTORJAX_ALLOW_LARGE=1": "use --allow-large or set ROTORJAX_ALLOW_LARGE=1",
 }
 
@@ -104,6 +105,31 @@ def add_outputs(
     mode.add_argument("--force", action="store_true", help="overwrite an existing file")
     parser.add_argument("--quiet", action="store_true", help=progress)
     parser.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+
+
+def distinct_outputs(*flags: tuple[str, str | None]) -> None:
+    """Refuse two of a command's files that are one file: ``(flag, path)`` pairs, e.g.
+    ``("--out", args.out), ("--plot", args.plot)`` (a figure written over the result, or
+    over the file it is drawn from), compared resolved (:func:`rotorjax._io.same_path`:
+    symbolic links, relative parts, hard links)."""
+    given = [(flag, path) for flag, path in flags if path]
+    for i, (flag, path) in enumerate(given):
+        for other, other_path in given[:i]:
+            if same_path(path, other_path):
+                raise CLIError(
+                    f"{other} {other_path} and {flag} {path} are the same file; give each "
+                    "its own file"
+                )
+
+
+def check_figures(args, *flags: str, inputs=()) -> None:
+    """Check the figure files of ``flags`` (``"--plot"``) before any work
+    (:func:`rotorjax._io.check_figure`): an existing image is replaced only with
+    ``--force``, any other file never."""
+    for flag in flags:
+        path = getattr(args, flag.lstrip("-").replace("-", "_"), None)
+        if path:
+            check_figure(path, inputs=inputs, replace=bool(getattr(args, "force", False)))
 
 
 def add_quiet(parser: argparse.ArgumentParser) -> None:

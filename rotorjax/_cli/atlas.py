@@ -8,7 +8,16 @@ import sys
 from .._io import format_profile, process_start_time
 from .._studies import atlas_info, open_atlas, run_atlas
 from ..plot import plot_lyapunov_map, plot_motion_map
-from ._common import CLIError, add_outputs, add_spec, dump_json, resumable, spec_path
+from ._common import (
+    CLIError,
+    add_outputs,
+    add_spec,
+    check_figures,
+    distinct_outputs,
+    dump_json,
+    resumable,
+    spec_path,
+)
 
 
 def _selection(text: str) -> tuple[str, str]:
@@ -41,7 +50,8 @@ def register(sub) -> None:
         default=None,
         metavar="FILE",
         help="build a Dask cluster (SLURM, PBS, SGE, LSF via dask-jobqueue, or local) from "
-        "the [cluster] table of this TOML file (default: the spec's own, if any)",
+        "the [cluster] table of this TOML file, or 'spec': the spec's own [cluster] table "
+        "(used only when asked)",
     )
     run.add_argument("--chunk-size", type=int, default=None, help="rotors per chunk")
     run.add_argument(
@@ -84,6 +94,7 @@ def register(sub) -> None:
         help="draw these bifurcation curves (rotorjax orbits curve) over the map(s)",
     )
     plot.add_argument("--dpi", type=int, default=150)
+    plot.add_argument("--force", action="store_true", help="overwrite existing figure files")
     plot.set_defaults(func=cmd_plot)
 
 
@@ -178,6 +189,10 @@ def _parse_select(pairs) -> dict:
 
 
 def cmd_plot(args) -> int:
+    distinct_outputs(
+        ("ATLAS", args.atlas), ("--out", args.out), ("--lyapunov-out", args.lyapunov_out)
+    )
+    check_figures(args, "--out", "--lyapunov-out", inputs=[args.atlas])
     ds = open_atlas(args.atlas)
     select = _parse_select(args.select)
     title = args.title if args.title is not None else ds.attrs.get("title", "")

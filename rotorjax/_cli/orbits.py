@@ -8,7 +8,14 @@ import numpy as np
 
 from .._engine import simulate
 from .._io import WriterLock, check_output
-from .._orbits import SHOOT_STATUS_LABELS, shoot, write_branch, write_curve
+from .._orbits import (
+    BRANCH_FORMAT,
+    CURVE_FORMAT,
+    SHOOT_STATUS_LABELS,
+    shoot,
+    write_branch,
+    write_curve,
+)
 from .._specs import continue_spec, curve_spec, load_curve_spec
 from .._specs import load_continuation_spec as load_spec
 from ..plot import plot_branches, plot_curves
@@ -17,6 +24,8 @@ from ._common import (
     add_params,
     add_quiet,
     add_spec,
+    check_figures,
+    distinct_outputs,
     dump_json,
     number,
     params_from_args,
@@ -69,6 +78,7 @@ def register(sub) -> None:
     c.add_argument("--out", required=True, help="HDF5 file for the branch")
     c.add_argument("--plot", default=None, help="also save a figure of the branch (PNG)")
     c.add_argument("--component", default="amplitude", help="plotted quantity")
+    c.add_argument("--force", action="store_true", help="overwrite existing --out/--plot files")
     c.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
     add_quiet(c)
     c.set_defaults(func=run_continue)
@@ -83,6 +93,7 @@ def register(sub) -> None:
     add_spec(k, "curve spec (TOML)")
     k.add_argument("--out", required=True, help="HDF5 file for the curve")
     k.add_argument("--plot", default=None, help="also save a figure of the curve (PNG)")
+    k.add_argument("--force", action="store_true", help="overwrite existing --out/--plot files")
     k.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
     add_quiet(k)
     k.set_defaults(func=run_curve)
@@ -154,9 +165,18 @@ def find_lines(result: dict, period: int) -> list[str]:
     ]
 
 
+def _check_outputs(args, spec: str, fmt: str, what: str) -> None:
+    """``--out`` (a ``what`` file of format ``fmt``) and ``--plot``, before any work: not
+    the spec, not each other, an existing one replaced only with ``--force`` and only by
+    a file of its kind."""
+    distinct_outputs(("SPEC", spec), ("--out", args.out), ("--plot", args.plot))
+    check_output(args.out, inputs=[spec], fmt=fmt, what=what, replace=args.force)
+    check_figures(args, "--plot", inputs=[spec])
+
+
 def run_continue(args) -> int:
     with spec_path(args, "continuation") as path:
-        check_output(args.out, inputs=[path])
+        _check_outputs(args, path, BRANCH_FORMAT, "branch")
         spec = load_spec(path)
     with WriterLock(args.out):  # one continuation per output at a time
         with progress(args, "orbits continue", None, "point", every=True) as bar:
@@ -215,7 +235,7 @@ def curve_summary(curve, out: str) -> dict:
 
 def run_curve(args) -> int:
     with spec_path(args, "curve") as path:
-        check_output(args.out, inputs=[path])
+        _check_outputs(args, path, CURVE_FORMAT, "curve")
         spec = load_curve_spec(path)
     with WriterLock(args.out):  # one curve per output at a time
         with progress(args, "orbits curve", None, "point", every=True) as bar:

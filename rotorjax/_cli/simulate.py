@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import os
 import sys
 
 import numpy as np
 
 from .._analysis import Flag, analyse
-from .._engine import STATUS_LABELS, check_cycles, simulate, write_run
+from .._engine import RUN_FORMAT, STATUS_LABELS, check_cycles, simulate, write_run
 from .._io import check_output
 from .._model import STATE_LABELS
 from ..plot import eight_panel, lyapunov_plot, orbit_plot
@@ -17,6 +16,8 @@ from ._common import (
     add_integration,
     add_params,
     add_quiet,
+    check_figures,
+    distinct_outputs,
     dump_json,
     in_flags,
     integrator_from_args,
@@ -86,10 +87,13 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    figures = ("--plot", "--plot-orbit", "--plot-lyapunov")
+    distinct_outputs(
+        ("--out", args.out), *((f, getattr(args, f[2:].replace("-", "_"))) for f in figures)
+    )
     if args.out:
-        check_output(args.out)
-        if os.path.exists(args.out) and not args.force:
-            raise CLIError(f"{args.out}: exists (use --force to overwrite it)")
+        check_output(args.out, fmt=RUN_FORMAT, what="run", replace=args.force)
+    check_figures(args, *figures)
     params = params_from_args(args)
     integrator = integrator_from_args(args)
     plotting = bool(args.plot or args.plot_orbit)

@@ -7,6 +7,7 @@ import os
 
 from .._io import WriterLock, check_output, load_toml
 from .._studies import (
+    BASINS_FORMAT,
     basins,
     directions_of,
     load_sweep_spec,
@@ -18,9 +19,10 @@ from .._studies import (
 )
 from ..plot import plot_basins, plot_bifurcation, plot_frequency_response
 from ._common import (
-    CLIError,
     add_outputs,
     add_spec,
+    check_figures,
+    distinct_outputs,
     dump_json,
     progress,
     resumable,
@@ -55,6 +57,9 @@ def register(sub) -> None:
 
 def cmd_bifurcation(args) -> int:
     with spec_path(args, "sweep") as path:
+        outputs = (("--out", args.out), ("--plot", args.plot), ("--response", args.response))
+        distinct_outputs(("SPEC", path), *outputs)
+        check_figures(args, "--plot", "--response", inputs=[path])
         spec = load_sweep_spec(path)
     total = len(directions_of(spec.mode)) * len(spec.values) * len(spec.initial_conditions)
     with progress(args, "bifurcation", total, "rotor") as bar, resumable(args.out):
@@ -89,13 +94,14 @@ def _counts(labels) -> dict:
 
 def cmd_basins(args) -> int:
     with spec_path(args, "basins") as path:
-        check_output(args.out, inputs=[path])
+        distinct_outputs(("SPEC", path), ("--out", args.out), ("--plot", args.plot))
+        replace = None if args.resume else args.force
+        check_output(args.out, inputs=[path], fmt=BASINS_FORMAT, what="basin map", replace=replace)
+        check_figures(args, "--plot", inputs=[path])
         kw, data = load_toml(path, lambda d: (parse_basins_spec(d), d))
     title = kw.pop("title")
-    if os.path.exists(args.out) and not (args.force or args.resume):
-        raise CLIError(f"{args.out}: exists (use --resume to keep it, --force to redo)")
     if os.path.exists(args.out) and args.resume:
-        b = read_basins(args.out)
+        b = read_basins(args.out, spec=json.loads(json.dumps(data, default=str)))
     else:
         n = len(kw["x"]) * len(kw["y"])
         with WriterLock(args.out):  # one basin map per output at a time

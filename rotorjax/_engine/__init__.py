@@ -61,10 +61,11 @@ from .lanes import run_cycles as run_cycles
 from .lanes import run_lanes as run_lanes
 from .recording import LaneOutputs as LaneOutputs
 from .recording import Recording as Recording
+from .runfile import RUN_FORMAT as RUN_FORMAT
 from .runfile import read_run as read_run
+from .runfile import write_run as write_run
 from .segments import run_segments as run_segments
 from .segments import segmentable as segmentable
-from .runfile import write_run as write_run
 from .settings import SOLVERS as SOLVERS
 from .settings import STATUS_LABELS as STATUS_LABELS
 from .settings import TWO_PI as TWO_PI

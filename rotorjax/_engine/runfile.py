@@ -12,6 +12,8 @@ from .settings import STATUS_LABELS
 from .trajectory import Trajectory
 
 FORMAT = "rotorjax-run"
+#: The name the package uses for it.
+RUN_FORMAT = FORMAT
 FORMAT_VERSION = 1
 
 

@@ -36,12 +36,15 @@ from .netcdf import write_netcdf_view as write_netcdf_view
 from .opening import check_format as check_format
 from .opening import open_checked as open_checked
 from .opening import open_result as open_result
+from .paths import check_figure as check_figure
 from .paths import check_input_file as check_input_file
 from .paths import check_output as check_output
 from .paths import open_h5 as open_h5
+from .paths import same_path as same_path
 from .pieces import PieceStore as PieceStore
-from .progress import Progress as Progress
+from .pieces import check_done as check_done
 from .pieces import copy_layout as copy_layout
+from .progress import Progress as Progress
 from .records import Record as Record
 from .records import pulse_times as pulse_times
 from .records import read_record as read_record

@@ -35,6 +35,20 @@ def _fsync_file(path: str) -> None:
         os.close(fd)
 
 
+def _claim(tmp: str) -> None:
+    """Create the temporary file afresh, never through a symbolic link: whatever is at
+    ``tmp`` (a stale temporary file, a link someone left there) is removed, not followed,
+    and the new file is made with ``O_EXCL | O_NOFOLLOW``."""
+    if os.path.isdir(tmp) and not os.path.islink(tmp):
+        raise ValueError(
+            f"{tmp}: is a directory; remove it (rotorjax writes its temporary file there)"
+        )
+    with contextlib.suppress(FileNotFoundError):
+        os.remove(tmp)
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0)
+    os.close(os.open(tmp, flags, 0o644))
+
+
 @contextlib.contextmanager
 def atomic_h5(path: str):
     """atomic_h5(path) -> context manager yielding an ``h5py.File`` open for writing
@@ -43,12 +57,12 @@ def atomic_h5(path: str):
     is closed, ``fsync``-ed and renamed to ``path`` (``os.replace``: atomic on POSIX), and the
     directory is ``fsync``-ed. An exception removes the temporary file and leaves ``path`` as
     it was. A process killed at any moment leaves ``path`` either absent, as it was, or
-    complete; at worst a stale ``.part`` file, which the next write replaces.
+    complete; at worst a stale ``.part`` file, which the next write replaces (removed, never
+    followed if it is a symbolic link).
     """
     path = os.fspath(path)
     tmp = path + PART
-    if os.path.exists(tmp):
-        os.remove(tmp)
+    _claim(tmp)
     f = h5py.File(tmp, "w")
     try:
         yield f

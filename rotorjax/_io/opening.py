@@ -82,19 +82,40 @@ def open_result(path, assemblers: dict[str, Assemble]) -> h5py.File:
     **Raises:**
 
     ``FileNotFoundError`` when there is neither; ``ValueError`` naming the path for a
-    directory, a file that is not HDF5, or pieces of a kind not in ``assemblers``.
+    directory, a file that is not HDF5, or pieces of a kind not in ``assemblers``. A job
+    that finishes while it is read (its pieces removed once the file is in place) gives
+    the finished file, never an error.
     """
     path = os.fspath(path)
-    if os.path.exists(path):
-        return open_h5(path)
     store = PieceStore(path)
-    if store.started:
-        with store.layout() as layout:
-            fmt = layout.attrs.get("format")
-        if fmt not in assemblers:
-            raise ValueError(f"{store.dir}: pieces of an unknown kind of file ({fmt!r})")
-        return store.partial(assemblers[fmt])
+    for _ in range(_TRIES):
+        if os.path.exists(path):
+            return open_h5(path)
+        if not store.started:
+            continue  # the writer may have renamed the file into place since: look again
+        try:
+            return _assembled(store, assemblers)
+        except (FileNotFoundError, ValueError):
+            # the writer's final rename, then its clean-up of the pieces, ran while they
+            # were read: the file is whole now (read it), unless the pieces are still
+            # there (then the error is the pieces' own)
+            if not os.path.exists(path) and store.started:
+                raise
     raise FileNotFoundError(f"{path}: no such file")
+
+
+#: How often :func:`open_result` looks again when the writer moves a file from its pieces
+#: into place while it reads (each look finds the file, the pieces, or neither).
+_TRIES = 3
+
+
+def _assembled(store: PieceStore, assemblers: dict[str, Assemble]) -> h5py.File:
+    """The in-memory assembly of a job's pieces, by the assembler of its kind."""
+    with store.layout() as layout:
+        fmt = layout.attrs.get("format")
+    if fmt not in assemblers:
+        raise ValueError(f"{store.dir}: pieces of an unknown kind of file ({fmt!r})")
+    return store.partial(assemblers[fmt])
 
 
 def open_checked(

@@ -53,7 +53,20 @@ class PieceStore:
     @property
     def started(self) -> bool:
         """A layout was committed: an unfinished job (or the left-over of a finished one)."""
-        return os.path.isfile(self.layout_path)
+        return not os.path.islink(self.dir) and os.path.isfile(self.layout_path)
+
+    def _check_dir(self) -> None:
+        """Refuse to write pieces through a symbolic link (outside the paths given)."""
+        if os.path.islink(self.dir):
+            raise ValueError(
+                f"{self.dir}: is a symbolic link; rotorjax writes the pieces only in a "
+                "directory of its own: remove the link or choose another output file"
+            )
+        if os.path.lexists(self.dir) and not os.path.isdir(self.dir):
+            raise ValueError(
+                f"{self.dir}: is a file, not the directory of the pieces of {self.path}; "
+                "remove it or choose another output file"
+            )
 
     def piece_path(self, index: int) -> str:
         return os.path.join(self.dir, f"piece-{int(index):07d}.h5")
@@ -94,16 +107,19 @@ class PieceStore:
 
         Whatever the directory held before belongs to no run (a run is started only once
         its layout is committed; a clean-up killed half-way can leave pieces behind): it is
-        cleared first, so stale pieces are never counted as this run's."""
+        cleared first, so stale pieces are never counted as this run's. A symbolic link in
+        its place is refused (``ValueError``), never followed."""
+        self._check_dir()
         if os.path.isdir(self.dir):
             shutil.rmtree(self.dir)
-        os.makedirs(self.dir, exist_ok=True)
+        os.mkdir(self.dir)
         fsync_dir(os.path.dirname(os.path.abspath(self.dir)) or ".")
         with atomic_h5(self.layout_path) as f:
             write_layout(f)
 
     def commit(self, index: int, arrays: dict, attrs: dict | None = None) -> None:
         """Commit piece ``index``: one dataset per entry of ``arrays``, atomically."""
+        self._check_dir()
         with atomic_h5(self.piece_path(index)) as f:
             for k, v in (attrs or {}).items():
                 f.attrs[k] = v
@@ -119,7 +135,10 @@ class PieceStore:
 
     def discard(self) -> None:
         """Remove the pieces (and any stale temporary files among them). The layout goes
-        first: a removal killed half-way never leaves something that looks like a run."""
+        first: a removal killed half-way never leaves something that looks like a run. A
+        symbolic link in place of the directory is left alone: nothing is removed through it."""
+        if os.path.islink(self.dir):
+            return
         with contextlib.suppress(OSError):
             os.remove(self.layout_path)
         if os.path.isdir(self.dir):
@@ -159,3 +178,30 @@ def copy_layout(layout: h5py.File, f: h5py.File) -> None:
         f.attrs[k] = v
     for name in layout:
         layout.copy(name, f)
+
+
+def check_done(path, f: h5py.File, what: str) -> None:
+    """Refuse a file made from pieces whose bookkeeping disagrees with itself: its ``done``
+    dataset (one flag per piece) and its ``complete`` attribute.
+
+    **Arguments:**
+
+    - `path`: the file, named in the error.
+    - `f`: the open file (on disk, or assembled in memory).
+    - `what`: its kind in words (``"atlas"``).
+
+    **Raises:**
+
+    ``ValueError`` naming the file and the dataset: ``done`` holding values other than 0
+    and 1, or ``complete`` true with pieces marked not done (or false with none missing).
+    """
+    done = np.asarray(f["done"][()])
+    if done.size and not np.isin(done, (0, 1)).all():
+        raise ValueError(f"{path}: damaged {what} (dataset done holds values other than 0 and 1)")
+    complete = bool(f.attrs.get("complete", False))
+    if complete != bool(done.all()):
+        missing = int(done.size - np.count_nonzero(done))
+        raise ValueError(
+            f"{path}: damaged {what}: dataset done marks {missing} of {done.size} pieces not "
+            f"computed, but its attribute complete is {complete}"
+        )

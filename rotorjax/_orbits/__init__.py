@@ -18,12 +18,14 @@ Only the names below are used by other subpackages; everything else here is inte
 
 from .augmented import CURVE_KINDS as CURVE_KINDS
 from .augmented import ParameterPlane as ParameterPlane
+from .branch import BRANCH_FORMAT as BRANCH_FORMAT
 from .branch import BifurcationPoint as BifurcationPoint
 from .branch import Branch as Branch
 from .branch import read_branch as read_branch
 from .branch import write_branch as write_branch
 from .continuation import continue_orbit as continue_orbit
 from .curve_file import CODIM2_TYPES as CODIM2_TYPES
+from .curve_file import CURVE_FORMAT as CURVE_FORMAT
 from .curve_file import BifurcationCurve as BifurcationCurve
 from .curve_file import Codim2Point as Codim2Point
 from .curve_file import read_curve as read_curve

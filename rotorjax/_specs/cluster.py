@@ -65,7 +65,31 @@ ADAPTIVE_TABLE = (
     Key("minimum", "integer", 0, "the fewest jobs at once (>= 0)"),
     Key("maximum", "integer", REQUIRED, "the most jobs at once (>= minimum, >= 1)"),
 )
-_MEMORY = re.compile(r"^\s*\d+(\.\d+)?\s*([kKMGTP]i?B|B)\s*$")
+_MEMORY = re.compile(r"^\s*(\d+(\.\d+)?)\s*([kKMGTP]i?B|B)\s*$")
+#: The largest count of each key of a ``[cluster]`` table: beyond them a table is a typo,
+#: not a cluster (``jobs`` bounds ``adaptive`` too).
+CLUSTER_BOUNDS = {"cores": 10_000, "processes": 10_000, "jobs": 100_000, "devices": 1000}
+#: The most workers (``jobs * processes``) a table may ask for.
+MAX_WORKERS = 100_000
+#: The most memory per job a table may ask for, in bytes (64 TiB).
+MAX_MEMORY = 64 * 2**40
+_UNITS = {"B": 1, "kB": 10**3, "KB": 10**3, "MB": 10**6, "GB": 10**9, "TB": 10**12,
+          "PB": 10**15, "KiB": 2**10, "kiB": 2**10, "MiB": 2**20, "GiB": 2**30,
+          "TiB": 2**40, "PiB": 2**50}  # fmt: skip
+
+
+def _memory(where: str, value) -> str:
+    """A memory like ``"16GB"``, at most :data:`MAX_MEMORY`."""
+    text = _checked_string(where, value, _MEMORY, "like '16GB' or '4GiB'")
+    m = _MEMORY.match(text)
+    size = float(m.group(1)) * _UNITS[m.group(3)]
+    if size > MAX_MEMORY:
+        spec_error(where, f"must be at most 64TiB per job, got {text!r}")
+    if size < 2**20:
+        spec_error(where, f"must be at least 1MiB per job, got {text!r}")
+    return text
+
+
 _WALLTIME = re.compile(r"^(\d+-)?\d{1,3}:\d{2}(:\d{2})?$")
 
 
@@ -114,9 +138,11 @@ def _adaptive(where: str, value) -> tuple[int, int]:
     reject_unknown(where, table, names(ADAPTIVE_TABLE))
     if "maximum" not in table:
         report(f"{where}.maximum", "missing (the most jobs at once)")
-    lo = checked(check_integer, f"{where}.minimum", table.get("minimum", 0), 0)
+    lo = checked(
+        check_integer, f"{where}.minimum", table.get("minimum", 0), 0, CLUSTER_BOUNDS["jobs"]
+    )
     stop_if_errors()
-    hi = check_integer(f"{where}.maximum", table["maximum"], max(lo, 1))
+    hi = check_integer(f"{where}.maximum", table["maximum"], max(lo, 1), CLUSTER_BOUNDS["jobs"])
     return lo, hi
 
 
@@ -129,12 +155,20 @@ def _checked_string(where: str, value, pattern, form: str) -> str:
 
 
 def _counts(table: dict, where: str, kw: dict) -> None:
-    """The counts of a ``[cluster]`` table into ``kw`` (each problem reported)."""
+    """The counts of a ``[cluster]`` table into ``kw`` (each problem reported), each within
+    :data:`CLUSTER_BOUNDS`."""
     for key, lo in (("cores", 1), ("processes", 1), ("jobs", 0), ("devices", 1)):
         with checking():
-            kw[key] = check_integer(f"{where}.{key}", table.get(key, 1), lo)
+            kw[key] = check_integer(f"{where}.{key}", table.get(key, 1), lo, CLUSTER_BOUNDS[key])
     if "processes" in kw and "cores" in kw and kw["processes"] > kw["cores"]:
         report(f"{where}.processes", f"must be at most cores ({kw['cores']})")
+    jobs = kw.get("jobs", 1) if "adaptive" not in table else None
+    if jobs is not None and "processes" in kw and jobs * kw["processes"] > MAX_WORKERS:
+        report(
+            f"{where}.jobs",
+            f"jobs x processes must be at most {MAX_WORKERS} workers, got "
+            f"{jobs} x {kw['processes']}",
+        )
     if "jobs" in table and "adaptive" in table:
         report(f"{where}.jobs", "give either jobs (a fixed count) or adaptive, not both")
     if "adaptive" in table:
@@ -171,9 +205,7 @@ def parse_cluster(table, where: str = "cluster") -> ClusterSpec:
     kw: dict = {"kind": kind}
     _counts(table, where, kw)
     if "memory" in table:
-        kw["memory"] = checked(
-            _checked_string, f"{where}.memory", table["memory"], _MEMORY, "like '16GB' or '4GiB'"
-        )
+        kw["memory"] = checked(_memory, f"{where}.memory", table["memory"])
     elif kind in CLUSTER_KINDS and kind != "local":
         report(f"{where}.memory", f"missing (the memory of one {kind} job, e.g. '16GB')")
     if "walltime" in table:

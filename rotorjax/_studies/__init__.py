@@ -14,6 +14,7 @@ from .atlas import make_cluster as make_cluster
 from .atlas import open_atlas as open_atlas
 from .atlas import run_atlas as run_atlas
 from .atlas import splits_chunks as splits_chunks
+from .basins import BASINS_FORMAT as BASINS_FORMAT
 from .basins import BASINS_REFERENCE as BASINS_REFERENCE
 from .basins import COMPONENTS as COMPONENTS
 from .basins import Basins as Basins

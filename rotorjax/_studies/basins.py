@@ -17,6 +17,8 @@ basin map shows.
 
 from __future__ import annotations
 
+import json
+
 import equinox as eqx
 import numpy as np
 from jaxtyping import Array, Float, Int
@@ -53,6 +55,7 @@ from .._specs import (
     reject_unknown,
     report,
     reports_all,
+    spec_difference,
     spec_error,
     stop_if_errors,
 )
@@ -486,12 +489,29 @@ def write_basins(path: str, b: Basins, *, title: str = "", spec_json: str = "") 
             g.create_dataset(k, data=np.asarray(v, float))
 
 
-def read_basins(path: str) -> Basins:
+def _check_same_spec(path: str, stored: str, spec: dict) -> None:
+    """Refuse a basin map not made from ``spec``, naming the first key that differs."""
+    if not stored:
+        raise ValueError(
+            f"{path}: the basin map does not store its spec, so it cannot be kept as this "
+            "spec's; redo it with force=True, or write another file"
+        )
+    diff = spec_difference(json.loads(stored), spec)
+    if diff:
+        raise ValueError(
+            f"{path}: made from another spec ({diff}); redo it with force=True, or write "
+            "another file"
+        )
+
+
+def read_basins(path: str, *, spec: dict | None = None) -> Basins:
     """Read a basin map written by :func:`write_basins` (``rotorjax basins --out``).
 
     **Arguments:**
 
     - `path`: the HDF5 file.
+    - `spec`: the spec (the parsed TOML, as JSON data) the map must have been made from,
+      e.g. to keep an existing map instead of recomputing it; ``None``: not checked.
 
     **Returns:**
 
@@ -501,9 +521,12 @@ def read_basins(path: str) -> Basins:
 
     ``FileNotFoundError`` for a missing file; ``ValueError`` naming the file for one that is
     not HDF5, not a basin map, or of a format version this rotorjax does not read
-    (:func:`rotorjax._io.check_format`).
+    (:func:`rotorjax._io.check_format`); with ``spec``, for a map made from another spec
+    (the first key that differs named) or one without its spec.
     """
     with open_checked(path, BASINS_FORMAT, BASINS_FORMAT_VERSION, "basins") as f:
+        if spec is not None:
+            _check_same_spec(path, str(f.attrs.get("spec", "")), spec)
         atts = []
         for j in range(len(f["period"])):
             p = int(f["period"][j])

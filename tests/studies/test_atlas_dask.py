@@ -308,12 +308,12 @@ def test_malformed_cluster_table_is_refused_naming_the_key(tmp_path, table, key)
 @pytest.mark.slow
 def test_cluster_table_drives_a_local_cluster(tmp_path, local_file):
     """The code path of a batch queue (make_cluster, scale) on a LocalCluster: two "jobs" of
-    one single-threaded worker; the spec's own [cluster] table is used."""
+    one single-threaded worker; the spec's own [cluster] table is used when asked."""
     out = tmp_path / "a.h5"
     table = {"kind": "local", "cores": 1, "processes": 1, "jobs": 2, "memory": "2GB"}
     report = run_atlas(
         {**GRID, "cluster": table}, str(out), chunk_size=CHUNK, quiet=True,
-        analyse_fn=slow_fake_analyse,
+        analyse_fn=slow_fake_analyse, cluster="spec",
     )  # fmt: skip
     assert report.complete and report.computed == 192
     assert_same_results(local_file, out)

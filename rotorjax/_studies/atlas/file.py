@@ -20,6 +20,7 @@ from ..._analysis import MOTION_LABELS, motion_label
 from ..._engine import STATUS_LABELS
 from ..._io import (
     PieceStore,
+    check_done,
     check_format,
     copy_layout,
     environment_attrs,
@@ -194,6 +195,7 @@ def check_atlas_file(path: str, f: h5py.File, resume: bool = False) -> None:
     for name in f["results"]:
         if f["results"][name].shape[:1] != (n,):
             raise ValueError(f"{path}: damaged atlas (results/{name} does not have {n} rows)")
+    check_done(path, f, "atlas")
 
 
 def open_file(path: str) -> h5py.File:

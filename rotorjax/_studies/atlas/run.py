@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 import tomllib
 from collections.abc import Callable
@@ -34,7 +35,7 @@ from ..._specs import (
     parse_spec,
     spec_difference,
 )
-from .file import assemble, check_atlas_file, check_chunk, layout_writer, open_file
+from .file import FORMAT, assemble, check_atlas_file, check_chunk, layout_writer, open_file
 from .lanes import auto_chunk_size, check_budget, chunk_bounds
 from .runners import IN_FLIGHT, ChunkProgress, check_dask, dask_runner, local_runner
 
@@ -126,8 +127,9 @@ def run_atlas(
     - `devices`: the JAX devices of the local runner (default all local devices).
     - `cluster`: the Dask cluster to build and run on: a :class:`~rotorjax._specs.ClusterSpec`,
       a ``[cluster]`` table (dict) or the path of a TOML file holding one (a batch queue via
-      dask-jobqueue, or a local cluster; see ``docs/guides/cluster.md``). Without it and
-      without ``scheduler``, the spec's own ``[cluster]`` table is used if it has one.
+      dask-jobqueue, or a local cluster; see ``docs/guides/cluster.md``), or ``"spec"``:
+      the spec's own ``[cluster]`` table. A spec's table is used only when asked (without
+      ``cluster`` the run is local, and one line on ``stream`` says the table is ignored).
     - `started`: the ``time.time()`` the job began, for the profile's ``startup`` stage
       (default: this call; the command line gives its process's start).
 
@@ -173,13 +175,13 @@ def _run_atlas(
         spec = parse_spec(spec)
     if not isinstance(spec, AtlasSpec):
         raise ValueError(f"spec must be an AtlasSpec, a dict or a TOML path, got {spec!r}")
-    out = check_output(out, inputs=[spec_path] if spec_path else [])
+    out = check_output(out, inputs=[spec_path] if spec_path else [], fmt=FORMAT, what="atlas")
     check_budget(spec, out)
     if chunk_size is not None and not (
         isinstance(chunk_size, int) and not isinstance(chunk_size, bool) and chunk_size > 0
     ):
         raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
-    cluster = _cluster(cluster, scheduler, table)
+    cluster = _cluster(cluster, scheduler, table, spec_path or "the spec", stream)
     if scheduler is not None or cluster is not None:
         check_dask(scheduler or f"cluster.kind {cluster.kind}")
     devices = list(jax.local_devices()) if devices is None else list(devices)
@@ -191,20 +193,34 @@ def _run_atlas(
         return _run_locked(spec, out, opts)
 
 
-def _cluster(cluster, scheduler: str | None, table) -> ClusterSpec | None:
-    """The cluster to build: the one asked for, else the spec's ``[cluster]`` table (unless
-    a scheduler is given), else none."""
+def _cluster(cluster, scheduler: str | None, table, source: str, stream) -> ClusterSpec | None:
+    """The cluster to build: the one asked for (``"spec"``: the spec's own ``[cluster]``
+    table), else none. A spec's table is used only when asked: without ``cluster``, one
+    line on ``stream`` (default stderr) says it is ignored and how to use it."""
     if cluster is not None and scheduler is not None:
         raise ValueError(f"scheduler {scheduler} and a cluster table: give one of them")
     if cluster is None:
-        return None if (scheduler is not None or table is None) else parse_cluster(table)
+        if table is not None:
+            print(
+                f'{source}: its [cluster] table is ignored; run on it with cluster="spec"',
+                file=stream or sys.stderr,
+            )
+        return None
     if isinstance(cluster, ClusterSpec):
         return cluster
+    if isinstance(cluster, str) and cluster == SPEC_CLUSTER:
+        if table is None:
+            raise ValueError(f'cluster="spec": {source} has no [cluster] table')
+        return parse_cluster(table)
     if isinstance(cluster, dict):
         return parse_cluster(cluster)
     if isinstance(cluster, str | os.PathLike):
         return load_cluster(check_input_file(cluster, "cluster file"))
     raise ValueError(f"cluster must be a ClusterSpec, a table or a TOML path, got {cluster!r}")
+
+
+#: The ``cluster`` value that runs an atlas on its spec's own ``[cluster]`` table.
+SPEC_CLUSTER = "spec"
 
 
 def _run_locked(spec: AtlasSpec, out: str, opts: _Options) -> AtlasReport:

@@ -20,6 +20,7 @@ from ..._io import (
     NetcdfVariable,
     PieceStore,
     WriterLock,
+    check_done,
     check_input_file,
     check_output,
     copy_layout,
@@ -217,7 +218,9 @@ def run_sweep(
     elif isinstance(spec, dict):
         spec = parse_sweep_spec(spec)
 
-    out = check_output(out, inputs=[spec_path] if spec_path else [])
+    out = check_output(
+        out, inputs=[spec_path] if spec_path else [], fmt=SWEEP_FORMAT, what="sweep file"
+    )
     steps = sweep_steps(spec.mode, len(spec.values), spec.values_per_step)
     with WriterLock(out):
         store = _store_for(out, spec, steps, resume, force)
@@ -279,10 +282,14 @@ def open_sweep_file(path: str):
         readable=(SWEEP_FORMAT_VERSION,),
         pieces={SWEEP_FORMAT: assemble_sweep},
     )
-    for key in ("values", "ic", "results", "done", "params"):
-        if key not in f:
-            f.close()
-            raise ValueError(f"{path}: damaged sweep file ({key!r} missing)")
+    try:
+        for key in ("values", "ic", "results", "done", "params"):
+            if key not in f:
+                raise ValueError(f"{path}: damaged sweep file ({key!r} missing)")
+        check_done(path, f, "sweep file")
+    except BaseException:
+        f.close()
+        raise
     return f
 
 
