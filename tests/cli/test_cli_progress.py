@@ -82,6 +82,17 @@ def test_simulate_of_one_rotor_says_its_cycles_and_quiet_gives_the_same_bits(cap
     assert json.loads(out) == json.loads(quiet_out)  # repr floats: the same bits
 
 
+def test_simulate_with_an_analysis_says_the_cycles_of_its_tangent_run(capsys):
+    argv = ["simulate", "--B0", "0.045", "--B1", "0.179", "--he", "0.05", "--hi", "0"]
+    argv += ["--transient", "20", "--cycles", "20", "--classify", "--json"]
+    code, out, err = run(capsys, *argv)
+    assert code == 0, err
+    # the transient with the full basis, then the record: 10 segments each, at most
+    lines = plain_lines(err, "simulate", 20)
+    assert lines[-1].startswith("simulate: 40/40 cycles, ")
+    assert json.loads(out)["motion"]
+
+
 def test_bifurcation_says_its_rotors_in_lines_not_a_bar(capsys, tmp_path):
     spec = tmp_path / "s.toml"
     spec.write_text(SWEEP)
