@@ -2,8 +2,8 @@
 
 :class:`SectionRuns` (the logic, headless) turns clicks on the ``(u, u')`` or ``(v, v')``
 plane into initial states and runs every pending click as one batch of
-:func:`rotorjax.analyse` without exponents (the integration of :func:`rotorjax.simulate`, and a
-verdict on each section; padded to a fixed number of lanes, so a new batch compiles
+:func:`rotorjax.analyse` (the section and the verdict of each rotor, with its largest
+exponent; padded to a fixed number of lanes, so a new batch compiles
 nothing); :class:`SectionExplorer` (:func:`explore_section`) is its widgets.
 """
 
@@ -21,6 +21,9 @@ PLANES = {"u": (0, 1), "v": (2, 3)}
 EXTENT = 1.5
 #: The longest period a section's verdict looks for.
 MAX_PERIOD = 32
+#: The sizes of the rotors' section markers, in turn: the first rotors' larger, so that two
+#: rotors on one attractor show both colours (a ring around a dot).
+RUN_SIZES = (6.0, 4.5, 3.0)
 #: The most rotors the legend lists (the latest ones), and what its lines say.
 LEGEND_ROTORS = 16
 LEGEND_TITLE = (
@@ -42,9 +45,8 @@ class SectionRuns:
 
     ``pending`` holds the states clicked and not yet run; ``runs`` the ``(y0, section)`` of
     each run, in order (run ``i`` is drawn in colour ``C{i}``), with ``labels`` and
-    ``periods`` its verdict: :func:`rotorjax.analyse` of the same integration without
-    exponents (period, settling, the section's dimension; ``"unsettled"`` for a section still
-    converging), the period in forcing cycles (0: none).
+    ``periods`` its verdict: :func:`rotorjax.analyse` with the largest exponent (``"unsettled"``
+    for a section still converging), the period in forcing cycles (0: none).
     """
 
     def __init__(self, model="coupled", params=None, y0=None, *, transient_cycles=100,
@@ -84,7 +86,7 @@ class SectionRuns:
         return state
 
     def run(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Run every pending click as one batch (:func:`rotorjax.analyse`, no exponents).
+        """Run every pending click as one batch (:func:`rotorjax.analyse`, with lambda_1).
 
         **Returns:** the new runs ``(y0, section (K, 4))`` (also appended to ``runs``).
         """
@@ -94,11 +96,11 @@ class SectionRuns:
         n = len(states)
         size = -(-n // self.lanes) * self.lanes
         batch = np.concatenate([states, np.repeat(states[:1], size - n, axis=0)])
-        # the one integration of rotorjax.simulate, and the verdict on each section (no
-        # exponents: the period, the settling and the section's dimension)
+        # the verdict on each rotor with its largest exponent: without it a chaotic set of
+        # a short run reads as "unsettled"
         result = analyse(
             self.model, self.params, batch, transient_cycles=self.transient_cycles,
-            record_cycles=self.record_cycles, integrator=self.integrator, lyapunov="none",
+            record_cycles=self.record_cycles, integrator=self.integrator, lyapunov="largest",
             max_period=MAX_PERIOD, keep_trajectory=True,
         )  # fmt: skip
         sections = np.asarray(result.trajectory.section)[:n]
@@ -117,8 +119,9 @@ class SectionRuns:
 
 class SectionExplorer:
     """The widgets of :func:`explore_section` around :class:`SectionRuns` (``runs``,
-    ``figure``, ``axes``, ``canvas``, ``auto``, ``run_button``, ``clear_button``, ``label``,
-    ``widget``); the figure's legend names what each marker and colour is."""
+    ``figure``, ``axes``, ``legend_axes``, ``canvas``, ``auto``, ``run_button``,
+    ``clear_button``, ``label``, ``widget``); the legend names what each marker and colour
+    is."""
 
     def __init__(self, runs: SectionRuns, auto: bool = True):
         widgets, _ = require_widgets()
@@ -126,7 +129,12 @@ class SectionExplorer:
         from matplotlib.figure import Figure  # matplotlib only where a figure is drawn
 
         self.figure = Figure(figsize=(12.5, 4.6), layout="constrained", dpi=72)
-        self.axes = dict(zip(PLANES, self.figure.subplots(1, 2), strict=True))
+        # the legend in a column of its own, left out of the layout: the planes keep their
+        # place however long the legend grows (a click lands where it was aimed)
+        grid = self.figure.add_gridspec(1, 3, width_ratios=(1.0, 1.0, 0.95))
+        self.axes = {plane: self.figure.add_subplot(grid[0, i]) for i, plane in enumerate(PLANES)}
+        self.legend_axes = self.figure.add_subplot(grid[0, 2])
+        self.legend_axes.axis("off")
         for plane, ax in self.axes.items():
             i, j = PLANES[plane]
             ax.set_xlabel(STATE_LABELS[i])
@@ -177,7 +185,8 @@ class SectionExplorer:
         for k, (_, section) in enumerate(self.runs.run(), start=first):
             for plane, ax in self.axes.items():
                 i, j = PLANES[plane]
-                ax.plot(section[:, i], section[:, j], ".", ms=4, color=f"C{k % 10}")
+                ax.plot(section[:, i], section[:, j], "o", mew=0, color=f"C{k % 10}",
+                        ms=RUN_SIZES[k % len(RUN_SIZES)])  # fmt: skip
         self._redraw()
 
     def clear(self) -> None:
@@ -214,8 +223,6 @@ class SectionExplorer:
         its initial state and its section's period (the last :data:`LEGEND_ROTORS`)."""
         from matplotlib.lines import Line2D
 
-        for legend in list(self.figure.legends):
-            legend.remove()
         handles = [Line2D([], [], ls="none", marker="x", color="0.4", ms=6)]
         labels = ["a clicked start"]
         runs = list(enumerate(zip(self.runs.runs, self.runs.labels, strict=True)))
@@ -223,12 +230,13 @@ class SectionExplorer:
             handles.append(Line2D([], [], ls="none"))
             labels.append(f"({len(runs) - LEGEND_ROTORS} earlier rotors not listed)")
         for k, ((y0, _), label) in runs[-LEGEND_ROTORS:]:
-            handles.append(Line2D([], [], ls="none", marker="o", ms=5, color=f"C{k % 10}"))
+            handles.append(Line2D([], [], ls="none", marker="o", ms=5, mew=0, color=f"C{k % 10}"))
             start = ", ".join(f"{round(v, 3) + 0.0:.3g}" for v in y0)  # a click: ~1/1000
             labels.append(f"rotor {k + 1} ({start}): {label}")
-        self.figure.legend(handles, labels, loc="outside right upper", fontsize="small",
-                           title=LEGEND_TITLE, frameon=False, title_fontsize="small",
-                           alignment="left")  # fmt: skip
+        legend = self.legend_axes.legend(handles, labels, loc="upper left", fontsize="small",
+                                         title=LEGEND_TITLE, frameon=False, borderaxespad=0,
+                                         title_fontsize="small", alignment="left")  # fmt: skip
+        legend.set_in_layout(False)
 
     def _ipython_display_(self):
         from IPython.display import display
@@ -243,9 +251,8 @@ def explore_section(model="coupled", params=None, y0=None, *, transient_cycles=1
     stroboscopic map of the seed paper's section 4, Figs. 5(e, f)) is added in its own
     colour, so coexisting attractors appear as the user clicks. A legend beside the planes
     names the clicked starts' marker and, for each rotor, its colour, its initial state and
-    its motion (:func:`rotorjax.analyse` of its section, without exponents: ``synchronous``,
-    ``period-2``, ``unsettled``, ``chaotic``, ...); a section that leaves the planes' +-1.5
-    widens them.
+    its motion (the verdict of :func:`rotorjax.analyse`: ``synchronous``, ``period-2``,
+    ``unsettled``, ``chaotic``, ...); a section that leaves the planes' +-1.5 widens them.
 
     With ``auto`` off, clicks accumulate and *run pending clicks* runs them as one batch.
 

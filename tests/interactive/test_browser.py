@@ -143,6 +143,17 @@ def _fits(page, locator, name: str):
     assert page.evaluate("document.documentElement.scrollWidth") <= WINDOW_PX, name
 
 
+def _plane_point(u: float, up: float):
+    """Where the state (u, u') is on the section explorer's first plane, in figure fractions:
+    the same figure drawn here."""
+    import rotorjax as rj
+
+    fig = rj.explore_section(auto=False).figure
+    fig.draw_without_rendering()
+    ax = fig.axes[0]
+    return tuple(fig.transFigure.inverted().transform(ax.transData.transform((u, up))))
+
+
 def _save(page_locator, name: str, tmp: pathlib.Path):
     time.sleep(3.0 if _screenshots() else 1.0)  # the canvases' images, sent after the layout
     _fits(page_locator.page, page_locator, name)
@@ -239,8 +250,10 @@ def _section(page, folder):
     label = section.locator(".widget-html").last
     old, png = label.inner_text(), _canvas_png(section)
     box = section.locator(".jupyter-matplotlib-figure canvas").first.bounding_box()
-    for fx, fy in ((0.3, 0.6), (0.2, 0.4)):
-        page.mouse.click(*_at(box, fx, fy))
+    # two starts on the (u, u') plane: the large synchronous whirl of case (26), and its
+    # chaotic set (the planes keep their place as the legend grows)
+    for u, up in ((0.17, 0.27), (0.4, 0.0)):
+        page.mouse.click(*_at(box, *_plane_point(u, up)))
         old = _wait_text_change(label, old)
     assert old.startswith("2 rotors in 2 batches")
     time.sleep(1.0)

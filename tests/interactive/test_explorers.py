@@ -254,6 +254,8 @@ def test_clicks_on_the_section_add_trajectories_one_batch_each():
     _click(app.canvas, ax_u, -0.8, 0.2)
     _click(app.canvas, ax_v, 0.5, -0.5)
     assert len(app.runs.pending) == 3 and not app.runs.runs
+    _drawn(app.figure)
+    planes = [a.get_position().bounds for a in app.axes.values()]
     app.run_button.click()
     assert app.runs.batches == 1 and len(app.runs.runs) == 3
     y0s = np.array([y for y, _ in app.runs.runs])
@@ -261,13 +263,16 @@ def test_clicks_on_the_section_add_trajectories_one_batch_each():
     np.testing.assert_allclose(y0s[2], [0.0, 0.0, 0.5, -0.5], atol=1e-9)
     # the same states in another order and padding: each lane's section is its own
     order = [2, 1, 0, 0, 0, 0, 0, 0]
-    direct = rj.simulate("coupled", rj.Params(**rj.paper.CASE_26), y0s[order], **CYCLES)
+    direct = rj.analyse("coupled", rj.Params(**rj.paper.CASE_26), y0s[order], **CYCLES,
+                        lyapunov="largest", keep_trajectory=True)  # fmt: skip
     for lane, k in enumerate(order[:3]):
-        np.testing.assert_allclose(app.runs.runs[k][1], np.asarray(direct.section)[lane], atol=1e-9)
-    colours = {line.get_color() for line in ax_u.lines if line.get_marker() == "."}
+        section = np.asarray(direct.trajectory.section)[lane]
+        np.testing.assert_allclose(app.runs.runs[k][1], section, atol=1e-9)
+        assert app.runs.labels[k] == str(np.asarray(direct.labels)[lane])  # its verdict
+    colours = {line.get_color() for line in ax_u.lines if line.get_marker() == "o"}
     assert colours == {"C0", "C1", "C2"}
     # the legend names the clicked starts' marker and each rotor's colour, start and period
-    (legend,) = app.figure.legends
+    legend = app.legend_axes.get_legend()
     texts = [t.get_text() for t in legend.get_texts()]
     assert texts[0] == "a clicked start" and len(texts) == 4
     assert texts[1] == f"rotor 1 (0.4, 0, 0, 0): {app.runs.labels[0]}"
@@ -279,6 +284,9 @@ def test_clicks_on_the_section_add_trajectories_one_batch_each():
     renderer = _drawn(app.figure)
     box = legend.get_window_extent(renderer)
     assert not any(box.overlaps(a.get_window_extent(renderer)) for a in app.axes.values())
+    assert box.x1 <= _width_px(app.figure)
+    # the planes stay where they were as the legend grows: the next click lands where aimed
+    assert [a.get_position().bounds for a in app.axes.values()] == planes
     assert _width_px(app.figure) <= WINDOW_PX
     n = compilations()
     app.auto.value = True
@@ -287,7 +295,7 @@ def test_clicks_on_the_section_add_trajectories_one_batch_each():
     # a start on the large synchronous whirl of case (26): the legend says so
     app.click("u", 0.676, 0.271)
     assert (app.runs.labels[-1], app.runs.periods[-1]) == ("synchronous", 1)
-    assert app.figure.legends[0].get_texts()[-1].get_text() == (
+    assert app.legend_axes.get_legend().get_texts()[-1].get_text() == (
         "rotor 5 (0.676, 0.271, 0, 0): synchronous"
     )
     with pytest.raises(ValueError, match="plane must be one of"):
