@@ -105,15 +105,15 @@ def continue_orbit(
       :func:`rotorjax.simulate` and start from there (0: start from `guess`).
     - `tol`: Newton tolerance ``max |P^n(y) - y|``; `max_iter`: Newton iterations per solve.
     - `loc_tol`: location accuracy (in arclength) of bifurcation points.
-    - `bounds`: the ``lam`` interval outside which the branch stops (default: between
-      `start` and `stop`).
+    - `bounds`: the ``lam`` interval at whose ends the branch stops (default: between
+      `start` and `stop`; the last point lies on the bound, never beyond it).
     - `detect`: locate and label bifurcations (see :mod:`rotorjax._orbits.bifurcations`).
     - `integrator`: the engine settings (default :data:`SHOOTING_INTEGRATOR`).
     - `progress`: optional ``callable(point_index, lam)``, called at each new point.
 
     **Returns:**
 
-    A :class:`rotorjax.Branch`. It stops outside `bounds` (``end = "stop_reached"``), after
+    A :class:`rotorjax.Branch`. It stops on a bound of `bounds` (``end = "stop_reached"``), after
     `max_points` points (``"max_points"``), when a step fails below `ds_min`
     (``"step_failed"``), where it ends on a period doubling of the half-period orbit
     (``"period_doubling"``), and when it is back at its first point after one loop, on any
@@ -209,6 +209,11 @@ def _walk(solver: Corrector, first: BranchPoint, control: _Control, progress) ->
             if h < control.ds_min:
                 return _Walk(points, arclength, bifs, "step_failed")
             continue
+        outside = not (control.lo <= new.lam <= control.hi)
+        if outside:  # the last point lies on the bound, not beyond it
+            new = _onto_bound(solver, prev, new, control)
+            if new is None:
+                return _Walk(points, arclength, bifs, "stop_reached")
         points.append(new)
         arclength.append(arclength[-1] + float(np.linalg.norm(new.z - prev.z)))
         if progress is not None:
@@ -219,12 +224,30 @@ def _walk(solver: Corrector, first: BranchPoint, control: _Control, progress) ->
             ends = [b for b in found if b.ends_branch]
             if ends:
                 return _Walk(points, arclength, bifs, ends[0].kind)
-        if not (control.lo <= new.lam <= control.hi):
+        if outside:
             return _Walk(points, arclength, bifs, "stop_reached")
         if len(points) > 4 and closes(new.z, first.z, first.orbit, solver.n, 0.5 * h):
             return _Walk(points, arclength, bifs, "closed")
         h = _next_step(h, iters, control)
     return _Walk(points, arclength, bifs, "max_points")
+
+
+def _onto_bound(solver: Corrector, prev: BranchPoint, new: BranchPoint, control: _Control):
+    """The branch's point on the bound that the step from ``prev`` (inside) to ``new``
+    (outside) crossed: Newton in ``y`` at ``lam`` = that bound, from the chord's point there
+    (``None`` when it does not converge or ``prev`` is on the bound already: the branch then
+    ends at ``prev``)."""
+    bound = control.lo if new.lam < control.lo else control.hi
+    if prev.lam == bound:
+        return None
+    t = (bound - prev.lam) / (new.lam - prev.lam)
+    guess = prev.z + t * (new.z - prev.z)
+    guess[4] = bound
+    edge = solver.solve_fixed(guess)
+    if edge is None:
+        return None
+    edge.tangent = solver.tangent(edge, prev.tangent)
+    return edge
 
 
 def _predict_and_correct(solver: Corrector, prev: BranchPoint, h: float):

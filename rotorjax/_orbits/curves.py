@@ -4,8 +4,9 @@ a period-``n`` orbit continued in a :class:`ParameterPlane`, with their codimens
 A curve point is a zero of the minimally augmented system of :mod:`.augmented`,
 ``z = (y, p1, p2)``, followed by Keller's pseudo-arclength method in the 6-dimensional
 ``z``-space (so the curve passes through cusps, where its projection on the parameter plane
-turns back), both ways from its start, until each end leaves the parameter box
-(``"bounds"``), the corrector fails at the smallest step (``"orbit_lost"``), the curve closes
+turns back), both ways from its start, until each end reaches the edge of the parameter box
+(``"bounds"``: the last point is corrected onto the edge, never beyond it), the corrector
+fails at the smallest step (``"orbit_lost"``), the curve closes
 (``"closed"``) or ``max_points`` is reached. Between consecutive points the codimension-two
 test functions are compared and every sign change is located by regula falsi
 (:func:`.bifurcations.located`) and labelled (:data:`.curve_file.CODIM2_TYPES`):
@@ -176,6 +177,37 @@ def _accept(solver: CurveSolver, prev: CurvePoint, h: float):
     return new, iters
 
 
+def _onto_edge(solver: CurveSolver, prev: CurvePoint, new: CurvePoint, box) -> CurvePoint | None:
+    """The curve point where the step from ``prev`` (inside the box) to ``new`` (outside)
+    crosses the box's edge: the first bound crossed along the chord, ``p_k`` held there and
+    the curve corrected onto it (``None`` when that fails, or lands outside the box in the
+    other parameter: the curve then ends at ``prev``)."""
+    p0, p1 = prev.p, new.p
+    crossings = [
+        ((bound - p0[k]) / (p1[k] - p0[k]), k, bound)
+        for k in range(2)
+        for bound, beyond in ((box[k, 0], p1[k] < box[k, 0]), (box[k, 1], p1[k] > box[k, 1]))
+        if beyond and p0[k] != bound
+    ]
+    if not crossings:  # prev is on the edge already
+        return None
+    t, k, bound = min(crossings)
+    z_pred = prev.z + t * (new.z - prev.z)
+    z_pred[4 + k] = bound
+    normal = np.zeros(6)
+    normal[4 + k] = 1.0  # the constraint p_k = bound
+    edge, _ = solver.correct(z_pred, normal)
+    if edge is None:
+        return None
+    edge.z = np.array(edge.z)
+    edge.z[4 + k] = bound  # exact, not to the corrector's tolerance
+    tol = 1e-9 * (1.0 + np.abs(box).max())
+    if not np.all((edge.p >= box[:, 0] - tol) & (edge.p <= box[:, 1] + tol)):
+        return None
+    edge.tangent = solver.tangent(edge, prev.tangent)
+    return edge
+
+
 def _codim2(solver: CurveSolver, a: CurvePoint, b: CurvePoint, index: int, loc_tol: float):
     """Locate and label the codimension-two points between two consecutive curve points;
     returns them and the located collapse point (``None`` when the orbit has not collapsed
@@ -252,6 +284,11 @@ def _walk(solver: CurveSolver, first: CurvePoint, control: _Control, progress=No
             if h < control.ds_min:
                 return points[1:], codim2, "orbit_lost"
             continue
+        outside = not _inside(new.p, control.box)
+        if outside:  # the last point lies on the box's edge, not beyond it
+            new = _onto_edge(solver, prev, new, control.box)
+            if new is None:
+                return points[1:], codim2, "bounds"
         found, collapse = _codim2(solver, prev, new, len(points) - 1, control.loc_tol)
         codim2 += found
         if collapse is not None:  # the curve ends where its orbit is born (see _turn)
@@ -260,7 +297,7 @@ def _walk(solver: CurveSolver, first: CurvePoint, control: _Control, progress=No
         solver.refresh(new)
         if progress is not None:
             progress(len(points) - 1, new.p)
-        if not _inside(new.p, control.box):
+        if outside:
             return points[1:], codim2, "bounds"
         if len(points) > 4 and closes(new.z, first.z, first.orbit, first.n, 0.5 * h):
             return points[1:], codim2, "closed"
@@ -384,7 +421,8 @@ def continue_curve(
     - `guess`: the orbit's section point near the bifurcation (4 numbers).
     - `start`: ``(p1, p2)`` near the bifurcation.
     - `period`: ``n``, the orbit's period in forcing cycles.
-    - `bounds`: the parameter box ``[[lo1, hi1], [lo2, hi2]]``; the curve stops outside it.
+    - `bounds`: the parameter box ``[[lo1, hi1], [lo2, hi2]]``; the curve stops at its edge
+      (a step that leaves the box is replaced by the curve's point on the edge it crossed).
     - `ds`, `ds_min`, `ds_max`: initial, smallest and largest arclength step (in ``z``).
     - `max_points`: the most points on each side of the start.
     - `tol`: Newton tolerance on ``max |[G; g]|``; `max_iter`: Newton iterations per solve.

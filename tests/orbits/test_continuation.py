@@ -82,7 +82,9 @@ def test_one_path_concept_for_sweeps_and_continuation():
 
 def test_backbone_branch_with_unstable_middle_and_folds(backbone_branch):
     br = backbone_branch
-    assert br.end == "stop_reached" and br.values[-1] > 1.6
+    # the last point lies on the bound (the step that left the interval clipped onto it)
+    assert br.end == "stop_reached" and br.values[-1] == 1.6
+    assert np.all((br.values >= 0.9) & (br.values <= 1.6)), br.values
     r, a = np.asarray(br.values), br.amplitude
     resid = a**2 * ((1 / r**2 + a**2 - 1) ** 2 + HE**2) - B1**2
     assert np.max(np.abs(resid)) < 1e-10

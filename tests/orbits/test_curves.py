@@ -84,6 +84,10 @@ def test_fold_curve_of_the_whirl_is_exact_with_its_cusp(fold_curve, capsys):
     np.testing.assert_array_equal(curve.points, summary["points"])
     assert len(summary["states"]) == len(summary["points"])
     r, b1 = curve.points[:, 0], curve.points[:, 1]
+    # the box (B1 <= 0.07) is smaller than the curve: both ends stop on its edge, not beyond
+    assert curve.ends == ("bounds", "bounds")
+    assert np.all((r >= 0.9) & (r <= 1.6) & (b1 >= 0.0) & (b1 <= 0.07)), curve.points
+    assert b1[0] == b1[-1] == 0.07
     states = np.asarray(curve.states)
     a2 = states[:, 0] ** 2 + states[:, 2] ** 2
     sides = set()
