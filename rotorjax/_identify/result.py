@@ -192,7 +192,9 @@ def _adequacy_warning(fit: FitResult, ch: str, d: dict) -> str:
         if noise.get("order")
         else "the residual's correlation"
     )
-    if fit.model in APPROXIMATE_MODELS and not fit.model_check:
+    if fit.state_from_record:  # the likeliest cause: a start the model cannot follow
+        model = "fit the initial state, held at the record's first samples (initial_state='fit')"
+    elif fit.model in APPROXIMATE_MODELS and not fit.model_check:
         model = f"fit the exact model (eq. 11) beside this {fit.model} fit (check_model=True)"
     elif fit.model_check.get("adequate"):
         model = "the exact model agrees with this fit, so look for a parameter held fixed"

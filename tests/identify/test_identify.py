@@ -112,7 +112,9 @@ def test_gradients_agree_with_finite_differences():
     problem, _, _ = make_problem(
         "coupled", rec, ["he", "hi", "B1", "u0", "up0"], fixed, init, None, None, 2, 10.0, settings
     )
-    theta = jnp.asarray([0.003, 0.001, 0.025, 0.04, 0.01, 0.02, 0.01, -0.1, 0.0])
+    # he, hi, B1, u0, up0; the nuisance v0, vp0 (fitted with them); the second segment's state
+    theta = jnp.asarray([0.003, 0.001, 0.025, 0.04, 0.01, -0.1, 0.0, 0.02, 0.01, -0.1, 0.0])
+    assert problem.free == ("he", "hi", "B1", "u0", "up0", "v0", "vp0") and problem.reported == 5
     f = jax.jit(lambda th: problem.residual(th))
     jac = np.asarray(jax.jit(jax.jacfwd(lambda th: problem.residual(th)))(theta))
     fd = np.zeros_like(jac)
@@ -555,6 +557,8 @@ def test_warnings_suggest_what_would_help():
     assert "hardly depends on it; a longer record" in alone.warnings[0]
     held = _result(state_from_record=("up0", "vp0"))
     assert "fit it (initial_state='fit'" in held.warnings[0]
+    (w, _) = _result(state_from_record=("up0",), adequacy=bad).warnings
+    assert "fit the initial state" in w and "exact model" not in w
     assert _result().warnings == []
 
 
