@@ -132,7 +132,8 @@ def test_orbits_curve_says_each_point(capsys, tmp_path):
     points = len(json.loads(stdout)["points"])
     assert len(lines) == points - 1  # the start is no step
     assert lines[0].startswith("orbits curve: r = ") and "B1 = " in lines[0]
-    code, _, err = run(capsys, "orbits", "curve", str(spec), "--out", out, "--quiet")
+    quiet = str(tmp_path / "quiet.h5")  # another file: an existing one is refused
+    code, _, err = run(capsys, "orbits", "curve", str(spec), "--out", quiet, "--quiet")
     assert code == 0 and err == ""
 
 
