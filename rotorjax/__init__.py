@@ -14,6 +14,7 @@ from ._analysis import Flag as Flag
 from ._analysis import LogDecrement as LogDecrement
 from ._analysis import LyapunovResult as LyapunovResult
 from ._analysis import Motion as Motion
+from ._analysis import ToleranceCheck as ToleranceCheck
 from ._analysis import analyse as analyse
 from ._analysis import classify as classify
 from ._analysis import find_period as find_period

@@ -22,6 +22,7 @@ from .classify import classify as classify
 from .classify import flag_reasons as flag_reasons
 from .classify import motion_label as motion_label
 from .classify import motion_labels as motion_labels
+from .convergence import ToleranceCheck as ToleranceCheck
 from .logdec import LogDecrement as LogDecrement
 from .logdec import log_decrement as log_decrement
 from .logdec import record_log_decrement as record_log_decrement

@@ -17,6 +17,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import equinox as eqx
+import jax
 import numpy as np
 from jaxtyping import Array, Bool, Complex, Float, Int
 
@@ -33,6 +34,7 @@ from .classify import (
     classify,
     motion_labels,
 )
+from .convergence import ToleranceCheck, check_tolerance
 from .lyapunov import LyapunovResult
 from .lyapunov import lyapunov as _lyapunov
 from .sections import (
@@ -44,6 +46,9 @@ from .sections import (
     settling_rate,
 )
 from .spectra import spectrum_peaks, trajectory_spectra
+
+#: The verdicts :func:`analyse` checks against the tolerance unless told otherwise.
+DEFAULT_TOLERANCE_CHECK = ToleranceCheck()
 
 #: The values of ``analyse(lyapunov=...)``: one tangent vector, all of them, or none.
 LYAPUNOV_MODES = ("largest", "spectrum", "none")
@@ -88,8 +93,11 @@ class Analysis(eqx.Module):
       ``None``;
     - ``multipliers``, ``period_confirmed``: with ``shoot=True``, the Floquet multipliers of
       the periodic orbit found by Newton shooting from the last section point of each lane
-      labelled synchronous or period-n (NaN elsewhere), and whether shooting converged to an
-      orbit of exactly the labelled period (:func:`rotorjax.confirm_periods`);
+      labelled synchronous or period-n (NaN elsewhere; of the orbit's minimal period), and
+      whether shooting converged to an orbit of exactly the reported period
+      (:func:`rotorjax.confirm_periods`): the label follows a stable orbit shooting found
+      (a recurrence period that was a multiple of the orbit's becomes the orbit's), and an
+      unstable one makes the label inconsistent;
     - ``trajectory``, ``lyapunov_result``: the whole integration (with its samples and the
       running exponents), kept only with ``keep_trajectory=True``.
     """
@@ -388,6 +396,7 @@ def analyse(
     cycle_progress=None,
     keep_trajectory: bool = False,
     shoot: bool = False,
+    tolerance_check: ToleranceCheck | None = DEFAULT_TOLERANCE_CHECK,
 ) -> Analysis:
     """Tell what kind of motion a rotor (or a batch) settles to, from one integration.
 
@@ -425,12 +434,16 @@ def analyse(
       the ``unsettled`` lanes: Newton from the last section point at the candidate period,
       and where it converges to a stable orbit the lane is labelled with its minimal period
       (``Flag.shooting``, margin ``1 - max |multiplier|``: the distance to the unit circle).
+      A periodic label follows the orbit shooting converged to: a stable orbit of a smaller
+      minimal period relabels the lane (``Flag.shooting``), an unstable one keeps the label
+      with the negative margin ``1 - max |multiplier|`` (``Flag.disagree``: not consistent).
 
     **Returns:** an :class:`Analysis`.
 
     **Raises:** ``ValueError`` naming the argument when one is invalid (here, or in
     :func:`rotorjax.simulate` / :func:`rotorjax.lyapunov`).
     """
+    _check_tolerance_check(tolerance_check)
     s = _check_arguments(
         settings, lyapunov, max_period, section_points_kept, num_peaks, spectrum,
         samples_per_cycle,
@@ -455,7 +468,7 @@ def analyse(
     kept = reading.section[..., -min(int(section_points_kept), reading.section.shape[-2]) :, :]
     shot = _shoot(model, params, reading, verdict, int(max_period)) if shoot else None
     final = verdict if shot is None else shot.verdict
-    return Analysis(
+    result = Analysis(
         motion=to_device(final.motion),
         period=to_device(reading.period if shot is None else shot.period),
         period_residual=to_device(reading.residual),
@@ -479,3 +492,36 @@ def analyse(
         trajectory=traj if keep_trajectory else None,
         lyapunov_result=run.result if keep_trajectory else None,
     )
+    if tolerance_check is None:
+        return result
+
+    def rerun(lanes, cfg):
+        p, y = _lanes_of(params, y0, result.batch_shape, lanes)
+        return analyse(
+            model, p, y, transient_cycles=transient_cycles, record_cycles=record_cycles,
+            lyapunov=lyapunov, max_period=max_period, section_points_kept=section_points_kept,
+            spectrum=spectrum, samples_per_cycle=samples_per_cycle, num_peaks=num_peaks,
+            integrator=cfg, settings=settings, keep_trajectory=keep_trajectory, shoot=shoot,
+            tolerance_check=None,
+        )  # fmt: skip
+
+    return check_tolerance(result, rerun, integrator, tolerance_check)
+
+
+def _check_tolerance_check(check) -> None:
+    if check is not None and not isinstance(check, ToleranceCheck):
+        raise ValueError(
+            f"tolerance_check must be a ToleranceCheck or None, got {type(check).__name__}"
+        )
+
+
+def _lanes_of(params: Params, y0, batch: tuple[int, ...], lanes: np.ndarray):
+    """The parameters and initial states of the flat ``lanes`` of a batch of shape
+    ``batch`` (``y0`` ``None`` stays ``None``: at rest)."""
+    flat = params.broadcast(batch)
+    p = jax.tree_util.tree_map(lambda x: np.asarray(x).reshape(-1)[lanes], flat)
+    if y0 is None:
+        return p, None
+    y = np.asarray(y0, float)
+    y = np.broadcast_to(y, (*batch, y.shape[-1])).reshape(-1, y.shape[-1])[lanes]
+    return p, y

@@ -73,20 +73,27 @@ class Flag(enum.IntFlag):
     - ``resolution``: the integration tolerance, not ``period_rtol``, set the tolerance of
       the period test (a loose ``rtol``): periods are resolved only to that tolerance;
     - ``shooting``: the label was settled by Newton shooting (an ``unsettled`` section whose
-      candidate period converged to a stable periodic orbit).
+      candidate period converged to a stable periodic orbit);
+    - ``tolerance``: the label moved with the integration tolerance and did not settle
+      within the tolerances checked (:class:`rotorjax.ToleranceCheck`): it is the
+      tightest run's, and a property of the tolerance as much as of the rotor;
+    - ``tolerance_tightened``: the label at the requested tolerance differed from a tighter
+      run's; the label given is the one two tighter runs agree on.
 
-    ``disagree`` and ``sum_rule`` make a verdict inconsistent (:data:`INCONSISTENT`); the
-    others are information.
+    ``disagree``, ``sum_rule`` and ``tolerance`` make a verdict inconsistent
+    (:data:`INCONSISTENT`); the others are information.
     """
 
     disagree = 1
     sum_rule = 2
     resolution = 4
     shooting = 8
+    tolerance = 16
+    tolerance_tightened = 32
 
 
 #: The flags that make a verdict inconsistent (``Analysis.consistent`` is False).
-INCONSISTENT = Flag.disagree | Flag.sum_rule
+INCONSISTENT = Flag.disagree | Flag.sum_rule | Flag.tolerance
 
 #: One sentence per flag, as shown by ``rotorjax simulate`` and :func:`flag_reasons`.
 FLAG_REASONS = {
@@ -94,6 +101,10 @@ FLAG_REASONS = {
     Flag.sum_rule: "the exponents miss the sum rule (sum - contraction beyond sum_rule_tol)",
     Flag.resolution: "the integration tolerance limits the period test's resolution",
     Flag.shooting: "settled by Newton shooting onto a stable periodic orbit",
+    Flag.tolerance: "the label moves with the integration tolerance (three tolerances, "
+    "three verdicts): not converged",
+    Flag.tolerance_tightened: "the label is the one two tighter integrations agree on (the "
+    "requested tolerance reached another)",
 }
 
 
