@@ -110,6 +110,7 @@ from ._studies import read_basins as read_basins
 from ._studies import run_atlas as run_atlas
 from ._studies import run_sweep as run_sweep
 from ._studies import run_up as run_up
+from ._studies import static_sag as static_sag
 from ._studies import whirl_branches as whirl_branches
 from ._version import __version__ as __version__
 from .interactive import explore as explore

@@ -26,6 +26,7 @@ from .basins import write_basins as write_basins
 from .runup import RunUp as RunUp
 from .runup import SpeedProfile as SpeedProfile
 from .runup import run_up as run_up
+from .runup import static_sag as static_sag
 from .sweeps import SWEEP_REFERENCE as SWEEP_REFERENCE
 from .sweeps import Sweep as Sweep
 from .sweeps import backbone_folds as backbone_folds

@@ -60,6 +60,43 @@ def wire_stiffness(rho2, mu, force: str = "exact"):
     raise ValueError(f"force {force!r} unknown: choose one of {FORCES}")
 
 
+def static_sag(rotor: PhysicalRotor, force: str = "exact") -> np.ndarray:
+    """The disk centre at rest under its own weight: the static equilibrium of eq. (9) of the
+    seed paper at zero speed, a start for :func:`run_up` with no drop transient.
+
+    The wire sags until its restoring force balances the weight, ``k(rho^2) rho = gamma`` with
+    ``rho = delta / L`` and ``gamma = g / (L omega0^2)`` (``k``: :func:`wire_stiffness`),
+    solved by bisection on ``0 <= rho <= gamma`` (``k >= 1`` there, as ``EA >= T0``).
+
+    **Arguments:**
+
+    - `rotor`: the :class:`rotorjax.PhysicalRotor` (a batch gives a batch).
+    - `force`: ``"exact"`` (the wire force of eq. 9) or ``"cubic"`` (that of eq. 18).
+
+    **Returns:**
+
+    ``(*batch, 4)``: the state ``(x, xdot, y, ydot) = (0, 0, -delta, 0)`` [m, m/s].
+
+    **Raises:**
+
+    ``ValueError`` for an unknown ``force``, or a rotor with ``EA < T0`` (``mu < 1/2``: the
+    bisection's bracket does not hold).
+    """
+    mu = np.asarray(rotor.mu, float)
+    if np.any(mu < 0.5):
+        raise ValueError(f"rotor: static_sag needs EA >= T0 (mu >= 1/2), got mu = {mu}")
+    L = np.asarray(rotor.L, float)
+    gamma = np.asarray(rotor.g, float) / (L * np.asarray(rotor.omega0, float) ** 2)
+    lo, hi = np.zeros_like(gamma * mu), gamma * np.ones_like(mu)
+    for _ in range(100):  # the force k(rho^2) rho grows with rho: bisection to rounding
+        mid = 0.5 * (lo + hi)
+        over = np.asarray(wire_stiffness(mid * mid, mu, force)) * mid > gamma
+        lo, hi = np.where(over, lo, mid), np.where(over, mid, hi)
+    delta = L * 0.5 * (lo + hi)
+    zero = np.zeros_like(delta)
+    return np.stack([zero, zero, -delta, zero], axis=-1)
+
+
 class SpeedProfile(eqx.Module):
     """A speed schedule for :func:`run_up`: piecewise linear in time.
 

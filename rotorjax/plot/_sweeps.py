@@ -221,7 +221,7 @@ def plot_runup(runup, *, window: int | None = None, path: str | None = None):
     env_om, env_amp, env_od = (a.reshape(om.shape[0], -1) for a in runup.envelope(w))
     for k in range(om.shape[0]):
         ax.plot(om[k], 1e3 * rad[k], color="0.8", lw=0.5)
-        up = env_od[k] >= 0
+        up = _rising(env_od[k])
         ax.plot(
             np.where(up, env_om[k], np.nan),
             1e3 * env_amp[k],
@@ -244,6 +244,19 @@ def plot_runup(runup, *, window: int | None = None, path: str | None = None):
     if path:
         fig.savefig(path, dpi=130)
     return fig
+
+
+def _rising(omega_dot) -> np.ndarray:
+    """Per envelope window, whether the speed is rising (run-up) or falling (coast-down); a
+    window at constant speed (a hold, or the hold after the last knot) belongs to the ramp
+    before it, a hold at the start to the first ramp (a run at one speed: a run-up)."""
+    sign = np.sign(np.asarray(omega_dot, float))
+    moving = np.nonzero(sign)[0]
+    if moving.size == 0:
+        return np.ones(sign.shape, bool)
+    last = np.maximum.accumulate(np.where(sign != 0, np.arange(sign.size), -1))
+    filled = np.where(last >= 0, sign[np.maximum(last, 0)], sign[moving[0]])
+    return filled > 0
 
 
 def _periods(runup) -> int:

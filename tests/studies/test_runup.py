@@ -100,3 +100,55 @@ def test_runup_validation():
         wire_stiffness(0.1, 10.0, "quartic")
     with pytest.raises(ValueError, match="force"):
         run_up(rj.PhysicalRotor(**RIG), SpeedProfile.ramp(1.0, 2.0, 1.0), force="linear")
+
+
+def test_static_sag_balances_the_weight():
+    """The disk at rest under its weight: the wire's restoring force k(rho^2) rho equals
+    gamma = g / (L omega0^2), for both wire forces; integrated at zero speed it stays put."""
+    rig = rj.PhysicalRotor(**RIG)
+    L, w0 = RIG["L"], float(rig.omega0)
+    gamma = float(rig.g) / (L * w0**2)
+    for force in ("exact", "cubic"):
+        y0 = rj.static_sag(rig, force)
+        assert y0.shape == (4,) and y0[0] == y0[1] == y0[3] == 0.0 and y0[2] < 0
+        rho = -y0[2] / L
+        assert abs(float(wire_stiffness(rho**2, float(rig.mu), force)) * rho - gamma) < 1e-15
+    run = run_up(rig, SpeedProfile.ramp(0.0, 0.0, 0.2), rj.static_sag(rig), integrator=TIGHT)
+    np.testing.assert_allclose(np.asarray(run.state)[-1], rj.static_sag(rig), atol=1e-12)
+    batch = rj.static_sag(rj.PhysicalRotor(**{**RIG, "T0": np.array([150.0, 170.0])}))
+    assert batch.shape == (2, 4) and batch[0, 2] < batch[1, 2]  # a slacker wire sags more
+    with pytest.raises(ValueError, match="mu"):
+        rj.static_sag(rj.PhysicalRotor(**{**RIG, "E": 1e3}))
+
+
+def test_a_slow_run_up_passes_through_the_resonance():
+    """The guide's run-up (docs/guides/sweeps.md), shorter: from the static sag through the
+    critical speed at 2 rad/s^2, the whirl radius has an interior maximum near the natural
+    frequencies of the wire about its sag (x: omega0 sqrt(k), y: omega0 sqrt(k + 2 rho^2 k')),
+    a little above them (the ramp delays the peak), well above both ends; the plot's legend
+    lists the run-up alone (no coast-down line to name)."""
+    rig = rj.PhysicalRotor(**{**RIG, "e": 0.1e-3, "zeta_i": 0.0})
+    y0 = rj.static_sag(rig)
+    run = run_up(rig, SpeedProfile.ramp(48.0, 72.0, 12.0), y0)
+    assert int(run.status) == rj.Status.ok
+    omega, amp, _ = run.envelope(16)  # one natural period per window
+    rho2, mu, w0 = (y0[2] / RIG["L"]) ** 2, float(rig.mu), float(rig.omega0)
+    k = float(wire_stiffness(rho2, mu))
+    dk = (float(wire_stiffness(rho2 * (1 + 1e-6), mu)) - k) / (rho2 * 1e-6)
+    w_x, w_y = w0 * np.sqrt(k), w0 * np.sqrt(k + 2 * rho2 * dk)
+    i = int(np.argmax(amp))
+    assert 0.1 * len(amp) < i < 0.9 * len(amp), (i, len(amp))
+    assert w_x < omega[i] < 1.1 * w_y, (omega[i], w_x, w_y)
+    assert amp[i] > 1.5 * max(amp[0], amp[-1]), (amp[i], amp[0], amp[-1])
+    fig = rj.plot_runup(run)
+    assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == ["run-up"]
+
+
+def test_runup_legend_names_only_the_drawn_directions():
+    """A run-up then coast-down names both; a coast-down alone names only itself."""
+    rig = rj.PhysicalRotor(**RIG)
+    both = run_up(rig, SpeedProfile.ramp(40.0, 45.0, 0.3, back=True))
+    down = run_up(rig, SpeedProfile(times=np.array([0.0, 0.6]), speeds=np.array([45.0, 40.0])))
+    for run, names in ((both, ["run-up", "coast-down"]), (down, ["coast-down"])):
+        fig = rj.plot_runup(run, window=4)
+        assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == names
