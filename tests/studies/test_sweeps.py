@@ -256,3 +256,24 @@ def test_an_interrupted_sweep_resumes_to_the_uninterrupted_file(tmp_path):
     assert b.attrs["complete"] and not (tmp_path / "part.h5.parts").exists()
     for name in ("section", "final_state", "status", "period", "motion", "amplitude"):
         np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+
+
+@pytest.mark.slow
+def test_the_shipped_frequency_response_shows_its_hysteresis(tmp_path):
+    """The example response_B0 (the run-up / coast-down of the hardening whirl): its range and
+    step hold the backbone's fold window, and its up and down sweeps, run as the spec says on
+    the values around that window, differ inside it and agree outside (the Duffing jump)."""
+    spec = rj.load_example("response_B0")
+    grid, values = spec["grid"], spec["sweep"]["values"]
+    r = np.arange(values["start"], values["stop"] + values["step"] / 2, values["step"])
+    lo, hi = backbone_folds(np.linspace(r[0], r[-1], 4001), grid["he"], grid["B1"])
+    assert np.sum((r > lo) & (r < hi)) >= 5  # the step resolves the window
+    near = r[(r > lo - 0.06) & (r < hi + 0.06)]
+    spec["sweep"]["values"] = [float(x) for x in near]
+    rj.run_sweep(spec, str(tmp_path / "response.h5"))
+    ds = rj.open_atlas(str(tmp_path / "response.h5"))
+    amp = ds["amplitude"].squeeze()
+    up, down = amp.sel(direction="up").values, amp.sel(direction="down").values
+    inside = (near > lo) & (near < hi)
+    assert np.all(up[inside] > down[inside] + 0.1), (near, up, down)
+    np.testing.assert_allclose(up[~inside], down[~inside], atol=1e-4)
