@@ -77,9 +77,10 @@ class ToleranceCheck(eqx.Module):
 
 
 def tightened(integrator: Integrator | None, factor: float) -> Integrator:
-    """``integrator`` (``None``: the default) with ``rtol`` and ``atol`` times ``factor``."""
+    """``integrator`` (``None``: the default) with ``rtol`` and ``atol`` times ``factor``
+    (and its own chunking: a rerun is a batch of its own)."""
     cfg = Integrator() if integrator is None else integrator
-    return dataclasses.replace(cfg, rtol=cfg.rtol * factor, atol=cfg.atol * factor)
+    return dataclasses.replace(cfg, rtol=cfg.rtol * factor, atol=cfg.atol * factor, chunk_size=None)
 
 
 def _flat(x, batch: tuple[int, ...]):

@@ -40,7 +40,7 @@ from typing import Any
 import equinox as eqx
 import numpy as np
 
-from .._analysis import ClassifierSettings
+from .._analysis import ClassifierSettings, ToleranceCheck
 from .._engine import Integrator
 from .._io import MAX_COUNT, check_memory, load_toml
 from .._model import (
@@ -467,10 +467,11 @@ def check_integrator_field(where: str, key: str, value) -> None:
 
 class AnalysisSettings(eqx.Module):
     """AnalysisSettings(lyapunov="largest", max_period=32, section_points_kept=64,
-    spectrum=False, samples_per_cycle=32, num_peaks=5, classifier=())
+    spectrum=False, samples_per_cycle=32, num_peaks=5, tolerance_check=0.01, classifier=())
 
     The ``[analysis]`` table: the keyword arguments of ``rotorjax.analyse`` (the optional
-    ``[analysis.classifier]`` sub-table gives ``ClassifierSettings`` fields).
+    ``[analysis.classifier]`` sub-table gives ``ClassifierSettings`` fields;
+    ``tolerance_check`` is the ``factor`` of ``rotorjax.ToleranceCheck``, ``0`` for none).
     """
 
     lyapunov: str = eqx.field(default="largest", static=True)
@@ -479,16 +480,23 @@ class AnalysisSettings(eqx.Module):
     spectrum: bool = eqx.field(default=False, static=True)
     samples_per_cycle: int = eqx.field(default=32, static=True)
     num_peaks: int = eqx.field(default=5, static=True)
+    tolerance_check: float = eqx.field(default=0.01, static=True)
     classifier: tuple[tuple[str, Any], ...] = eqx.field(default=(), static=True)
 
     def _plain(self) -> dict:
         """The settings that are plain values, as ``analyse`` and the stored spec name them."""
         names = ("lyapunov", "max_period", "section_points_kept", "spectrum")
-        return {n: getattr(self, n) for n in (*names, "samples_per_cycle", "num_peaks")}
+        return {
+            n: getattr(self, n)
+            for n in (*names, "samples_per_cycle", "num_peaks", "tolerance_check")
+        }
 
     def kwargs(self) -> dict:
-        """Keyword arguments for ``analyse`` (``settings`` built from ``classifier``)."""
+        """Keyword arguments for ``analyse`` (``settings`` built from ``classifier``,
+        ``tolerance_check`` as a ``ToleranceCheck``)."""
         out = self._plain()
+        factor = out.pop("tolerance_check")
+        out["tolerance_check"] = ToleranceCheck(factor=factor) if factor > 0 else None
         if self.classifier:
             out["settings"] = ClassifierSettings(**dict(self.classifier))
         return out
@@ -525,6 +533,14 @@ ANALYSIS_TABLE = tuple(
         ("spectrum", "boolean", "also find the dominant lines of the RMS spectra of u and v"),
         ("samples_per_cycle", "integer", "samples per forcing cycle of the spectra (>= 2)"),
         ("num_peaks", "integer", "the spectral lines kept per rotor (>= 1)"),
+        (
+            "tolerance_check",
+            "number",
+            "the verdicts near a threshold, through a chaotic transient, unsettled or "
+            "inconsistent are rerun at this factor of `rtol` and `atol` (and its square where "
+            "the label moved), and keep the label the tighter runs agree on or are flagged "
+            "`tolerance`; `0`: no check (`rotorjax.ToleranceCheck`)",
+        ),
         ("classifier", "table", "thresholds of the classification (`[analysis.classifier]`)"),
     )
 )
@@ -558,6 +574,12 @@ def parse_analysis(table: dict | None, where: str = "analysis") -> AnalysisSetti
     with checking():
         if "spectrum" in table:
             out["spectrum"] = check_bool(f"{where}.spectrum", table["spectrum"])
+    with checking():
+        if "tolerance_check" in table:
+            factor = check_number(f"{where}.tolerance_check", table["tolerance_check"])
+            if not 0 <= factor < 1:
+                spec_error(f"{where}.tolerance_check", f"must be in [0, 1), got {factor!r}")
+            out["tolerance_check"] = float(factor)
     if "classifier" in table:
         with checking():
             out["classifier"] = _parse_classifier(table["classifier"], f"{where}.classifier")
