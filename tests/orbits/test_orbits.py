@@ -218,6 +218,27 @@ def test_cli_find_from_a_bad_guess_says_it_did_not_converge(capsys):
         assert out[key] is None, key
 
 
+def test_the_documented_orbits_find_commands_find_the_whirl(capsys):
+    """Every ``rotorjax orbits find`` of the README and the orbits guide runs as written
+    (shlex-split, without ``rotorjax``) and finds the stable whirl on the backbone."""
+    import pathlib
+    import re
+    import shlex
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    commands = set()
+    for page in ("README.md", "docs/guides/orbits.md"):
+        commands |= set(re.findall(r"rotorjax (orbits find [^`\n#]*)", (root / page).read_text()))
+    assert commands
+    for command in sorted(commands):
+        argv = shlex.split(command)
+        assert _orbits_cli(argv if "--json" in argv else [*argv, "--json"]) == 0, command
+        out = json.loads(capsys.readouterr().out)
+        assert out["converged"] and out["stable"], command
+        a = math.hypot(out["state"][0], out["state"][2])
+        assert abs(backbone_residual(a, 1.2, 0.1, 0.05)) < 1e-10, command
+
+
 def test_shooting_takes_a_user_model_of_another_state_size():
     """A forced damped linear oscillator x'' + c x' + k x = cos(tau), as a 2-state user
     model: one periodic orbit, multipliers exp(2 pi (-c/2 +- i sqrt(k - c^2/4)))."""
