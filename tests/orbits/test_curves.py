@@ -132,7 +132,7 @@ def test_neimark_sacker_curve_passes_through_the_located_point(monkeypatch):
 
     walks = []
 
-    def closed_walk(solver, first, control):
+    def closed_walk(solver, first, control, progress=None):
         walks.append(first)
         return [first], [], "closed"
 
