@@ -235,17 +235,24 @@ def _gram_schmidt(Q):
     return jnp.stack(cols, axis=1), jnp.stack(diag)
 
 
+def _matmul(a, b):
+    """``a @ b`` of small matrices as products and a sum (no ``dot_general``): the engine
+    vectorises it over the lanes, where a batched product of 4 x 4 matrices, called at
+    every step, cost 5x the whole run of one tangent vector."""
+    return jnp.sum(a[:, :, None] * b[None, :, :], axis=1)
+
+
 def _log_sigma_max(P, squarings: int = 8):
     """``log`` of the largest singular value of the square matrix ``P``: half the log of the
     largest eigenvalue of ``A = P^T P``, from ``tr(A^p)^(1/p)`` with ``p = 2^squarings``
     (repeated squaring, each power scaled to unit trace). An upper bound within a factor
     ``n^(1/p)`` of that eigenvalue (``log(n) / 512`` in ``log sigma`` at ``p = 256``); plain
-    matrix products, so the engine vectorises it over the lanes."""
-    A = P.T @ P
+    arithmetic, so the engine vectorises it over the lanes."""
+    A = _matmul(P.T, P)
     t = jnp.trace(A)
     B, ell = A / t, jnp.log(t)
     for i in range(squarings):
-        C = B @ B
+        C = _matmul(B, B)
         tc = jnp.trace(C)
         B, ell = C / tc, ell + jnp.log(tc) / 2.0 ** (i + 1)
     return 0.5 * ell
@@ -266,8 +273,8 @@ def _qr_observer(n: int, k: int, transient: int, window: int):
         in_transient = cycle < transient
         tr_sum = tr_sum + jnp.where(in_transient, logs, 0.0)
         if full:
-            R = jnp.triu(q.T @ Q)  # the QR's triangular factor: Q = q R
-            RP = R @ P
+            R = jnp.triu(_matmul(q.T, Q))  # the QR's triangular factor: Q = q R
+            RP = _matmul(R, P)
             size = jnp.max(jnp.abs(RP))
             P = jnp.where(in_transient, RP / size, P)
             log_scale = jnp.where(in_transient, log_scale + jnp.log(size), log_scale)
