@@ -48,6 +48,7 @@ def fake_analyse(model, params, y0, *, transient_cycles, record_cycles, **kw):
         margin=B1 - B0,
         flags=np.where(B1 < B0, 1, 0),  # Flag.disagree where the margin is negative
         lyapunov=np.tile((B1 - B0 - he)[:, None], (1, k)),
+        lyapunov_stderr=np.tile((1e-4 * (1 + B0))[:, None], (1, k)),
         lyapunov_transient_max=B1 + he,
         sum_residual=np.zeros(n),
         spread=B0 * y0[:, 0],

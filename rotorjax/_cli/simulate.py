@@ -174,10 +174,12 @@ def _analysis_json(a, with_spectrum: bool) -> dict:
         "settling_rate": float(a.settling_rate),
         "period_tolerance": float(a.period_tolerance),
         "lyapunov_largest": float(np.asarray(a.lyapunov)[0]),
+        "lyapunov_largest_stderr": float(np.asarray(a.lyapunov_stderr)[0]),
         "lyapunov_transient_max": float(a.lyapunov_transient_max),
     }
     if with_spectrum:
         out["lyapunov"] = np.asarray(a.lyapunov)
+        out["lyapunov_stderr"] = np.asarray(a.lyapunov_stderr)
         out["lyapunov_sum_residual"] = float(a.sum_residual)
     if a.multipliers is not None:
         m = np.asarray(a.multipliers)
@@ -221,10 +223,19 @@ def _summary(result, section, out) -> None:
         for reason in result["reasons"]:
             print(f"  - {reason}", file=out)
     if "lyapunov" in result:
-        lam = ", ".join(f"{x:+.4f}" for x in result["lyapunov"])
+        lam = ", ".join(
+            f"{x:+.4f} +- {e:.1e}"
+            for x, e in zip(result["lyapunov"], result["lyapunov_stderr"], strict=True)
+        )
         print(
             f"Lyapunov exponents [1/tau]: {lam} (sum-rule residual "
             f"{result['lyapunov_sum_residual']:.2e})",
+            file=out,
+        )
+    elif "lyapunov_largest" in result:
+        print(
+            f"largest Lyapunov exponent [1/tau]: {result['lyapunov_largest']:+.4f} +- "
+            f"{result['lyapunov_largest_stderr']:.1e}",
             file=out,
         )
     for peak in result.get("spectrum_peaks", [])[:6]:

@@ -430,11 +430,10 @@ def lyapunov_plot(result, *, title: str | None = None) -> Figure:
     for i in range(k):
         err = f" ± {stderr[i]:.1e}" if np.isfinite(stderr[i]) else ""
         (line,) = ax.plot(cycles, running[:, i], lw=1.0, label=f"λ{i + 1} = {exps[i]:+.4f}{err}")
-        if np.isfinite(stderr[i]):  # the final value with its standard error
-            ax.errorbar(
-                [k_total], [exps[i]], yerr=[stderr[i]], fmt="o", ms=3, capsize=3,
-                color=line.get_color(),
-            )  # fmt: skip
+        if np.isfinite(stderr[i]):  # the final value with its standard error (a bar)
+            c = line.get_color()
+            ax.vlines([k_total], exps[i] - stderr[i], exps[i] + stderr[i], colors=c, lw=2.0)
+            ax.scatter([k_total], [exps[i]], s=12, color=c, zorder=3)
     tail = running[k_total // 20 :]
     tail = tail[np.isfinite(tail)]
     if tail.size:

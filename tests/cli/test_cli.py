@@ -276,6 +276,9 @@ def test_simulate_analyses_and_figures(capsys, tmp_path):
     assert obj["lyapunov"] == sorted(obj["lyapunov"], reverse=True)
     assert abs(obj["lyapunov_sum_residual"]) < 1e-3
     assert obj["period"] is None and isinstance(obj["margin"], float)
+    se = obj["lyapunov_stderr"]  # every exponent with its standard error
+    assert len(se) == 4 and all(0 < e < 0.01 for e in se)
+    assert obj["lyapunov_largest_stderr"] == se[0]
     peaks = obj["spectrum_peaks"]
     assert peaks and {p["axis"] for p in peaks} <= {"u", "v"}
     strongest = max(peaks, key=lambda p: p["rms"])
@@ -308,6 +311,7 @@ def test_simulate_classify_synchronous(capsys):
     obj = json.loads(out)
     assert code == 0 and obj["motion"] == "synchronous" and obj["period"] == 1
     assert "lyapunov" not in obj and obj["lyapunov_largest"] < 0
+    assert obj["lyapunov_largest_stderr"] >= 0
 
 
 def test_simulate_eq22_at_23_is_chaotic_largest_first(capsys):
@@ -342,3 +346,6 @@ def test_simulate_says_why_a_verdict_is_qualified(capsys):
     i = next(k for k, line in enumerate(lines) if line.startswith("motion synchronous"))
     assert "INCONSISTENT" not in lines[i]
     assert lines[i + 1].startswith("  - the integration tolerance limits the period test")
+    # the largest exponent with its standard error
+    assert any(line.startswith("largest Lyapunov exponent [1/tau]: -") and " +- " in line
+               for line in lines)  # fmt: skip

@@ -189,7 +189,13 @@ def test_lyapunov_plot(lyap26, tmp_path):
         np.testing.assert_array_equal(line.get_ydata(), running[:, i])
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     exps = np.asarray(lyap26.exponents)
-    assert labels == [f"λ{i + 1} = {exps[i]:+.4f}" for i in range(4)]
+    se = np.asarray(lyap26.stderr)
+    assert labels == [f"λ{i + 1} = {exps[i]:+.4f} ± {se[i]:.1e}" for i in range(4)]
+    # each final value drawn with its standard error: a bar of +- stderr at the last cycle
+    bars = [c for c in ax.collections if hasattr(c, "get_segments")]
+    assert len(bars) == 4
+    for i, bar in enumerate(bars):
+        np.testing.assert_allclose(bar.get_segments()[0][:, 1], exps[i] + np.array([-1, 1]) * se[i])
     assert f"{float(lyap26.sum_residual):.1e}" in ax.get_title()
     assert "sum-rule residual" in ax.get_title()
     assert exps[0] > 0  # case (26) is chaotic even over this short horizon

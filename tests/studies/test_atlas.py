@@ -114,6 +114,9 @@ def test_run_and_read(tmp_path):
     np.testing.assert_array_equal(ds["motion"].values.reshape(-1), ref.motion)
     np.testing.assert_array_equal(ds["section"].values.reshape(-1, 8, 4), ref.section)
     np.testing.assert_array_equal(ds["lyapunov"].values.reshape(-1, 1), ref.lyapunov)
+    np.testing.assert_array_equal(
+        ds["lyapunov_stderr"].values.reshape(-1, 1), ref.lyapunov_stderr
+    )  # every exponent is stored with its standard error
     assert ds["section"].dims[-2:] == ("point", "state")
     # selection by parameter value
     point = ds.sel(B0=0.045, B1=0.18, method="nearest").isel(damping=0, ic=0)
@@ -367,6 +370,7 @@ def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
     assert_same_results(full, part)
     ds = open_atlas(str(part))
     assert ds.sel(B0=0.045, B1=0.179)["lyapunov"].values.shape == (1, 1)
+    assert np.isfinite(ds.sel(B0=0.045, B1=0.179)["lyapunov_stderr"].values).all()
 
 
 INTERRUPTED = """

@@ -21,6 +21,8 @@ File schema (``format = "rotorjax-atlas"``, ``format_version = 2``)::
     /results/<field>  (num_lanes, ...) per lane: motion, period, period_residual, margin,
                       flags, settling_rate, period_tolerance (the verdict's qualifiers,
                       see rotorjax.Flag), lyapunov (k, largest first),
+                      lyapunov_stderr (k: the standard error of each exponent, batch
+                      means of the record; files written before it lack it),
                       lyapunov_transient_max, sum_residual, spread, dimension,
                       section (K, 4), final_state (4), status, num_steps, spectrum_peaks
                       (P, 3) if computed

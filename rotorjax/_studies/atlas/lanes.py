@@ -30,6 +30,7 @@ RESULT_FIELDS = (
     ("settling_rate", "f8", np.nan, ()),
     ("period_tolerance", "f8", np.nan, ()),
     ("lyapunov", "f8", np.nan, ("exponent",)),
+    ("lyapunov_stderr", "f8", np.nan, ("exponent",)),
     ("lyapunov_transient_max", "f8", np.nan, ()),
     ("sum_residual", "f8", np.nan, ()),
     ("spread", "f8", np.nan, ()),
