@@ -154,8 +154,25 @@ def _plane_point(u: float, up: float):
     return tuple(fig.transFigure.inverted().transform(ax.transData.transform((u, up))))
 
 
+#: Whether a canvas holds a drawn image (any pixel not transparent).
+_DRAWN_JS = """c => { const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+  for (let i = 3; i < d.length; i += 4) { if (d[i]) return true; } return false; }"""
+
+
+def _wait_drawn(locator, timeout_s: float = ACTION_TIMEOUT_MS / 1000):
+    """Wait until every figure's canvas in ``locator`` has its image (on a loaded machine the
+    image of a new figure arrives seconds after its layout)."""
+    deadline = time.time() + timeout_s
+    canvases = locator.locator(".jupyter-matplotlib-figure canvas:first-child")
+    assert canvases.count() > 0, "no figure canvas found"
+    while not all(c.evaluate(_DRAWN_JS) for c in canvases.all()):
+        assert time.time() < deadline, "a canvas was never drawn"
+        time.sleep(0.5)
+
+
 def _save(page_locator, name: str, tmp: pathlib.Path):
     time.sleep(3.0 if _screenshots() else 1.0)  # the canvases' images, sent after the layout
+    _wait_drawn(page_locator)
     _fits(page_locator.page, page_locator, name)
     target = _screenshots() or tmp
     page_locator.screenshot(path=str(target / f"explore_{name}.png"))
