@@ -494,18 +494,25 @@ def analyse(
     )
     if tolerance_check is None:
         return result
+    same = dict(
+        transient_cycles=transient_cycles, record_cycles=record_cycles, lyapunov=lyapunov,
+        max_period=max_period, section_points_kept=section_points_kept, spectrum=spectrum,
+        samples_per_cycle=samples_per_cycle, num_peaks=num_peaks, settings=settings,
+        keep_trajectory=keep_trajectory, shoot=shoot,
+    )  # fmt: skip
+    rerun = _rerun_of(model, params, y0, result.batch_shape, same)
+    return check_tolerance(result, rerun, integrator, tolerance_check)
+
+
+def _rerun_of(model, params, y0, batch, same: dict):
+    """``rerun(lanes, integrator)``: :func:`analyse` of the flat ``lanes`` of the batch at
+    ``integrator``, with the arguments ``same`` and no tolerance check of its own."""
 
     def rerun(lanes, cfg):
-        p, y = _lanes_of(params, y0, result.batch_shape, lanes)
-        return analyse(
-            model, p, y, transient_cycles=transient_cycles, record_cycles=record_cycles,
-            lyapunov=lyapunov, max_period=max_period, section_points_kept=section_points_kept,
-            spectrum=spectrum, samples_per_cycle=samples_per_cycle, num_peaks=num_peaks,
-            integrator=cfg, settings=settings, keep_trajectory=keep_trajectory, shoot=shoot,
-            tolerance_check=None,
-        )  # fmt: skip
+        p, y = _lanes_of(params, y0, batch, lanes)
+        return analyse(model, p, y, integrator=cfg, tolerance_check=None, **same)
 
-    return check_tolerance(result, rerun, integrator, tolerance_check)
+    return rerun
 
 
 def _check_tolerance_check(check) -> None:
