@@ -229,10 +229,10 @@ def test_a_specs_cluster_table_is_used_only_when_asked(tmp_path):
 @pytest.mark.parametrize(
     "table,key",
     [
-        ({"kind": "local", "jobs": 10**12}, "cluster.jobs: must be at most"),
+        ({"kind": "local", "jobs": 10**6}, "cluster.jobs: must be at most"),
         ({"kind": "local", "cores": 10**9}, "cluster.cores: must be at most"),
         ({"kind": "local", "devices": 10**6}, "cluster.devices: must be at most"),
-        ({"kind": "local", "adaptive": {"maximum": 10**12}}, "cluster.adaptive.maximum"),
+        ({"kind": "local", "adaptive": {"maximum": 10**6}}, "cluster.adaptive.maximum"),
         ({"kind": "slurm", "memory": "10000PB"}, "cluster.memory: must be at most 64TiB"),
         ({"kind": "local", "jobs": 99_999, "processes": 4, "cores": 4}, "cluster.jobs: jobs x"),
     ],
