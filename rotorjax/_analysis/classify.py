@@ -188,11 +188,11 @@ class ClassifierSettings(eqx.Module):
       is quasi-periodic when its largest exponent is within ``+-max(band, z s)`` of zero (a
       torus has a zero exponent); below it is converging to a periodic orbit
       (``unsettled``);
-    - ``transient_chaos_threshold``: a synchronous motion whose largest finite-time growth
-      over a window of the transient (``LyapunovResult.transient_max``: ``log sigma_max``
-      of the window's propagator per unit time, from the full tangent basis, so independent
-      of the coordinates and of the tangent seed) exceeds this came after a chaotic
-      transient. Measured on the three Fig. 4 grids (252 rotors from rest, 1000 transient +
+    - ``transient_chaos_threshold``: a synchronous motion whose transient's largest
+      finite-time growth of the whole tangent space (``LyapunovResult.transient_max``,
+      independent of coordinates and tangent seed) exceeds this came after a chaotic
+      transient. (``transient_max`` is ``log sigma_max`` of a window's propagator per unit
+      time, from the full tangent basis.) Measured on the three Fig. 4 grids (252 rotors from rest, 1000 transient +
       200 recorded cycles, window 50, rtol 1e-8): the 172 period-1 lanes read -0.022 to
       0.089, and the widest gap between 0.005 and 0.08 lies between 0.0319 and 0.0398
       (22% wide; the next is 15%); the threshold sits in it, so that the 22 lanes above
