@@ -292,7 +292,7 @@ def test_cli_run_info_plot(tmp_path, monkeypatch, capsys):
     )
     assert args.func(args) == 0
     assert png.stat().st_size > 1000 and lpng.stat().st_size > 1000
-    args = p.parse_args(["atlas", "plot", str(out), "--x", "Bz", "--out", str(png)])
+    args = p.parse_args(["atlas", "plot", str(out), "--x", "Bz", "--out", str(png), "--force"])
     with pytest.raises(ValueError, match="Bz: not an axis"):
         args.func(args)
     with pytest.raises(SystemExit):
