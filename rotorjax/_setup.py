@@ -61,6 +61,45 @@ def freeze_imports() -> None:
     gc.freeze()
 
 
+#: The suffix of a JAX compilation-cache entry (``jax._src.lru_cache``).
+CACHE_ENTRY_SUFFIX = "-cache"
+
+
+def drop_empty_cache_entries(cache: str) -> int:
+    """Remove the empty entries of a JAX compilation cache.
+
+    JAX writes an entry in place, not under a temporary name, and never rewrites one that
+    exists: a process killed while writing one leaves an empty file that every later run
+    warns about and compiles again, for ever. An empty entry holds nothing, so removing it
+    lets the next compilation write it whole.
+
+    **Arguments:**
+
+    - `cache`: the cache folder (missing or unreadable: nothing is done).
+
+    **Returns:**
+
+    How many entries were removed.
+    """
+    removed = 0
+    try:
+        entries = list(os.scandir(cache))
+    except OSError:
+        return 0
+    for entry in entries:
+        try:
+            if (
+                entry.name.endswith(CACHE_ENTRY_SUFFIX)
+                and entry.is_file(follow_symlinks=False)
+                and entry.stat(follow_symlinks=False).st_size == 0
+            ):
+                os.remove(entry.path)
+                removed += 1
+        except OSError:  # removed meanwhile, or not ours to remove
+            continue
+    return removed
+
+
 def setup_jax(devices: int | None = None, cache: str | None = None) -> None:
     """Set JAX up as rotorjax's entry points do: float64, every core a device, a compile cache.
 
@@ -94,6 +133,7 @@ def setup_jax(devices: int | None = None, cache: str | None = None) -> None:
     cache = os.environ.get("ROTORJAX_CACHE", "") if cache is None else cache
     cache = cache or os.path.expanduser("~/.cache/rotorjax/jax")
     if cache != "0":
+        drop_empty_cache_entries(cache)
         jax.config.update("jax_compilation_cache_dir", cache)
         # every program, however small: a rerun then compiles nothing (loading a small
         # program from the cache takes milliseconds, compiling it tens of them)

@@ -116,3 +116,24 @@ def test_entry_flags_change_no_bit(tmp_path):
         a, b = outs["default"][key], outs["entry"][key]
         assert np.isfinite(a).any(), key
         np.testing.assert_array_equal(a, b, err_msg=key)
+
+
+def test_an_empty_compile_cache_entry_left_by_a_kill_is_removed(tmp_path, monkeypatch):
+    """JAX writes a cache entry in place and never rewrites one that exists: an empty entry
+    (a kill during its write) would be a warning and a recompilation at every run."""
+    import jax
+
+    (tmp_path / "jit_f-abc-cache").write_bytes(b"")
+    (tmp_path / "jit_g-def-cache").write_bytes(b"compiled")
+    (tmp_path / "jit_g-def-atime").write_bytes(b"")
+    (tmp_path / "notes.txt").write_bytes(b"")
+    set_options = {}
+    monkeypatch.setattr(jax.config, "update", lambda k, v: set_options.__setitem__(k, v))
+    _setup.setup_jax(cache=str(tmp_path))
+    assert set_options["jax_compilation_cache_dir"] == str(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "jit_g-def-atime",
+        "jit_g-def-cache",
+        "notes.txt",
+    ]
+    assert _setup.drop_empty_cache_entries(str(tmp_path / "missing")) == 0
