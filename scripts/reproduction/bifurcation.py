@@ -190,9 +190,10 @@ class RangeCheck:
             text += f" distinct from {self.differ_from}"
         return text
 
-    def reached(self, f, k, idx) -> tuple[int, int] | None:
-        """``(reaching, tried)``: the random starts at the ``k``-th r that reach the stated
-        motion (None: none were run at that r)."""
+    def reached(self, f, k, idx) -> tuple[int, int, list[str]] | None:
+        """``(reaching, tried, given)``: the random starts at the ``k``-th r that reach the
+        stated motion, and the sets the text gives (S1) that reach it themselves (they are
+        initial states too); None where no random start was run at that r."""
         starts, r = f.get("starts") or {}, float(np.asarray(f["values"])[k])
         js = [j for j, v in enumerate(starts.get("values", ())) if abs(v - r) < 1e-9]
         if not js:
@@ -202,7 +203,15 @@ class RangeCheck:
             self.lane_ok(f, k, idx, lab, sections[i], given_only=True)
             for i, lab in enumerate(labels)
         )
-        return n, len(labels)
+        given = [
+            ic
+            for ic in f["ic"]
+            if ic not in LOST_ICS
+            and self.lane_ok(
+                f, k, idx, _label6(f, k, idx[ic]), f["section"][k, idx[ic]], given_only=True
+            )
+        ]
+        return n, len(labels), given
 
     def __call__(self, R, ctx):
         f, values, idx = _f6(R)
@@ -228,16 +237,13 @@ class RangeCheck:
         reach = {k: self.reached(f, k, idx) for k in ks}
         if ks:
             text += "; random starts: " + "; ".join(
-                f"r={values[k]:g}: "
-                + ("none run" if reach[k] is None else f"{reach[k][0]} of {reach[k][1]}")
-                + f" reach {self.stated()}"
-                for k in ks
+                _reach_text(values[k], reach[k], self.stated()) for k in ks
             )
-        if all(ic in LOST_ICS and (reach[k] or (0,))[0] > 0 for k, ic in missed):
+        if all(ic in LOST_ICS and _reachable(reach[k]) for k, ic in missed):
             sets = "/".join(sorted({ic for _, ic in missed}))
             where = ", ".join(f"{values[k]:g}" for k in ks)
             why = (
-                f"the stated motion exists at r = {where} (random initial states reach it); "
+                f"the stated motion exists at r = {where} (other initial states reach it); "
                 f"which attractor the paper's {sets} reached is not in the text"
             )
             if ctx["mode"] != "full":
@@ -245,10 +251,26 @@ class RangeCheck:
             return text, UNDETERMINED, why
         lost = any(ic in LOST_ICS for ic in self.ics) or self.same_as in LOST_ICS
         verdict, why = verdict_of(False, ctx, partial=len(missed) <= 0.5 * total, lost_ics=lost)
-        none_reach = [f"{values[k]:g}" for k in ks if reach[k] is not None and reach[k][0] == 0]
+        none_reach = [
+            f"{values[k]:g}" for k in ks if reach[k] is not None and not _reachable(reach[k])
+        ]
         if none_reach:
             why = f"no random initial state reaches it at r = {', '.join(none_reach)}; " + why
         return text, verdict, why
+
+
+def _reachable(reach) -> bool:
+    """Whether some initial state (a random start or a set the text gives) reaches it."""
+    return reach is not None and (reach[0] > 0 or bool(reach[2]))
+
+
+def _reach_text(r, reach, stated: str) -> str:
+    """``"r=8.5: 5 of 24 reach quasi-periodic"`` (and the given sets that reach it)."""
+    if reach is None:
+        return f"r={r:g}: none run"
+    n, tried, given = reach
+    also = f" ({', '.join(given)} itself does)" if given else ""
+    return f"r={r:g}: {n} of {tried} reach {stated}{also}"
 
 
 def range_check(lo, hi, ics, expect, **kw) -> RangeCheck:

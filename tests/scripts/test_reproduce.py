@@ -116,13 +116,18 @@ def test_a_lost_initial_state_is_undetermined_where_random_starts_reach_the_moti
     starts = ([8.5], [[sync] * 4], [[whirl] * 4])
     produced, verdict, why = by_id["fig6-S3-8.5"](_fig6(labels, sections, starts), ctx)
     assert verdict == "disagrees" and "0 of 4" in produced and "no random initial" in why
-    # S2 synchronous coinciding with S1 at 9.25, 9.5: a start on another whirl does not count
+    # S2 synchronous coinciding with S1 at 9.25, 9.5: S1 (given) reaches it itself, so it
+    # exists; a start on another whirl does not count
     starts = ([9.25, 9.5], [[sync, sync], [sync, qp]], [[whirl, other], [other, torus]])
     produced, verdict, why = by_id["fig6-S2-9.25"](_fig6(labels, sections, starts), ctx)
-    assert "r=9.25: 1 of 2 reach synchronous coinciding with S1" in produced
-    assert "r=9.5: 0 of 2" in produced and verdict == "disagrees" and "r = 9.5" in why
-    starts = ([9.25, 9.5], [[sync, sync], [sync, qp]], [[whirl, other], [whirl, torus]])
-    assert by_id["fig6-S2-9.25"](_fig6(labels, sections, starts), ctx)[1] == mod.UNDETERMINED
+    assert "r=9.25: 1 of 2 reach synchronous coinciding with S1 (S1 itself does)" in produced
+    assert "r=9.5: 0 of 2 reach synchronous coinciding with S1 (S1 itself does)" in produced
+    assert verdict == mod.UNDETERMINED
+    # ... where S1 is not synchronous at 9.5 and no start reaches it: disagrees, and says so
+    labels_95 = [*labels[:2], [qp, qp, sync]]
+    produced, verdict, why = by_id["fig6-S2-9.25"](_fig6(labels_95, sections, starts), ctx)
+    assert "r=9.5: 0 of 2 reach synchronous coinciding with S1;" in produced + ";"
+    assert verdict == "disagrees" and "r = 9.5" in why
     # a miss of S1 (given in the text) is never excused by random starts
     labels_s1 = [[qp, qp, sync]] * 3
     starts = ([8.5, 9.25, 9.5], [[sync]] * 3, [[whirl]] * 3)
