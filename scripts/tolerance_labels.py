@@ -89,7 +89,8 @@ def main() -> None:
         )
         for w in c["where"]:
             print("   ", w)
-    ratio = out["default check"]["seconds"]["rtol_1e8"] / out["without check"]["seconds"]["rtol_1e8"]
+    secs = {k: v["seconds"]["rtol_1e8"] for k, v in out.items()}
+    ratio = secs["default check"] / secs["without check"]
     print(f"the default check costs {ratio:.2f}x the run without it (rtol 1e-8, this run)")
     if args.out:
         with open(args.out, "w") as f:

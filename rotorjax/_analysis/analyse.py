@@ -433,7 +433,13 @@ def analyse(
       multipliers (seed-paper labels checked against the exact periodic orbit); and settle
       the ``unsettled`` lanes: Newton from the last section point at the candidate period,
       and where it converges to a stable orbit the lane is labelled with its minimal period
-      (``Flag.shooting``, margin ``1 - max |multiplier|``: the distance to the unit circle).
+      (``Flag.shooting``, margin ``1 - max |multiplier|``: the distance to the unit circle);
+    - ``tolerance_check``: which verdicts to check against a tighter integration tolerance
+      (:class:`~rotorjax.ToleranceCheck`; by default those within a quarter of a deciding
+      threshold, through a chaotic transient, unsettled or inconsistent, rerun at 1/10 of
+      the tolerance, and at 1/100 where the label moved). A label that moves takes the one
+      the two tighter runs agree on (``Flag.tolerance_tightened``) or is flagged
+      ``Flag.tolerance`` (inconsistent); ``None``: no check, the verdicts of the one run.
       A periodic label follows the orbit shooting converged to: a stable orbit of a smaller
       minimal period relabels the lane (``Flag.shooting``), an unstable one keeps the label
       with the negative margin ``1 - max |multiplier|`` (``Flag.disagree``: not consistent).

@@ -192,9 +192,10 @@ class ClassifierSettings(eqx.Module):
       finite-time growth of the whole tangent space (``LyapunovResult.transient_max``,
       independent of coordinates and tangent seed) exceeds this came after a chaotic
       transient. (``transient_max`` is ``log sigma_max`` of a window's propagator per unit
-      time, from the full tangent basis.) Measured on the three Fig. 4 grids (252 rotors from rest, 1000 transient +
-      200 recorded cycles, window 50, rtol 1e-8): the 172 period-1 lanes read -0.022 to
-      0.089, and the widest gap between 0.005 and 0.08 lies between 0.0319 and 0.0398
+      time, from the full tangent basis.) Measured on the three Fig. 4 grids (252 rotors
+      from rest, 1000 transient + 200 recorded cycles, window 50, rtol 1e-8): the 172
+      period-1 lanes read -0.022 to 0.089, and the widest gap between 0.005 and 0.08 lies
+      between 0.0319 and 0.0398
       (22% wide; the next is 15%); the threshold sits in it, so that the 22 lanes above
       (4 of Fig. 4a, 1 of 4b, 17 of 4c) are 14% or more above it and the rest 9% or more
       below. The old measure, the growth of one tangent vector, had no gap there (issue 34:

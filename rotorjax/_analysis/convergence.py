@@ -39,10 +39,15 @@ class ToleranceCheck(eqx.Module):
     **Arguments:**
 
     - ``factor``: the tighter run's ``rtol`` and ``atol`` are the integrator's times
-      ``factor`` (``0 < factor < 1``; default ``0.01``, two decades), the second check's
-      times ``factor**2``;
-    - ``margin``: verdicts whose margin (in the classifier's units: see
-      :func:`rotorjax.classify`) is below this are checked (default ``1.0``);
+      ``factor`` (``0 < factor < 1``; default ``0.1``: from the default ``rtol = 1e-8``,
+      ``1e-9``), the second check's times ``factor**2`` (``1e-10``). Each rerun integrates
+      the whole horizon again, ``factor**(-1/5)`` times the steps for Tsit5: on the main
+      job (72 rotors, two chunks) the default check makes the run 2-4 times as long;
+      ``tolerance_check=None`` (``[analysis] tolerance_check = 0``) turns it off;
+    - ``margin``: verdicts whose margin is below this are checked (default ``0.25``: the
+      classifier's margins are relative distances to the deciding threshold, see
+      :func:`rotorjax.classify`, so a quarter of the way to it; on the main job's 72 rotors
+      this and the other rules select 12, where ``1.0`` selected 45);
     - ``transients``: also check every lane labelled synchronous after a chaotic transient
       or ``unsettled``, whatever its margin (default ``True``): which attractor a chaotic
       transient ends on is what the tolerance decides;
@@ -51,8 +56,8 @@ class ToleranceCheck(eqx.Module):
     **Raises:** ``ValueError`` for a ``factor`` outside ``(0, 1)`` or a negative ``margin``.
     """
 
-    factor: float = eqx.field(default=0.01, static=True)
-    margin: float = eqx.field(default=1.0, static=True)
+    factor: float = eqx.field(default=0.1, static=True)
+    margin: float = eqx.field(default=0.25, static=True)
     transients: bool = eqx.field(default=True, static=True)
     inconsistent: bool = eqx.field(default=True, static=True)
 

@@ -31,7 +31,7 @@ from .budget import check_memory as check_memory
 from .environment import environment_attrs as environment_attrs
 from .lock import WriterBusy as WriterBusy
 from .lock import WriterLock as WriterLock
-from .netcdf import Variable as NetcdfVariable
+from .netcdf import Variable as NetcdfVariable  # noqa: F401 (the name others use)
 from .netcdf import write_netcdf_view as write_netcdf_view
 from .opening import check_format as check_format
 from .opening import open_checked as open_checked

@@ -467,7 +467,7 @@ def check_integrator_field(where: str, key: str, value) -> None:
 
 class AnalysisSettings(eqx.Module):
     """AnalysisSettings(lyapunov="largest", max_period=32, section_points_kept=64,
-    spectrum=False, samples_per_cycle=32, num_peaks=5, tolerance_check=0.01, classifier=())
+    spectrum=False, samples_per_cycle=32, num_peaks=5, tolerance_check=0.1, classifier=())
 
     The ``[analysis]`` table: the keyword arguments of ``rotorjax.analyse`` (the optional
     ``[analysis.classifier]`` sub-table gives ``ClassifierSettings`` fields;
@@ -480,7 +480,7 @@ class AnalysisSettings(eqx.Module):
     spectrum: bool = eqx.field(default=False, static=True)
     samples_per_cycle: int = eqx.field(default=32, static=True)
     num_peaks: int = eqx.field(default=5, static=True)
-    tolerance_check: float = eqx.field(default=0.01, static=True)
+    tolerance_check: float = eqx.field(default=0.1, static=True)
     classifier: tuple[tuple[str, Any], ...] = eqx.field(default=(), static=True)
 
     def _plain(self) -> dict:

@@ -46,14 +46,14 @@ def test_only_weak_verdicts_are_rerun_and_a_converged_label_stays():
     base = verdicts(
         [SYNC, AFTER, CHAOS, UNSETTLED, FAILED, SYNC],
         [1, 1, 0, 0, 0, 1],
-        [5.0, 3.0, 0.4, 2.0, -1.0, 2.0],
+        [5.0, 3.0, 0.2, 2.0, -1.0, 2.0],
         flags=[0, 0, 0, 0, 0, int(rj.Flag.disagree)],
     )
     same = ([SYNC, AFTER, CHAOS, UNSETTLED, FAILED, SYNC], [1, 1, 0, 0, 0, 1])
-    rerun = Reruns({1e-10: same})
+    rerun = Reruns({1e-9: same})
     out = check_tolerance(base, rerun, None, rj.ToleranceCheck())
-    (rtol, lanes), = rerun.calls
-    assert rtol == pytest.approx(1e-10)
+    ((rtol, lanes),) = rerun.calls
+    assert rtol == pytest.approx(1e-9)
     # after a transient, unsettled, near a threshold, inconsistent; not clean or failed
     assert sorted(set(lanes.tolist())) == [1, 2, 3, 5]
     assert lanes.size == MIN_RERUN  # padded to a shared program width
@@ -61,12 +61,12 @@ def test_only_weak_verdicts_are_rerun_and_a_converged_label_stays():
 
 
 def test_a_moved_label_takes_the_tighter_pair_or_is_flagged():
-    base = verdicts([AFTER, PERIODIC, CHAOS], [1, 16, 0], [3.0, 0.5, 0.2])
+    base = verdicts([AFTER, PERIODIC, CHAOS], [1, 16, 0], [3.0, 0.1, 0.2])
     rerun = Reruns({
         1e-10: ([PERIODIC, PERIODIC, QP], [4, 2, 0]),
         1e-12: ([PERIODIC, PERIODIC, CHAOS], [4, 2, 0]),
     })  # fmt: skip
-    out = check_tolerance(base, rerun, None, rj.ToleranceCheck())
+    out = check_tolerance(base, rerun, None, rj.ToleranceCheck(factor=0.01))
     assert [c[0] for c in rerun.calls] == [pytest.approx(1e-10), pytest.approx(1e-12)]
     np.testing.assert_array_equal(out.motion, [PERIODIC, PERIODIC, CHAOS])
     np.testing.assert_array_equal(out.period, [4, 2, 0])
@@ -75,7 +75,9 @@ def test_a_moved_label_takes_the_tighter_pair_or_is_flagged():
     assert flags[2] & rj.Flag.tolerance  # three tolerances, three verdicts
     np.testing.assert_array_equal(out.consistent, [True, True, False])
     # every field of a moved lane is the run that gave its label
-    assert float(out.spread[0]) == pytest.approx(1e-10) and float(out.spread[2]) == pytest.approx(1e-12)
+    assert float(out.spread[0]) == pytest.approx(1e-10) and float(out.spread[2]) == pytest.approx(
+        1e-12
+    )
     assert float(out.section[1, 0, 0]) == pytest.approx(1e-10)
     assert "tolerance" in " ".join(rj.flag_reasons(int(flags[2])))
 
@@ -108,7 +110,7 @@ def test_analyse_reruns_its_weak_verdicts_at_the_tighter_tolerance():
     checked = rj.analyse("coupled", p, **kw)
     plain = rj.analyse("coupled", p, tolerance_check=None, **kw)
     tight = rj.analyse(
-        "coupled", p, tolerance_check=None, integrator=rj.Integrator(rtol=1e-10, atol=1e-12),
+        "coupled", p, tolerance_check=None, integrator=rj.Integrator(rtol=1e-9, atol=1e-11),
         **kw,
     )  # fmt: skip
     picked = rj.ToleranceCheck().selects(plain.motion, plain.margin, plain.flags)

@@ -360,9 +360,7 @@ def _compute_chunks(spec, out, store, chunk_size, bounds, done, opts: _Options) 
         at_once = min(max(len(opts.devices), IN_FLIGHT), len(todo))
     else:
         runner = dask_runner(spec, chunk_size, opts.analyse_fn, opts.scheduler, opts.cluster)
-    progress = ChunkProgress(
-        spec.num_lanes, initial, len(bounds), opts.quiet, opts.stream, at_once
-    )
+    progress = ChunkProgress(spec.num_lanes, initial, len(bounds), opts.quiet, opts.stream, at_once)
     computed = 0
     schema = None
     if store.started:
