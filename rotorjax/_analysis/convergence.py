@@ -95,7 +95,7 @@ def _flat(x, batch: tuple[int, ...]):
     shape = np.shape(x)
     if len(shape) < len(batch) or tuple(shape[: len(batch)]) != batch:
         return None
-    return np.asarray(x).reshape(-1, *shape[len(batch) :])
+    return np.asarray(x).reshape(math.prod(batch), *shape[len(batch) :])
 
 
 def merge_lanes(result, batch: tuple[int, ...], lanes: np.ndarray, part):

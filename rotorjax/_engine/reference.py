@@ -22,6 +22,12 @@ from .settings import SOLVERS, TWO_PI, Integrator, Status
 from .step import Lane, lanes_first
 
 
+def _rms_norm(m: int):
+    """The controller's norm for a tangent run: the RMS of the state's ``m`` components, as
+    the fused loop's (:func:`rotorjax._engine.step._rms`)."""
+    return lambda y: jnp.sqrt(jnp.mean(jnp.square(y[:m])))
+
+
 def _advance_diffeqsolve(field, args, lane: Lane, t_end, budget, cfg: Integrator, ts=None):
     """Reference path: ``diffrax.diffeqsolve`` from ``lane.t`` to ``t_end`` (one lane).
 
@@ -36,9 +42,7 @@ def _advance_diffeqsolve(field, args, lane: Lane, t_end, budget, cfg: Integrator
         safety=cfg.safety,
         factormin=cfg.factormin,
         factormax=cfg.factormax,
-        norm=diffrax.rms_norm
-        if cfg.bounded is None
-        else lambda y: diffrax.rms_norm(y[: cfg.bounded]),
+        **({} if cfg.bounded is None else {"norm": _rms_norm(cfg.bounded)}),
     )
     ok = lane.status == Status.ok
     # A frozen lane integrates over a zero-length interval (diffrax handles t0 == t1).

@@ -114,7 +114,9 @@ def run_rotor(model, params, y0, *, transient_cycles, record_cycles, samples_per
     :func:`rotorjax.analyse` with ``keep_trajectory`` and ``spectrum``: the label, period,
     margin and lambda_1 of the Fig. 4 classification and the samples of Figs. 5 and 7, from
     one integration. Parameters are traced values in the engine, so a new parameter value or
-    initial state of the same shape runs without compiling again.
+    initial state of the same shape runs without compiling again. An explorer answers at
+    once: its verdicts are the one run's, without the tolerance check of
+    :func:`rotorjax.analyse` (``tolerance_check=None``; an atlas's stored labels have it).
 
     **Arguments:** as :func:`rotorjax.analyse`.
 
@@ -135,6 +137,7 @@ def run_rotor(model, params, y0, *, transient_cycles, record_cycles, samples_per
         max_period=max_period,
         integrator=integrator,
         settings=settings,
+        tolerance_check=None,
     )
 
 

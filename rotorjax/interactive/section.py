@@ -101,7 +101,7 @@ class SectionRuns:
         result = analyse(
             self.model, self.params, batch, transient_cycles=self.transient_cycles,
             record_cycles=self.record_cycles, integrator=self.integrator, lyapunov="largest",
-            max_period=MAX_PERIOD, keep_trajectory=True,
+            max_period=MAX_PERIOD, keep_trajectory=True, tolerance_check=None,  # at once
         )  # fmt: skip
         sections = np.asarray(result.trajectory.section)[:n]
         new = [(states[k], sections[k]) for k in range(n)]

@@ -326,7 +326,12 @@ def test_results_come_back_without_compiling_a_program():
     from rotorjax._io import Profile
 
     cfg = rj.Integrator(chunk_size=16)
-    kw = dict(transient_cycles=2, record_cycles=12, integrator=cfg, lyapunov="largest")
+    # no tolerance check: its reruns compile the tighter tolerance's programs the first time
+    # a batch's evidence needs them (which lanes do depends on the data, not the shapes)
+    kw = dict(
+        transient_cycles=2, record_cycles=12, integrator=cfg, lyapunov="largest",
+        tolerance_check=None,
+    )  # fmt: skip
 
     def batch(n):
         return rj.Params(3.5, 0.05, 0.0, np.linspace(0.02, 0.08, n), 0.1)

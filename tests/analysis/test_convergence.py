@@ -83,12 +83,23 @@ def test_a_moved_label_takes_the_tighter_pair_or_is_flagged():
 
 
 def test_merge_keeps_what_is_not_per_lane_and_the_batch_shape():
-    a = {"x": jnp.zeros((2, 3)), "y": jnp.zeros((2, 3, 4)), "whole": jnp.arange(5.0)}
-    part = {"x": jnp.ones(2), "y": jnp.ones((2, 4)), "whole": jnp.full(5, 7.0)}
+    a = {
+        "x": jnp.zeros((2, 3)),
+        "y": jnp.zeros((2, 3, 4)),
+        "whole": jnp.arange(5.0),
+        "none": jnp.zeros((2, 3, 0)),
+    }  # lyapunov="none": no exponents
+    part = {
+        "x": jnp.ones(2),
+        "y": jnp.ones((2, 4)),
+        "whole": jnp.full(5, 7.0),
+        "none": jnp.zeros((2, 0)),
+    }
     out = merge_lanes(a, (2, 3), np.array([1, 4]), part)
     assert np.asarray(out["x"]).reshape(-1).tolist() == [0, 1, 0, 0, 1, 0]
     assert np.asarray(out["y"])[1, 1].tolist() == [1, 1, 1, 1]
     np.testing.assert_array_equal(out["whole"], np.arange(5.0))
+    assert out["none"].shape == (2, 3, 0)
 
 
 def test_tolerance_check_settings_are_validated():

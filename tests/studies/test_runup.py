@@ -114,7 +114,8 @@ def test_static_sag_balances_the_weight():
         rho = -y0[2] / L
         assert abs(float(wire_stiffness(rho**2, float(rig.mu), force)) * rho - gamma) < 1e-15
     run = run_up(rig, SpeedProfile.ramp(0.0, 0.0, 0.2), rj.static_sag(rig), integrator=TIGHT)
-    np.testing.assert_allclose(np.asarray(run.state)[-1], rj.static_sag(rig), atol=1e-12)
+    # it stays put to the integration's error (TIGHT: 2.4e-11 in a velocity, of a sag 3e-3)
+    np.testing.assert_allclose(np.asarray(run.state)[-1], rj.static_sag(rig), atol=1e-10)
     batch = rj.static_sag(rj.PhysicalRotor(**{**RIG, "T0": np.array([150.0, 170.0])}))
     assert batch.shape == (2, 4) and batch[0, 2] < batch[1, 2]  # a slacker wire sags more
     with pytest.raises(ValueError, match="mu"):
