@@ -139,7 +139,12 @@ def test_a_resume_with_one_chunk_left_compiles_nothing_on_two_devices(tmp_path):
     program they compiled (it was split over both devices, a program of its own). A run on
     the first device alone reuses it too (it was placed otherwise, another cache entry)."""
     spec = {**SPEC, "grid": {**SPEC["grid"], "damping": {"he": [0.05], "hi": [0.0]}}}
-    spec = {**spec, "analysis": {"section_points_kept": 8, "lyapunov": "none"}}
+    # no tolerance check: which lanes it reruns, and so whether its tighter programs are
+    # compiled yet, depends on the data; the reuse of the run's own programs is checked here
+    spec = {
+        **spec,
+        "analysis": {"section_points_kept": 8, "lyapunov": "none", "tolerance_check": 0},
+    }
     n = parse_spec(spec).num_lanes
     size = -(-n // 3)
     assert len(chunk_bounds(n, size)) == 3
@@ -198,7 +203,8 @@ _RUN = textwrap.dedent(
     spec = {**SPEC, "grid": {**SPEC["grid"], "damping": {"he": [he, 0.0], "hi": [0.0, 0.05]},
             "B1": {"start": 0.02, "stop": 0.24, "step": step}},
             "integration": {"transient_cycles": 2, "record_cycles": 12},
-            "analysis": {"lyapunov": "none", "section_points_kept": 8}}
+            "analysis": {"lyapunov": "none", "section_points_kept": 8,
+                         "tolerance_check": 0}}  # its reruns compile by the data
     # two chunks of half the grid each (96 or 88 rotors: one bucket); a resume takes the file's
     from rotorjax._specs.spec import parse_spec
     halves = -(-parse_spec(spec).num_lanes // 2)
