@@ -43,6 +43,7 @@ from .spec import (
     check_integrator_field,
     check_number,
     check_numbers,
+    check_positive,
     check_table,
     parse_model,
     reject_unknown,
@@ -160,13 +161,6 @@ def _parse_bounds(value) -> tuple[float, float]:
     return lo, hi
 
 
-def _positive(where: str, value) -> float:
-    v = check_number(where, value)
-    if v <= 0:
-        spec_error(where, f"must be > 0, got {v!r}")
-    return v
-
-
 @reports_all
 def _parse_options(cont: dict) -> dict:
     """The keyword arguments of :func:`rotorjax.continue_orbit` from ``[continuation]``."""
@@ -187,7 +181,7 @@ def _parse_options(cont: dict) -> dict:
         opts["settle_cycles"] = check_integer(f"{where}.settle_cycles", settle, 0)
     for key, default in STEP_DEFAULTS:
         with checking():
-            opts[key] = _positive(f"{where}.{key}", cont.get(key, default))
+            opts[key] = check_positive(f"{where}.{key}", cont.get(key, default))
     default = CONTINUATION_TABLE[CONTINUATION_KEYS.index("max_points")].default
     with checking():
         points = cont.get("max_points", default)

@@ -64,6 +64,7 @@ from .spec import (
     check_integer,
     check_number,
     check_numbers,
+    check_positive,
     check_table,
     parse_model,
     reject_unknown,
@@ -187,13 +188,6 @@ def _parse_start(curve: dict, pair) -> tuple[tuple, tuple]:
     return tuple(start), tuple(guess)
 
 
-def _positive(where: str, value) -> float:
-    v = check_number(where, value)
-    if v <= 0:
-        spec_error(where, f"must be > 0, got {v!r}")
-    return v
-
-
 @reports_all
 def _parse_options(curve: dict, pair) -> dict:
     """The keyword arguments of :func:`rotorjax.continue_curve` from ``[curve]``."""
@@ -207,7 +201,7 @@ def _parse_options(curve: dict, pair) -> dict:
             opts[key] = check_integer(f"curve.{key}", curve.get(key, _DEFAULT[key]), lo)
     for key, default in STEP_DEFAULTS:
         with checking():
-            opts[key] = _positive(f"curve.{key}", curve.get(key, default))
+            opts[key] = check_positive(f"curve.{key}", curve.get(key, default))
     stop_if_errors()
     if not opts["ds_min"] <= opts["ds"] <= opts["ds_max"]:
         spec_error("curve.ds", "need ds_min <= ds <= ds_max")

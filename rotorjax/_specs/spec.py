@@ -149,6 +149,14 @@ def check_number(where: str, value) -> float:
     return value
 
 
+def check_positive(where: str, value) -> float:
+    """``value`` if it is a finite number ``> 0``, else a spec error naming ``where``."""
+    v = check_number(where, value)
+    if v <= 0:
+        spec_error(where, f"must be > 0, got {v!r}")
+    return v
+
+
 def check_integer(where: str, value, lo: int, hi: int | None = None) -> int:
     hi = MAX_COUNT if hi is None else hi
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
