@@ -102,3 +102,15 @@ def first_chunk_fails_analyse(model, params, y0, **kw):
     if np.allclose(first, [0.02, 0.02, 0.05]) and not np.asarray(y0)[0].any():
         raise RuntimeError("this chunk fails")
     return slow_fake_analyse(model, params, y0, **kw)
+
+
+def same_bits(a, b):
+    """Two pytrees of arrays are the same bits, leaf by leaf (shapes and dtypes too)."""
+    import jax
+
+    la, lb = jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)
+    assert len(la) == len(lb)
+    for x, y in zip(la, lb, strict=True):
+        x, y = np.atleast_1d(np.asarray(x)), np.atleast_1d(np.asarray(y))
+        assert x.shape == y.shape and x.dtype == y.dtype
+        assert np.array_equal(x.view(np.uint8), y.view(np.uint8))

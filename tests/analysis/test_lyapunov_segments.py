@@ -3,23 +3,14 @@
 call, in both of its forms: the full basis from the start, and the transient with the full
 basis then the record with fewer vectors."""
 
-import jax
 import numpy as np
 import pytest
+from helpers import same_bits
 
 import rotorjax as rj
 
 P = rj.Params(r=3.5, he=0.05, hi=0.0, B0=0.045, B1=0.179)
 Y0 = np.array([0.1, 0.0, 0.0, 0.0])
-
-
-def same_bits(a, b):
-    la, lb = jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)
-    assert len(la) == len(lb)
-    for x, y in zip(la, lb, strict=True):
-        x, y = np.atleast_1d(np.asarray(x)), np.atleast_1d(np.asarray(y))
-        assert x.shape == y.shape and x.dtype == y.dtype
-        assert np.array_equal(x.view(np.uint8), y.view(np.uint8))
 
 
 @pytest.mark.parametrize("num_exponents", [None, 1])

@@ -2,24 +2,15 @@
 (:mod:`rotorjax._engine.segments`) gives the same bits as the run in one call (the tangent
 run of the exponents: ``tests/analysis/test_lyapunov_segments.py``)."""
 
-import jax
 import numpy as np
 import pytest
+from helpers import same_bits
 
 import rotorjax as rj
 from rotorjax._engine.segments import plan_segments, segmentable
 
 P = rj.Params(r=3.5, he=0.05, hi=0.0, B0=0.045, B1=0.179)
 Y0 = np.array([0.1, 0.0, 0.0, 0.0])
-
-
-def same_bits(a, b):
-    la, lb = jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)
-    assert len(la) == len(lb)
-    for x, y in zip(la, lb, strict=True):
-        x, y = np.atleast_1d(np.asarray(x)), np.atleast_1d(np.asarray(y))
-        assert x.shape == y.shape and x.dtype == y.dtype
-        assert np.array_equal(x.view(np.uint8), y.view(np.uint8))
 
 
 def test_the_segments_cover_the_run_in_order_of_few_lengths():
